@@ -1,0 +1,126 @@
+"""Analysis of a run: creping force statistics, the crepe profile and its spectrum (Sec. 2.3.4),
+and the analytical maximum creping force, eqs. 2.20, 2.22 and 2.23."""
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .simulate import RunResult
+
+ALPHA_THESIS = 0.7  # coupling coefficient of eq. 2.23 found in the thesis for mu = 20 Pa s
+
+
+def adhesion_force(youngs_modulus: float, thickness: float, mode_II_energy: float) -> float:
+    """Quasi-static maximum creping force F_m = sqrt(2 E h G_IIC), eq. 2.20 (N/m)."""
+    return float(np.sqrt(2.0 * youngs_modulus * thickness * mode_II_energy))
+
+
+def inertia_force(thickness: float, density: float, youngs_modulus: float, speed: float) -> float:
+    """Upper bound of the inertial creping force F_m = h V_in sqrt(rho E), eq. 2.22 (N/m)."""
+    return float(thickness * speed * np.sqrt(density * youngs_modulus))
+
+
+def maximum_creping_force(
+    youngs_modulus: float, thickness: float, mode_II_energy: float, density: float,
+    speed: float, alpha: float = ALPHA_THESIS,
+) -> float:
+    """F_m = sqrt(2 E h G_IIC) + alpha h V_in sqrt(rho E), eq. 2.23 (N/m)."""
+    return adhesion_force(youngs_modulus, thickness, mode_II_energy) + alpha * inertia_force(
+        thickness, density, youngs_modulus, speed
+    )
+
+
+def fitted_alpha(
+    force: float, youngs_modulus: float, thickness: float, mode_II_energy: float,
+    density: float, speed: float,
+) -> float:
+    """The alpha of eq. 2.23 that reproduces a measured maximum force."""
+    return (force - adhesion_force(youngs_modulus, thickness, mode_II_energy)) / inertia_force(
+        thickness, density, youngs_modulus, speed
+    )
+
+
+@dataclass
+class CrepeAnalysis:
+    """Scalar results and the crepe profile of a run (SI units)."""
+
+    profile_s: np.ndarray  # coordinate along the blade face (m)
+    profile_z: np.ndarray  # crepe height above the blade face (m)
+    wavenumber: np.ndarray  # 1/m
+    spectrum: np.ndarray  # single-sided amplitude spectrum (m)
+    wavelength: float  # dominant crepe wavelength (m), nan if none
+    amplitude: float  # amplitude of the dominant component (m), nan if none
+    creping_force_mean: float  # mean over the run after first contact (N/m)
+    creping_force_max: float  # largest record-interval mean (N/m)
+    first_stage_force_max: float  # maximum before the first buckling drop (N/m)
+    delamination_length_max: float  # m
+    first_contact_time: float  # s, nan if the web never reached the blade
+
+    def scalars(self) -> dict[str, float]:
+        """The scalar fields."""
+        return {k: v for k, v in asdict(self).items() if not isinstance(v, np.ndarray)}
+
+
+def first_stage_maximum(force: np.ndarray, drop: float = 0.5) -> float:
+    """Largest force before it first falls below ``drop`` x its running maximum (buckling)."""
+    running = np.maximum.accumulate(force)
+    fallen = np.nonzero((running > 0.0) & (force < drop * running))[0]
+    end = fallen[0] if fallen.size else force.size
+    return float(running[end - 1]) if end > 0 else 0.0
+
+
+def crepe_profile(
+    position: np.ndarray, bonded: np.ndarray, tip: np.ndarray, direction: np.ndarray,
+    normal: np.ndarray, spacing: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Upper envelope z(s) of the debonded web above the blade face, sampled every a0.
+
+    s runs along the face from the tip, z is the distance from the face into the pocket;
+    where folds overlap the envelope keeps the outermost layer."""
+    rel = position[~bonded] - tip
+    s = rel @ direction
+    z = rel @ normal
+    keep = (s >= 0.0) & (z >= 0.0)
+    s, z = s[keep], z[keep]
+    if s.size < 4:
+        return np.zeros(0), np.zeros(0)
+    edges = np.arange(s.min(), s.max() + spacing, spacing)
+    index = np.clip(np.digitize(s, edges) - 1, 0, edges.size - 1)
+    envelope = np.full(edges.size, np.nan)
+    np.fmax.at(envelope, index, z)
+    filled = ~np.isnan(envelope)
+    centres = edges + 0.5 * spacing
+    return centres, np.interp(centres, centres[filled], envelope[filled])
+
+
+def dominant_wave(s: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Amplitude spectrum of z(s) and its dominant (wavelength, amplitude), by FFT."""
+    if s.size < 8:
+        return np.zeros(0), np.zeros(0), float("nan"), float("nan")
+    step = s[1] - s[0]
+    detrended = z - np.polyval(np.polyfit(s, z, 1), s)
+    spectrum = 2.0 * np.abs(np.fft.rfft(detrended)) / s.size
+    wavenumber = np.fft.rfftfreq(s.size, step)
+    peak = 1 + int(np.argmax(spectrum[1:]))
+    return wavenumber, spectrum, float(1.0 / wavenumber[peak]), float(spectrum[peak])
+
+
+def analyse(result: RunResult) -> CrepeAnalysis:
+    """Force statistics, delamination, crepe profile and spectrum of a run."""
+    force = result.creping_force
+    touched = np.nonzero(force > 0.0)[0]
+    first = touched[0] if touched.size else None
+    s, z = crepe_profile(
+        result.final_position, result.final_bonded, result.blade_tip, result.blade_direction,
+        result.blade_normal, result.scene.rest_spacing,
+    )
+    wavenumber, spectrum, wavelength, amplitude = dominant_wave(s, z)
+    return CrepeAnalysis(
+        profile_s=s, profile_z=z, wavenumber=wavenumber, spectrum=spectrum,
+        wavelength=wavelength, amplitude=amplitude,
+        creping_force_mean=float(force[first:].mean()) if first is not None else 0.0,
+        creping_force_max=float(force.max()) if force.size else 0.0,
+        first_stage_force_max=first_stage_maximum(force),
+        delamination_length_max=float(result.delamination_length.max(initial=0.0)),
+        first_contact_time=float(result.time[first]) if first is not None else float("nan"),
+    )

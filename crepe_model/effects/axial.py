@@ -1,0 +1,71 @@
+"""Axial visco-elastic links between neighbouring particles, eqs. 2.1 and 2.2."""
+
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+
+from . import ledger
+
+AxialLinks = namedtuple("AxialLinks", "first second rest_length stiffness damping")
+AxialLinks.__doc__ = """Links i-j: rest length a0 (m), k_a = E w h / a0 (N/m), c_a = mu w h / a0 (N s/m)."""
+
+
+def make_axial_links(
+    first: np.ndarray, second: np.ndarray, rest_length: np.ndarray,
+    stiffness: np.ndarray, damping: np.ndarray,
+) -> AxialLinks:
+    """Pack link arrays (contiguous, typed) for the kernels."""
+    return AxialLinks(
+        np.ascontiguousarray(first, dtype=np.int64),
+        np.ascontiguousarray(second, dtype=np.int64),
+        np.ascontiguousarray(rest_length, dtype=np.float64),
+        np.ascontiguousarray(stiffness, dtype=np.float64),
+        np.ascontiguousarray(damping, dtype=np.float64),
+    )
+
+
+@njit(cache=True)
+def apply_axial(links, pos, vel, force, ledger_acc, dt):
+    """Add elastic (2.1) and dashpot (2.2) forces; book the dashpot dissipation."""
+    dissipated = 0.0
+    for k in range(links.first.size):
+        i = links.first[k]
+        j = links.second[k]
+        dx = pos[j, 0] - pos[i, 0]
+        dy = pos[j, 1] - pos[i, 1]
+        length = np.sqrt(dx * dx + dy * dy)
+        ex = dx / length
+        ey = dy / length
+        rate = (vel[j, 0] - vel[i, 0]) * ex + (vel[j, 1] - vel[i, 1]) * ey
+        tension = links.stiffness[k] * (length - links.rest_length[k]) + links.damping[k] * rate
+        force[i, 0] += tension * ex
+        force[i, 1] += tension * ey
+        force[j, 0] -= tension * ex
+        force[j, 1] -= tension * ey
+        dissipated += links.damping[k] * rate * rate
+    ledger_acc[ledger.DISSIPATED_AXIAL] += dissipated * dt
+
+
+@njit(cache=True)
+def axial_energy(links, pos):
+    """Elastic strain energy sum k_a (l - a0)^2 / 2 (J)."""
+    energy = 0.0
+    for k in range(links.first.size):
+        i = links.first[k]
+        j = links.second[k]
+        dx = pos[j, 0] - pos[i, 0]
+        dy = pos[j, 1] - pos[i, 1]
+        stretch = np.sqrt(dx * dx + dy * dy) - links.rest_length[k]
+        energy += 0.5 * links.stiffness[k] * stretch * stretch
+    return energy
+
+
+def axial_stiffness_rows(links: AxialLinks, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gershgorin row sums (stiffness, damping) of the links per particle, along the sheet."""
+    stiffness = np.zeros(n)
+    damping = np.zeros(n)
+    for ends in (links.first, links.second):
+        np.add.at(stiffness, ends, 2.0 * links.stiffness)
+        np.add.at(damping, ends, 2.0 * links.damping)
+    return stiffness, damping

@@ -1,0 +1,28 @@
+"""The creping-ratio condition (Sec. 2.3.4): once the leading particle of the web is debonded
+from the Yankee, it is drawn along the blade face at the reel speed V_out = (1 - r) V_in."""
+
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+
+Reel = namedtuple("Reel", "particle bond velocity active")
+Reel.__doc__ = """Leading particle index, index of its cohesive link, prescribed velocity V_out u
+(2,), and a length-1 flag set when the condition switched on."""
+
+
+def make_reel(particle: int, bond: int, speed: float, direction: np.ndarray) -> Reel:
+    """Reel condition on ``particle`` once cohesive link ``bond`` has failed."""
+    return Reel(int(particle), int(bond), speed * np.asarray(direction, dtype=np.float64),
+                np.zeros(1, dtype=np.uint8))
+
+
+@njit(cache=True)
+def apply_reel(reel, cohesive, vel, free):
+    """Switch the condition on when the leading particle's bond has failed."""
+    if reel.active[0] or not cohesive.broken[reel.bond]:
+        return
+    reel.active[0] = 1
+    free[reel.particle] = 0
+    vel[reel.particle, 0] = reel.velocity[0]
+    vel[reel.particle, 1] = reel.velocity[1]

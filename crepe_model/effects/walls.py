@@ -1,0 +1,146 @@
+"""Rigid-wall penalty contacts: the doctor blade (eq. 2.11, Coulomb friction, finite edge) and
+the Yankee surface (the substrate penalty of Sec. 2.2.3).
+
+Both walls are rigid and each contact involves one particle, so the penalty normal force
+k_c d_p is integrated implicitly (backward Euler on that particle's normal coordinate): the
+force is k_c times the penetration at the end of the step. The law is eq. 2.11 unchanged;
+the implicit treatment makes the stiff penalty (k_c = 1000 k_a by default) unconditionally
+stable, so it does not limit the time step. Coulomb friction |f_t| <= mu_f |f_n| is applied in
+the same update and can stop, but never reverse, the sliding velocity in a step.
+
+Coordinates: the Yankee surface is the line y = 0 moving at V_in along +x; the blade face runs
+from its tip on the Yankee along u = (-cos delta, sin delta) for edge_length; its outward
+normal n = (-sin delta, -cos delta) points into the pocket. A particle behind the face
+(n . (r - tip) < 0) with u . (r - tip) <= edge_length is in contact.
+"""
+
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+
+from . import ledger
+
+Blade = namedtuple(
+    "Blade", "tip direction normal edge_length stiffness friction max_penetration"
+)
+Blade.__doc__ = """Blade: tip (2,), face direction u (2,), normal n (2,), edge length (m), k_c (N/m),
+mu_f, and a length-1 array recording the deepest penetration seen (m)."""
+
+Yankee = namedtuple("Yankee", "stiffness max_penetration")
+Yankee.__doc__ = """Yankee surface y = 0: penalty stiffness (N/m) and deepest penetration seen (m)."""
+
+
+def blade_geometry(angle: float) -> tuple[np.ndarray, np.ndarray]:
+    """Face direction u and pocket normal n for a creping angle delta (rad)."""
+    direction = np.array([-np.cos(angle), np.sin(angle)])
+    normal = np.array([-np.sin(angle), -np.cos(angle)])
+    return direction, normal
+
+
+def make_blade(tip, angle: float, edge_length: float, stiffness: float, friction: float) -> Blade:
+    """Blade with its tip at ``tip`` on the Yankee surface."""
+    direction, normal = blade_geometry(angle)
+    return Blade(
+        np.asarray(tip, dtype=np.float64), direction, normal, float(edge_length),
+        float(stiffness), float(friction), np.zeros(1),
+    )
+
+
+def make_yankee(stiffness: float) -> Yankee:
+    """Yankee surface penalty."""
+    return Yankee(float(stiffness), np.zeros(1))
+
+
+@njit(cache=True)
+def implicit_normal_force(stiffness, penetration, normal_velocity, mass, dt):
+    """Penalty force k d at the end of the step (backward Euler), >= 0 (N)."""
+    predicted = penetration - dt * normal_velocity
+    if predicted <= 0.0:
+        return 0.0
+    return stiffness * predicted / (1.0 + stiffness * dt * dt / mass)
+
+
+@njit(cache=True)
+def bonded(cohesive, i):
+    """Particle i still has an intact cohesive link (which then carries compression)."""
+    if cohesive is None:
+        return False
+    k = cohesive.link_of[i]
+    return k >= 0 and cohesive.broken[k] == 0
+
+
+@njit(cache=True)
+def apply_yankee(yankee, cohesive, pos, vel, mass, free, ledger_acc, dt):
+    """Frictionless penalty of the Yankee surface y = 0 on free, debonded particles."""
+    work = 0.0
+    for i in range(pos.shape[0]):
+        if not free[i] or bonded(cohesive, i):
+            continue
+        f_n = implicit_normal_force(yankee.stiffness, -pos[i, 1], -vel[i, 1], mass[i], dt)
+        if f_n > 0.0:
+            vel[i, 1] += dt * f_n / mass[i]
+            work += f_n * vel[i, 1] * dt
+            depth = f_n / yankee.stiffness
+            if depth > yankee.max_penetration[0]:
+                yankee.max_penetration[0] = depth
+    ledger_acc[ledger.WORK_WALL_NORMAL] += work
+
+
+@njit(cache=True)
+def apply_blade(blade, pos, vel, mass, free, ledger_acc, dt):
+    """Blade penalty (2.11) with Coulomb friction; returns the x-force of the blade on the web (N)."""
+    tx = blade.direction[0]
+    ty = blade.direction[1]
+    nx = blade.normal[0]
+    ny = blade.normal[1]
+    force_x = 0.0
+    work = 0.0
+    dissipated = 0.0
+    for i in range(pos.shape[0]):
+        if not free[i]:
+            continue
+        rx = pos[i, 0] - blade.tip[0]
+        ry = pos[i, 1] - blade.tip[1]
+        if rx * tx + ry * ty > blade.edge_length:
+            continue
+        penetration = -(rx * nx + ry * ny)
+        v_n = vel[i, 0] * nx + vel[i, 1] * ny
+        f_n = implicit_normal_force(blade.stiffness, penetration, v_n, mass[i], dt)
+        if f_n <= 0.0:
+            continue
+        vel[i, 0] += dt * f_n * nx / mass[i]
+        vel[i, 1] += dt * f_n * ny / mass[i]
+        v_t = vel[i, 0] * tx + vel[i, 1] * ty
+        f_t = min(blade.friction * f_n, mass[i] * abs(v_t) / dt)
+        if v_t > 0.0:
+            f_t = -f_t
+        vel[i, 0] += dt * f_t * tx / mass[i]
+        vel[i, 1] += dt * f_t * ty / mass[i]
+        work += f_n * (vel[i, 0] * nx + vel[i, 1] * ny) * dt
+        dissipated -= f_t * (vel[i, 0] * tx + vel[i, 1] * ty) * dt
+        force_x += f_n * nx + f_t * tx
+        depth = f_n / blade.stiffness
+        if depth > blade.max_penetration[0]:
+            blade.max_penetration[0] = depth
+    ledger_acc[ledger.WORK_WALL_NORMAL] += work
+    ledger_acc[ledger.DISSIPATED_FRICTION] += dissipated
+    return force_x
+
+
+@njit(cache=True)
+def wall_energy(yankee, blade, cohesive, pos, free):
+    """Penalty energy k d^2 / 2 stored in the Yankee and blade contacts of free particles (J)."""
+    energy = 0.0
+    for i in range(pos.shape[0]):
+        if not free[i]:
+            continue
+        if yankee is not None and pos[i, 1] < 0.0 and not bonded(cohesive, i):
+            energy += 0.5 * yankee.stiffness * pos[i, 1] ** 2
+        if blade is not None:
+            rx = pos[i, 0] - blade.tip[0]
+            ry = pos[i, 1] - blade.tip[1]
+            depth = -(rx * blade.normal[0] + ry * blade.normal[1])
+            if depth > 0.0 and rx * blade.direction[0] + ry * blade.direction[1] <= blade.edge_length:
+                energy += 0.5 * blade.stiffness * depth * depth
+    return energy

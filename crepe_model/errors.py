@@ -1,0 +1,17 @@
+"""Exception types for user-facing errors of crepe_model.
+
+Every :class:`CrepeError` is a problem with the user's input or run, not a bug: the CLI prints
+``error: <message>`` and exits with status 2, without a traceback.
+"""
+
+
+class CrepeError(Exception):
+    """Base class for user errors (bad input, failed run)."""
+
+
+class SceneError(CrepeError):
+    """Invalid scene file: syntax, unknown keys, wrong units, non-physical values."""
+
+
+class SimulationError(CrepeError):
+    """The simulation failed numerically (blow-up, unstable time step, ...)."""

@@ -1,0 +1,204 @@
+"""The compiled time loop: semi-implicit (symplectic) Euler, eqs. 2.15-2.18.
+
+``advance`` runs a chunk of steps entirely in compiled code. Every effect is a separate
+argument; an effect the scene does not enable is passed as ``None`` and numba compiles a
+specialisation of the loop without it (the ``is not None`` branches are pruned at compile
+time), so a scene pays only for the effects it uses.
+
+Order within a step: explicit forces at (r^t, v^t) from axial links, bending, cohesive zone
+and self-contact (2.15); v^{t+dt} = v^t + dt f/m (2.16, 2.17); implicit wall contacts
+(Yankee, blade) and the reel condition correct v^{t+dt}; r^{t+dt} = r^t + dt v^{t+dt} (2.18).
+"""
+
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+
+from .effects import ledger
+from .effects.axial import apply_axial, axial_energy
+from .effects.bending import apply_bending, bending_energy
+from .effects.cohesive import apply_cohesive, cohesive_energy
+from .effects.reel import apply_reel
+from .effects.relaxation import apply_background_damping
+from .effects.self_contact import OVERFLOW, apply_self_contact, self_contact_energy
+from .effects.walls import apply_blade, apply_yankee, wall_energy
+
+Particles = namedtuple("Particles", "pos vel force mass free")
+Particles.__doc__ = """Positions and velocities (N, 2), force buffer (N, 2), masses (N,), and
+free (uint8): 0 for particles whose velocity is prescribed (clamps, the reel)."""
+
+Clock = namedtuple("Clock", "dt time step fault speed_limit width")
+Clock.__doc__ = """dt (s); time (1,), step (1,) counters; fault (2,) [particle, step];
+speed limit (m/s) that flags a blow-up; web width w (m) for per-width outputs."""
+
+Recorder = namedtuple(
+    "Recorder",
+    "record_every snapshot_every time creping_force creping_force_peak delamination_length "
+    "energies count snapshot_time snapshot_pos snapshot_bonded snapshot_count interval",
+)
+Recorder.__doc__ = """Time series every record_every steps (force mean and peak over the interval,
+delamination length, energies) and snapshots every snapshot_every steps; interval (3,)
+accumulates [force sum, force peak, steps] between records."""
+
+STORED_COLUMNS = (
+    "kinetic",
+    "axial_strain",
+    "bending_strain",
+    "cohesive_stored",
+    "fracture",
+    "wall_stored",
+    "self_contact_stored",
+)
+ENERGY_COLUMNS = STORED_COLUMNS + ledger.NAMES
+
+RUNNING = 0
+FINISHED = 1
+BLOWN_UP = 2
+NEIGHBOUR_OVERFLOW = 3
+
+
+def make_recorder(
+    n_particles: int, n_steps: int, record_every: int, snapshot_every: int
+) -> Recorder:
+    """Preallocated recorder for a run of n_steps."""
+    n_records = n_steps // record_every + 2
+    n_snapshots = n_steps // snapshot_every + 2
+    return Recorder(
+        int(record_every), int(snapshot_every),
+        np.zeros(n_records), np.zeros(n_records), np.zeros(n_records), np.zeros(n_records),
+        np.zeros((n_records, len(ENERGY_COLUMNS))), np.zeros(1, dtype=np.int64),
+        np.zeros(n_snapshots), np.zeros((n_snapshots, n_particles, 2)),
+        np.ones((n_snapshots, n_particles), dtype=np.uint8), np.zeros(1, dtype=np.int64),
+        np.zeros(3),
+    )
+
+
+@njit(cache=True)
+def kinetic_energy(particles):
+    """Sum m v^2 / 2 (J)."""
+    energy = 0.0
+    for i in range(particles.mass.size):
+        energy += 0.5 * particles.mass[i] * (particles.vel[i, 0] ** 2 + particles.vel[i, 1] ** 2)
+    return energy
+
+
+@njit(cache=True)
+def record(recorder, clock, particles, axial, bending, cohesive, yankee, blade, contact, acc):
+    """Append one row of time series: interval-mean and peak force, delamination, energies."""
+    row = recorder.count[0]
+    if row >= recorder.time.size:
+        return
+    pos = particles.pos
+    recorder.time[row] = clock.time[0]
+    steps = max(recorder.interval[2], 1.0)
+    recorder.creping_force[row] = recorder.interval[0] / steps / clock.width
+    recorder.creping_force_peak[row] = recorder.interval[1] / clock.width
+    recorder.interval[:] = 0.0
+    energies = recorder.energies[row]
+    energies[0] = kinetic_energy(particles)
+    energies[1] = axial_energy(axial, pos)
+    if bending is not None:
+        energies[2] = bending_energy(bending, pos)
+    if cohesive is not None:
+        stored, fractured = cohesive_energy(cohesive, pos, clock.time[0])
+        energies[3] = stored
+        energies[4] = fractured
+        debonded = 0.0
+        for k in range(cohesive.particle.size):
+            if cohesive.broken[k]:
+                debonded += cohesive.area[k]
+        recorder.delamination_length[row] = debonded / clock.width
+    energies[5] = wall_energy(yankee, blade, cohesive, pos, particles.free)
+    if contact is not None:
+        energies[6] = self_contact_energy(contact, pos)
+    for k in range(ledger.SIZE):
+        energies[len(STORED_COLUMNS) + k] = acc[k]
+    recorder.count[0] = row + 1
+
+
+@njit(cache=True)
+def snapshot(recorder, clock, particles, cohesive):
+    """Store the web's shape and bonding state."""
+    row = recorder.snapshot_count[0]
+    if row >= recorder.snapshot_time.size:
+        return
+    recorder.snapshot_time[row] = clock.time[0]
+    recorder.snapshot_pos[row, :, :] = particles.pos
+    if cohesive is not None:
+        for k in range(cohesive.particle.size):
+            if cohesive.broken[k]:
+                recorder.snapshot_bonded[row, cohesive.particle[k]] = 0
+    recorder.snapshot_count[0] = row + 1
+
+
+@njit(cache=True)
+def update_velocities(particles, acc, dt, speed_limit):
+    """v += dt f / m for free particles; book prescribed work; return a blown-up index or -1."""
+    pos = particles.pos
+    vel = particles.vel
+    force = particles.force
+    limit2 = speed_limit * speed_limit
+    prescribed_power = 0.0
+    for i in range(pos.shape[0]):
+        if particles.free[i]:
+            vel[i, 0] += dt * force[i, 0] / particles.mass[i]
+            vel[i, 1] += dt * force[i, 1] / particles.mass[i]
+            if not (vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1] < limit2):
+                return i
+        else:
+            # the constraint force cancels the others: its power is -f . v
+            prescribed_power -= force[i, 0] * vel[i, 0] + force[i, 1] * vel[i, 1]
+    acc[ledger.WORK_PRESCRIBED] += prescribed_power * dt
+    return -1
+
+
+@njit(cache=True)
+def advance(
+    n_steps, clock, particles, axial, bending, cohesive, yankee, blade, contact, reel,
+    background, recorder, acc,
+):
+    """Run up to n_steps steps; returns RUNNING, BLOWN_UP or NEIGHBOUR_OVERFLOW."""
+    dt = clock.dt
+    pos = particles.pos
+    vel = particles.vel
+    force = particles.force
+    for _ in range(n_steps):
+        time = clock.time[0]
+        force[:, :] = 0.0
+        apply_axial(axial, pos, vel, force, acc, dt)
+        if bending is not None:
+            apply_bending(bending, pos, vel, force, acc, dt)
+        if cohesive is not None:
+            apply_cohesive(cohesive, pos, force, acc, time, dt)
+        if background is not None:
+            apply_background_damping(background, vel, particles.mass, particles.free, force, acc, dt)
+        if contact is not None:
+            apply_self_contact(contact, pos, vel, particles.mass, force, acc, dt)
+            if contact.counts[OVERFLOW]:
+                return NEIGHBOUR_OVERFLOW
+        blown = update_velocities(particles, acc, dt, clock.speed_limit)
+        if blown >= 0:
+            clock.fault[0] = blown
+            clock.fault[1] = clock.step[0]
+            return BLOWN_UP
+        if yankee is not None:
+            apply_yankee(yankee, cohesive, pos, vel, particles.mass, particles.free, acc, dt)
+        if blade is not None:
+            push = -apply_blade(blade, pos, vel, particles.mass, particles.free, acc, dt)
+            recorder.interval[0] += push
+            if push > recorder.interval[1]:
+                recorder.interval[1] = push
+        if reel is not None and cohesive is not None:
+            apply_reel(reel, cohesive, vel, particles.free)
+        for i in range(pos.shape[0]):
+            pos[i, 0] += dt * vel[i, 0]
+            pos[i, 1] += dt * vel[i, 1]
+        recorder.interval[2] += 1.0
+        clock.step[0] += 1
+        clock.time[0] = clock.step[0] * dt
+        if clock.step[0] % recorder.record_every == 0:
+            record(recorder, clock, particles, axial, bending, cohesive, yankee, blade, contact, acc)
+        if clock.step[0] % recorder.snapshot_every == 0:
+            snapshot(recorder, clock, particles, cohesive)
+    return RUNNING

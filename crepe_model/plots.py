@@ -1,0 +1,323 @@
+"""Figures of a stored run (matplotlib, Agg): web snapshots, traces, spectrum, energy, GIF.
+
+Every function takes a :class:`~crepe_model.results.RunData` (from
+:func:`~crepe_model.results.load_run`) and an output directory, writes its files and returns
+their paths. Figures are drawn with the object-oriented API on an Agg canvas (no pyplot
+state, no display needed).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from matplotlib.animation import PillowWriter
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Polygon
+
+from .results import DISSIPATED_TERMS, STORED_TERMS, WORK_TERMS, RunData, energy_balance
+
+__all__ = [
+    "animate",
+    "plot_all",
+    "plot_energy",
+    "plot_snapshots",
+    "plot_spectrum",
+    "plot_traces",
+    "snapshot_indices",
+    "zoom_window",
+]
+
+MM = 1e3  # m -> mm
+US = 1e6  # s -> us
+BLADE_THICKNESS = 300e-6  # drawn blade thickness, m
+UPSTREAM = 2e-3  # fallback window: this much web upstream of the tip, m
+BONDED_COLOUR = "tab:blue"
+DEBONDED_COLOUR = "tab:red"
+YANKEE_COLOUR = "0.8"
+BLADE_COLOUR = "0.35"
+DPI = 120
+
+
+def _figure(width: float, height: float) -> Figure:
+    fig = Figure(figsize=(width, height))
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _save(fig: Figure, path: Path, dpi: int = DPI) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    return path
+
+
+# --------------------------------------------------------------------------- web geometry
+
+
+@dataclass(frozen=True)
+class Window:
+    """Axes limits in m."""
+
+    x0: float
+    x1: float
+    y0: float
+    y1: float
+
+    @property
+    def aspect(self) -> float:
+        """Height / width."""
+        return (self.y1 - self.y0) / max(self.x1 - self.x0, 1e-300)
+
+
+def _blade(data: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    blade = data.blade
+    tip = np.asarray(blade.get("tip", (0.0, 0.0)), dtype=float)
+    u = np.asarray(blade.get("direction", (0.0, 1.0)), dtype=float)
+    n = np.asarray(blade.get("normal", (-1.0, 0.0)), dtype=float)
+    return tip, u, n, float(blade.get("edge_length", 3.5e-3))
+
+
+def blade_polygon(data: RunData, thickness: float = BLADE_THICKNESS) -> np.ndarray:
+    """Corners (4, 2) of the drawn blade: the face from the tip along ``direction`` for
+    ``edge_length``, the body ``thickness`` deep on the side opposite to ``normal``."""
+    tip, u, n, length = _blade(data)
+    length = length if length > 0 else 3.5e-3
+    back = -thickness * n
+    return np.array([tip, tip + length * u, tip + length * u + back, tip + back])
+
+
+def snapshot_indices(count: int, panels: int = 6) -> np.ndarray:
+    """Up to ``panels`` snapshot indices evenly spaced over ``count`` snapshots."""
+    if count <= 0:
+        return np.zeros(0, dtype=int)
+    return np.unique(np.rint(np.linspace(0, count - 1, min(panels, count))).astype(int))
+
+
+def zoom_window(data: RunData, indices: np.ndarray | None = None) -> Window:
+    """Fixed window around the blade tip holding the debonded web of the given snapshots
+    (all by default); without debonded particles, the ``UPSTREAM`` m upstream of the tip.
+    The window never reaches further than ``edge_length + UPSTREAM`` from the tip."""
+    tip, _, _, length = _blade(data)
+    reach = max(length, 0.0) + UPSTREAM
+    pos = np.asarray(data.snapshot_position)
+    bonded = np.asarray(data.snapshot_bonded, dtype=bool)
+    if indices is None:
+        indices = np.arange(pos.shape[0])
+    if pos.size and len(indices):
+        free = pos[indices][~bonded[indices]]
+        free = free[np.all(np.isfinite(free), axis=1)]
+        free = np.clip(free, tip - reach, tip + reach)
+    else:
+        free = np.zeros((0, 2))
+    thickness = float(data.scene.get("web", {}).get("thickness", 50e-6))
+    if free.shape[0]:
+        x0, y0 = np.minimum(free.min(axis=0), tip)
+        x1, y1 = np.maximum(free.max(axis=0), tip)
+        x1 = max(x1, tip[0] + BLADE_THICKNESS)
+    else:
+        x0, x1 = tip[0] - UPSTREAM, tip[0] + BLADE_THICKNESS
+        y0, y1 = min(tip[1], 0.0), max(tip[1], 0.0) + 0.25 * UPSTREAM
+    margin = max(0.08 * max(x1 - x0, y1 - y0), 4.0 * thickness, 50e-6)
+    y0 = min(y0, 0.0)
+    return Window(x0 - margin, x1 + margin, y0 - max(margin, 2.0 * thickness), y1 + margin)
+
+
+class WebArtist:
+    """The drawing of one snapshot panel: Yankee band, blade, web line and particles."""
+
+    def __init__(self, ax: Axes, data: RunData, window: Window, legend: bool = False) -> None:
+        self.ax = ax
+        self.data = data
+        ax.axhspan(window.y0 * MM, 0.0, color=YANKEE_COLOUR, zorder=0)
+        ax.axhline(0.0, color="0.5", lw=0.6, zorder=0.5)
+        ax.text(window.x0 * MM, window.y0 * MM, "  Yankee", ha="left", va="bottom",
+                fontsize=7, color="0.3", zorder=1)
+        ax.add_patch(Polygon(blade_polygon(data) * MM, closed=True, facecolor=BLADE_COLOUR,
+                             edgecolor="k", lw=0.6, zorder=2))
+        (self.line,) = ax.plot([], [], color="0.3", lw=0.6, zorder=3)
+        self.bonded = ax.scatter([], [], s=5, color=BONDED_COLOUR, zorder=4, label="bonded",
+                                 linewidths=0)
+        self.free = ax.scatter([], [], s=5, color=DEBONDED_COLOUR, zorder=5, label="debonded",
+                               linewidths=0)
+        ax.set_xlim(window.x0 * MM, window.x1 * MM)
+        ax.set_ylim(window.y0 * MM, window.y1 * MM)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (mm)")
+        ax.set_ylabel("y (mm)")
+        if legend:
+            ax.legend(loc="upper left", fontsize=7, markerscale=2, frameon=True)
+
+    def show(self, index: int) -> None:
+        """Draw snapshot ``index``."""
+        pos = np.asarray(self.data.snapshot_position[index]) * MM
+        bonded = np.asarray(self.data.snapshot_bonded[index], dtype=bool)
+        self.line.set_data(pos[:, 0], pos[:, 1])
+        self.bonded.set_offsets(pos[bonded] if bonded.any() else np.zeros((0, 2)))
+        self.free.set_offsets(pos[~bonded] if (~bonded).any() else np.zeros((0, 2)))
+        self.ax.set_title(f"t = {self.data.snapshot_time[index] * US:.2f} us", fontsize=9)
+
+
+def _message(ax: Axes, text: str) -> None:
+    ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes)
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+# --------------------------------------------------------------------------- figures
+
+
+def plot_snapshots(data: RunData, out_dir: Path, panels: int = 6) -> list[Path]:
+    """Web shape at evenly spaced snapshot times near the blade tip -> ``snapshots.png``."""
+    path = Path(out_dir) / "snapshots.png"
+    indices = snapshot_indices(len(data.snapshot_time), panels)
+    if indices.size == 0:
+        fig = _figure(6, 3)
+        _message(fig.add_subplot(), "no snapshots recorded")
+        return [_save(fig, path)]
+    window = zoom_window(data)
+    cols = 1 if window.aspect < 0.35 else 2 if window.aspect < 1.2 else 3
+    rows = math.ceil(indices.size / cols)
+    width = 5.5 * cols if cols == 1 else 4.0 * cols
+    panel_h = min(max((width / cols) * window.aspect, 1.2), 5.0) + 0.8
+    fig = _figure(width, rows * panel_h)
+    for k, index in enumerate(indices):
+        ax = fig.add_subplot(rows, cols, k + 1)
+        WebArtist(ax, data, window, legend=k == 0).show(int(index))
+    fig.tight_layout()
+    return [_save(fig, path)]
+
+
+def plot_traces(data: RunData, out_dir: Path) -> list[Path]:
+    """Creping force (N/m) and delamination length (mm) vs time (us) -> ``traces.png``."""
+    fig = _figure(6.5, 5.0)
+    top, bottom = fig.subplots(2, 1, sharex=True)
+    t = np.asarray(data.time) * US
+    peak = data.observables.get("creping_force_peak")
+    if peak is not None and peak.size == t.size:
+        top.plot(t, peak, color="0.7", lw=0.6, label="interval peak")
+    force = data.observables.get("creping_force", np.zeros_like(t))
+    top.plot(t, force, color="tab:blue", lw=1.0, label="interval mean")
+    top.set_ylabel("creping force (N/m)")
+    top.legend(fontsize=8)
+    length = data.observables.get("delamination_length", np.zeros_like(t))
+    bottom.plot(t, np.asarray(length) * MM, color="tab:red", lw=1.0)
+    bottom.set_ylabel("delamination length (mm)")
+    bottom.set_xlabel("time (us)")
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return [_save(fig, Path(out_dir) / "traces.png")]
+
+
+def _finite(value: object) -> float:
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return math.nan
+    return number if math.isfinite(number) else math.nan
+
+
+def plot_spectrum(data: RunData, out_dir: Path) -> list[Path]:
+    """Crepe profile z(s) and its amplitude spectrum -> ``spectrum.png``.
+
+    The spectrum is drawn against the wavenumber 1/lambda (cycles per mm); the dominant
+    wavelength of the analysis is marked at 1/lambda.
+    """
+    a = data.analysis
+    s = np.asarray(a.get("profile_s", np.zeros(0)), dtype=float)
+    z = np.asarray(a.get("profile_z", np.zeros(0)), dtype=float)
+    k = np.asarray(a.get("wavenumber", np.zeros(0)), dtype=float)
+    amp = np.asarray(a.get("spectrum", np.zeros(0)), dtype=float)
+    wavelength = _finite(a.get("wavelength"))
+    amplitude = _finite(a.get("amplitude"))
+    fig = _figure(6.5, 5.0)
+    top, bottom = fig.subplots(2, 1)
+    ok_profile = s.size > 1 and s.size == z.size and np.isfinite(z).any()
+    if ok_profile:
+        top.plot(s * MM, z * MM, color="tab:blue", lw=1.0)
+        top.set_xlabel("s along the blade face (mm)")
+        top.set_ylabel("crepe height z (mm)")
+        if not math.isnan(amplitude):
+            top.set_title(f"amplitude = {amplitude * MM:.3g} mm", fontsize=9)
+        top.grid(alpha=0.3)
+    else:
+        _message(top, "no crepe formed")
+    ok_spectrum = k.size > 1 and k.size == amp.size and np.isfinite(amp).any()
+    if ok_spectrum:
+        bottom.plot(k / MM, amp * MM, color="tab:blue", lw=1.0)
+        if not math.isnan(wavelength) and wavelength > 0:
+            bottom.axvline(1.0 / (wavelength * MM), color="tab:red", ls="--", lw=1.0,
+                           label=f"dominant wavelength {wavelength * MM:.3g} mm")
+            bottom.legend(fontsize=8)
+        bottom.set_xlabel("wavenumber 1/wavelength (1/mm)")
+        bottom.set_ylabel("amplitude (mm)")
+        bottom.grid(alpha=0.3)
+    else:
+        _message(bottom, "no crepe formed" if not ok_profile else "no spectrum")
+    fig.tight_layout()
+    return [_save(fig, Path(out_dir) / "spectrum.png")]
+
+
+def plot_energy(data: RunData, out_dir: Path) -> list[Path]:
+    """Energy ledger terms vs time and the balance residual -> ``energy.png``."""
+    fig = _figure(7.0, 6.0)
+    top, bottom = fig.subplots(2, 1, sharex=True)
+    t = np.asarray(data.time) * US
+    styles = {**dict.fromkeys(STORED_TERMS, "-"), **dict.fromkeys(DISSIPATED_TERMS, "--"),
+              **dict.fromkeys(WORK_TERMS, ":")}
+    for name, values in data.energies.items():
+        values = np.asarray(values)
+        if values.size != t.size or not np.any(values):
+            continue
+        top.plot(t, values, ls=styles.get(name, "-."), lw=1.0, label=name)
+    top.set_ylabel("energy (J)")
+    top.set_title("stored (solid), dissipated (dashed), work (dotted)", fontsize=9)
+    if top.lines:
+        top.legend(fontsize=7, ncol=2)
+    residual = energy_balance(data.energies)
+    if residual.size == t.size and t.size:
+        bottom.plot(t, residual, color="k", lw=1.0)
+    bottom.axhline(0.0, color="0.6", lw=0.6)
+    bottom.set_ylabel("balance residual (J)")
+    bottom.set_xlabel("time (us)")
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return [_save(fig, Path(out_dir) / "energy.png")]
+
+
+def animate(data: RunData, out_dir: Path, max_frames: int = 80, fps: int = 10) -> list[Path]:
+    """GIF of the web near the blade over the snapshots (fixed axes) -> ``crepe.gif``."""
+    path = Path(out_dir) / "crepe.gif"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    indices = snapshot_indices(len(data.snapshot_time), max(int(max_frames), 1))
+    window = zoom_window(data)
+    width = 6.0
+    height = min(max(width * window.aspect, 2.0), 6.0) + 0.9
+    fig = _figure(width, height)
+    ax = fig.add_subplot()
+    writer = PillowWriter(fps=fps)
+    with writer.saving(fig, str(path), dpi=90):
+        if indices.size == 0:
+            _message(ax, "no snapshots recorded")
+            writer.grab_frame()
+        else:
+            artist = WebArtist(ax, data, window, legend=True)
+            fig.tight_layout()
+            for index in indices:
+                artist.show(int(index))
+                writer.grab_frame()
+    return [path]
+
+
+def plot_all(data: RunData, out_dir: Path) -> list[Path]:
+    """All figures and the animation; returns the written paths."""
+    out_dir = Path(out_dir)
+    paths: list[Path] = []
+    for make in (plot_snapshots, plot_traces, plot_spectrum, plot_energy, animate):
+        paths.extend(make(data, out_dir))
+    return paths

@@ -1,0 +1,437 @@
+"""Store a run: H5MD-style HDF5 file, JSON summary, and the energy-balance check.
+
+Layout of ``run.h5`` (SI units throughout)::
+
+    /                       attrs creator, version
+    /h5md                   attrs version = [1, 1]; subgroups author, creator (attr name)
+    /particles/web/position/{step,time,value}   snapshots, value (S, N, 2)
+    /particles/web/bonded/{step,time,value}     snapshots, value (S, N) uint8
+    /particles/web/box      attrs dimension = 2, boundary = ["none", "none"]
+    /observables/<name>/{step,time,value}       creping_force, creping_force_peak,
+                                                delamination_length, energy_<column>
+    /analysis               datasets profile_s, profile_z, wavenumber, spectrum; scalar attrs
+    /scene                  attr json (resolved scene); /final/{position,velocity,bonded}
+    /blade                  attrs tip, direction, normal, edge_length
+    /run                    attrs effects, time_step, steps, wall_time, ... (run metadata)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import json
+import math
+import os
+import tempfile
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+import crepe_model
+
+from .scene import resolved_dict, scene_hash
+from .simulate import RunResult
+
+__all__ = [
+    "ANALYSIS_ARRAYS",
+    "ANALYSIS_SCALARS",
+    "DISSIPATED_TERMS",
+    "RUN_FILE",
+    "STORED_TERMS",
+    "TRACE_OBSERVABLES",
+    "WORK_TERMS",
+    "RunData",
+    "energy_balance",
+    "energy_balance_error",
+    "energy_balance_scale",
+    "load_run",
+    "save_run",
+    "summary",
+    "write_summary",
+]
+
+RUN_FILE = "run.h5"
+"""File name of a run inside its output directory."""
+
+TRACE_OBSERVABLES = ("creping_force", "creping_force_peak", "delamination_length")
+"""Time series of :class:`RunResult` stored under ``/observables``."""
+
+STORED_TERMS = (
+    "kinetic",
+    "axial_strain",
+    "bending_strain",
+    "cohesive_stored",
+    "wall_stored",
+    "self_contact_stored",
+)
+"""Energy columns held by the system at an instant (J)."""
+
+DISSIPATED_TERMS = ("fracture", "dissipated_axial", "dissipated_bending", "dissipated_friction")
+"""Energy columns lost irreversibly, accumulated over the run (J)."""
+
+WORK_TERMS = ("work_substrate", "work_prescribed", "work_wall_normal")
+"""Work done on the web by the outside, accumulated over the run (J)."""
+
+ANALYSIS_ARRAYS = ("profile_s", "profile_z", "wavenumber", "spectrum")
+"""Array fields of a crepe analysis (stored as datasets)."""
+
+ANALYSIS_SCALARS = (
+    "wavelength",
+    "amplitude",
+    "creping_force_mean",
+    "creping_force_max",
+    "first_stage_force_max",
+    "delamination_length_max",
+    "first_contact_time",
+)
+"""Scalar fields of a crepe analysis (stored as attributes)."""
+
+RUN_ATTRS = (
+    "time_step",
+    "stability_limit",
+    "steps",
+    "particles",
+    "wall_time",
+    "compile_time",
+    "particle_steps_per_second",
+    "max_blade_penetration",
+    "max_yankee_penetration",
+    "min_self_contact_gap",
+    "neighbour_rebuilds",
+)
+
+_TINY = 1e-300
+
+
+def _version() -> str:
+    return str(getattr(crepe_model, "__version__", "0.1.0"))
+
+
+# --------------------------------------------------------------------------- data class
+
+
+@dataclass
+class RunData:
+    """A run as read back from ``run.h5``: plain numpy arrays and dicts (SI units)."""
+
+    snapshot_time: np.ndarray  # (S,) s
+    snapshot_position: np.ndarray  # (S, N, 2) m
+    snapshot_bonded: np.ndarray  # (S, N) bool
+    time: np.ndarray  # (T,) record times, s
+    observables: dict[str, np.ndarray]  # creping_force, creping_force_peak, delamination_length
+    energies: dict[str, np.ndarray]  # J, keyed by energy column name (no "energy_" prefix)
+    analysis: dict[str, Any]  # arrays and floats of the crepe analysis (empty if none)
+    scene: dict[str, dict[str, Any]]  # resolved scene dict
+    final_position: np.ndarray  # (N, 2) m
+    final_velocity: np.ndarray  # (N, 2) m/s
+    final_bonded: np.ndarray  # (N,) bool
+    blade: dict[str, Any]  # tip, direction, normal (arrays), edge_length (float)
+    run: dict[str, Any] = field(default_factory=dict)  # run metadata, effects as list[str]
+    path: Path | None = None
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+@contextlib.contextmanager
+def _atomic_path(path: Path) -> Iterator[Path]:
+    """Yield a temporary path next to ``path``; move it onto ``path`` if the block succeeds."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _fields(obj: object) -> dict[str, Any]:
+    """Fields of a dataclass, namespace or mapping as a dict (empty for None)."""
+    if obj is None:
+        return {}
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
+    if isinstance(obj, Mapping):
+        return dict(obj)
+    return dict(vars(obj))
+
+
+def _steps(time: np.ndarray, time_step: float) -> np.ndarray:
+    """Integer step index of each time."""
+    return np.rint(np.asarray(time, dtype=float) / time_step).astype(np.int64)
+
+
+def _write_series(
+    group: h5py.Group, name: str, time: np.ndarray, value: np.ndarray, time_step: float
+) -> None:
+    """H5MD time-dependent element: ``name/{step,time,value}``."""
+    element = group.create_group(name)
+    element.create_dataset("step", data=_steps(time, time_step))
+    element.create_dataset("time", data=np.asarray(time, dtype=float))
+    element.create_dataset("value", data=value)
+
+
+def _strings(items: list[str]) -> np.ndarray:
+    return np.array([str(item) for item in items], dtype=h5py.string_dtype())
+
+
+def _plain(value: Any) -> Any:
+    """HDF5 attribute value -> plain Python (str, float, int, list, ndarray)."""
+    if isinstance(value, bytes):
+        return value.decode("utf-8")
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind in "OSU":
+            return [v.decode("utf-8") if isinstance(v, bytes) else str(v) for v in value]
+        return value.copy()
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    return value
+
+
+def _json_safe(value: Any) -> Any:
+    """Recursively convert numpy types to Python and non-finite floats to None."""
+    if isinstance(value, Mapping):
+        return {str(k): _json_safe(v) for k, v in value.items()}
+    if isinstance(value, np.ndarray):
+        return _json_safe(value.tolist())
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        value = float(value)
+        return value if math.isfinite(value) else None
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def _run_metadata(result: RunResult) -> dict[str, Any]:
+    return {name: getattr(result, name) for name in RUN_ATTRS}
+
+
+# --------------------------------------------------------------------------- save / load
+
+
+def save_run(result: RunResult, analysis: object | None, directory: Path) -> Path:
+    """Write ``directory/run.h5`` atomically (temp file + ``os.replace``) and return its path.
+
+    ``analysis`` is a ``CrepeAnalysis`` (or any object/mapping with its fields, or None):
+    array fields become datasets of ``/analysis``, scalar fields its attributes.
+    """
+    path = Path(directory) / RUN_FILE
+    dt = float(result.time_step)
+    with _atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+        f.attrs["creator"] = "crepe_model"
+        f.attrs["version"] = _version()
+
+        h5md = f.create_group("h5md")
+        h5md.attrs["version"] = np.array([1, 1], dtype=np.int32)
+        h5md.create_group("author").attrs["name"] = "crepe_model"
+        creator = h5md.create_group("creator")
+        creator.attrs["name"] = "crepe_model"
+        creator.attrs["version"] = _version()
+
+        web = f.create_group("particles").create_group("web")
+        box = web.create_group("box")
+        box.attrs["dimension"] = 2
+        box.attrs["boundary"] = _strings(["none", "none"])
+        snap_t = np.asarray(result.snapshot_time, dtype=float)
+        _write_series(web, "position", snap_t,
+                      np.asarray(result.snapshot_position, dtype=float), dt)
+        _write_series(web, "bonded", snap_t,
+                      np.asarray(result.snapshot_bonded).astype(np.uint8), dt)
+
+        obs = f.create_group("observables")
+        for name in TRACE_OBSERVABLES:
+            _write_series(obs, name, result.time, np.asarray(getattr(result, name), float), dt)
+        for name, values in result.energies.items():
+            _write_series(obs, f"energy_{name}", result.time, np.asarray(values, float), dt)
+
+        group = f.create_group("analysis")
+        for name, value in _fields(analysis).items():
+            if value is None:
+                continue
+            if isinstance(value, str):
+                group.attrs[name] = value
+            elif np.ndim(value) >= 1:
+                group.create_dataset(name, data=np.asarray(value, dtype=float))
+            else:
+                group.attrs[name] = float(value)
+
+        scene = f.create_group("scene")
+        scene.attrs["json"] = json.dumps(resolved_dict(result.scene))
+        scene.attrs["hash"] = scene_hash(result.scene)
+        final = f.create_group("final")
+        final.create_dataset("position", data=np.asarray(result.final_position, dtype=float))
+        final.create_dataset("velocity", data=np.asarray(result.final_velocity, dtype=float))
+        final.create_dataset("bonded", data=np.asarray(result.final_bonded).astype(np.uint8))
+
+        blade = f.create_group("blade")
+        blade.attrs["tip"] = np.asarray(result.blade_tip, dtype=float)
+        blade.attrs["direction"] = np.asarray(result.blade_direction, dtype=float)
+        blade.attrs["normal"] = np.asarray(result.blade_normal, dtype=float)
+        blade.attrs["edge_length"] = float(result.edge_length)
+
+        run = f.create_group("run")
+        run.attrs["effects"] = _strings(list(result.effects))
+        for name, value in _run_metadata(result).items():
+            run.attrs[name] = value
+    return path
+
+
+def _read_series(group: h5py.Group) -> tuple[np.ndarray, np.ndarray]:
+    return group["time"][()], group["value"][()]
+
+
+def load_run(path: Path) -> RunData:
+    """Read a run written by :func:`save_run`; ``path`` is the file or its directory."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / RUN_FILE
+    with h5py.File(path, "r") as f:
+        web = f["particles/web"]
+        snapshot_time, snapshot_position = _read_series(web["position"])
+        snapshot_bonded = web["bonded/value"][()].astype(bool)
+        observables: dict[str, np.ndarray] = {}
+        energies: dict[str, np.ndarray] = {}
+        time = np.zeros(0)
+        for name, element in f["observables"].items():
+            t, value = _read_series(element)
+            if name.startswith("energy_"):
+                energies[name.removeprefix("energy_")] = value
+            else:
+                observables[name] = value
+            if t.size > time.size:
+                time = t
+        analysis: dict[str, Any] = {k: _plain(v) for k, v in f["analysis"].attrs.items()}
+        for name, dataset in f["analysis"].items():
+            analysis[name] = dataset[()]
+        scene = json.loads(_plain(f["scene"].attrs["json"]))
+        blade = {k: _plain(v) for k, v in f["blade"].attrs.items()}
+        run = {k: _plain(v) for k, v in f["run"].attrs.items()}
+        run["effects"] = list(run.get("effects", []))
+        return RunData(
+            snapshot_time=snapshot_time,
+            snapshot_position=snapshot_position,
+            snapshot_bonded=snapshot_bonded,
+            time=time,
+            observables=observables,
+            energies=energies,
+            analysis=analysis,
+            scene=scene,
+            final_position=f["final/position"][()],
+            final_velocity=f["final/velocity"][()],
+            final_bonded=f["final/bonded"][()].astype(bool),
+            blade=blade,
+            run=run,
+            path=path,
+        )
+
+
+# --------------------------------------------------------------------------- energy balance
+
+
+def _column(energies: Mapping[str, np.ndarray], name: str, size: int) -> np.ndarray:
+    values = energies.get(name)
+    return np.zeros(size) if values is None else np.asarray(values, dtype=float)
+
+
+def _size(energies: Mapping[str, np.ndarray]) -> int:
+    return max((np.asarray(v).size for v in energies.values()), default=0)
+
+
+def energy_balance(energies: Mapping[str, np.ndarray]) -> np.ndarray:
+    """Residual of the energy ledger at every record (J); zero for a perfect integration.
+
+    ``residual(t) = [E(t) - E(0)] - [W(t) - W(0)]`` with ``E`` the sum of the stored terms
+    (:data:`STORED_TERMS`) and the accumulated losses (:data:`DISSIPATED_TERMS`), ``W`` the sum
+    of the external work terms (:data:`WORK_TERMS`; normally 0 at t = 0). Missing columns
+    count as zero.
+    """
+    n = _size(energies)
+    if n == 0:
+        return np.zeros(0)
+    held = sum(_column(energies, name, n) for name in STORED_TERMS + DISSIPATED_TERMS)
+    work = sum(_column(energies, name, n) for name in WORK_TERMS)
+    return (held - held[0]) - (work - work[0])
+
+
+def energy_balance_scale(energies: Mapping[str, np.ndarray]) -> float:
+    """Energy scale of a run (J): ``max_t sum_k |W_k(t) - W_k(0)| + |E_stored(0)|``.
+
+    That is the largest total input work (each work term counted by magnitude) plus the initial
+    stored energy, floored at a tiny positive number.
+    """
+    n = _size(energies)
+    if n == 0:
+        return _TINY
+    work = sum(np.abs(_column(energies, k, n) - _column(energies, k, n)[0]) for k in WORK_TERMS)
+    stored0 = sum(_column(energies, name, n)[0] for name in STORED_TERMS)
+    return max(float(np.max(work)) + abs(float(stored0)), _TINY)
+
+
+def energy_balance_error(energies: Mapping[str, np.ndarray]) -> float:
+    """Relative energy-balance error: ``max_t |residual(t)| / scale``.
+
+    ``residual`` is :func:`energy_balance`; ``scale`` is :func:`energy_balance_scale`, the
+    largest (total input work + initial stored energy) over the run. NaN for an empty ledger.
+    """
+    residual = energy_balance(energies)
+    if residual.size == 0:
+        return math.nan
+    return float(np.max(np.abs(residual))) / energy_balance_scale(energies)
+
+
+# --------------------------------------------------------------------------- summary
+
+
+def summary(result: RunResult, analysis: object | None) -> dict[str, Any]:
+    """Key numbers of a run as a JSON-ready dict (SI units; NaN becomes None)."""
+    fields = _fields(analysis)
+    scene = result.scene
+    values: dict[str, Any] = {
+        name: fields.get(name, math.nan) for name in ANALYSIS_SCALARS
+    }
+    values.update(
+        effects=list(result.effects),
+        particles=int(result.particles),
+        steps=int(result.steps),
+        duration=float(scene.numerics.duration),
+        time_step=float(result.time_step),
+        stability_limit=float(result.stability_limit),
+        wall_time=float(result.wall_time),
+        compile_time=float(result.compile_time),
+        particle_steps_per_second=float(result.particle_steps_per_second),
+        energy_balance_error=energy_balance_error(result.energies),
+        max_blade_penetration=float(result.max_blade_penetration),
+        max_yankee_penetration=float(result.max_yankee_penetration),
+        min_self_contact_gap=float(result.min_self_contact_gap),
+        neighbour_rebuilds=int(result.neighbour_rebuilds),
+        scene_hash=scene_hash(scene),
+        version=_version(),
+    )
+    return _json_safe(values)
+
+
+def write_summary(summary: Mapping[str, Any], path: Path) -> Path:
+    """Write ``summary`` as JSON (NaN/inf as null) atomically; return the path."""
+    path = Path(path)
+    text = json.dumps(_json_safe(summary), indent=2, allow_nan=False) + "\n"
+    with _atomic_path(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return path
+

@@ -1,0 +1,692 @@
+"""Scene files: load, validate and resolve a creping scene (TOML) into SI dataclasses.
+
+A scene has the tables ``[web]``, ``[adhesive]``, ``[blade]``, ``[process]`` (required),
+``[self_contact]`` (present, even empty, means self-contact is on) and ``[numerics]``.
+Every quantity is a plain SI number or a ``"<number> <unit>"`` string, converted once here.
+All validation happens before anything runs; the first problem raises one :class:`SceneError`
+naming the source, the ``[table] key``, the value given and what is expected.
+
+The accepted keys are declared in :data:`SCHEMA` (key -> dimension, default, range check);
+cross-key rules and defaults that depend on other values live in :func:`_build_scene`.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import hashlib
+import json
+import math
+import numbers
+import re
+import tomllib
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from crepe_model.errors import SceneError
+from crepe_model.units import (
+    ANGLE,
+    DIMENSIONLESS,
+    describe_dimension,
+    format_si,
+    format_value,
+    to_si,
+)
+
+__all__ = [
+    "SCHEMA",
+    "UNSUPPORTED_TABLES",
+    "AdhesiveSpec",
+    "BladeSpec",
+    "NumericsSpec",
+    "ProcessSpec",
+    "Scene",
+    "SelfContactSpec",
+    "WebSpec",
+    "load_scene",
+    "parse_override_args",
+    "resolved_dict",
+    "scene_from_dict",
+    "scene_hash",
+]
+
+
+# --------------------------------------------------------------------------- dataclasses
+
+
+@dataclass(frozen=True)
+class WebSpec:
+    """The paper web (SI units)."""
+
+    thickness: float  # h, m
+    density: float  # rho, kg/m^3
+    youngs_modulus: float  # E, Pa
+    length: float  # L0, m
+    viscosity: float = 20.0  # mu, Pa s, >= 0
+    width: float = 1.0  # w, m
+    basis_weight: float | None = None  # kg/m^2, only if the scene gave it
+
+
+@dataclass(frozen=True)
+class AdhesiveSpec:
+    """Bilinear cohesive law of the Yankee coating (SI units)."""
+
+    mode_I_energy: float  # G_IC, N/m  # noqa: N815
+    mode_II_energy: float  # G_IIC, N/m  # noqa: N815
+    strength: float  # sigma_c = tau_c, Pa
+    critical_separation: float  # delta_c, m
+
+
+@dataclass(frozen=True)
+class BladeSpec:
+    """Creping blade (SI units, angle in rad)."""
+
+    angle: float  # creping angle, rad, in (0, pi)
+    contact_stiffness: float  # k_c, N/m
+    initial_gap: float  # m, web leading end to blade tip at t = 0
+    friction: float = 0.3  # Coulomb coefficient
+    edge_length: float = 3.5e-3  # m
+
+
+@dataclass(frozen=True)
+class ProcessSpec:
+    """Machine speeds; ratio and reel speed are both None for a free leading end."""
+
+    yankee_speed: float  # V_in, m/s
+    creping_ratio: float | None = None  # (V_in - V_out) / V_in in [0, 1)
+    reel_speed: float | None = None  # V_out, m/s
+
+
+@dataclass(frozen=True)
+class SelfContactSpec:
+    """Web-web contact (SI units)."""
+
+    stiffness: float  # k_s, N
+    critical_distance: float  # d_c, m, < h
+
+
+@dataclass(frozen=True)
+class NumericsSpec:
+    """Discretisation and output settings."""
+
+    record_interval: float  # s
+    snapshot_interval: float  # s
+    particles: int = 601  # N >= 3
+    time_step: float | None = None  # s; None = automatic
+    duration: float = 100e-6  # s
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A fully resolved, validated scene. ``source`` is not part of equality."""
+
+    web: WebSpec
+    adhesive: AdhesiveSpec
+    blade: BladeSpec
+    process: ProcessSpec
+    numerics: NumericsSpec
+    self_contact: SelfContactSpec | None = None
+    source: str = field(default="<dict>", compare=False)
+
+    @property
+    def rest_spacing(self) -> float:
+        """a0 = L0 / (N - 1), m."""
+        return self.web.length / (self.numerics.particles - 1)
+
+    @property
+    def axial_stiffness(self) -> float:
+        """k_a = E w h / a0, N/m."""
+        return self.web.youngs_modulus * self.web.width * self.web.thickness / self.rest_spacing
+
+
+# --------------------------------------------------------------------------- schema
+
+INTEGER = "integer"
+"""Pseudo-dimension of integer keys (no units, no floats, no booleans)."""
+
+LENGTH = "[length]"
+DENSITY = "[mass]/[length]**3"
+AREAL_MASS = "[mass]/[length]**2"
+VISCOSITY = "[mass]/[length]/[time]"
+SPEED = "[length]/[time]"
+PER_LENGTH = "[mass]/[time]**2"  # N/m = J/m^2: fracture energies, stiffnesses
+FORCE = "[mass]*[length]/[time]**2"
+PRESSURE = "[mass]/[length]/[time]**2"
+TIME = "[time]"
+
+
+class _Required:
+    def __repr__(self) -> str:
+        return "REQUIRED"
+
+
+REQUIRED = _Required()
+"""Default marker: the key must be given."""
+
+Check = Callable[[float], str | None]
+"""Range check on the SI value: returns the reason it fails, or None."""
+
+
+def _positive(value: float) -> str | None:
+    return None if value > 0 else "must be > 0"
+
+
+def _non_negative(value: float) -> str | None:
+    return None if value >= 0 else "must be >= 0"
+
+
+def _unit_interval(value: float) -> str | None:
+    return None if 0 <= value < 1 else "must be in [0, 1)"
+
+
+def _angle(value: float) -> str | None:
+    if 0 < value < math.pi:
+        return None
+    return f"must be in (0, 180) deg (got {math.degrees(value):.6g} deg)"
+
+
+def _at_least(minimum: int) -> Check:
+    def check(value: float) -> str | None:
+        return None if value >= minimum else f"must be an integer >= {minimum}"
+
+    return check
+
+
+@dataclass(frozen=True)
+class Field:
+    """One scene key: its dimension, its default (REQUIRED, None = absent/derived, or a
+    value) and a range check on the SI value. ``auto`` also accepts the string "auto"."""
+
+    dimension: str
+    default: object = None
+    check: Check | None = None
+    auto: bool = False
+
+
+@dataclass(frozen=True)
+class Table:
+    """One scene table."""
+
+    fields: dict[str, Field]
+    required: bool = False
+
+
+SCHEMA: dict[str, Table] = {
+    "web": Table(
+        required=True,
+        fields={
+            "thickness": Field(LENGTH, None, _positive),  # or from basis_weight
+            "density": Field(DENSITY, None, _positive),  # or from basis_weight
+            "basis_weight": Field(AREAL_MASS, None, _positive),
+            "youngs_modulus": Field(PRESSURE, REQUIRED, _positive),
+            "viscosity": Field(VISCOSITY, 20.0, _non_negative),
+            "length": Field(LENGTH, REQUIRED, _positive),
+            "width": Field(LENGTH, 1.0, _positive),
+        },
+    ),
+    "adhesive": Table(
+        required=True,
+        fields={
+            "mode_I_energy": Field(PER_LENGTH, REQUIRED, _positive),
+            "mode_II_energy": Field(PER_LENGTH, REQUIRED, _positive),
+            "strength": Field(PRESSURE, None, _positive),  # default 0.01 E
+            "critical_separation": Field(LENGTH, None, _positive),  # default 0.01 h
+        },
+    ),
+    "blade": Table(
+        required=True,
+        fields={
+            "angle": Field(ANGLE, REQUIRED, _angle),
+            "friction": Field(DIMENSIONLESS, 0.3, _non_negative),
+            "edge_length": Field(LENGTH, 3.5e-3, _positive),
+            "contact_stiffness": Field(PER_LENGTH, None, _positive),  # default 1000 k_a
+            "initial_gap": Field(LENGTH, None, _non_negative),  # default 2 a0
+        },
+    ),
+    "process": Table(
+        required=True,
+        fields={
+            "yankee_speed": Field(SPEED, REQUIRED, _positive),
+            "creping_ratio": Field(DIMENSIONLESS, None, _unit_interval),
+            "reel_speed": Field(SPEED, None, _positive),
+        },
+    ),
+    "self_contact": Table(
+        fields={
+            "stiffness": Field(FORCE, None, _positive),  # default E a0 w
+            "critical_distance": Field(LENGTH, None, _positive),  # default h / 50
+        },
+    ),
+    "numerics": Table(
+        fields={
+            "particles": Field(INTEGER, 601, _at_least(3)),
+            "time_step": Field(TIME, None, _positive, auto=True),
+            "duration": Field(TIME, 100e-6, _positive),
+            "record_interval": Field(TIME, None, _positive),  # default duration / 2000
+            "snapshot_interval": Field(TIME, None, _positive),  # default duration / 100
+            "seed": Field(INTEGER, 0, _at_least(0)),
+        },
+    ),
+}
+"""Accepted tables and keys (the public scene-file interface)."""
+
+UNSUPPORTED_TABLES: tuple[str, ...] = (
+    "web.plasticity",
+    "tensile_test",
+    "layers",
+    "forming_fabric",
+    "basis_weight_variation",
+    "adhesive.variation",
+)
+"""Tables planned for later versions; refused with a clear message for now."""
+
+_REL_TOL = 1e-9  # agreement required when a derived value is restated (see _build_scene)
+_INT_RE = re.compile(r"^\s*[+-]?\d+\s*$")
+
+
+# --------------------------------------------------------------------------- public API
+
+
+def load_scene(path: str | Path, overrides: Mapping[str, object] | None = None) -> Scene:
+    """Load, validate and resolve a scene file; ``overrides`` maps "table.key" to raw values."""
+    source = str(path)
+    try:
+        text = Path(path).read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise SceneError(f"{source}: scene file not found") from None
+    except UnicodeDecodeError as exc:
+        raise SceneError(f"{source}: not a UTF-8 text file ({exc.reason})") from None
+    except OSError as exc:
+        raise SceneError(f"{source}: cannot read scene file ({exc.strerror or exc})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{source}: invalid TOML: {exc}") from None
+    return scene_from_dict(data, source=source, overrides=overrides)
+
+
+def scene_from_dict(
+    data: Mapping[str, object],
+    source: str = "<dict>",
+    overrides: Mapping[str, object] | None = None,
+) -> Scene:
+    """Validate and resolve a raw scene dict (as parsed from TOML) into a :class:`Scene`."""
+    if not isinstance(data, Mapping):
+        raise SceneError(f"{source}: a scene must be a table of tables, got {format_value(data)}")
+    data = copy.deepcopy(dict(data))
+    loader = _Loader(source)
+    for key, value in (overrides or {}).items():
+        loader.apply_override(data, key, value)
+    loader.check_structure(data)
+    values = loader.convert(data)
+    return loader.build_scene(values, data)
+
+
+def resolved_dict(scene: Scene) -> dict[str, dict[str, float | int]]:
+    """Plain nested dict of the resolved scene (SI numbers, defaults filled, None omitted).
+
+    ``scene_from_dict(resolved_dict(s)) == s`` holds for every loaded scene.
+    """
+    tables: dict[str, object] = {
+        "web": scene.web,
+        "adhesive": scene.adhesive,
+        "blade": scene.blade,
+        "process": scene.process,
+        "self_contact": scene.self_contact,
+        "numerics": scene.numerics,
+    }
+    result: dict[str, dict[str, float | int]] = {}
+    for name, spec in tables.items():
+        if spec is None:
+            continue
+        result[name] = {
+            key: value for key, value in dataclasses.asdict(spec).items() if value is not None
+        }
+    return result
+
+
+def scene_hash(scene: Scene) -> str:
+    """First 16 hex digits of the sha256 of the canonical JSON of :func:`resolved_dict`."""
+    text = json.dumps(resolved_dict(scene), sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
+
+
+def parse_override_args(items: Iterable[str]) -> dict[str, object]:
+    """Parse CLI-style ``"table.key=value"`` strings into an overrides dict.
+
+    The value is read as a TOML value if possible (``0.3``, ``601``, ``"90 deg"``), otherwise
+    kept as a bare string (``90 deg``), which the loader then parses like a quoted one.
+    """
+    overrides: dict[str, object] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise SceneError(f"override {item!r}: expected table.key=value")
+        raw = raw.strip()
+        try:
+            overrides[key] = tomllib.loads(f"v = {raw}")["v"]
+        except tomllib.TOMLDecodeError:
+            overrides[key] = raw
+    return overrides
+
+
+# --------------------------------------------------------------------------- loader
+
+_MISSING = object()
+
+
+class _Loader:
+    """Validation state: the source label and which keys came from overrides."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+        self.overridden: dict[tuple[str, ...], str] = {}
+
+    # ---- messages
+
+    def _label(self, *paths: tuple[str, ...]) -> str:
+        for path in paths:
+            for i in range(len(path), 0, -1):
+                dotted = self.overridden.get(path[:i])
+                if dotted is not None:
+                    return f"{self.source} (override {dotted})"
+        return self.source
+
+    def error(
+        self,
+        table: str,
+        key: str | None,
+        reason: str,
+        value: object = _MISSING,
+        related: Iterable[str] = (),
+    ) -> SceneError:
+        """SceneError ``source: [table] key = value: reason``.
+
+        ``related`` keys of the same table only matter for naming an override in the label.
+        """
+        path = (table,) if key is None else (table, key)
+        where = f"[{table}]" if key is None else f"[{table}] {key}"
+        if value is not _MISSING:
+            where += f" = {format_value(value)}"
+        label = self._label(path, *((table, other) for other in related))
+        return SceneError(f"{label}: {where}: {reason}")
+
+    # ---- overrides
+
+    def apply_override(self, data: dict, dotted: object, value: object) -> None:
+        """Set ``data[table][key] = value`` for ``dotted = "table.key"``."""
+        if not isinstance(dotted, str) or not all(part.strip() for part in dotted.split(".")):
+            raise SceneError(f"{self.source}: override {dotted!r}: expected a key 'table.key'")
+        path = tuple(part.strip() for part in dotted.split("."))
+        self.overridden[path] = dotted
+        if len(path) == 1:
+            if not isinstance(value, Mapping):
+                raise SceneError(
+                    f"{self.source}: override {dotted} = {format_value(value)}: a table name "
+                    "needs a table value (e.g. {}); use 'table.key' to set one key"
+                )
+            target = data.setdefault(path[0], {})
+            if not isinstance(target, dict):
+                raise self.error(path[0], None, "is not a table, cannot override it")
+            target.update(copy.deepcopy(dict(value)))
+            return
+        node = data
+        for depth, part in enumerate(path[:-1]):
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                where = ".".join(path[: depth + 1])
+                raise SceneError(
+                    f"{self.source}: override {dotted}: {where} is a value, not a table"
+                )
+        node[path[-1]] = copy.deepcopy(value)
+
+    # ---- structure
+
+    def check_structure(self, data: dict) -> None:
+        """Refuse unknown/unsupported tables and keys, and missing required tables."""
+        allowed_tables = ", ".join(SCHEMA)
+        for name, content in data.items():
+            if name in UNSUPPORTED_TABLES:
+                raise self._unsupported((name,))
+            table = SCHEMA.get(name)
+            if table is None:
+                if isinstance(content, Mapping):
+                    raise self.error(name, None, f"unknown table; allowed tables: {allowed_tables}")
+                raise SceneError(
+                    f"{self._label((name,))}: {name} = {format_value(content)}: unknown "
+                    f"top-level key; a scene holds only the tables {allowed_tables}"
+                )
+            if not isinstance(content, Mapping):
+                raise SceneError(
+                    f"{self._label((name,))}: {name} = {format_value(content)}: "
+                    f"[{name}] must be a table"
+                )
+            for key, value in content.items():
+                if f"{name}.{key}" in UNSUPPORTED_TABLES:
+                    raise self._unsupported((name, key))
+                if key not in table.fields:
+                    allowed = ", ".join(table.fields)
+                    raise self.error(name, key, f"unknown key; allowed keys: {allowed}", value)
+        for name, table in SCHEMA.items():
+            if table.required and name not in data:
+                raise SceneError(f"{self.source}: [{name}]: missing required table")
+
+    def _unsupported(self, path: tuple[str, ...]) -> SceneError:
+        dotted = ".".join(path)
+        return SceneError(
+            f"{self._label(path)}: [{dotted}]: not supported by this version of crepe_model "
+            "(planned for a later version); remove this table"
+        )
+
+    # ---- conversion of single values
+
+    def convert(self, data: dict) -> dict[str, dict[str, float | int | None]]:
+        """Convert every given value to SI, check its range, fill static defaults."""
+        values: dict[str, dict[str, float | int | None]] = {}
+        for name, table in SCHEMA.items():
+            content = data.get(name)
+            if content is None and not table.required and name != "numerics":
+                continue  # optional feature table absent -> feature off
+            content = content or {}
+            converted: dict[str, float | int | None] = {}
+            for key, spec in table.fields.items():
+                if key in content:
+                    converted[key] = self._convert_one(name, key, spec, content[key])
+                elif spec.default is REQUIRED:
+                    raise self.error(
+                        name,
+                        key,
+                        f"missing required key (expected {describe_dimension(spec.dimension)})",
+                    )
+                else:
+                    converted[key] = spec.default  # type: ignore[assignment]
+            values[name] = converted
+        return values
+
+    def _convert_one(self, table: str, key: str, spec: Field, raw: object) -> float | int | None:
+        if spec.auto and isinstance(raw, str) and raw.strip().lower() == "auto":
+            return None
+        if spec.dimension == INTEGER:
+            value: float | int = self._to_int(table, key, raw)
+        else:
+            value = to_si(raw, spec.dimension, f"[{table}] {key}", self._label((table, key)))
+        if spec.check is not None:
+            reason = spec.check(value)
+            if reason is not None:
+                raise self.error(table, key, reason, raw)
+        return value
+
+    def _to_int(self, table: str, key: str, raw: object) -> int:
+        if isinstance(raw, numbers.Integral) and not isinstance(raw, bool):
+            return int(raw)
+        if isinstance(raw, str) and _INT_RE.match(raw):
+            return int(raw)
+        raise self.error(table, key, "expected an integer (no fraction, no unit)", raw)
+
+    # ---- cross-key rules and derived defaults
+
+    def build_scene(self, values: dict, data: dict) -> Scene:
+        """Apply the rules that involve several keys and fill value-dependent defaults."""
+        raw = {name: dict(data.get(name) or {}) for name in SCHEMA}
+        numerics = self._numerics(values["numerics"], raw["numerics"])
+        web = self._web(values["web"], raw["web"])
+        a0 = web.length / (numerics.particles - 1)
+        axial_stiffness = web.youngs_modulus * web.width * web.thickness / a0
+        adhesive = self._adhesive(values["adhesive"], raw["adhesive"], web)
+
+        v = values["blade"]
+        if v["contact_stiffness"] is None:
+            v["contact_stiffness"] = 1000.0 * axial_stiffness
+        if v["initial_gap"] is None:
+            v["initial_gap"] = 2.0 * a0
+        blade = BladeSpec(**v)
+
+        process = self._process(values["process"], raw["process"])
+
+        self_contact = None
+        if "self_contact" in values:
+            self_contact = self._self_contact(values["self_contact"], raw["self_contact"], web, a0)
+        return Scene(
+            web=web,
+            adhesive=adhesive,
+            blade=blade,
+            process=process,
+            numerics=numerics,
+            self_contact=self_contact,
+            source=self.source,
+        )
+
+    def _numerics(self, v: dict, raw: dict) -> NumericsSpec:
+        duration = v["duration"]
+        limit = f"must be <= duration ({format_si(duration, TIME)})"
+        for key, divisor in (
+            ("time_step", None),
+            ("record_interval", 2000),
+            ("snapshot_interval", 100),
+        ):
+            if v[key] is None:
+                if divisor is not None:
+                    v[key] = duration / divisor
+            elif v[key] > duration:
+                raise self.error("numerics", key, limit, raw[key], related=("duration",))
+        return NumericsSpec(**v)
+
+    def _web(self, v: dict, raw: dict) -> WebSpec:
+        if v["basis_weight"] is not None:
+            # thesis's empirical relation: h[um] = BW[g/m^2] + 20, rho = BW / h
+            bw = v["basis_weight"]
+            thickness = (bw * 1e3 + 20.0) * 1e-6
+            density = bw / thickness
+            given = [k for k in ("thickness", "density") if v[k] is not None]
+            consistent = len(given) == 2 and all(
+                math.isclose(v[k], ref, rel_tol=_REL_TOL)
+                for k, ref in (("thickness", thickness), ("density", density))
+            )
+            if given and not consistent:
+                key = given[0]
+                raise self.error(
+                    "web",
+                    key,
+                    "give either basis_weight or thickness and density, not both (basis_weight "
+                    f"= {format_value(raw['basis_weight'])} implies thickness = "
+                    f"{format_si(thickness, LENGTH)} and density = {format_si(density, DENSITY)} "
+                    "via h[um] = BW[g/m^2] + 20, rho = BW / h)",
+                    raw[key],
+                    related=("basis_weight", "thickness", "density"),
+                )
+            if not given:
+                v["thickness"], v["density"] = thickness, density
+        else:
+            for key in ("thickness", "density"):
+                if v[key] is None:
+                    expected = describe_dimension(SCHEMA["web"].fields[key].dimension)
+                    raise self.error(
+                        "web",
+                        key,
+                        f"missing required key (expected {expected}); "
+                        "give thickness and density, or basis_weight instead of both",
+                    )
+        return WebSpec(**v)
+
+    def _adhesive(self, v: dict, raw: dict, web: WebSpec) -> AdhesiveSpec:
+        strength_default = v["strength"] is None
+        if strength_default:
+            v["strength"] = 0.01 * web.youngs_modulus
+        separation_default = v["critical_separation"] is None
+        if separation_default:
+            v["critical_separation"] = 0.01 * web.thickness
+        delta_c, sigma = v["critical_separation"], v["strength"]
+        for mode, energy_key in (("I", "mode_I_energy"), ("II", "mode_II_energy")):
+            delta_m = 2.0 * v[energy_key] / sigma
+            if delta_c < delta_m:
+                continue
+            if strength_default:
+                sigma_text = "(0.01 * youngs_modulus)"
+            else:
+                sigma_text = f"strength ({format_value(raw['strength'])})"
+            rule = (
+                f"2 * {energy_key} / {sigma_text} = {format_si(delta_m, LENGTH)} "
+                f"(the bilinear mode-{mode} law needs delta_c < delta_m = 2 G / sigma_c); "
+                "lower critical_separation or raise the strength or energy"
+            )
+            related = ("strength", energy_key)
+            if separation_default:
+                reason = (
+                    f"defaults to 0.01 * thickness = {format_si(delta_c, LENGTH)}, "
+                    f"which is not < {rule}"
+                )
+                raise self.error("adhesive", "critical_separation", reason, related=related)
+            raise self.error(
+                "adhesive",
+                "critical_separation",
+                f"must be < {rule}",
+                raw["critical_separation"],
+                related=related,
+            )
+        return AdhesiveSpec(**v)
+
+    def _process(self, v: dict, raw: dict) -> ProcessSpec:
+        v_in, ratio, reel = v["yankee_speed"], v["creping_ratio"], v["reel_speed"]
+        if reel is not None and reel > v_in:
+            raise self.error(
+                "process",
+                "reel_speed",
+                f"must be > 0 and <= yankee_speed ({format_si(v_in, SPEED)}) so that the "
+                "creping ratio is in [0, 1)",
+                raw["reel_speed"],
+                related=("yankee_speed",),
+            )
+        if ratio is not None and reel is not None:
+            implied = v_in * (1.0 - ratio)
+            if not math.isclose(reel, implied, rel_tol=_REL_TOL, abs_tol=_REL_TOL * v_in):
+                raise self.error(
+                    "process",
+                    "reel_speed",
+                    "give either creping_ratio or reel_speed, not both (creping_ratio = "
+                    f"{format_value(raw['creping_ratio'])} implies reel_speed = "
+                    f"{format_si(implied, SPEED)})",
+                    raw["reel_speed"],
+                    related=("creping_ratio", "yankee_speed"),
+                )
+        elif ratio is not None:
+            v["reel_speed"] = v_in * (1.0 - ratio)
+        elif reel is not None:
+            v["creping_ratio"] = (v_in - reel) / v_in
+        return ProcessSpec(**v)
+
+    def _self_contact(self, v: dict, raw: dict, web: WebSpec, a0: float) -> SelfContactSpec:
+        if v["stiffness"] is None:
+            v["stiffness"] = web.youngs_modulus * a0 * web.width
+        if v["critical_distance"] is None:
+            v["critical_distance"] = web.thickness / 50.0
+        elif v["critical_distance"] >= web.thickness:
+            raise self.error(
+                "self_contact",
+                "critical_distance",
+                f"must be < the web thickness ({format_si(web.thickness, LENGTH)})",
+                raw["critical_distance"],
+            )
+        return SelfContactSpec(**v)

@@ -1,0 +1,155 @@
+"""Run a scene: build the system, pick the step, drive the compiled loop, collect results."""
+
+import time as wallclock
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import integrator
+from .effects.self_contact import grown
+from .errors import SimulationError
+from .integrator import ENERGY_COLUMNS, Clock, advance, make_recorder
+from .scene import Scene
+from .system import ParticleSystem, build_creping_system
+from .timestep import StepLimit, choose_time_step
+
+CHUNKS = 200  # progress updates per run; each chunk runs thousands of steps in compiled code
+
+
+@dataclass
+class RunResult:
+    """Everything a run produced (SI units)."""
+
+    scene: Scene
+    effects: list[str]
+    time_step: float
+    stability_limit: float
+    steps: int
+    particles: int
+    wall_time: float
+    compile_time: float
+    time: np.ndarray  # record times (s)
+    creping_force: np.ndarray  # blade force per width along the Yankee, interval mean (N/m)
+    creping_force_peak: np.ndarray  # its peak within each interval (N/m)
+    delamination_length: np.ndarray  # debonded web length (m)
+    energies: dict[str, np.ndarray]  # J per column of ENERGY_COLUMNS
+    snapshot_time: np.ndarray  # (S,)
+    snapshot_position: np.ndarray  # (S, N, 2) m
+    snapshot_bonded: np.ndarray  # (S, N) bool
+    final_position: np.ndarray  # (N, 2)
+    final_velocity: np.ndarray  # (N, 2)
+    final_bonded: np.ndarray  # (N,) bool, particle still bonded to the Yankee
+    blade_tip: np.ndarray  # (2,)
+    blade_direction: np.ndarray  # (2,)
+    blade_normal: np.ndarray  # (2,)
+    edge_length: float
+    max_blade_penetration: float
+    max_yankee_penetration: float
+    min_self_contact_gap: float  # smallest d/d_c seen (1 if no contact)
+    neighbour_rebuilds: int
+    extras: dict = field(default_factory=dict)
+
+    @property
+    def particle_steps_per_second(self) -> float:
+        """Throughput of the compiled loop."""
+        return self.steps * self.particles / max(self.wall_time, 1e-12)
+
+
+def bonded_particles(system: ParticleSystem) -> np.ndarray:
+    """Which particles are still bonded to the Yankee."""
+    bonded = np.zeros(system.particles.mass.size, dtype=bool)
+    if system.cohesive is not None:
+        bonded[system.cohesive.particle] = system.cohesive.broken == 0
+    return bonded
+
+
+def blow_up_message(system: ParticleSystem, clock: Clock, dt: float, limit: StepLimit) -> str:
+    """Where and why the run went non-finite."""
+    particle, step = int(clock.fault[0]), int(clock.fault[1])
+    pos = system.particles.pos[particle]
+    vel = system.particles.vel[particle]
+    return (
+        f"numerical blow-up at step {step} (t = {step * dt:.6g} s): particle {particle} at "
+        f"({pos[0]:.4g}, {pos[1]:.4g}) m reached velocity ({vel[0]:.4g}, {vel[1]:.4g}) m/s, "
+        f"beyond {clock.speed_limit:.3g} m/s. time_step = {dt:.4g} s against a stability "
+        f"limit of {limit.limit:.4g} s ({limit.direction}); reduce time_step, or check the "
+        f"contact stiffnesses and critical distances"
+    )
+
+
+def run_system(
+    system: ParticleSystem, scene: Scene, duration: float, dt: float, limit: StepLimit,
+    record_interval: float, snapshot_interval: float,
+    progress: Callable[[int, int], None] | None = None,
+) -> RunResult:
+    """Advance ``system`` for ``duration`` and collect the records."""
+    n_steps = max(int(round(duration / dt)), 1)
+    record_every = max(int(round(record_interval / dt)), 1)
+    snapshot_every = max(int(round(snapshot_interval / dt)), 1)
+    n = system.particles.mass.size
+    recorder = make_recorder(n, n_steps, record_every, snapshot_every)
+    clock = Clock(
+        dt, np.zeros(1), np.zeros(1, dtype=np.int64), np.zeros(2, dtype=np.int64),
+        10.0 * (system.wave_speed + system.substrate_speed), system.width,
+    )
+    acc = np.zeros(len(ENERGY_COLUMNS) - len(integrator.STORED_COLUMNS))
+    started = wallclock.perf_counter()
+    advance(0, clock, *system.effect_args(), recorder, acc)
+    compile_time = wallclock.perf_counter() - started
+    integrator.record(recorder, clock, system.particles, system.axial, system.bending,
+                      system.cohesive, system.yankee, system.blade, system.self_contact, acc)
+    integrator.snapshot(recorder, clock, system.particles, system.cohesive)
+    chunk = max(n_steps // CHUNKS, 1)
+    started = wallclock.perf_counter()
+    while clock.step[0] < n_steps:
+        todo = min(chunk, n_steps - int(clock.step[0]))
+        status = advance(todo, clock, *system.effect_args(), recorder, acc)
+        if status == integrator.NEIGHBOUR_OVERFLOW:
+            system.self_contact = grown(system.self_contact)
+            continue
+        if status == integrator.BLOWN_UP:
+            raise SimulationError(blow_up_message(system, clock, dt, limit))
+        if progress is not None:
+            progress(int(clock.step[0]), n_steps)
+    wall_time = wallclock.perf_counter() - started
+    rows = int(recorder.count[0])
+    shots = int(recorder.snapshot_count[0])
+    contact = system.self_contact
+    blade = system.blade
+    return RunResult(
+        scene=scene, effects=system.effects, time_step=dt, stability_limit=limit.limit,
+        steps=int(clock.step[0]), particles=n, wall_time=wall_time, compile_time=compile_time,
+        time=recorder.time[:rows].copy(),
+        creping_force=recorder.creping_force[:rows].copy(),
+        creping_force_peak=recorder.creping_force_peak[:rows].copy(),
+        delamination_length=recorder.delamination_length[:rows].copy(),
+        energies={name: recorder.energies[:rows, k].copy()
+                  for k, name in enumerate(ENERGY_COLUMNS)},
+        snapshot_time=recorder.snapshot_time[:shots].copy(),
+        snapshot_position=recorder.snapshot_pos[:shots].copy(),
+        snapshot_bonded=recorder.snapshot_bonded[:shots].astype(bool),
+        final_position=system.particles.pos.copy(),
+        final_velocity=system.particles.vel.copy(),
+        final_bonded=bonded_particles(system),
+        blade_tip=blade.tip.copy() if blade is not None else np.zeros(2),
+        blade_direction=blade.direction.copy() if blade is not None else np.array([0.0, 1.0]),
+        blade_normal=blade.normal.copy() if blade is not None else np.array([-1.0, 0.0]),
+        edge_length=blade.edge_length if blade is not None else 0.0,
+        max_blade_penetration=float(blade.max_penetration[0]) if blade is not None else 0.0,
+        max_yankee_penetration=(float(system.yankee.max_penetration[0])
+                                if system.yankee is not None else 0.0),
+        min_self_contact_gap=float(contact.min_gap[0]) if contact is not None else 1.0,
+        neighbour_rebuilds=int(contact.counts[2]) if contact is not None else 0,
+    )
+
+
+def run_scene(scene: Scene, progress: Callable[[int, int], None] | None = None) -> RunResult:
+    """Run a creping scene as its file describes."""
+    system = build_creping_system(scene)
+    dt, limit = choose_time_step(system, scene.numerics.time_step)
+    numerics = scene.numerics
+    return run_system(
+        system, scene, numerics.duration, dt, limit, numerics.record_interval,
+        numerics.snapshot_interval, progress,
+    )

@@ -1,0 +1,155 @@
+"""Assemble the particle system of a scene: particles, and one object per enabled effect.
+
+The web is one chain of N particles a0 = L0/(N-1) apart, each of mass m = rho h a0 w
+(Sec. 2.2.1), lying on the Yankee (y = 0) with its leading end ``initial_gap`` upstream of
+the blade tip (x = 0) and moving at V_in. Property arrays are per particle and per link from
+the start, so inhomogeneous and multi-layer webs only change the arrays.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .effects.axial import AxialLinks, make_axial_links
+from .effects.bending import BendingTriples, make_bending_triples
+from .effects.cohesive import CohesiveLinks, make_cohesive_links
+from .effects.reel import Reel, make_reel
+from .effects.relaxation import BackgroundDamping
+from .effects.self_contact import SelfContact, make_self_contact
+from .effects.walls import Blade, Yankee, make_blade, make_yankee
+from .integrator import Particles
+from .scene import Scene
+
+IMPERFECTION = 1e-4  # largest initial lift of a particle off the Yankee, in thicknesses
+
+
+@dataclass
+class ParticleSystem:
+    """Particles plus the enabled effects (``None`` where a scene does not enable one)."""
+
+    particles: Particles
+    axial: AxialLinks
+    bending: BendingTriples | None
+    cohesive: CohesiveLinks | None
+    yankee: Yankee | None
+    blade: Blade | None
+    self_contact: SelfContact | None
+    reel: Reel | None
+    background: BackgroundDamping | None
+    spacing: np.ndarray  # rest spacing a0 around each particle (m)
+    width: float  # web width w (m)
+    wave_speed: float  # largest sqrt(E/rho) (m/s)
+    substrate_speed: float  # V_in (m/s)
+
+    @property
+    def effects(self) -> list[str]:
+        """Names of the effects in the step, in the order they act."""
+        present = {
+            "axial": self.axial, "bending": self.bending, "cohesive_zone": self.cohesive,
+            "self_contact": self.self_contact, "yankee_contact": self.yankee,
+            "blade_contact": self.blade, "creping_ratio": self.reel,
+            "background_damping": self.background,
+        }
+        return [name for name, effect in present.items() if effect is not None]
+
+    def effect_args(self) -> tuple:
+        """Positional effect arguments of :func:`crepe_model.integrator.advance`."""
+        return (
+            self.particles, self.axial, self.bending, self.cohesive, self.yankee, self.blade,
+            self.self_contact, self.reel, self.background,
+        )
+
+
+@dataclass(frozen=True)
+class ChainProperties:
+    """Per-particle web properties of one chain (arrays of length N)."""
+
+    thickness: np.ndarray
+    density: np.ndarray
+    youngs_modulus: np.ndarray
+    viscosity: np.ndarray
+    spacing: float
+    width: float
+
+
+def chain_elements(props: ChainProperties, offset: int = 0):
+    """Links (2.1, 2.2) and bending triples (2.3-2.5) of one chain; link values are averages."""
+    n = props.thickness.size
+    a0 = props.spacing
+    w = props.width
+    first = np.arange(n - 1) + offset
+    mid = lambda a: 0.5 * (a[:-1] + a[1:])  # noqa: E731
+    h = mid(props.thickness)
+    links = (
+        first, first + 1, np.full(n - 1, a0), mid(props.youngs_modulus) * w * h / a0,
+        mid(props.viscosity) * w * h / a0,
+    )
+    centre = np.arange(1, n - 1) + offset
+    hc = props.thickness[1:-1]
+    triples = (
+        centre - 1, centre, centre + 1,
+        props.youngs_modulus[1:-1] * w * hc**3 / (12.0 * a0),
+        props.viscosity[1:-1] * w * hc**3 / (12.0 * a0**2),
+        np.zeros(n - 2),
+    )
+    return links, triples
+
+
+def uniform_chain(scene: Scene) -> ChainProperties:
+    """The homogeneous web of a scene."""
+    web = scene.web
+    n = scene.numerics.particles
+    full = lambda value: np.full(n, float(value))  # noqa: E731
+    return ChainProperties(
+        full(web.thickness), full(web.density), full(web.youngs_modulus), full(web.viscosity),
+        scene.rest_spacing, web.width,
+    )
+
+
+def build_creping_system(scene: Scene) -> ParticleSystem:
+    """The creping scene of Secs. 2.2-2.3: web on the Yankee, blade, optional effects."""
+    props = uniform_chain(scene)
+    n = props.thickness.size
+    a0 = props.spacing
+    w = props.width
+    v_in = scene.process.yankee_speed
+    pos = np.zeros((n, 2))
+    pos[:, 0] = -scene.blade.initial_gap - a0 * np.arange(n - 1, -1, -1)
+    # a real web is never perfectly flat: a seeded lift of up to IMPERFECTION h lets the
+    # debonded web buckle out of plane (a perfectly flat chain on the Yankee never would)
+    rng = np.random.default_rng(scene.numerics.seed)
+    pos[:, 1] = IMPERFECTION * props.thickness * rng.random(n)
+    vel = np.zeros((n, 2))
+    vel[:, 0] = v_in
+    mass = props.density * props.thickness * a0 * w
+    particles = Particles(pos, vel, np.zeros((n, 2)), mass, np.ones(n, dtype=np.uint8))
+    links, triples = chain_elements(props)
+    axial = make_axial_links(*links)
+    bending = make_bending_triples(*triples)
+    adhesive = scene.adhesive
+    nodes = pos.copy()
+    nodes[:, 1] = 0.0
+    cohesive = make_cohesive_links(
+        np.arange(n), nodes, w * a0, adhesive.strength, adhesive.critical_separation,
+        adhesive.mode_I_energy, adhesive.mode_II_energy, v_in,
+    )
+    blade = make_blade(
+        (0.0, 0.0), scene.blade.angle, scene.blade.edge_length,
+        scene.blade.contact_stiffness, scene.blade.friction,
+    )
+    contact = None
+    if scene.self_contact is not None:
+        contact = make_self_contact(
+            scene.self_contact.stiffness, scene.self_contact.critical_distance,
+            scene.blade.friction, np.zeros(n, dtype=np.int64), np.arange(n),
+            axial.first, axial.second,
+            skin=0.25 * a0 + 2.0 * scene.self_contact.critical_distance, capacity=16 * n,
+        )
+    reel = None
+    if scene.process.reel_speed is not None:
+        reel = make_reel(n - 1, n - 1, scene.process.reel_speed, blade.direction)
+    return ParticleSystem(
+        particles, axial, bending, cohesive, make_yankee(scene.blade.contact_stiffness), blade,
+        contact, reel, None, np.full(n, a0), w,
+        float(np.sqrt(props.youngs_modulus / props.density).max()), v_in,
+    )

@@ -1,0 +1,88 @@
+"""Explicit time-step safety: the stability limit of the semi-implicit Euler step.
+
+For each particle and each direction (along the sheet: axial links and cohesive shear;
+across it: bending, cohesive opening and self-contact) the Gershgorin row sums give a
+stiffness K and a damping C bounding the largest eigenvalues of the linearised system. A
+damped oscillator under symplectic Euler is stable for dt < (2/omega)(sqrt(1+zeta^2) - zeta),
+omega = sqrt(K/m), zeta = C/(2 m omega) (2/omega for zeta = 0, 2m/C for zeta >> 1). The
+limit is the smallest over particles and directions. The blade and Yankee penalties are
+integrated implicitly (:mod:`crepe_model.effects.walls`) and do not limit the step.
+``time_step = "auto"`` takes SAFETY times the limit, and also keeps a particle moving at the
+fastest web speed from crossing more than a quarter of the self-contact distance per step.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .effects.axial import axial_stiffness_rows
+from .effects.bending import bending_stiffness_rows
+from .effects.cohesive import cohesive_stiffness_rows
+from .effects.self_contact import self_contact_stiffness_rows
+from .errors import SimulationError
+from .system import ParticleSystem
+
+SAFETY = 0.7
+
+
+@dataclass(frozen=True)
+class StepLimit:
+    """The stability limit (s), the direction that sets it and the particle where it is set."""
+
+    limit: float
+    direction: str
+    particle: int
+
+
+def critical_step(stiffness: np.ndarray, damping: np.ndarray, mass: np.ndarray) -> np.ndarray:
+    """Per-particle stability limit of a damped oscillator under symplectic Euler (s)."""
+    omega = np.sqrt(np.maximum(stiffness, 1e-300) / mass)
+    zeta = damping / (2.0 * mass * omega)
+    return 2.0 / omega * (np.sqrt(1.0 + zeta**2) - zeta)
+
+
+def stability_limit(system: ParticleSystem) -> StepLimit:
+    """The largest stable explicit time step for this system."""
+    n = system.particles.mass.size
+    along_k, along_c = axial_stiffness_rows(system.axial, n)
+    across_k = np.zeros(n)
+    across_c = np.zeros(n)
+    if system.bending is not None:
+        across_k, across_c = bending_stiffness_rows(system.bending, system.spacing, n)
+    if system.cohesive is not None:
+        rows = cohesive_stiffness_rows(system.cohesive, n)
+        along_k = along_k + rows
+        across_k = across_k + rows
+    if system.self_contact is not None:
+        across_k = across_k + self_contact_stiffness_rows(system.self_contact, n)
+    mass = system.particles.mass
+    if system.background is not None:
+        along_c = along_c + system.background.rate * mass
+        across_c = across_c + system.background.rate * mass
+    best = StepLimit(np.inf, "", -1)
+    for direction, k, c in (("along the sheet", along_k, along_c),
+                            ("across the sheet", across_k, across_c)):
+        steps = critical_step(k, c, mass)
+        i = int(np.argmin(steps))
+        if steps[i] < best.limit:
+            best = StepLimit(float(steps[i]), direction, i)
+    return best
+
+
+def choose_time_step(system: ParticleSystem, requested: float | None) -> tuple[float, StepLimit]:
+    """The step to run: SAFETY x limit for ``None`` ("auto"), else ``requested`` if stable."""
+    limit = stability_limit(system)
+    if requested is None:
+        dt = SAFETY * limit.limit
+        if system.self_contact is not None:
+            fastest = max(system.substrate_speed, 1e-12)
+            dt = min(dt, 0.25 * system.self_contact.critical_distance / fastest)
+        return dt, limit
+    if requested > limit.limit:
+        raise SimulationError(
+            f"[numerics] time_step = {requested:.4g} s is above the stability limit "
+            f"{limit.limit:.4g} s of this scene (set {limit.direction} at particle "
+            f"{limit.particle}); use a step below the limit or time_step = \"auto\" "
+            f"({SAFETY} x limit)"
+        )
+    return requested, limit

@@ -1,0 +1,184 @@
+"""Unit handling: one pint registry, conversion of scene values to SI floats.
+
+A scene value is either a plain number (already SI; angles in radians) or a string
+``"<number> <unit>"`` such as ``"1200 m/min"``, ``"50 um"``, ``"85 deg"``, ``"12 g/m2"``.
+Conversion happens once, at load time; the simulation only ever sees SI floats.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+
+import pint
+
+from crepe_model.errors import SceneError
+
+__all__ = [
+    "ANGLE",
+    "DIMENSIONLESS",
+    "describe_dimension",
+    "format_si",
+    "format_value",
+    "si_unit",
+    "to_si",
+    "ureg",
+]
+
+ureg = pint.UnitRegistry()
+"""The one unit registry of the package (its base units are SI)."""
+
+ANGLE = "angle"
+"""Pseudo-dimension for angles: strings in any angle unit, plain numbers in radians."""
+
+DIMENSIONLESS = ""
+
+# dimensionality -> (noun phrase, example for the message, SI unit shown in messages)
+_DESCRIPTIONS: dict[str, tuple[str, str, str]] = {
+    "[length]": ("a length", '"50 um", or a number in m', "m"),
+    "[mass]/[length]**3": ("a density", '"500 kg/m^3", or a number in kg/m^3', "kg/m^3"),
+    "[mass]/[length]**2": (
+        "a mass per area (basis weight)",
+        '"12 g/m^2", or a number in kg/m^2',
+        "kg/m^2",
+    ),
+    "[mass]/[length]/[time]": ("a viscosity", '"20 Pa s", or a number in Pa s', "Pa s"),
+    "[length]/[time]": ("a speed", '"1200 m/min", or a number in m/s', "m/s"),
+    "[mass]/[time]**2": (
+        "an energy per area or a force per length",
+        '"150 N/m" or "150 J/m^2", or a number in N/m',
+        "N/m",
+    ),
+    "[mass]*[length]/[time]**2": ("a force", '"0.5 N", or a number in N', "N"),
+    "[mass]/[length]/[time]**2": (
+        "a pressure or modulus",
+        '"1 GPa", or a number in Pa',
+        "Pa",
+    ),
+    "[time]": ("a time", '"1 ns", or a number in s', "s"),
+    DIMENSIONLESS: ("a dimensionless number", 'e.g. 0.2 or "20 %"', ""),
+    ANGLE: ("an angle", '"85 deg", or a number in rad', "rad"),
+}
+
+_NUMBER_RE = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*(.*?)\s*$")
+# "m2" -> "m**2", "cm3" -> "cm**3" (unit part only, so "1e3" is untouched)
+_BARE_POWER_RE = re.compile(r"(?<=[A-Za-zµμ])([23])(?![\d.])")
+_REPLACEMENTS = {"²": "**2", "³": "**3", "·": "*", "⋅": "*", "×": "*"}
+
+
+def _dimensionality(dimension: str) -> object:
+    return ureg.get_dimensionality(dimension)
+
+
+def _lookup(dimension: str) -> tuple[str, str, str] | None:
+    if dimension == ANGLE:
+        return _DESCRIPTIONS[ANGLE]
+    wanted = _dimensionality(dimension)
+    for dim, description in _DESCRIPTIONS.items():
+        if dim != ANGLE and _dimensionality(dim) == wanted:
+            return description
+    return None
+
+
+def describe_dimension(dimension: str) -> str:
+    """Human phrase for an expected dimension, e.g. ``'a length (e.g. "50 um", ...)'``."""
+    description = _lookup(dimension)
+    if description is None:
+        return f"a quantity of dimension {dimension}"
+    noun, example, _ = description
+    if example.startswith("e.g."):
+        return f"{noun} ({example})"
+    return f"{noun} (e.g. {example})"
+
+
+def si_unit(dimension: str) -> str:
+    """SI unit symbol used in messages for ``dimension`` (``""`` if dimensionless)."""
+    description = _lookup(dimension)
+    if description is None:
+        return f"(SI units of {dimension})"
+    return description[2]
+
+
+def format_value(value: object) -> str:
+    """Format a raw scene value the way it would appear in TOML."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, float | int):
+        return repr(value)
+    return repr(value)
+
+
+def format_si(value: float, dimension: str) -> str:
+    """Format an SI value with its unit, e.g. ``'5e-07 m'``; angles also in degrees."""
+    if dimension == ANGLE:
+        return f"{value:.6g} rad ({math.degrees(value):.6g} deg)"
+    unit = si_unit(dimension)
+    return f"{value:.6g} {unit}" if unit else f"{value:.6g}"
+
+
+def _normalise_unit(unit: str) -> str:
+    for old, new in _REPLACEMENTS.items():
+        unit = unit.replace(old, new)
+    return _BARE_POWER_RE.sub(r"**\1", unit)
+
+
+def to_si(value: object, dimension: str, key: str, source: str | None = None) -> float:
+    """Convert a scene value to an SI float (angles to radians).
+
+    ``dimension`` is a pint dimensionality string (``"[length]"``, ``"[mass]/[length]**3"``,
+    ``""`` for dimensionless) or :data:`ANGLE`. Plain numbers (and unit-less numeric strings)
+    are taken as SI. ``key`` (e.g. ``"[web] thickness"``) and ``source`` (file name) only
+    serve the error message. Raises :class:`SceneError` on any problem.
+    """
+    expected = describe_dimension(dimension)
+    try:
+        if isinstance(value, bool):
+            raise _ConversionError(f"expected {expected}, not a boolean")
+        if isinstance(value, int | float):
+            number = float(value)
+        elif isinstance(value, str):
+            number = _parse_string(value, dimension, expected)
+        else:
+            raise _ConversionError(f"expected {expected}")
+        if not math.isfinite(number):
+            raise _ConversionError(f"expected {expected}; the value must be finite")
+    except _ConversionError as problem:
+        prefix = f"{source}: " if source else ""
+        raise SceneError(f"{prefix}{key} = {format_value(value)}: {problem}") from None
+    return number
+
+
+class _ConversionError(Exception):
+    """Internal: reason a value could not be converted."""
+
+
+def _parse_string(text: str, dimension: str, expected: str) -> float:
+    match = _NUMBER_RE.match(text)
+    if match is None:
+        raise _ConversionError(f'cannot read it as "<number> <unit>"; expected {expected}')
+    magnitude = float(match.group(1))
+    unit_text = match.group(2)
+    unit = _normalise_unit(unit_text)
+    if not unit:
+        return magnitude  # a unit-less numeric string is a plain SI number
+    try:
+        quantity = ureg.Quantity(magnitude, unit)
+    except pint.UndefinedUnitError:
+        raise _ConversionError(f"unknown unit {unit_text!r}; expected {expected}") from None
+    except Exception:  # pint raises assorted errors on malformed unit expressions
+        raise _ConversionError(
+            f"cannot parse the unit {unit_text!r}; expected {expected}"
+        ) from None
+    try:
+        if dimension == ANGLE:
+            return float(quantity.to("radian").magnitude)
+        if dimension == DIMENSIONLESS:
+            return float(quantity.to("dimensionless").magnitude)
+        if quantity.dimensionality != _dimensionality(dimension):
+            raise pint.DimensionalityError(quantity.units, dimension)
+        return float(quantity.to_base_units().magnitude)
+    except pint.DimensionalityError:
+        raise _ConversionError(f"expected {expected}, got {unit_text!r}") from None

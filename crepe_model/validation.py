@@ -1,0 +1,218 @@
+"""Validation cases against the thesis's analytical results.
+
+``max-force``: the first-stage maximum creping force against eq. 2.23 (Sec. 2.3.3, Fig. 2.9).
+``buckle-delamination``: buckle-driven delamination of a compressed film, Appendix A: the
+equilibrium maximum deflection against zeta = h sqrt(4/3 (eps0/eps_E - 1)) with
+eps_E = pi^2 h^2 / (12 b^2) from the arrested delamination half-length b. The formula
+assumes a rigid clamp at the front; the film here rests on the adhesive layer's elastic
+foundation (k_f = sigma_c/delta_c = E/h), so b is the damage front (first undamaged bond)
+plus the foundation length (EI/k_f)^(1/4) = h/12^(1/4). The report also gives the error
+with the bare damage front.
+"""
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .analysis import ALPHA_THESIS, analyse, fitted_alpha, maximum_creping_force
+from .effects.axial import make_axial_links
+from .effects.bending import make_bending_triples
+from .effects.cohesive import make_cohesive_links
+from .effects.relaxation import BackgroundDamping
+from .effects.walls import make_yankee
+from .errors import CrepeError
+from .integrator import Particles
+from .scene import Scene, scene_from_dict
+from .simulate import run_scene, run_system
+from .system import ChainProperties, ParticleSystem, chain_elements
+from .timestep import choose_time_step
+
+
+@dataclass
+class ValidationReport:
+    """Measured against reference, with the relative error and the verdict."""
+
+    case: str
+    measured: float
+    reference: float
+    tolerance: float
+    details: dict = field(default_factory=dict)
+
+    @property
+    def relative_error(self) -> float:
+        """|measured - reference| / |reference|."""
+        return abs(self.measured - self.reference) / abs(self.reference)
+
+    @property
+    def passed(self) -> bool:
+        """Within tolerance."""
+        return bool(self.relative_error <= self.tolerance)
+
+    def as_dict(self) -> dict:
+        """JSON form: measured, reference, relative_error, passed, and the details."""
+        return {
+            "case": self.case, "measured": self.measured, "reference": self.reference,
+            "relative_error": self.relative_error, "tolerance": self.tolerance,
+            "passed": self.passed, **self.details,
+        }
+
+
+MAX_FORCE_DEFAULTS = {
+    # Fig. 2.9: h 50 um, rho 300, mu 20, G_IC = G_IIC = 200 N/m; L0 and N as Fig. 2.6
+    "youngs_modulus": 100e6, "thickness": 50e-6, "density": 300.0, "viscosity": 20.0,
+    "mode_II_energy": 200.0, "yankee_speed": 20.0, "length": 10e-3, "particles": 601,
+    "angle": 90.0,
+}
+
+
+def max_force_scene(params: dict[str, float]) -> Scene:
+    """The single-fold scene of Fig. 2.9, run until the first-stage plateau is reached."""
+    p = {**MAX_FORCE_DEFAULTS, **params}
+    strength = 0.01 * p["youngs_modulus"]
+    # the leading bond fails after a slip of delta_m = 2 G / sigma_c at V_in; then buckling
+    plateau = 2.0 * p["mode_II_energy"] / strength / p["yankee_speed"]
+    return scene_from_dict({
+        "web": {k: p[k] for k in ("thickness", "density", "youngs_modulus", "viscosity",
+                                  "length")},
+        "adhesive": {"mode_I_energy": p["mode_II_energy"], "mode_II_energy": p["mode_II_energy"]},
+        "blade": {"angle": f"{p['angle']} deg"},
+        "process": {"yankee_speed": p["yankee_speed"]},
+        "numerics": {"particles": int(p["particles"]), "duration": 1.6 * plateau + 5e-6,
+                     "record_interval": 0.1e-6, "snapshot_interval": 2e-6},
+    }, source="max-force")
+
+
+def validate_max_force(params: dict[str, float]) -> ValidationReport:
+    """First-stage maximum creping force against eq. 2.23 with the thesis's alpha = 0.7."""
+    scene = max_force_scene(params)
+    result = run_scene(scene)
+    measured = analyse(result).first_stage_force_max
+    web = scene.web
+    args = (web.youngs_modulus, web.thickness, scene.adhesive.mode_II_energy, web.density,
+            scene.process.yankee_speed)
+    return ValidationReport(
+        "max-force", measured, maximum_creping_force(*args), 0.10,
+        {"alpha_fitted": fitted_alpha(measured, *args), "alpha_reference": ALPHA_THESIS,
+         "adhesion_term": maximum_creping_force(*args, alpha=0.0),
+         "wall_time": result.wall_time},
+    )
+
+
+BUCKLE_DEFAULTS = {
+    # Fig. A.2: eps0 0.02, b0 = 10 h, L0 = 100 h, G_IC = 0.8 Gamma0, G_IIC = 10 G_IC
+    "strain": 0.02, "half_width": 10.0, "length": 100.0, "particles": 501,
+    "mode_I": 0.8, "mode_ratio": 10.0,
+}
+FILM = {"thickness": 50e-6, "youngs_modulus": 1e9, "density": 1000.0}
+
+
+def buckle_system(p: dict[str, float]) -> tuple[ParticleSystem, float]:
+    """Compressed film clamped at both ends, bonded outside |x| < b0 (Fig. A.1)."""
+    h, e_mod, rho = FILM["thickness"], FILM["youngs_modulus"], FILM["density"]
+    n = int(p["particles"])
+    a0 = p["length"] * h / (n - 1)
+    gamma0 = e_mod * h * p["strain"] ** 2 / 2.0
+    g1 = p["mode_I"] * gamma0
+    x = (np.arange(n) - (n - 1) / 2.0) * a0 * (1.0 - p["strain"])
+    b0 = p["half_width"] * h * (1.0 - p["strain"])
+    pos = np.zeros((n, 2))
+    pos[:, 0] = x
+    inside = np.abs(x) < b0
+    # first-mode clamped imperfection of 1% h inside the pre-delaminated zone
+    pos[inside, 1] = 0.01 * h * np.cos(0.5 * np.pi * x[inside] / b0) ** 2
+    mass = np.full(n, rho * h * a0)
+    free = np.ones(n, dtype=np.uint8)
+    free[[0, -1]] = 0
+    props = ChainProperties(np.full(n, h), np.full(n, rho), np.full(n, e_mod), np.zeros(n),
+                            a0, 1.0)
+    links, triples = chain_elements(props)
+    nodes = pos.copy()
+    nodes[:, 1] = 0.0
+    cohesive = make_cohesive_links(
+        np.arange(n), nodes, a0, 0.01 * e_mod, 0.01 * h, g1, p["mode_ratio"] * g1, 0.0,
+        broken=inside.astype(np.uint8),
+    )
+    # beam of length 2 b0 clamped: first bending mode omega = (4.73/2b0)^2 sqrt(EI/(rho A))
+    omega = (4.73 / (2.0 * b0)) ** 2 * np.sqrt(e_mod * h**2 / (12.0 * rho))
+    system = ParticleSystem(
+        Particles(pos, np.zeros((n, 2)), np.zeros((n, 2)), mass, free),
+        make_axial_links(*links), make_bending_triples(*triples), cohesive,
+        make_yankee(1000.0 * e_mod * h / a0), None, None, None,
+        BackgroundDamping(omega), np.full(n, a0), 1.0, float(np.sqrt(e_mod / rho)), 0.0,
+    )
+    return system, omega
+
+
+def foundation_length(thickness: float) -> float:
+    """(EI/k_f)^(1/4) with k_f = sigma_c/delta_c = E/h: the root-rotation length of a film on
+    the cohesive layer's elastic foundation, h / 12^(1/4) (beam on an elastic foundation)."""
+    return thickness / 12.0**0.25
+
+
+def deflection_reference(strain: float, thickness: float, half_width: float) -> float:
+    """zeta = h sqrt(4/3 (eps0/eps_E - 1)), eps_E = pi^2 h^2 / (12 b^2); 0 below buckling."""
+    ratio = strain / (np.pi**2 * thickness**2 / (12.0 * half_width**2))
+    return thickness * np.sqrt(4.0 / 3.0 * (ratio - 1.0)) if ratio > 1.0 else 0.0
+
+
+def arrested_half_width(position: np.ndarray, bonded: np.ndarray) -> float:
+    """Half the distance between the innermost bonded particles on either side."""
+    middle = position.shape[0] // 2
+    left = np.nonzero(bonded[:middle])[0]
+    right = np.nonzero(bonded[middle:])[0]
+    if not left.size or not right.size:
+        raise CrepeError("buckle-delamination: the film debonded completely; no arrest")
+    return 0.5 * (position[middle + right[0], 0] - position[left[-1], 0])
+
+
+def validate_buckle_delamination(params: dict[str, float]) -> ValidationReport:
+    """Appendix A: equilibrium deflection against the Euler-buckled clamped plate."""
+    p = {**BUCKLE_DEFAULTS, **params}
+    system, omega = buckle_system(p)
+    scene = max_force_scene({})  # carries units only; the system is built above
+    dt, limit = choose_time_step(system, None)
+    duration = 15.0 * 2.0 * np.pi / omega  # the kinetic energy is < 1e-15 of its peak by then
+    result = run_system(system, scene, duration, dt, limit, duration / 400, duration / 40)
+    h = FILM["thickness"]
+    links = system.cohesive
+    undamaged = (
+        (links.broken == 0) & (links.peak_n <= links.critical_separation)
+        & (links.peak_t <= links.critical_separation)
+    )
+    front = arrested_half_width(result.final_position, undamaged)
+    failed = arrested_half_width(result.final_position, result.final_bonded)
+    effective = front + foundation_length(h)
+    measured = float(result.final_position[:, 1].max())
+    kinetic = result.energies["kinetic"]
+    return ValidationReport(
+        "buckle-delamination", measured / h,
+        deflection_reference(p["strain"], h, effective) / h, 0.05,
+        {"half_width_initial": p["half_width"],
+         "half_width_failed_bonds": failed / h,
+         "half_width_damage_front": front / h,
+         "half_width_effective": effective / h,
+         "relative_error_at_damage_front": abs(
+             measured / deflection_reference(p["strain"], h, front) - 1.0),
+         "residual_kinetic_fraction": float(kinetic[-1] / max(kinetic.max(), 1e-300)),
+         "wall_time": result.wall_time, "particles": int(p["particles"])},
+    )
+
+
+CASES: dict[str, tuple[Callable[[dict], ValidationReport], dict]] = {
+    "max-force": (validate_max_force, MAX_FORCE_DEFAULTS),
+    "buckle-delamination": (validate_buckle_delamination, BUCKLE_DEFAULTS),
+}
+
+
+def run_validation(case: str, params: dict[str, float]) -> ValidationReport:
+    """Run a named case; unknown cases or parameters are user errors."""
+    if case not in CASES:
+        raise CrepeError(f"unknown validation case {case!r}; choose from {sorted(CASES)}")
+    function, defaults = CASES[case]
+    unknown = sorted(set(params) - set(defaults))
+    if unknown:
+        raise CrepeError(
+            f"validate {case}: unknown parameter(s) {unknown}; allowed: {sorted(defaults)}"
+        )
+    return function(params)

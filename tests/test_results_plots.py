@@ -1,0 +1,258 @@
+"""Tests of run storage (HDF5, summary JSON), the energy balance and the figures."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from types import SimpleNamespace
+
+import h5py
+import numpy as np
+import pytest
+from PIL import Image
+
+from crepe_model import plots
+from crepe_model.results import (
+    RUN_FILE,
+    energy_balance,
+    energy_balance_error,
+    load_run,
+    save_run,
+    summary,
+    write_summary,
+)
+from crepe_model.scene import resolved_dict, scene_from_dict
+from crepe_model.simulate import RunResult
+
+SCENE = {
+    "web": {"thickness": "50 um", "density": 300, "youngs_modulus": "100 MPa", "length": "1 mm"},
+    "adhesive": {"mode_I_energy": 100, "mode_II_energy": 100},
+    "blade": {"angle": "90 deg"},
+    "process": {"yankee_speed": 20},
+    "numerics": {"particles": 11, "duration": "1 us"},
+}
+ENERGY_NAMES = (
+    "kinetic", "axial_strain", "bending_strain", "cohesive_stored", "fracture", "wall_stored",
+    "self_contact_stored", "work_substrate", "work_prescribed", "dissipated_axial",
+    "dissipated_bending", "dissipated_friction", "work_wall_normal",
+)
+
+
+def balanced_energies(t: np.ndarray) -> dict[str, np.ndarray]:
+    """A ledger that balances exactly: every joule put in is stored or dissipated."""
+    x = t / t[-1]
+    e = {name: np.zeros_like(t) for name in ENERGY_NAMES}
+    e["kinetic"] = 1e-6 + 2e-7 * np.sin(3 * x) ** 2
+    e["axial_strain"] = 3e-7 * x
+    e["bending_strain"] = 1e-7 * x**2
+    e["fracture"] = 4e-7 * x
+    e["dissipated_axial"] = 1e-7 * x**3
+    e["dissipated_friction"] = 5e-8 * x
+    e["work_wall_normal"] = -2e-8 * x
+    stored = sum(e[k] for k in ENERGY_NAMES if not k.startswith("work")) - e["kinetic"][0]
+    e["work_substrate"] = stored - e["work_wall_normal"]
+    return e
+
+
+def make_result(n_snapshots: int = 5) -> RunResult:
+    """Small synthetic run: an 11-particle web debonding and buckling up the blade face."""
+    scene = scene_from_dict(SCENE)
+    n = scene.numerics.particles
+    a0 = scene.rest_spacing
+    dt = 1e-9
+    time = np.arange(0, 1001) * dt
+    snapshot_time = np.linspace(0.0, 1e-6, n_snapshots)
+    positions, bonded = [], []
+    for k, ts in enumerate(snapshot_time):
+        x = -2 * a0 - (n - 1 - np.arange(n)) * a0 + 20.0 * ts
+        free = np.arange(n) >= n - 1 - k
+        y = np.where(free, 30e-6 * np.sin(np.arange(n)) ** 2 * (k + 1), 0.0)
+        positions.append(np.column_stack([np.minimum(x, -10e-6), y]))
+        bonded.append(~free)
+    rng = np.random.default_rng(1)
+    return RunResult(
+        scene=scene, effects=["axial", "bending", "cohesive", "yankee", "blade"],
+        time_step=dt, stability_limit=2e-9, steps=time.size - 1, particles=n,
+        wall_time=0.5, compile_time=3.0, time=time,
+        creping_force=np.abs(np.sin(time * 1e7)), creping_force_peak=np.abs(np.sin(time * 1e7)),
+        delamination_length=1e-4 * time / time[-1],
+        energies=balanced_energies(time),
+        snapshot_time=snapshot_time, snapshot_position=np.array(positions),
+        snapshot_bonded=np.array(bonded), final_position=positions[-1],
+        final_velocity=rng.normal(size=(n, 2)), final_bonded=bonded[-1].copy(),
+        blade_tip=np.zeros(2), blade_direction=np.array([0.0, 1.0]),
+        blade_normal=np.array([-1.0, 0.0]), edge_length=3.5e-3,
+        max_blade_penetration=1e-7, max_yankee_penetration=2e-8, min_self_contact_gap=1.0,
+        neighbour_rebuilds=3,
+    )
+
+
+def make_analysis(crepe: bool = True) -> SimpleNamespace:
+    """Stand-in for ``CrepeAnalysis`` with the same fields."""
+    if not crepe:
+        empty = np.zeros(0)
+        return SimpleNamespace(
+            profile_s=empty, profile_z=empty, wavenumber=empty, spectrum=empty,
+            wavelength=math.nan, amplitude=math.nan, creping_force_mean=0.5,
+            creping_force_max=1.0, first_stage_force_max=0.8, delamination_length_max=1e-4,
+            first_contact_time=math.nan,
+        )
+    s = np.linspace(0, 1e-3, 64, endpoint=False)
+    z = 20e-6 * np.sin(2 * np.pi * s / 2.5e-4)
+    k = np.fft.rfftfreq(s.size, s[1] - s[0])
+    spec = np.abs(np.fft.rfft(z)) * 2 / s.size
+    return SimpleNamespace(
+        profile_s=s, profile_z=z, wavenumber=k, spectrum=spec, wavelength=2.5e-4,
+        amplitude=20e-6, creping_force_mean=0.6, creping_force_max=1.0,
+        first_stage_force_max=0.8, delamination_length_max=1e-4, first_contact_time=1e-7,
+    )
+
+
+def test_save_load_round_trip(tmp_path: Path) -> None:
+    result, analysis = make_result(), make_analysis()
+    path = save_run(result, analysis, tmp_path / "out")
+    assert path == tmp_path / "out" / RUN_FILE and path.is_file()
+    data = load_run(path.parent)
+    np.testing.assert_array_equal(data.snapshot_time, result.snapshot_time)
+    np.testing.assert_array_equal(data.snapshot_position, result.snapshot_position)
+    np.testing.assert_array_equal(data.snapshot_bonded, result.snapshot_bonded)
+    assert data.snapshot_bonded.dtype == bool
+    np.testing.assert_array_equal(data.time, result.time)
+    for name in ("creping_force", "creping_force_peak", "delamination_length"):
+        np.testing.assert_array_equal(data.observables[name], getattr(result, name))
+    assert set(data.energies) == set(result.energies)
+    for name, values in result.energies.items():
+        np.testing.assert_array_equal(data.energies[name], values)
+    for name in ("profile_s", "profile_z", "wavenumber", "spectrum"):
+        np.testing.assert_array_equal(data.analysis[name], getattr(analysis, name))
+    assert data.analysis["wavelength"] == analysis.wavelength
+    assert data.scene == resolved_dict(result.scene)
+    assert scene_from_dict(data.scene) == result.scene
+    np.testing.assert_array_equal(data.final_position, result.final_position)
+    np.testing.assert_array_equal(data.final_velocity, result.final_velocity)
+    np.testing.assert_array_equal(data.final_bonded, result.final_bonded)
+    np.testing.assert_array_equal(data.blade["normal"], result.blade_normal)
+    assert data.blade["edge_length"] == result.edge_length
+    assert data.run["effects"] == result.effects
+    assert data.run["steps"] == result.steps
+    assert data.run["particle_steps_per_second"] == pytest.approx(
+        result.particle_steps_per_second
+    )
+    assert load_run(path).path == path
+
+    with h5py.File(path, "r") as f:
+        assert f.attrs["creator"] == "crepe_model"
+        assert "version" in f.attrs
+        assert list(f["h5md"].attrs["version"]) == [1, 1]
+        assert "name" in f["h5md/author"].attrs and "name" in f["h5md/creator"].attrs
+        for group in ("particles/web/position", "particles/web/bonded",
+                      "observables/creping_force", "observables/energy_kinetic"):
+            assert {"step", "time", "value"} <= set(f[group])
+        assert f["particles/web/bonded/value"].dtype == np.uint8
+        np.testing.assert_array_equal(f["particles/web/position/step"][()], [0, 250, 500, 750,
+                                                                             1000])
+        assert f["particles/web/box"].attrs["dimension"] == 2
+        assert [b.decode() if isinstance(b, bytes) else b
+                for b in f["particles/web/box"].attrs["boundary"]] == ["none", "none"]
+        assert {"tip", "direction", "normal", "edge_length"} <= set(f["blade"].attrs)
+
+
+def test_atomic_write_leaves_no_temp_files(tmp_path: Path) -> None:
+    save_run(make_result(), make_analysis(), tmp_path)
+    save_run(make_result(), make_analysis(crepe=False), tmp_path)  # overwrite in place
+    write_summary(summary(make_result(), make_analysis()), tmp_path / "summary.json")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.h5", "summary.json"]
+    assert math.isnan(load_run(tmp_path).analysis["wavelength"])
+
+
+def test_failed_write_keeps_old_file(tmp_path: Path) -> None:
+    save_run(make_result(), make_analysis(), tmp_path)
+    before = (tmp_path / RUN_FILE).read_bytes()
+    bad = make_analysis()
+    bad.profile_s = object()  # cannot be stored
+    with pytest.raises((TypeError, ValueError)):
+        save_run(make_result(), bad, tmp_path)
+    assert (tmp_path / RUN_FILE).read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == [RUN_FILE]
+
+
+def test_summary_keys_and_nan_to_null(tmp_path: Path) -> None:
+    result = make_result()
+    values = summary(result, make_analysis(crepe=False))
+    for key in ("creping_force_mean", "creping_force_max", "wavelength", "amplitude",
+                "delamination_length_max", "effects", "particles", "steps", "time_step",
+                "wall_time", "particle_steps_per_second", "compile_time", "stability_limit",
+                "energy_balance_error", "max_blade_penetration", "min_self_contact_gap"):
+        assert key in values
+    assert values["wavelength"] is None and values["amplitude"] is None
+    assert values["energy_balance_error"] == pytest.approx(0.0, abs=1e-12)
+    path = write_summary(values, tmp_path / "summary.json")
+    text = path.read_text()
+    assert "NaN" not in text
+    loaded = json.loads(text)
+    assert loaded["wavelength"] is None
+    assert loaded["effects"] == result.effects
+    assert loaded["particles"] == 11
+    assert write_summary({"x": float("nan"), "y": [np.inf, 1.0]}, tmp_path / "s2.json")
+    assert json.loads((tmp_path / "s2.json").read_text()) == {"x": None, "y": [None, 1.0]}
+
+
+def test_energy_balance_zero_when_balanced_and_detects_errors() -> None:
+    t = np.linspace(0, 1e-6, 200)
+    energies = balanced_energies(t)
+    residual = energy_balance(energies)
+    assert residual.shape == t.shape
+    assert np.max(np.abs(residual)) < 1e-20
+    assert energy_balance_error(energies) < 1e-12
+    perturbed = dict(energies)
+    perturbed["dissipated_bending"] = energies["dissipated_bending"] + 1e-8 * t / t[-1]
+    assert np.max(np.abs(energy_balance(perturbed))) == pytest.approx(1e-8)
+    assert energy_balance_error(perturbed) > 1e-3
+    assert math.isnan(energy_balance_error({}))
+
+
+def test_plot_all_writes_files_and_gif(tmp_path: Path) -> None:
+    save_run(make_result(), make_analysis(), tmp_path)
+    data = load_run(tmp_path)
+    paths = plots.plot_all(data, tmp_path / "figures")
+    names = {p.name for p in paths}
+    assert {"snapshots.png", "traces.png", "spectrum.png", "energy.png", "crepe.gif"} <= names
+    for p in paths:
+        assert p.is_file() and p.stat().st_size > 0
+    with Image.open(tmp_path / "figures" / "crepe.gif") as gif:
+        assert gif.n_frames > 1
+
+
+def test_plots_handle_no_crepe_and_no_debonding(tmp_path: Path) -> None:
+    result = make_result(n_snapshots=2)
+    result.snapshot_bonded[:] = True
+    save_run(result, make_analysis(crepe=False), tmp_path)
+    data = load_run(tmp_path)
+    window = plots.zoom_window(data)
+    assert window.x0 <= -2e-3 and window.x1 > 0 and window.y0 < 0
+    paths = plots.plot_all(data, tmp_path / "figures")
+    assert all(p.stat().st_size > 0 for p in paths)
+
+
+def test_zoom_window_contains_debonded_web(tmp_path: Path) -> None:
+    save_run(make_result(), make_analysis(), tmp_path)
+    data = load_run(tmp_path)
+    w = plots.zoom_window(data)
+    free = data.snapshot_position[~data.snapshot_bonded]
+    assert np.all((free[:, 0] >= w.x0) & (free[:, 0] <= w.x1))
+    assert np.all((free[:, 1] >= w.y0) & (free[:, 1] <= w.y1))
+    assert w.x0 < 0 < w.x1 and w.y0 < 0
+
+
+def test_with_real_analysis(tmp_path: Path) -> None:
+    analysis_module = pytest.importorskip("crepe_model.analysis")
+    result = make_result()
+    analysis = analysis_module.analyse(result)
+    save_run(result, analysis, tmp_path)
+    data = load_run(tmp_path)
+    assert set(analysis.scalars()) <= set(data.analysis)
+    values = summary(result, analysis)
+    json.dumps(values, allow_nan=False)
+    assert values["creping_force_max"] == pytest.approx(analysis.creping_force_max)
+    assert all(p.stat().st_size > 0 for p in plots.plot_all(data, tmp_path / "figures"))

@@ -109,7 +109,7 @@ def record(recorder, clock, particles, axial, bending, cohesive, yankee, blade, 
             if cohesive.broken[k]:
                 debonded += cohesive.area[k]
         recorder.delamination_length[row] = debonded / clock.width
-    energies[5] = wall_energy(yankee, blade, cohesive, pos, particles.free)
+    energies[5] = wall_energy(yankee, blade, pos, particles.free)
     if contact is not None:
         energies[6] = self_contact_energy(contact, pos)
     for k in range(ledger.SIZE):
@@ -172,7 +172,9 @@ def advance(
         if cohesive is not None:
             apply_cohesive(cohesive, pos, force, acc, time, dt)
         if background is not None:
-            apply_background_damping(background, vel, particles.mass, particles.free, force, acc, dt)
+            apply_background_damping(
+                background, vel, particles.mass, particles.free, force, acc, dt
+            )
         if contact is not None:
             apply_self_contact(contact, pos, vel, particles.mass, force, acc, dt)
             if contact.counts[OVERFLOW]:
@@ -183,7 +185,7 @@ def advance(
             clock.fault[1] = clock.step[0]
             return BLOWN_UP
         if yankee is not None:
-            apply_yankee(yankee, cohesive, pos, vel, particles.mass, particles.free, acc, dt)
+            apply_yankee(yankee, pos, vel, particles.mass, particles.free, acc, dt)
         if blade is not None:
             push = -apply_blade(blade, pos, vel, particles.mass, particles.free, acc, dt)
             recorder.interval[0] += push
@@ -198,7 +200,9 @@ def advance(
         clock.step[0] += 1
         clock.time[0] = clock.step[0] * dt
         if clock.step[0] % recorder.record_every == 0:
-            record(recorder, clock, particles, axial, bending, cohesive, yankee, blade, contact, acc)
+            record(
+                recorder, clock, particles, axial, bending, cohesive, yankee, blade, contact, acc
+            )
         if clock.step[0] % recorder.snapshot_every == 0:
             snapshot(recorder, clock, particles, cohesive)
     return RUNNING

@@ -16,7 +16,7 @@ from .effects.cohesive import CohesiveLinks, make_cohesive_links
 from .effects.reel import Reel, make_reel
 from .effects.relaxation import BackgroundDamping
 from .effects.self_contact import SelfContact, make_self_contact
-from .effects.walls import Blade, Yankee, make_blade, make_yankee
+from .effects.walls import Blade, Yankee, make_blade
 from .integrator import Particles
 from .scene import Scene
 
@@ -149,7 +149,7 @@ def build_creping_system(scene: Scene) -> ParticleSystem:
     if scene.process.reel_speed is not None:
         reel = make_reel(n - 1, n - 1, scene.process.reel_speed, blade.direction)
     return ParticleSystem(
-        particles, axial, bending, cohesive, make_yankee(scene.blade.contact_stiffness), blade,
+        particles, axial, bending, cohesive, None, blade,
         contact, reel, None, np.full(n, a0), w,
         float(np.sqrt(props.youngs_modulus / props.density).max()), v_in,
     )

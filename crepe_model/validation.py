@@ -20,7 +20,6 @@ from .effects.axial import make_axial_links
 from .effects.bending import make_bending_triples
 from .effects.cohesive import make_cohesive_links
 from .effects.relaxation import BackgroundDamping
-from .effects.walls import make_yankee
 from .errors import CrepeError
 from .integrator import Particles
 from .scene import Scene, scene_from_dict
@@ -138,7 +137,7 @@ def buckle_system(p: dict[str, float]) -> tuple[ParticleSystem, float]:
     system = ParticleSystem(
         Particles(pos, np.zeros((n, 2)), np.zeros((n, 2)), mass, free),
         make_axial_links(*links), make_bending_triples(*triples), cohesive,
-        make_yankee(1000.0 * e_mod * h / a0), None, None, None,
+        None, None, None, None,
         BackgroundDamping(omega), np.full(n, a0), 1.0, float(np.sqrt(e_mod / rho)), 0.0,
     )
     return system, omega

@@ -1,4 +1,4 @@
-"""Each force on its own: zero net force and moment, and force = -grad(energy) where an energy exists."""
+"""Each force on its own: zero net force and moment; force = -grad(energy) where one exists."""
 
 import numpy as np
 import pytest
@@ -6,6 +6,11 @@ import pytest
 from crepe_model.effects import ledger
 from crepe_model.effects.axial import apply_axial, axial_energy, make_axial_links
 from crepe_model.effects.bending import apply_bending, bending_energy, make_bending_triples
+from crepe_model.effects.self_contact import (
+    apply_self_contact,
+    make_self_contact,
+    self_contact_energy,
+)
 
 RNG = np.random.default_rng(7)
 
@@ -85,3 +90,26 @@ def test_viscous_forces_sum_to_zero_and_dissipate(kind):
     power = -np.sum(force * vel)
     assert power > 0.0
     assert booked == pytest.approx(power * 1e-9, rel=1e-9)
+
+
+def test_self_contact_force_is_minus_gradient_and_balanced():
+    # particle 4 of a second chain hovers over segment 1-2 of the first, inside d_c
+    pos = np.array([[0.0, 0.0], [1e-5, 0.0], [2e-5, 0.0], [3e-5, 0.0], [1.4e-5, 6e-7]])
+    chain = np.array([0, 0, 0, 0, 1])
+    first = np.array([0, 1, 2])
+    contact = make_self_contact(1e3, 1e-6, 0.0, chain, np.array([0, 1, 2, 3, 0]), first,
+                                first + 1, skin=2e-6, capacity=16)
+
+    def energy(p):
+        apply_self_contact(contact, p, np.zeros_like(p), np.ones(5), np.zeros_like(p),
+                           np.zeros(ledger.SIZE), 1e-9)
+        return self_contact_energy(contact, p)
+
+    force = np.zeros_like(pos)
+    apply_self_contact(contact, pos, np.zeros_like(pos), np.ones(5), force,
+                       np.zeros(ledger.SIZE), 1e-9)
+    expected = -numerical_gradient(energy, pos, step=1e-10)
+    assert force[4, 1] > 0.0  # pushed away from the segment
+    assert np.abs(force - expected).max() < 1e-4 * np.abs(expected).max()
+    assert np.abs(force.sum(axis=0)).max() < 1e-9 * np.abs(force).max()
+    assert abs(net_moment(pos, force)) < 1e-9 * np.abs(force).max() * 1e-5

@@ -8,7 +8,8 @@ from numba import njit
 from . import ledger
 
 AxialLinks = namedtuple("AxialLinks", "first second rest_length stiffness damping")
-AxialLinks.__doc__ = """Links i-j: rest length a0 (m), k_a = E w h / a0 (N/m), c_a = mu w h / a0 (N s/m)."""
+AxialLinks.__doc__ = """Links i-j: rest length a0 (m), k_a = E w h / a0 (N/m),
+c_a = mu w h / a0 (N s/m)."""
 
 
 def make_axial_links(

@@ -23,7 +23,8 @@ from . import ledger
 BendingTriples = namedtuple(
     "BendingTriples", "left centre right moment_stiffness rotation_damping rest_angle"
 )
-BendingTriples.__doc__ = """Triples: k_b/a0 (N m), c_a h^2/(12 a0) (N s) and rest turning angle (rad)."""
+BendingTriples.__doc__ = """Triples: k_b/a0 (N m), c_a h^2/(12 a0) (N s) and the rest
+turning angle (rad)."""
 
 
 def make_bending_triples(

@@ -6,9 +6,11 @@ traction in each mode (Fig. 2.4): linear up to the strength sigma_c at delta_c, 
 softening to zero at delta_m = 2 G_c / sigma_c (eq. 2.6). Damage is irreversible: each mode
 remembers its largest separation and unloads along the secant to the origin. The link
 fails for good when G_I/G_IC + G_II/G_IIC >= 1 (eqs. 2.7-2.9, evaluated on the largest
-separations). Forces are traction x w a0 (eq. 2.10). Compression of the adhesive is carried
-by the intact adhesive layer with its initial stiffness sigma_c/delta_c (no damage); once a
-link has failed the Yankee contact takes over (:mod:`crepe_model.effects.walls`).
+separations). Forces are traction x w a0 (eq. 2.10). The Yankee contact of the web is the
+adhesive layer in compression: bonded or debonded, a particle below the Yankee surface is
+pushed back with the layer's initial stiffness sigma_c/delta_c, reversibly. (A rigid wall
+under a tension-only adhesive lets a compressed bonded film ratchet itself off the Yankee,
+and a debonded particle handed from the soft layer to a stiff wall is kicked out.)
 """
 
 from collections import namedtuple
@@ -22,18 +24,17 @@ CohesiveLinks = namedtuple(
     "CohesiveLinks",
     "particle node_start area strength critical_separation "
     "max_separation_n max_separation_t mode_I_energy mode_II_energy "
-    "peak_n peak_t broken broken_at_n broken_at_t substrate_velocity link_of",
+    "peak_n peak_t broken broken_at_n broken_at_t substrate_velocity",
 )
-CohesiveLinks.__doc__ = """Per bonded particle: node start (m), area w a0 (m2), sigma_c (Pa), delta_c
-(m), delta_m per mode (m), G_IC, G_IIC (N/m); state: largest separations reached (m),
-broken flag, separations at failure; substrate_velocity: length-1 array, V_in (m/s);
-link_of: per particle, the index of its link or -1."""
+CohesiveLinks.__doc__ = """Per bonded particle: node start (m), area w a0 (m2), sigma_c (Pa),
+delta_c (m), delta_m per mode (m), G_IC, G_IIC (N/m); state: largest separations reached (m),
+broken flag, separations at failure; substrate_velocity: length-1 array, V_in (m/s)."""
 
 
 def make_cohesive_links(
     particle: np.ndarray, node_start: np.ndarray, area: np.ndarray, strength: np.ndarray,
     critical_separation: np.ndarray, mode_I_energy: np.ndarray, mode_II_energy: np.ndarray,
-    substrate_velocity: float, broken: np.ndarray | None = None, n_particles: int | None = None,
+    substrate_velocity: float, broken: np.ndarray | None = None,
 ) -> CohesiveLinks:
     """Pack the cohesive arrays; delta_m = 2 G / sigma_c per mode (eq. 2.6)."""
     n = len(particle)
@@ -41,8 +42,6 @@ def make_cohesive_links(
     strength = f64(strength)
     g1 = f64(mode_I_energy)
     g2 = f64(mode_II_energy)
-    link_of = np.full(n if n_particles is None else n_particles, -1, dtype=np.int64)
-    link_of[particle] = np.arange(n)
     return CohesiveLinks(
         particle=np.ascontiguousarray(particle, dtype=np.int64),
         node_start=np.ascontiguousarray(node_start, dtype=np.float64).reshape(n, 2),
@@ -59,7 +58,6 @@ def make_cohesive_links(
         broken_at_n=np.zeros(n),
         broken_at_t=np.zeros(n),
         substrate_velocity=np.array([substrate_velocity], dtype=np.float64),
-        link_of=link_of,
     )
 
 
@@ -97,19 +95,22 @@ def apply_cohesive(links, pos, force, ledger_acc, time, dt):
     shift = links.substrate_velocity[0] * time
     work_rate = 0.0
     for k in range(links.particle.size):
+        i = links.particle[k]
+        sep_n = pos[i, 1] - links.node_start[k, 1]
+        strength = links.strength[k]
+        critical = links.critical_separation[k]
+        if sep_n < 0.0:
+            # the adhesive layer squeezed between web and Yankee: bonded or not, reversible
+            force[i, 1] -= strength * sep_n / critical * links.area[k]
         if links.broken[k]:
             continue
-        i = links.particle[k]
         sep_t = pos[i, 0] - (links.node_start[k, 0] + shift)
-        sep_n = pos[i, 1] - links.node_start[k, 1]
         opening = sep_n if sep_n > 0.0 else 0.0
-        closing = sep_n if sep_n < 0.0 else 0.0
         sliding = abs(sep_t)
         if opening > links.peak_n[k]:
             links.peak_n[k] = opening
         if sliding > links.peak_t[k]:
             links.peak_t[k] = sliding
-        critical = links.critical_separation[k]
         damage = released_fraction(
             links.peak_n[k], critical, links.max_separation_n[k]
         ) + released_fraction(links.peak_t[k], critical, links.max_separation_t[k])
@@ -118,15 +119,13 @@ def apply_cohesive(links, pos, force, ledger_acc, time, dt):
             links.broken_at_n[k] = links.peak_n[k]
             links.broken_at_t[k] = links.peak_t[k]
             continue
-        strength = links.strength[k]
         sigma = mode_traction(
             opening, links.peak_n[k], strength, critical, links.max_separation_n[k]
         )
         tau = mode_traction(sliding, links.peak_t[k], strength, critical, links.max_separation_t[k])
         fx = -tau * links.area[k] * (1.0 if sep_t > 0.0 else -1.0)
-        fy = -(sigma + strength * closing / critical) * links.area[k]
         force[i, 0] += fx
-        force[i, 1] += fy
+        force[i, 1] -= sigma * links.area[k]
         work_rate += fx * links.substrate_velocity[0]
     ledger_acc[ledger.WORK_SUBSTRATE] += work_rate * dt
 
@@ -154,17 +153,17 @@ def cohesive_energy(links, pos, time):
         mn = links.max_separation_n[k]
         mt = links.max_separation_t[k]
         area = links.area[k]
+        i = links.particle[k]
+        closing = min(pos[i, 1] - links.node_start[k, 1], 0.0)
+        stored += 0.5 * area * strength / critical * closing * closing
         if links.broken[k]:
             fractured += area * (
                 loaded_area(links.broken_at_n[k], strength, critical, mn)
                 + loaded_area(links.broken_at_t[k], strength, critical, mt)
             )
             continue
-        i = links.particle[k]
         sep_t = abs(pos[i, 0] - (links.node_start[k, 0] + shift))
         sep_n = max(pos[i, 1] - links.node_start[k, 1], 0.0)
-        closing = min(pos[i, 1] - links.node_start[k, 1], 0.0)
-        stored += 0.5 * area * strength / critical * closing * closing
         for sep, peak, maximum in ((sep_n, links.peak_n[k], mn), (sep_t, links.peak_t[k], mt)):
             traction = mode_traction(sep, peak, strength, critical, maximum)
             stored += 0.5 * area * traction * sep

@@ -163,7 +163,8 @@ def rebuild(contact, pos):
     columns = int((pos[:, 0].max() - xmin) / cell) + 3
     keys = np.empty(n, dtype=np.int64)
     for i in range(n):
-        keys[i] = (int((pos[i, 1] - ymin) / cell) + 1) * columns + int((pos[i, 0] - xmin) / cell) + 1
+        row = int((pos[i, 1] - ymin) / cell) + 1
+        keys[i] = row * columns + int((pos[i, 0] - xmin) / cell) + 1
     order = np.argsort(keys)
     sorted_keys = keys[order]
     capacity = contact.pair_particle.size

@@ -24,11 +24,12 @@ from . import ledger
 Blade = namedtuple(
     "Blade", "tip direction normal edge_length stiffness friction max_penetration"
 )
-Blade.__doc__ = """Blade: tip (2,), face direction u (2,), normal n (2,), edge length (m), k_c (N/m),
+Blade.__doc__ = """Blade: tip (2,), face direction u (2,), normal n (2,), edge length (m),
+k_c (N/m),
 mu_f, and a length-1 array recording the deepest penetration seen (m)."""
 
 Yankee = namedtuple("Yankee", "stiffness max_penetration")
-Yankee.__doc__ = """Yankee surface y = 0: penalty stiffness (N/m) and deepest penetration seen (m)."""
+Yankee.__doc__ = """Yankee surface y = 0: penalty stiffness (N/m), deepest penetration seen (m)."""
 
 
 def blade_geometry(angle: float) -> tuple[np.ndarray, np.ndarray]:
@@ -62,20 +63,11 @@ def implicit_normal_force(stiffness, penetration, normal_velocity, mass, dt):
 
 
 @njit(cache=True)
-def bonded(cohesive, i):
-    """Particle i still has an intact cohesive link (which then carries compression)."""
-    if cohesive is None:
-        return False
-    k = cohesive.link_of[i]
-    return k >= 0 and cohesive.broken[k] == 0
-
-
-@njit(cache=True)
-def apply_yankee(yankee, cohesive, pos, vel, mass, free, ledger_acc, dt):
-    """Frictionless penalty of the Yankee surface y = 0 on free, debonded particles."""
+def apply_yankee(yankee, pos, vel, mass, free, ledger_acc, dt):
+    """Frictionless penalty of the Yankee surface y = 0 on every free particle."""
     work = 0.0
     for i in range(pos.shape[0]):
-        if not free[i] or bonded(cohesive, i):
+        if not free[i]:
             continue
         f_n = implicit_normal_force(yankee.stiffness, -pos[i, 1], -vel[i, 1], mass[i], dt)
         if f_n > 0.0:
@@ -89,7 +81,7 @@ def apply_yankee(yankee, cohesive, pos, vel, mass, free, ledger_acc, dt):
 
 @njit(cache=True)
 def apply_blade(blade, pos, vel, mass, free, ledger_acc, dt):
-    """Blade penalty (2.11) with Coulomb friction; returns the x-force of the blade on the web (N)."""
+    """Blade penalty (2.11) with Coulomb friction; returns the blade's x-force on the web (N)."""
     tx = blade.direction[0]
     ty = blade.direction[1]
     nx = blade.normal[0]
@@ -129,18 +121,19 @@ def apply_blade(blade, pos, vel, mass, free, ledger_acc, dt):
 
 
 @njit(cache=True)
-def wall_energy(yankee, blade, cohesive, pos, free):
+def wall_energy(yankee, blade, pos, free):
     """Penalty energy k d^2 / 2 stored in the Yankee and blade contacts of free particles (J)."""
     energy = 0.0
     for i in range(pos.shape[0]):
         if not free[i]:
             continue
-        if yankee is not None and pos[i, 1] < 0.0 and not bonded(cohesive, i):
+        if yankee is not None and pos[i, 1] < 0.0:
             energy += 0.5 * yankee.stiffness * pos[i, 1] ** 2
         if blade is not None:
             rx = pos[i, 0] - blade.tip[0]
             ry = pos[i, 1] - blade.tip[1]
             depth = -(rx * blade.normal[0] + ry * blade.normal[1])
-            if depth > 0.0 and rx * blade.direction[0] + ry * blade.direction[1] <= blade.edge_length:
+            along = rx * blade.direction[0] + ry * blade.direction[1]
+            if depth > 0.0 and along <= blade.edge_length:
                 energy += 0.5 * blade.stiffness * depth * depth
     return energy

@@ -1,0 +1,162 @@
+"""Command line: ``crepe run | plot | validate | demo``. A thin layer over the library."""
+
+import argparse
+import json
+import sys
+from importlib import resources
+from pathlib import Path
+
+from tqdm import tqdm
+
+from .errors import CrepeError
+
+
+def progress_bar(scene, label: str):
+    """A tqdm bar over steps: simulated time, particle-steps per second, ETA."""
+    bar = tqdm(total=1, unit="step", desc=label, mininterval=1.0, dynamic_ncols=True)
+    n = scene.numerics.particles
+    duration_us = scene.numerics.duration * 1e6
+
+    def update(done: int, total: int) -> None:
+        bar.total = total
+        elapsed = bar.format_dict["elapsed"]
+        rate = done * n / elapsed if elapsed > 0 else 0.0
+        bar.set_postfix_str(
+            f"t={done / total * duration_us:.1f}/{duration_us:.0f} us, "
+            f"{rate:.3g} particle-steps/s", refresh=False,
+        )
+        bar.update(done - bar.n)
+
+    return bar, update
+
+
+def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
+                 overrides: list[str], plots: bool) -> dict:
+    """Load, run, analyse, save (HDF5 + summary JSON), optionally plot; return the summary."""
+    from .analysis import analyse
+    from .results import load_run, save_run, summary, write_summary
+    from .scene import load_scene, parse_override_args
+    from .simulate import run_scene
+
+    scene = load_scene(scene_path, parse_override_args(overrides))
+    bar, update = progress_bar(scene, scene_path.stem)
+    try:
+        result = run_scene(scene, progress=update)
+    finally:
+        bar.close()
+    analysis = analyse(result)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    h5 = save_run(result, analysis, out_dir)
+    digest = summary(result, analysis)
+    write_summary(digest, summary_path or out_dir / "summary.json")
+    if plots:
+        from .plots import plot_all
+
+        plot_all(load_run(h5), out_dir)
+    return digest
+
+
+def print_summary(digest: dict, out_dir: Path) -> None:
+    """The headline numbers of a run."""
+    keys = ("creping_force_mean", "creping_force_max", "wavelength", "amplitude",
+            "delamination_length_max", "energy_balance_error", "particle_steps_per_second")
+    for key in keys:
+        value = digest.get(key)
+        print(f"  {key:28s} {value:.4g}" if isinstance(value, float) else f"  {key:28s} {value}")
+    print(f"results in {out_dir}")
+
+
+def command_run(args: argparse.Namespace) -> None:
+    out = Path(args.output) if args.output else Path("runs") / Path(args.scene).stem
+    digest = run_and_save(Path(args.scene), out, Path(args.summary) if args.summary else None,
+                          args.set, plots=args.plots)
+    print_summary(digest, out)
+
+
+def command_demo(args: argparse.Namespace) -> None:
+    out = Path(args.output)
+    with resources.as_file(resources.files("crepe_model") / "data" / "demo.toml") as scene:
+        digest = run_and_save(scene, out, None, [], plots=True)
+    print_summary(digest, out)
+
+
+def command_plot(args: argparse.Namespace) -> None:
+    from .plots import plot_all
+    from .results import load_run
+
+    directory = Path(args.directory)
+    if not (directory / "run.h5").exists() and not directory.is_file():
+        raise CrepeError(f"{directory}: no run.h5 here (make one with 'crepe run SCENE -o DIR')")
+    for path in plot_all(load_run(directory), directory if directory.is_dir() else
+                         directory.parent):
+        print(path)
+
+
+def parse_params(items: list[str]) -> dict[str, float]:
+    """KEY=VALUE pairs with numeric values."""
+    params = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        try:
+            params[key.strip()] = float(value)
+        except ValueError:
+            raise CrepeError(f"--param {item!r}: expected KEY=NUMBER (SI units)") from None
+        if not sep:
+            raise CrepeError(f"--param {item!r}: expected KEY=NUMBER")
+    return params
+
+
+def command_validate(args: argparse.Namespace) -> None:
+    from .validation import run_validation
+
+    report = run_validation(args.case, parse_params(args.param))
+    data = report.as_dict()
+    print(f"{report.case}: measured {report.measured:.5g}, reference {report.reference:.5g}, "
+          f"relative error {report.relative_error:.2%} (tolerance {report.tolerance:.0%}): "
+          f"{'PASS' if report.passed else 'FAIL'}")
+    for key, value in data.items():
+        if key not in ("case", "measured", "reference", "relative_error", "passed", "tolerance"):
+            print(f"  {key}: {value}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(data, indent=2))
+
+
+def parser() -> argparse.ArgumentParser:
+    """The argument parser."""
+    p = argparse.ArgumentParser(prog="crepe", description="Particle-dynamics creping simulator")
+    sub = p.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run a scene file")
+    run.add_argument("scene")
+    run.add_argument("-o", "--output", help="results directory (default runs/<scene name>)")
+    run.add_argument("--summary", help="also write the summary JSON here")
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help='override a scene value, e.g. --set "blade.angle=90 deg"')
+    run.add_argument("--plots", action="store_true", help="write the plots too")
+    run.set_defaults(func=command_run)
+    demo = sub.add_parser("demo", help="run the built-in example (Fig. 2.10) and plot it")
+    demo.add_argument("-o", "--output", default="runs/demo")
+    demo.set_defaults(func=command_demo)
+    plot = sub.add_parser("plot", help="plot a results directory")
+    plot.add_argument("directory")
+    plot.set_defaults(func=command_plot)
+    val = sub.add_parser("validate", help="run a validation case")
+    val.add_argument("case", help="max-force or buckle-delamination")
+    val.add_argument("--param", action="append", default=[], metavar="KEY=VALUE")
+    val.add_argument("--json", help="write the report as JSON")
+    val.set_defaults(func=command_validate)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; user errors print one line and exit with status 2."""
+    args = parser().parse_args(argv)
+    try:
+        args.func(args)
+    except CrepeError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,89 @@
+"""The command line: user errors exit with status 2 and one message, no traceback."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+BAD_SCENES = {
+    "thickness = \"50 kg\"": ("thickness", "length"),
+    "creping_ratio = 1.2": ("creping_ratio", "[0, 1)"),
+    "colour = 3": ("colour", "unknown"),
+}
+
+GOOD = """
+[web]
+thickness = "50 um"
+density = 300
+youngs_modulus = "100 MPa"
+length = "1 mm"
+[adhesive]
+mode_I_energy = 100
+mode_II_energy = 100
+[blade]
+angle = "85 deg"
+[process]
+yankee_speed = "20 m/s"
+{process_extra}
+[numerics]
+particles = 51
+duration = "5 us"
+"""
+
+
+def crepe(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "crepe_model.cli", *args],
+                          capture_output=True, text=True, cwd=cwd)
+
+
+@pytest.mark.parametrize("line", list(BAD_SCENES))
+def test_bad_scene_exits_2_with_message(tmp_path, line):
+    text = GOOD.format(process_extra="")
+    if line.startswith("thickness"):
+        text = text.replace('thickness = "50 um"', line)
+    elif line.startswith("creping_ratio"):
+        text = text.replace("{process_extra}", line)
+        text = GOOD.format(process_extra=line)
+    else:
+        text = text.replace("[blade]", f"[blade]\n{line}")
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    done = crepe("run", str(path), "-o", str(tmp_path / "out"))
+    assert done.returncode == 2
+    assert "Traceback" not in done.stderr
+    for word in BAD_SCENES[line]:
+        assert word in done.stderr
+
+
+def test_unsafe_time_step_exits_2(tmp_path):
+    path = tmp_path / "fast.toml"
+    path.write_text(GOOD.format(process_extra="").replace('duration = "5 us"',
+                                                         'duration = "5 us"\ntime_step = "1 us"'))
+    done = crepe("run", str(path))
+    assert done.returncode == 2 and "stability limit" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_run_writes_results_and_summary(tmp_path):
+    path = tmp_path / "good.toml"
+    path.write_text(GOOD.format(process_extra="creping_ratio = 0.3"))
+    out = tmp_path / "out"
+    done = crepe("run", str(path), "-o", str(out), "--summary", str(tmp_path / "s.json"))
+    assert done.returncode == 0, done.stderr
+    digest = json.loads((tmp_path / "s.json").read_text())
+    for key in ("creping_force_mean", "creping_force_max", "wavelength", "amplitude",
+                "delamination_length_max", "effects", "particles", "steps", "time_step",
+                "wall_time", "particle_steps_per_second"):
+        assert key in digest
+    assert digest["particles"] == 51
+    assert (out / "run.h5").exists()
+    plotted = crepe("plot", str(out))
+    assert plotted.returncode == 0, plotted.stderr
+    assert (out / "snapshots.png").stat().st_size > 0
+    assert (out / "crepe.gif").stat().st_size > 0
+
+
+def test_unknown_validation_case_exits_2():
+    done = crepe("validate", "no-such-case")
+    assert done.returncode == 2 and "max-force" in done.stderr

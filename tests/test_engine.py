@@ -1,0 +1,78 @@
+"""The assembled engine on short runs: stability, conservation, contact, time-step safety."""
+
+import numpy as np
+import pytest
+from conftest import creping_dict
+
+from crepe_model.errors import SimulationError
+from crepe_model.results import energy_balance_error
+from crepe_model.scene import scene_from_dict
+from crepe_model.simulate import run_scene
+from crepe_model.system import build_creping_system
+from crepe_model.timestep import SAFETY, choose_time_step, stability_limit
+
+
+@pytest.fixture(scope="module")
+def small_run():
+    return run_scene(scene_from_dict(creping_dict()))
+
+
+def test_run_is_finite_and_conserves_energy(small_run):
+    assert np.all(np.isfinite(small_run.final_position))
+    assert small_run.creping_force.max() > 0.0
+    # every stored, dissipated and fracture term against the work of the Yankee and the reel
+    assert energy_balance_error(small_run.energies) < 0.01
+
+
+def test_blade_is_not_penetrated(small_run):
+    h = small_run.scene.web.thickness
+    assert small_run.max_blade_penetration < 1e-3 * h
+    rel = small_run.snapshot_position - small_run.blade_tip
+    depth = -(rel @ small_run.blade_normal)
+    along = rel @ small_run.blade_direction
+    assert np.all(depth[along <= small_run.edge_length] < 1e-3 * h)
+
+
+def test_only_enabled_effects_are_assembled():
+    with_contact = build_creping_system(scene_from_dict(creping_dict()))
+    plain = creping_dict()
+    del plain["self_contact"]
+    plain["process"] = {"yankee_speed": "20 m/s"}
+    without = build_creping_system(scene_from_dict(plain))
+    assert "self_contact" in with_contact.effects and "creping_ratio" in with_contact.effects
+    assert without.self_contact is None and without.reel is None
+    assert "self_contact" not in without.effects
+
+
+def test_auto_step_is_the_safety_fraction_of_the_limit(small_scene):
+    system = build_creping_system(small_scene)
+    dt, limit = choose_time_step(system, None)
+    assert dt <= SAFETY * limit.limit * (1 + 1e-12)
+    assert limit == stability_limit(system)
+
+
+def test_thesis_time_step_is_accepted():
+    # Fig. 2.10 as the thesis ran it: 601 particles over 10 mm at 1 ns
+    data = creping_dict(particles=601, time_step="1 ns")
+    data["web"]["length"] = "10 mm"
+    system = build_creping_system(scene_from_dict(data))
+    assert choose_time_step(system, 1e-9)[0] == 1e-9
+
+
+def test_unsafe_time_step_is_refused_before_running(small_scene):
+    system = build_creping_system(small_scene)
+    limit = stability_limit(system).limit
+    data = creping_dict(time_step=1.5 * limit)
+    with pytest.raises(SimulationError, match="stability limit"):
+        run_scene(scene_from_dict(data))
+
+
+def test_blow_up_stops_and_says_where():
+    # a step far beyond the limit with the check bypassed must be caught at once
+    scene = scene_from_dict(creping_dict(duration="2 us"))
+    system = build_creping_system(scene)
+    limit = stability_limit(system)
+    from crepe_model.simulate import run_system
+
+    with pytest.raises(SimulationError, match=r"blow-up at step \d+ .*particle \d+"):
+        run_system(system, scene, 2e-6, 3.0 * limit.limit, limit, 1e-7, 1e-6)

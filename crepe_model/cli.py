@@ -121,6 +121,29 @@ def command_validate(args: argparse.Namespace) -> None:
         Path(args.json).write_text(json.dumps(data, indent=2))
 
 
+def command_bench(args: argparse.Namespace) -> None:
+    """Fig. 2.10 scene with and without self-contact: ns per particle-step, compile time."""
+    from .scene import load_scene
+    from .simulate import run_scene
+
+    with resources.as_file(resources.files("crepe_model") / "data" / "demo.toml") as path:
+        scene = load_scene(path, {"numerics.duration": args.duration})
+        plain = load_scene(path, {"numerics.duration": args.duration,
+                                  "process.reel_speed": "12 m/s"})
+    from dataclasses import replace
+
+    rows = {}
+    for label, case in (("with self-contact", scene),
+                        ("without self-contact", replace(plain, self_contact=None))):
+        result = run_scene(case)
+        rows[label] = 1e9 / result.particle_steps_per_second
+        print(f"{label:22s} {rows[label]:6.1f} ns/particle-step  ({result.steps} steps x "
+              f"{result.particles} particles in {result.wall_time:.2f} s; compile/load "
+              f"{result.compile_time:.2f} s)")
+    ratio = rows["with self-contact"] / rows["without self-contact"]
+    print(f"self-contact costs {ratio:.2f}x per particle-step")
+
+
 def parser() -> argparse.ArgumentParser:
     """The argument parser."""
     p = argparse.ArgumentParser(prog="crepe", description="Particle-dynamics creping simulator")
@@ -144,6 +167,9 @@ def parser() -> argparse.ArgumentParser:
     val.add_argument("--param", action="append", default=[], metavar="KEY=VALUE")
     val.add_argument("--json", help="write the report as JSON")
     val.set_defaults(func=command_validate)
+    bench = sub.add_parser("bench", help="benchmark the engine on the Fig. 2.10 scene")
+    bench.add_argument("--duration", default="200 us", help='simulated time (default "200 us")')
+    bench.set_defaults(func=command_bench)
     return p
 
 

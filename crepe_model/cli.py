@@ -17,10 +17,15 @@ def progress_bar(scene, label: str):
     n = scene.numerics.particles
     duration_us = scene.numerics.duration * 1e6
 
+    start: list[float] = []  # (steps, elapsed) at the first update: compile time excluded
+
     def update(done: int, total: int) -> None:
         bar.total = total
         elapsed = bar.format_dict["elapsed"]
-        rate = done * n / elapsed if elapsed > 0 else 0.0
+        if not start:
+            start.extend((done, elapsed))
+        span = elapsed - start[1]
+        rate = (done - start[0]) * n / span if span > 0 else 0.0
         bar.set_postfix_str(
             f"t={done / total * duration_us:.1f}/{duration_us:.0f} us, "
             f"{rate:.3g} particle-steps/s", refresh=False,

@@ -21,7 +21,7 @@ HARD = {
     "numerics": {"particles": 301, "duration": "20 us"},
 }
 
-ENERGY_TOLERANCE = 0.02  # max |residual| over the run / (work in + initial energy)
+ENERGY_TOLERANCE = 1e-3  # max |residual| / (work in + initial energy); measured 2e-5
 
 
 @pytest.fixture(scope="module")

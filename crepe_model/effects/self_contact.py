@@ -148,6 +148,20 @@ def needs_rebuild(contact, pos):
 
 
 @njit(cache=True)
+def gather_neighbours(sorted_keys, order, centre, columns, out):
+    """Particles in the 3 x 3 cells around ``centre`` into ``out``; returns their count."""
+    count = 0
+    for row in (-columns, 0, columns):
+        for col in (-1, 0, 1):
+            key = centre + row + col
+            for m in range(np.searchsorted(sorted_keys, key),
+                           np.searchsorted(sorted_keys, key, side="right")):
+                out[count] = order[m]
+                count += 1
+    return count
+
+
+@njit(cache=True)
 def rebuild(contact, pos):
     """Refill the candidate lists from a cell grid (cell >= half the longest segment + cutoff)."""
     n = pos.shape[0]
@@ -171,49 +185,36 @@ def rebuild(contact, pos):
     n_pairs = 0
     n_vertex = 0
     overflow = 0
+    nearby = np.empty(n, dtype=np.int64)
     for k in range(contact.segment_first.size):
         a = contact.segment_first[k]
         b = contact.segment_second[k]
         mx = 0.5 * (pos[a, 0] + pos[b, 0])
         my = 0.5 * (pos[a, 1] + pos[b, 1])
         centre = (int((my - ymin) / cell) + 1) * columns + int((mx - xmin) / cell) + 1
-        for row in (-columns, 0, columns):
-            for col in (-1, 0, 1):
-                key = centre + row + col
-                start = np.searchsorted(sorted_keys, key)
-                m = start
-                while m < n and sorted_keys[m] == key:
-                    c = order[m]
-                    m += 1
-                    if excluded_from_segment(contact, c, a, b):
-                        continue
-                    _, distance = segment_parameter(pos, c, a, b)
-                    if distance < cutoff:
-                        if n_pairs < capacity:
-                            contact.pair_particle[n_pairs] = c
-                            contact.pair_segment[n_pairs] = k
-                            n_pairs += 1
-                        else:
-                            overflow = 1
+        for q in range(gather_neighbours(sorted_keys, order, centre, columns, nearby)):
+            c = nearby[q]
+            if excluded_from_segment(contact, c, a, b):
+                continue
+            if segment_parameter(pos, c, a, b)[1] < cutoff:
+                if n_pairs < capacity:
+                    contact.pair_particle[n_pairs] = c
+                    contact.pair_segment[n_pairs] = k
+                    n_pairs += 1
+                else:
+                    overflow = 1
     for i in range(n):
-        centre = keys[i]
-        for row in (-columns, 0, columns):
-            for col in (-1, 0, 1):
-                key = centre + row + col
-                start = np.searchsorted(sorted_keys, key)
-                m = start
-                while m < n and sorted_keys[m] == key:
-                    j = order[m]
-                    m += 1
-                    if j <= i or excluded_pair(contact, i, j):
-                        continue
-                    if np.hypot(pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1]) < cutoff:
-                        if n_vertex < capacity:
-                            contact.vertex_first[n_vertex] = i
-                            contact.vertex_second[n_vertex] = j
-                            n_vertex += 1
-                        else:
-                            overflow = 1
+        for q in range(gather_neighbours(sorted_keys, order, keys[i], columns, nearby)):
+            j = nearby[q]
+            if j <= i or excluded_pair(contact, i, j):
+                continue
+            if np.hypot(pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1]) < cutoff:
+                if n_vertex < capacity:
+                    contact.vertex_first[n_vertex] = i
+                    contact.vertex_second[n_vertex] = j
+                    n_vertex += 1
+                else:
+                    overflow = 1
     contact.counts[N_PAIRS] = n_pairs
     contact.counts[N_VERTEX] = n_vertex
     contact.counts[N_REBUILDS] += 1

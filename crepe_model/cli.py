@@ -127,7 +127,8 @@ def command_validate(args: argparse.Namespace) -> None:
 
 
 def command_bench(args: argparse.Namespace) -> None:
-    """Fig. 2.10 scene with and without self-contact: ns per particle-step, compile time."""
+    """Fig. 2.10 scene with and without self-contact: ns per particle-step (the best of
+    --repeat runs, as the machine's other load only ever slows a run down), compile time."""
     from .scene import load_scene
     from .simulate import run_scene
 
@@ -140,11 +141,12 @@ def command_bench(args: argparse.Namespace) -> None:
     rows = {}
     for label, case in (("with self-contact", scene),
                         ("without self-contact", replace(plain, self_contact=None))):
-        result = run_scene(case)
+        runs = [run_scene(case) for _ in range(args.repeat)]
+        result = min(runs, key=lambda run: run.wall_time)
         rows[label] = 1e9 / result.particle_steps_per_second
         print(f"{label:22s} {rows[label]:6.1f} ns/particle-step  ({result.steps} steps x "
               f"{result.particles} particles in {result.wall_time:.2f} s; compile/load "
-              f"{result.compile_time:.2f} s)")
+              f"{runs[0].compile_time:.2f} s)")
     ratio = rows["with self-contact"] / rows["without self-contact"]
     print(f"self-contact costs {ratio:.2f}x per particle-step")
 
@@ -174,6 +176,7 @@ def parser() -> argparse.ArgumentParser:
     val.set_defaults(func=command_validate)
     bench = sub.add_parser("bench", help="benchmark the engine on the Fig. 2.10 scene")
     bench.add_argument("--duration", default="200 us", help='simulated time (default "200 us")')
+    bench.add_argument("--repeat", type=int, default=3, help="runs per case (best is kept)")
     bench.set_defaults(func=command_bench)
     return p
 

@@ -6,23 +6,24 @@ specialisation of the loop without it (the ``is not None`` branches are pruned a
 time), so a scene pays only for the effects it uses.
 
 Order within a step: explicit forces at (r^t, v^t) from axial links, bending, cohesive zone
-and self-contact (2.15); v^{t+dt} = v^t + dt f/m (2.16, 2.17); implicit wall contacts
-(Yankee, blade) and the reel condition correct v^{t+dt}; r^{t+dt} = r^t + dt v^{t+dt} (2.18).
+and self-contact (2.15); the reel condition; then one pass over the particles:
+v^{t+dt} = v^t + dt f/m (2.16, 2.17), the implicit wall contacts (Yankee, blade) correct
+v^{t+dt}, r^{t+dt} = r^t + dt v^{t+dt} (2.18).
 """
 
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
 
 from .effects import ledger
 from .effects.axial import apply_axial, axial_energy
 from .effects.bending import apply_bending, bending_energy
 from .effects.cohesive import apply_cohesive, cohesive_energy
+from .effects.compiled import kernel
 from .effects.reel import apply_reel
 from .effects.relaxation import apply_background_damping
 from .effects.self_contact import OVERFLOW, apply_self_contact, self_contact_energy
-from .effects.walls import apply_blade, apply_yankee, wall_energy
+from .effects.walls import blade_contact, wall_energy, yankee_contact
 
 Particles = namedtuple("Particles", "pos vel force mass free")
 Particles.__doc__ = """Positions and velocities (N, 2), force buffer (N, 2), masses (N,), and
@@ -74,7 +75,7 @@ def make_recorder(
     )
 
 
-@njit(cache=True)
+@kernel
 def kinetic_energy(particles):
     """Sum m v^2 / 2 (J)."""
     energy = 0.0
@@ -83,7 +84,7 @@ def kinetic_energy(particles):
     return energy
 
 
-@njit(cache=True)
+@kernel
 def record(recorder, clock, particles, axial, bending, cohesive, yankee, blade, contact, acc):
     """Append one row of time series: interval-mean and peak force, delamination, energies."""
     row = recorder.count[0]
@@ -117,7 +118,7 @@ def record(recorder, clock, particles, axial, bending, cohesive, yankee, blade, 
     recorder.count[0] = row + 1
 
 
-@njit(cache=True)
+@kernel
 def snapshot(recorder, clock, particles, cohesive):
     """Store the web's shape and bonding state."""
     row = recorder.snapshot_count[0]
@@ -132,28 +133,57 @@ def snapshot(recorder, clock, particles, cohesive):
     recorder.snapshot_count[0] = row + 1
 
 
-@njit(cache=True)
-def update_velocities(particles, acc, dt, speed_limit):
-    """v += dt f / m for free particles; book prescribed work; return a blown-up index or -1."""
+@kernel
+def integrate_particles(particles, yankee, blade, recorder, acc, dt, speed_limit):
+    """Eqs. 2.16-2.18 per particle: v += dt f/m, wall contacts on v, r += dt v; the force
+    buffer is cleared for the next step. Prescribed particles keep their velocity and book
+    the work of their constraint force -f. Returns the index of a blown-up particle or -1."""
     pos = particles.pos
     vel = particles.vel
     force = particles.force
     limit2 = speed_limit * speed_limit
     prescribed_power = 0.0
+    wall_work = 0.0
+    friction_loss = 0.0
+    push = 0.0
+    yankee_depth = 0.0
+    blade_depth = 0.0
     for i in range(pos.shape[0]):
         if particles.free[i]:
             vel[i, 0] += dt * force[i, 0] / particles.mass[i]
             vel[i, 1] += dt * force[i, 1] / particles.mass[i]
             if not (vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1] < limit2):
                 return i
+            if yankee is not None:
+                work, depth = yankee_contact(yankee, i, pos, vel, particles.mass, dt)
+                wall_work += work
+                yankee_depth = max(yankee_depth, depth)
+            if blade is not None:
+                fx, work, lost, depth = blade_contact(blade, i, pos, vel, particles.mass, dt)
+                push -= fx
+                wall_work += work
+                friction_loss += lost
+                blade_depth = max(blade_depth, depth)
         else:
-            # the constraint force cancels the others: its power is -f . v
             prescribed_power -= force[i, 0] * vel[i, 0] + force[i, 1] * vel[i, 1]
+        pos[i, 0] += dt * vel[i, 0]
+        pos[i, 1] += dt * vel[i, 1]
+        force[i, 0] = 0.0
+        force[i, 1] = 0.0
     acc[ledger.WORK_PRESCRIBED] += prescribed_power * dt
+    acc[ledger.WORK_WALL_NORMAL] += wall_work
+    acc[ledger.DISSIPATED_FRICTION] += friction_loss
+    if yankee is not None and yankee_depth > yankee.max_penetration[0]:
+        yankee.max_penetration[0] = yankee_depth
+    if blade is not None and blade_depth > blade.max_penetration[0]:
+        blade.max_penetration[0] = blade_depth
+    recorder.interval[0] += push
+    if push > recorder.interval[1]:
+        recorder.interval[1] = push
     return -1
 
 
-@njit(cache=True)
+@kernel
 def advance(
     n_steps, clock, particles, axial, bending, cohesive, yankee, blade, contact, reel,
     background, recorder, acc,
@@ -165,7 +195,6 @@ def advance(
     force = particles.force
     for _ in range(n_steps):
         time = clock.time[0]
-        force[:, :] = 0.0
         apply_axial(axial, pos, vel, force, acc, dt)
         if bending is not None:
             apply_bending(bending, pos, vel, force, acc, dt)
@@ -178,24 +207,16 @@ def advance(
         if contact is not None:
             apply_self_contact(contact, pos, vel, particles.mass, force, acc, dt)
             if contact.counts[OVERFLOW]:
+                force[:, :] = 0.0  # the step is redone with larger lists
                 return NEIGHBOUR_OVERFLOW
-        blown = update_velocities(particles, acc, dt, clock.speed_limit)
+        if reel is not None and cohesive is not None:
+            apply_reel(reel, cohesive, vel, particles.free)
+        blown = integrate_particles(particles, yankee, blade, recorder, acc, dt,
+                                    clock.speed_limit)
         if blown >= 0:
             clock.fault[0] = blown
             clock.fault[1] = clock.step[0]
             return BLOWN_UP
-        if yankee is not None:
-            apply_yankee(yankee, pos, vel, particles.mass, particles.free, acc, dt)
-        if blade is not None:
-            push = -apply_blade(blade, pos, vel, particles.mass, particles.free, acc, dt)
-            recorder.interval[0] += push
-            if push > recorder.interval[1]:
-                recorder.interval[1] = push
-        if reel is not None and cohesive is not None:
-            apply_reel(reel, cohesive, vel, particles.free)
-        for i in range(pos.shape[0]):
-            pos[i, 0] += dt * vel[i, 0]
-            pos[i, 1] += dt * vel[i, 1]
         recorder.interval[2] += 1.0
         clock.step[0] += 1
         clock.time[0] = clock.step[0] * dt

@@ -143,7 +143,7 @@ def build_creping_system(scene: Scene) -> ParticleSystem:
             scene.self_contact.stiffness, scene.self_contact.critical_distance,
             scene.blade.friction, np.zeros(n, dtype=np.int64), np.arange(n),
             axial.first, axial.second,
-            skin=0.25 * a0 + 2.0 * scene.self_contact.critical_distance, capacity=16 * n,
+            skin=a0 + 2.0 * scene.self_contact.critical_distance, capacity=16 * n,
         )
     reel = None
     if scene.process.reel_speed is not None:

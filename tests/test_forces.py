@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from crepe_model.effects import ledger
+from crepe_model.effects.angles import fast_atan2
 from crepe_model.effects.axial import apply_axial, axial_energy, make_axial_links
 from crepe_model.effects.bending import apply_bending, bending_energy, make_bending_triples
 from crepe_model.effects.self_contact import (
@@ -113,3 +114,12 @@ def test_self_contact_force_is_minus_gradient_and_balanced():
     assert np.abs(force - expected).max() < 1e-4 * np.abs(expected).max()
     assert np.abs(force.sum(axis=0)).max() < 1e-9 * np.abs(force).max()
     assert abs(net_moment(pos, force)) < 1e-9 * np.abs(force).max() * 1e-5
+
+
+def test_fast_atan2_matches_numpy():
+    y, x = RNG.standard_normal((2, 100000)) * np.exp(RNG.uniform(-20, 20, (2, 100000)))
+    special = np.array([[0.0, 1.0], [0.0, -1.0], [1.0, 0.0], [-1.0, 0.0], [1e-300, 1.0]])
+    y = np.concatenate([y, special[:, 0]])
+    x = np.concatenate([x, special[:, 1]])
+    ours = np.array([fast_atan2(a, b) for a, b in zip(y, x, strict=True)])
+    assert np.abs(ours - np.arctan2(y, x)).max() < 4 * np.finfo(float).eps * np.pi

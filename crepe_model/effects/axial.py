@@ -3,9 +3,9 @@
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
 
 from . import ledger
+from .compiled import kernel
 
 AxialLinks = namedtuple("AxialLinks", "first second rest_length stiffness damping")
 AxialLinks.__doc__ = """Links i-j: rest length a0 (m), k_a = E w h / a0 (N/m),
@@ -26,7 +26,7 @@ def make_axial_links(
     )
 
 
-@njit(cache=True)
+@kernel
 def apply_axial(links, pos, vel, force, ledger_acc, dt):
     """Add elastic (2.1) and dashpot (2.2) forces; book the dashpot dissipation."""
     dissipated = 0.0
@@ -48,7 +48,7 @@ def apply_axial(links, pos, vel, force, ledger_acc, dt):
     ledger_acc[ledger.DISSIPATED_AXIAL] += dissipated * dt
 
 
-@njit(cache=True)
+@kernel
 def axial_energy(links, pos):
     """Elastic strain energy sum k_a (l - a0)^2 / 2 (J)."""
     energy = 0.0

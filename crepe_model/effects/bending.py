@@ -16,9 +16,10 @@ the arm; the centre particle takes the negative sum.
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
 
 from . import ledger
+from .angles import fast_atan2
+from .compiled import kernel
 
 BendingTriples = namedtuple(
     "BendingTriples", "left centre right moment_stiffness rotation_damping rest_angle"
@@ -40,17 +41,17 @@ def make_bending_triples(
     )
 
 
-@njit(cache=True)
+@kernel
 def turning_angle(ax, ay, bx, by, cx, cy):
     """Signed angle (rad) from arm a->b to arm b->c; 0 for a straight triple."""
     d1x = bx - ax
     d1y = by - ay
     d2x = cx - bx
     d2y = cy - by
-    return np.arctan2(d1x * d2y - d1y * d2x, d1x * d2x + d1y * d2y)
+    return fast_atan2(d1x * d2y - d1y * d2x, d1x * d2x + d1y * d2y)
 
 
-@njit(cache=True)
+@kernel
 def wrapped(angle):
     """Angle mapped to (-pi, pi]."""
     if angle > np.pi:
@@ -60,68 +61,68 @@ def wrapped(angle):
     return angle
 
 
-@njit(cache=True)
-def add_moment(triples, k, moment, pos, force):
-    """Apply a bending moment M on triple k as forces M/|arm| normal to each arm (2.3, 2.4)."""
-    a = triples.left[k]
-    b = triples.centre[k]
-    c = triples.right[k]
-    d1x = pos[b, 0] - pos[a, 0]
-    d1y = pos[b, 1] - pos[a, 1]
-    d2x = pos[c, 0] - pos[b, 0]
-    d2y = pos[c, 1] - pos[b, 1]
-    s1 = moment / (d1x * d1x + d1y * d1y)
-    s2 = moment / (d2x * d2x + d2y * d2y)
-    # F = -M dtheta/dr; dtheta/dr_a = perp(d1)/|d1|^2, dtheta/dr_c = perp(d2)/|d2|^2
-    fax = s1 * d1y
-    fay = -s1 * d1x
-    fcx = s2 * d2y
-    fcy = -s2 * d2x
-    force[a, 0] += fax
-    force[a, 1] += fay
-    force[c, 0] += fcx
-    force[c, 1] += fcy
-    force[b, 0] -= fax + fcx
-    force[b, 1] -= fay + fcy
+@kernel
+def arm_rate(pos, vel, tail, head, l_sq):
+    """Angular velocity (1/s) of the arm tail -> head."""
+    return (
+        (pos[head, 0] - pos[tail, 0]) * (vel[head, 1] - vel[tail, 1])
+        - (pos[head, 1] - pos[tail, 1]) * (vel[head, 0] - vel[tail, 0])
+    ) / l_sq
 
 
-@njit(cache=True)
-def add_arm_drag(coefficient, centre, tip, pos, vel, force):
-    """Eq. 2.5 on one arm: resist its angular velocity about the centre; return the power lost."""
-    qx = pos[tip, 0] - pos[centre, 0]
-    qy = pos[tip, 1] - pos[centre, 1]
-    q2 = qx * qx + qy * qy
-    omega = (qx * (vel[tip, 1] - vel[centre, 1]) - qy * (vel[tip, 0] - vel[centre, 0])) / q2
-    # |f| = c omega along the arm's direction of rotation perp(q)/|q|
-    scale = -coefficient * omega / np.sqrt(q2)
-    fx = -scale * qy
-    fy = scale * qx
-    force[tip, 0] += fx
-    force[tip, 1] += fy
-    force[centre, 0] -= fx
-    force[centre, 1] -= fy
-    return coefficient * omega * omega * np.sqrt(q2)
-
-
-@njit(cache=True)
+@kernel
 def apply_bending(triples, pos, vel, force, ledger_acc, dt):
-    """Add elastic (2.3, 2.4) and viscous (2.5) bending forces; book the dissipation."""
+    """Add elastic (2.3, 2.4) and viscous (2.5) bending forces; book the dissipation.
+
+    With arms d1 = r_b - r_a and d2 = r_c - r_b, the elastic moment M acts on a as
+    (M/|d1|^2) (d1y, -d1x) and on c as (M/|d2|^2) (d2y, -d2x) (F = -M dtheta/dr); each arm's
+    angular velocity omega about b is resisted by c_a h^2/(12 a0) omega normal to the arm.
+    Along a chain the right arm of one triple is the left arm of the next: its length and
+    rotation rate are carried over instead of computed twice."""
     dissipated = 0.0
+    previous_right = -1
+    l2_sq = 1.0
+    l2 = 1.0
+    omega2 = 0.0
     for k in range(triples.centre.size):
         a = triples.left[k]
         b = triples.centre[k]
         c = triples.right[k]
-        theta = turning_angle(pos[a, 0], pos[a, 1], pos[b, 0], pos[b, 1], pos[c, 0], pos[c, 1])
+        d1x = pos[b, 0] - pos[a, 0]
+        d1y = pos[b, 1] - pos[a, 1]
+        d2x = pos[c, 0] - pos[b, 0]
+        d2y = pos[c, 1] - pos[b, 1]
+        if previous_right == b and triples.centre[k - 1] == a:
+            l1_sq, l1, omega1 = l2_sq, l2, omega2
+        else:
+            l1_sq = d1x * d1x + d1y * d1y
+            l1 = np.sqrt(l1_sq)
+            omega1 = arm_rate(pos, vel, a, b, l1_sq)
+        l2_sq = d2x * d2x + d2y * d2y
+        l2 = np.sqrt(l2_sq)
+        omega2 = arm_rate(pos, vel, b, c, l2_sq)
+        previous_right = c
+        theta = fast_atan2(d1x * d2y - d1y * d2x, d1x * d2x + d1y * d2y)
         moment = triples.moment_stiffness[k] * wrapped(theta - triples.rest_angle[k])
-        add_moment(triples, k, moment, pos, force)
         coefficient = triples.rotation_damping[k]
-        if coefficient > 0.0:
-            dissipated += add_arm_drag(coefficient, b, a, pos, vel, force)
-            dissipated += add_arm_drag(coefficient, b, c, pos, vel, force)
+        # arm b->a is -d1: its rate about b equals that of link a->b
+        scale_a = moment / l1_sq - coefficient * omega1 / l1
+        scale_c = moment / l2_sq + coefficient * omega2 / l2
+        dissipated += coefficient * (omega1 * omega1 * l1 + omega2 * omega2 * l2)
+        fax = scale_a * d1y
+        fay = -scale_a * d1x
+        fcx = scale_c * d2y
+        fcy = -scale_c * d2x
+        force[a, 0] += fax
+        force[a, 1] += fay
+        force[c, 0] += fcx
+        force[c, 1] += fcy
+        force[b, 0] -= fax + fcx
+        force[b, 1] -= fay + fcy
     ledger_acc[ledger.DISSIPATED_BENDING] += dissipated * dt
 
 
-@njit(cache=True)
+@kernel
 def bending_energy(triples, pos):
     """Bending energy sum (k_b/a0)(theta - theta0)^2 / 2 (J)."""
     energy = 0.0

@@ -16,9 +16,9 @@ and a debonded particle handed from the soft layer to a stiff wall is kicked out
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
 
 from . import ledger
+from .compiled import kernel
 
 CohesiveLinks = namedtuple(
     "CohesiveLinks",
@@ -61,7 +61,7 @@ def make_cohesive_links(
     )
 
 
-@njit(cache=True)
+@kernel
 def envelope_traction(peak, strength, critical, maximum):
     """Bilinear envelope sigma(delta) at the largest separation reached (Fig. 2.4)."""
     if peak <= critical:
@@ -71,7 +71,7 @@ def envelope_traction(peak, strength, critical, maximum):
     return strength * (maximum - peak) / (maximum - critical)
 
 
-@njit(cache=True)
+@kernel
 def released_fraction(peak, critical, maximum):
     """G/G_c of eqs. 2.8-2.9 at the largest separation reached."""
     if peak <= critical:
@@ -81,7 +81,7 @@ def released_fraction(peak, critical, maximum):
     return (peak - critical) / (maximum - critical)
 
 
-@njit(cache=True)
+@kernel
 def mode_traction(separation, peak, strength, critical, maximum):
     """Traction at the current separation (>= 0) with secant unloading below the peak."""
     if peak <= critical:
@@ -89,7 +89,7 @@ def mode_traction(separation, peak, strength, critical, maximum):
     return envelope_traction(peak, strength, critical, maximum) * separation / peak
 
 
-@njit(cache=True)
+@kernel
 def apply_cohesive(links, pos, force, ledger_acc, time, dt):
     """Add cohesive forces (2.10), update damage and failure (2.7); book the substrate work."""
     shift = links.substrate_velocity[0] * time
@@ -130,7 +130,7 @@ def apply_cohesive(links, pos, force, ledger_acc, time, dt):
     ledger_acc[ledger.WORK_SUBSTRATE] += work_rate * dt
 
 
-@njit(cache=True)
+@kernel
 def loaded_area(peak, strength, critical, maximum):
     """Area under the envelope from 0 to peak (J/m2): the work done on a mode."""
     if peak <= critical:
@@ -141,7 +141,7 @@ def loaded_area(peak, strength, critical, maximum):
     ) * (end - critical)
 
 
-@njit(cache=True)
+@kernel
 def cohesive_energy(links, pos, time):
     """(stored elastic energy, fracture energy dissipated) of the cohesive layer (J)."""
     shift = links.substrate_velocity[0] * time

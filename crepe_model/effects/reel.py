@@ -4,7 +4,8 @@ from the Yankee, it is drawn along the blade face at the reel speed V_out = (1 -
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
+
+from .compiled import kernel
 
 Reel = namedtuple("Reel", "particle bond velocity active")
 Reel.__doc__ = """Leading particle index, index of its cohesive link, prescribed velocity V_out u
@@ -17,9 +18,10 @@ def make_reel(particle: int, bond: int, speed: float, direction: np.ndarray) -> 
                 np.zeros(1, dtype=np.uint8))
 
 
-@njit(cache=True)
+@kernel
 def apply_reel(reel, cohesive, vel, free):
-    """Switch the condition on when the leading particle's bond has failed."""
+    """Switch the condition on when the leading particle's bond has failed (before the
+    particle update of the step: from then on its velocity is prescribed)."""
     if reel.active[0] or not cohesive.broken[reel.bond]:
         return
     reel.active[0] = 1

@@ -4,15 +4,14 @@ the validation cases and the relaxation stage switch it on."""
 
 from collections import namedtuple
 
-from numba import njit
-
 from . import ledger
+from .compiled import kernel
 
 BackgroundDamping = namedtuple("BackgroundDamping", "rate")
 BackgroundDamping.__doc__ = """gamma (1/s): each free particle feels -gamma m v."""
 
 
-@njit(cache=True)
+@kernel
 def apply_background_damping(damping, vel, mass, free, force, ledger_acc, dt):
     """Add -gamma m v to the free particles; book the dissipation."""
     power = 0.0

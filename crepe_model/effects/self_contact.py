@@ -15,9 +15,9 @@ when some particle has moved more than skin/2 since the last build: O(N) per ste
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
 
 from . import ledger
+from .compiled import inline_kernel, kernel
 
 SelfContact = namedtuple(
     "SelfContact",
@@ -73,13 +73,13 @@ def grown(contact: SelfContact) -> SelfContact:
     )
 
 
-@njit(cache=True)
+@kernel
 def barrier_force(stiffness, critical, distance):
     """|f_s0| of eqs. 2.12 and 2.14 (N)."""
     return stiffness * (np.exp(critical / distance) - np.e)
 
 
-@njit(cache=True)
+@kernel
 def barrier_energy(stiffness, critical, distance):
     """U(d) = k_s int_d^dc (exp(dc/s) - e) ds by composite Simpson (J)."""
     intervals = 64
@@ -92,7 +92,7 @@ def barrier_energy(stiffness, critical, distance):
     return stiffness * total * width / 3.0
 
 
-@njit(cache=True)
+@inline_kernel
 def excluded_from_segment(contact, particle, first, second):
     """C is a chain neighbour of segment AB (no contact with its own or the adjacent joints)."""
     if contact.chain[particle] != contact.chain[first]:
@@ -101,7 +101,7 @@ def excluded_from_segment(contact, particle, first, second):
     return contact.chain_index[first] - 1 <= index <= contact.chain_index[second] + 1
 
 
-@njit(cache=True)
+@inline_kernel
 def excluded_pair(contact, first, second):
     """Two particles within two places of each other on one chain."""
     return (
@@ -110,7 +110,7 @@ def excluded_pair(contact, first, second):
     )
 
 
-@njit(cache=True)
+@kernel
 def segment_parameter(pos, particle, first, second):
     """(s, distance) of a particle's projection onto segment first->second."""
     abx = pos[second, 0] - pos[first, 0]
@@ -124,7 +124,7 @@ def segment_parameter(pos, particle, first, second):
     return s, np.sqrt(dx * dx + dy * dy)
 
 
-@njit(cache=True)
+@inline_kernel
 def faces_segment_of(contact, pos, particle, joint):
     """True if the particle projects into the interior of a segment adjacent to the joint."""
     for other in (contact.previous[joint], contact.following[joint]):
@@ -135,7 +135,7 @@ def faces_segment_of(contact, pos, particle, joint):
     return False
 
 
-@njit(cache=True)
+@kernel
 def needs_rebuild(contact, pos):
     """Some particle moved more than skin/2 since the last build."""
     limit = 0.25 * contact.skin * contact.skin
@@ -147,21 +147,22 @@ def needs_rebuild(contact, pos):
     return False
 
 
-@njit(cache=True)
+@inline_kernel
 def gather_neighbours(sorted_keys, order, centre, columns, out):
-    """Particles in the 3 x 3 cells around ``centre`` into ``out``; returns their count."""
+    """Particles in the 3 x 3 cells around ``centre`` into ``out``; returns their count.
+
+    The three cells of a grid row have consecutive keys: one key range per row."""
     count = 0
     for row in (-columns, 0, columns):
-        for col in (-1, 0, 1):
-            key = centre + row + col
-            for m in range(np.searchsorted(sorted_keys, key),
-                           np.searchsorted(sorted_keys, key, side="right")):
-                out[count] = order[m]
-                count += 1
+        start = np.searchsorted(sorted_keys, centre + row - 1)
+        stop = np.searchsorted(sorted_keys, centre + row + 1, side="right")
+        for m in range(start, stop):
+            out[count] = order[m]
+            count += 1
     return count
 
 
-@njit(cache=True)
+@kernel
 def rebuild(contact, pos):
     """Refill the candidate lists from a cell grid (cell >= half the longest segment + cutoff)."""
     n = pos.shape[0]
@@ -222,7 +223,7 @@ def rebuild(contact, pos):
     contact.reference[:, :] = pos
 
 
-@njit(cache=True)
+@inline_kernel
 def push_apart(contact, pos, vel, mass, force, c, a, b, s, nx, ny, distance, dt):
     """Barrier force and friction between particle c and the point (1-s) a + s b.
 
@@ -255,7 +256,7 @@ def push_apart(contact, pos, vel, mass, force, c, a, b, s, nx, ny, distance, dt)
     return -f_t * v_t
 
 
-@njit(cache=True)
+@kernel
 def apply_self_contact(contact, pos, vel, mass, force, ledger_acc, dt):
     """Add self-contact and friction forces of both scenarios; rebuild the lists when due."""
     if needs_rebuild(contact, pos):
@@ -292,7 +293,7 @@ def apply_self_contact(contact, pos, vel, mass, force, ledger_acc, dt):
     ledger_acc[ledger.DISSIPATED_FRICTION] += dissipated * dt
 
 
-@njit(cache=True)
+@kernel
 def self_contact_energy(contact, pos):
     """Barrier energy of the active contacts (J); lists as last built."""
     dc = contact.critical_distance

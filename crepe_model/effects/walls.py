@@ -17,9 +17,8 @@ normal n = (-sin delta, -cos delta) points into the pocket. A particle behind th
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
 
-from . import ledger
+from .compiled import inline_kernel, kernel
 
 Blade = namedtuple(
     "Blade", "tip direction normal edge_length stiffness friction max_penetration"
@@ -53,7 +52,7 @@ def make_yankee(stiffness: float) -> Yankee:
     return Yankee(float(stiffness), np.zeros(1))
 
 
-@njit(cache=True)
+@inline_kernel
 def implicit_normal_force(stiffness, penetration, normal_velocity, mass, dt):
     """Penalty force k d at the end of the step (backward Euler), >= 0 (N)."""
     predicted = penetration - dt * normal_velocity
@@ -62,65 +61,50 @@ def implicit_normal_force(stiffness, penetration, normal_velocity, mass, dt):
     return stiffness * predicted / (1.0 + stiffness * dt * dt / mass)
 
 
-@njit(cache=True)
-def apply_yankee(yankee, pos, vel, mass, free, ledger_acc, dt):
-    """Frictionless penalty of the Yankee surface y = 0 on every free particle."""
-    work = 0.0
-    for i in range(pos.shape[0]):
-        if not free[i]:
-            continue
-        f_n = implicit_normal_force(yankee.stiffness, -pos[i, 1], -vel[i, 1], mass[i], dt)
-        if f_n > 0.0:
-            vel[i, 1] += dt * f_n / mass[i]
-            work += f_n * vel[i, 1] * dt
-            depth = f_n / yankee.stiffness
-            if depth > yankee.max_penetration[0]:
-                yankee.max_penetration[0] = depth
-    ledger_acc[ledger.WORK_WALL_NORMAL] += work
+@inline_kernel
+def yankee_contact(yankee, i, pos, vel, mass, dt):
+    """Frictionless Yankee penalty on particle i (after its explicit update); returns the
+    work of the normal force (J) and the penetration at the end of the step (m)."""
+    f_n = implicit_normal_force(yankee.stiffness, -pos[i, 1], -vel[i, 1], mass[i], dt)
+    if f_n <= 0.0:
+        return 0.0, 0.0
+    vel[i, 1] += dt * f_n / mass[i]
+    return f_n * vel[i, 1] * dt, f_n / yankee.stiffness
 
 
-@njit(cache=True)
-def apply_blade(blade, pos, vel, mass, free, ledger_acc, dt):
-    """Blade penalty (2.11) with Coulomb friction; returns the blade's x-force on the web (N)."""
+@inline_kernel
+def blade_contact(blade, i, pos, vel, mass, dt):
+    """Blade penalty (2.11) with Coulomb friction on particle i (after its explicit update).
+
+    Returns the x-force of the blade on the particle (N), the normal work (J), the friction
+    loss (J) and the penetration at the end of the step (m)."""
     tx = blade.direction[0]
     ty = blade.direction[1]
     nx = blade.normal[0]
     ny = blade.normal[1]
-    force_x = 0.0
-    work = 0.0
-    dissipated = 0.0
-    for i in range(pos.shape[0]):
-        if not free[i]:
-            continue
-        rx = pos[i, 0] - blade.tip[0]
-        ry = pos[i, 1] - blade.tip[1]
-        if rx * tx + ry * ty > blade.edge_length:
-            continue
-        penetration = -(rx * nx + ry * ny)
-        v_n = vel[i, 0] * nx + vel[i, 1] * ny
-        f_n = implicit_normal_force(blade.stiffness, penetration, v_n, mass[i], dt)
-        if f_n <= 0.0:
-            continue
-        vel[i, 0] += dt * f_n * nx / mass[i]
-        vel[i, 1] += dt * f_n * ny / mass[i]
-        v_t = vel[i, 0] * tx + vel[i, 1] * ty
-        f_t = min(blade.friction * f_n, mass[i] * abs(v_t) / dt)
-        if v_t > 0.0:
-            f_t = -f_t
-        vel[i, 0] += dt * f_t * tx / mass[i]
-        vel[i, 1] += dt * f_t * ty / mass[i]
-        work += f_n * (vel[i, 0] * nx + vel[i, 1] * ny) * dt
-        dissipated -= f_t * (vel[i, 0] * tx + vel[i, 1] * ty) * dt
-        force_x += f_n * nx + f_t * tx
-        depth = f_n / blade.stiffness
-        if depth > blade.max_penetration[0]:
-            blade.max_penetration[0] = depth
-    ledger_acc[ledger.WORK_WALL_NORMAL] += work
-    ledger_acc[ledger.DISSIPATED_FRICTION] += dissipated
-    return force_x
+    rx = pos[i, 0] - blade.tip[0]
+    ry = pos[i, 1] - blade.tip[1]
+    if rx * tx + ry * ty > blade.edge_length:
+        return 0.0, 0.0, 0.0, 0.0
+    penetration = -(rx * nx + ry * ny)
+    v_n = vel[i, 0] * nx + vel[i, 1] * ny
+    f_n = implicit_normal_force(blade.stiffness, penetration, v_n, mass[i], dt)
+    if f_n <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    vel[i, 0] += dt * f_n * nx / mass[i]
+    vel[i, 1] += dt * f_n * ny / mass[i]
+    v_t = vel[i, 0] * tx + vel[i, 1] * ty
+    f_t = min(blade.friction * f_n, mass[i] * abs(v_t) / dt)
+    if v_t > 0.0:
+        f_t = -f_t
+    vel[i, 0] += dt * f_t * tx / mass[i]
+    vel[i, 1] += dt * f_t * ty / mass[i]
+    work = f_n * (vel[i, 0] * nx + vel[i, 1] * ny) * dt
+    lost = -f_t * (vel[i, 0] * tx + vel[i, 1] * ty) * dt
+    return f_n * nx + f_t * tx, work, lost, f_n / blade.stiffness
 
 
-@njit(cache=True)
+@kernel
 def wall_energy(yankee, blade, pos, free):
     """Penalty energy k d^2 / 2 stored in the Yankee and blade contacts of free particles (J)."""
     energy = 0.0

@@ -61,10 +61,15 @@ class CrepeAnalysis:
         return {k: v for k, v in asdict(self).items() if not isinstance(v, np.ndarray)}
 
 
-def first_stage_maximum(force: np.ndarray, drop: float = 0.5) -> float:
-    """Largest force before it first falls below ``drop`` x its running maximum (buckling)."""
+def first_stage_maximum(
+    force: np.ndarray, delamination: np.ndarray, drop: float = 0.9
+) -> float:
+    """Largest force of the first stage (Fig. 2.7): up to the first fall below ``drop`` x the
+    running maximum once delamination has begun, i.e. the onset of buckling. (The impact
+    ringing before any bond fails is part of the first stage; the collisions of the
+    buckling web with the blade afterwards can spike above the plateau and are not.)"""
     running = np.maximum.accumulate(force)
-    fallen = np.nonzero((running > 0.0) & (force < drop * running))[0]
+    fallen = np.nonzero((delamination > 0.0) & (force < drop * running))[0]
     end = fallen[0] if fallen.size else force.size
     return float(running[end - 1]) if end > 0 else 0.0
 
@@ -120,7 +125,7 @@ def analyse(result: RunResult) -> CrepeAnalysis:
         wavelength=wavelength, amplitude=amplitude,
         creping_force_mean=float(force[first:].mean()) if first is not None else 0.0,
         creping_force_max=float(force.max()) if force.size else 0.0,
-        first_stage_force_max=first_stage_maximum(force),
+        first_stage_force_max=first_stage_maximum(force, result.delamination_length),
         delamination_length_max=float(result.delamination_length.max(initial=0.0)),
         first_contact_time=float(result.time[first]) if first is not None else float("nan"),
     )

@@ -94,6 +94,8 @@ def validate_max_force(params: dict[str, float]) -> ValidationReport:
         "max-force", measured, maximum_creping_force(*args), 0.10,
         {"alpha_fitted": fitted_alpha(measured, *args), "alpha_reference": ALPHA_THESIS,
          "adhesion_term": maximum_creping_force(*args, alpha=0.0),
+         "inertia_term": maximum_creping_force(*args, alpha=1.0)
+         - maximum_creping_force(*args, alpha=0.0),
          "wall_time": result.wall_time},
     )
 

@@ -1,17 +1,39 @@
 """Validation against the thesis's analytical results (Sec. 2.3.3, Appendix A)."""
 
+import numpy as np
 import pytest
 
 from crepe_model.analysis import adhesion_force
 from crepe_model.validation import run_validation
 
+# Fig. 2.9: V_in 5-25 m/s (a) and E 100-600 MPa (b); the corners and the centre of that box
+FIG_2_9 = [(5.0, 100e6), (25.0, 100e6), (5.0, 600e6), (25.0, 600e6), (15.0, 350e6)]
 
-def test_max_force_matches_eq_2_23_within_10_percent():
-    report = run_validation("max-force", {"yankee_speed": 20.0, "particles": 401,
-                                          "length": 8e-3})
+
+@pytest.fixture(scope="module")
+def fig_2_9_reports():
+    return {
+        (speed, modulus): run_validation(
+            "max-force", {"yankee_speed": speed, "youngs_modulus": modulus, "particles": 401,
+                          "length": 8e-3})
+        for speed, modulus in FIG_2_9
+    }
+
+
+@pytest.mark.parametrize("point", FIG_2_9, ids=[f"{v:g}m/s-{e / 1e6:g}MPa" for v, e in FIG_2_9])
+def test_max_force_matches_eq_2_23_within_10_percent(fig_2_9_reports, point):
+    report = fig_2_9_reports[point]
     assert report.passed, report.as_dict()
-    # the adhesion term alone (eq. 2.20) is the exact quasi-static limit
-    assert report.measured > adhesion_force(100e6, 50e-6, 200.0)
+    # the adhesion term alone (eq. 2.20) is the exact quasi-static limit, approached from above
+    assert report.measured > adhesion_force(point[1], 50e-6, 200.0)
+
+
+def test_max_force_rises_with_speed_and_modulus(fig_2_9_reports):
+    f = {point: report.measured for point, report in fig_2_9_reports.items()}
+    for modulus in (100e6, 600e6):
+        assert f[(25.0, modulus)] > f[(5.0, modulus)]
+    for speed in (5.0, 25.0):
+        assert f[(speed, 600e6)] > f[(speed, 100e6)]
 
 
 def test_buckle_delamination_appendix_a_within_5_percent():
@@ -24,7 +46,31 @@ def test_buckle_delamination_appendix_a_within_5_percent():
 @pytest.mark.xfail(strict=True, reason=(
     "coupling coefficient alpha of eq. 2.23: the thesis fits 0.7 (Fig. 2.9); this model "
     "measures about 0.14 at 20-25 m/s (docs/validation.md)"))
-def test_alpha_in_thesis_range():
-    report = run_validation("max-force", {"yankee_speed": 20.0, "particles": 401,
-                                          "length": 8e-3})
-    assert 0.6 <= report.details["alpha_fitted"] <= 0.8
+def test_alpha_in_thesis_range(fig_2_9_reports):
+    # least-squares alpha over the Fig. 2.9 points: sum(a_i * I_i) / sum(I_i^2)
+    inertia = np.array([r.details["inertia_term"] for r in fig_2_9_reports.values()])
+    excess = np.array([r.measured - r.details["adhesion_term"]
+                       for r in fig_2_9_reports.values()])
+    alpha = float(inertia @ excess / (inertia @ inertia))
+    assert 0.6 <= alpha <= 0.8, alpha
+
+
+@pytest.fixture(scope="module")
+def convergence_reports():
+    return {n: run_validation("buckle-delamination", {"particles": n}) for n in (201, 301, 501)}
+
+
+def test_buckle_delamination_converges_with_particles(convergence_reports):
+    # Fig. A.2: the normalised maximum deflection settles as N grows
+    zeta = {n: r.measured for n, r in convergence_reports.items()}
+    assert abs(zeta[501] - zeta[301]) < abs(zeta[301] - zeta[201]) + 0.01 * zeta[501]
+    assert abs(zeta[501] - zeta[301]) < 0.02 * zeta[501]
+    errors = [convergence_reports[n].relative_error for n in (201, 301, 501)]
+    assert errors[-1] < errors[0]
+
+
+@pytest.mark.parametrize("mode_ratio", [1.0, 3.0])
+def test_buckle_delamination_other_mode_mixities(mode_ratio):
+    # Fig. A.3: G_IC = 0.8 Gamma0 with other G_IIC/G_IC
+    report = run_validation("buckle-delamination", {"mode_ratio": mode_ratio})
+    assert report.passed, report.as_dict()

@@ -98,16 +98,34 @@ def crepe_profile(
     return centres, np.interp(centres, centres[filled], envelope[filled])
 
 
+PADDING = 16  # zero-padding factor of the FFT: the peak is located between the raw bins
+
+
 def dominant_wave(s: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
-    """Amplitude spectrum of z(s) and its dominant (wavelength, amplitude), by FFT."""
+    """Amplitude spectrum of z(s) and its dominant (wavelength, amplitude), by FFT.
+
+    The profile holds only a few folds, so the raw FFT bins (L, L/2, L/3, ...) are too coarse
+    for a wavelength: the detrended profile is zero-padded PADDING times and the peak,
+    searched among wavelengths of at most 2/3 of the profile length (1.5 periods), is refined
+    by a parabola through its three samples. Amplitude: 2 |Z(k)| / n, n the profile samples."""
     if s.size < 8:
         return np.zeros(0), np.zeros(0), float("nan"), float("nan")
     step = s[1] - s[0]
     detrended = z - np.polyval(np.polyfit(s, z, 1), s)
-    spectrum = 2.0 * np.abs(np.fft.rfft(detrended)) / s.size
-    wavenumber = np.fft.rfftfreq(s.size, step)
-    peak = 1 + int(np.argmax(spectrum[1:]))
-    return wavenumber, spectrum, float(1.0 / wavenumber[peak]), float(spectrum[peak])
+    size = PADDING * s.size
+    spectrum = 2.0 * np.abs(np.fft.rfft(detrended, size)) / s.size
+    wavenumber = np.fft.rfftfreq(size, step)
+    allowed = np.nonzero(wavenumber >= 1.5 / (s.size * step))[0]
+    peak = allowed[int(np.argmax(spectrum[allowed]))]
+    if 0 < peak < spectrum.size - 1:
+        left, centre, right = spectrum[peak - 1 : peak + 2]
+        curvature = left - 2.0 * centre + right
+        shift = 0.5 * (left - right) / curvature if curvature < 0.0 else 0.0
+        k = wavenumber[peak] + shift * (wavenumber[1] - wavenumber[0])
+        amplitude = centre - 0.25 * (left - right) * shift
+    else:
+        k, amplitude = wavenumber[peak], spectrum[peak]
+    return wavenumber, spectrum, float(1.0 / k), float(amplitude)
 
 
 def analyse(result: RunResult) -> CrepeAnalysis:

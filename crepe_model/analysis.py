@@ -61,6 +61,25 @@ class CrepeAnalysis:
         return {k: v for k, v in asdict(self).items() if not isinstance(v, np.ndarray)}
 
 
+def self_crossings(position: np.ndarray) -> int:
+    """Number of pairs of non-adjacent segments of a chain that cross: 0 unless the web has
+    passed through itself (a failure of the self-contact barrier)."""
+    a = position[:-1, None, :]
+    b = position[1:, None, :]
+    c = position[None, :-1, :]
+    d = position[None, 1:, :]
+
+    def side(p, q, r):
+        return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (
+            q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
+
+    crossing = (side(a, b, c) * side(a, b, d) < 0.0) & (side(c, d, a) * side(c, d, b) < 0.0)
+    n = position.shape[0] - 1
+    index = np.arange(n)
+    far = np.abs(index[:, None] - index[None, :]) > 1
+    return int(np.count_nonzero(np.triu(crossing & far)))
+
+
 def first_stage_maximum(
     force: np.ndarray, delamination: np.ndarray, drop: float = 0.9
 ) -> float:

@@ -49,3 +49,12 @@ def test_first_stage_ends_at_buckling_not_at_impact_ringing():
     # the dip at impact (250 < 0.9 x 300) comes before any bond failed; 700 is buckling;
     # the 1300 spike after it is the buckled web striking the blade
     assert first_stage_maximum(force, delamination) == 1000.0
+
+
+def test_self_crossings_counts_a_web_through_itself():
+    from crepe_model.analysis import self_crossings
+
+    zigzag = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.0, 2.0]])
+    assert self_crossings(zigzag) == 0
+    through = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, -1.0]])
+    assert self_crossings(through) == 1

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from conftest import creping_dict
 
+from crepe_model.analysis import self_crossings
 from crepe_model.errors import SimulationError
 from crepe_model.results import energy_balance_error
 from crepe_model.scene import scene_from_dict
@@ -31,6 +32,10 @@ def test_blade_is_not_penetrated(small_run):
     depth = -(rel @ small_run.blade_normal)
     along = rel @ small_run.blade_direction
     assert np.all(depth[along <= small_run.edge_length] < 1e-3 * h)
+
+
+def test_web_never_passes_through_itself(small_run):
+    assert all(self_crossings(shot) == 0 for shot in small_run.snapshot_position)
 
 
 def test_only_enabled_effects_are_assembled():

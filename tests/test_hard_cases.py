@@ -4,6 +4,7 @@ the blade nor the web is penetrated."""
 import numpy as np
 import pytest
 
+from crepe_model.analysis import self_crossings
 from crepe_model.results import energy_balance_error
 from crepe_model.scene import scene_from_dict
 from crepe_model.simulate import run_scene
@@ -40,8 +41,40 @@ def test_hard_case_energy_balance(hard_run):
     assert energy_balance_error(hard_run.energies) < ENERGY_TOLERANCE
 
 
+LONG_WEB = {**HARD,
+            "web": {**HARD["web"], "length": "40 mm", "youngs_modulus": "300 MPa"},
+            "process": {"yankee_speed": "1200 m/min", "creping_ratio": 0.2},
+            "blade": {"angle": "85 deg"},
+            "numerics": {"particles": 2401, "duration": "15 us"}}
+
+
+def test_long_web_is_stable():
+    # a 40 mm web: 2401 particles 16.7 um apart
+    run = run_scene(scene_from_dict(LONG_WEB))
+    assert np.all(np.isfinite(run.final_position))
+    assert energy_balance_error(run.energies) < ENERGY_TOLERANCE
+    assert run.max_blade_penetration < 1e-3 * run.scene.web.thickness
+
+
 def test_hard_case_no_penetration(hard_run):
     h = hard_run.scene.web.thickness
     assert hard_run.max_blade_penetration < 1e-3 * h
     # the exponential barrier was met but never crossed: d stayed a fair fraction of d_c
     assert 0.1 < hard_run.min_self_contact_gap <= 1.0
+    # and the web never passed through itself in any snapshot
+    assert all(self_crossings(shot) == 0 for shot in hard_run.snapshot_position)
+
+
+def test_heavy_self_contact_at_70_degrees_and_40_percent():
+    # Fig. 2.11 scene at 70 deg, creping ratio 40%, 200 us: folds pile up against each other
+    from pathlib import Path
+
+    from crepe_model.scene import load_scene
+
+    scene = load_scene(Path(__file__).parents[1] / "examples" / "scenes"
+                       / "fig2_11_creping_angle.toml", {"blade.angle": "70 deg"})
+    run = run_scene(scene)
+    assert run.min_self_contact_gap < 0.9  # contacts were pressed into the barrier
+    assert energy_balance_error(run.energies) < ENERGY_TOLERANCE  # measured 3.6e-4
+    assert all(self_crossings(shot) == 0 for shot in run.snapshot_position)
+    assert run.max_blade_penetration < 1e-3 * scene.web.thickness

@@ -20,6 +20,7 @@ from .effects.axial import apply_axial, axial_energy
 from .effects.bending import apply_bending, bending_energy
 from .effects.cohesive import apply_cohesive, cohesive_energy
 from .effects.compiled import kernel
+from .effects.plasticity import apply_plastic_axial, apply_plastic_bending, plastic_stored_energy
 from .effects.reel import apply_reel
 from .effects.relaxation import apply_background_damping
 from .effects.self_contact import OVERFLOW, apply_self_contact, self_contact_energy
@@ -50,8 +51,20 @@ STORED_COLUMNS = (
     "fracture",
     "wall_stored",
     "self_contact_stored",
+    "dissipated_plastic",
 )
+"""Energy columns evaluated from the state at each record (the ledger's are integrated)."""
 ENERGY_COLUMNS = STORED_COLUMNS + ledger.NAMES
+ENERGY_ROLES = {
+    **dict.fromkeys(("kinetic", "axial_strain", "bending_strain", "cohesive_stored",
+                     "wall_stored", "self_contact_stored"), "stored"),
+    **dict.fromkeys(("fracture", "dissipated_plastic", "dissipated_axial",
+                     "dissipated_bending", "dissipated_friction", "dissipated_background"),
+                    "dissipated"),
+    **dict.fromkeys(("work_substrate", "work_prescribed", "work_wall_normal"), "work"),
+    "work_plastic": "internal",  # the plastic stresses' work, split into stored and dissipated
+}
+"""Role of each column in the energy balance: stored + dissipated - work is conserved."""
 
 RUNNING = 0
 FINISHED = 1
@@ -85,7 +98,9 @@ def kinetic_energy(particles):
 
 
 @kernel
-def record(recorder, clock, particles, axial, bending, cohesive, yankee, blade, contact, acc):
+def record(
+    recorder, clock, particles, axial, bending, cohesive, yankee, blade, contact, plastic, acc
+):
     """Append one row of time series: interval-mean and peak force, delamination, energies."""
     row = recorder.count[0]
     if row >= recorder.time.size:
@@ -98,9 +113,13 @@ def record(recorder, clock, particles, axial, bending, cohesive, yankee, blade, 
     recorder.interval[:] = 0.0
     energies = recorder.energies[row]
     energies[0] = kinetic_energy(particles)
-    energies[1] = axial_energy(axial, pos)
-    if bending is not None:
-        energies[2] = bending_energy(bending, pos)
+    if plastic is None:
+        energies[1] = axial_energy(axial, pos)
+        if bending is not None:
+            energies[2] = bending_energy(bending, pos)
+    else:
+        energies[1], energies[2] = plastic_stored_energy(plastic)
+        energies[7] = acc[ledger.WORK_PLASTIC] - energies[1] - energies[2]
     if cohesive is not None:
         stored, fractured = cohesive_energy(cohesive, pos, clock.time[0])
         energies[3] = stored
@@ -186,7 +205,7 @@ def integrate_particles(particles, yankee, blade, recorder, acc, dt, speed_limit
 @kernel
 def advance(
     n_steps, clock, particles, axial, bending, cohesive, yankee, blade, contact, reel,
-    background, recorder, acc,
+    background, plastic, recorder, acc,
 ):
     """Run up to n_steps steps; returns RUNNING, BLOWN_UP or NEIGHBOUR_OVERFLOW."""
     dt = clock.dt
@@ -195,9 +214,14 @@ def advance(
     force = particles.force
     for _ in range(n_steps):
         time = clock.time[0]
-        apply_axial(axial, pos, vel, force, acc, dt)
-        if bending is not None:
-            apply_bending(bending, pos, vel, force, acc, dt)
+        if plastic is None:
+            apply_axial(axial, pos, vel, force, acc, dt)
+            if bending is not None:
+                apply_bending(bending, pos, vel, force, acc, dt)
+        else:
+            apply_plastic_axial(axial, plastic, pos, vel, force, acc, dt)
+            if bending is not None:
+                apply_plastic_bending(bending, plastic, pos, vel, force, acc, dt)
         if cohesive is not None:
             apply_cohesive(cohesive, pos, force, acc, time, dt)
         if background is not None:
@@ -221,9 +245,8 @@ def advance(
         clock.step[0] += 1
         clock.time[0] = clock.step[0] * dt
         if clock.step[0] % recorder.record_every == 0:
-            record(
-                recorder, clock, particles, axial, bending, cohesive, yankee, blade, contact, acc
-            )
+            record(recorder, clock, particles, axial, bending, cohesive, yankee, blade, contact,
+                   plastic, acc)
         if clock.step[0] % recorder.snapshot_every == 0:
             snapshot(recorder, clock, particles, cohesive)
     return RUNNING

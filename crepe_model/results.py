@@ -33,6 +33,7 @@ import numpy as np
 
 import crepe_model
 
+from .integrator import ENERGY_ROLES
 from .scene import resolved_dict, scene_hash
 from .simulate import RunResult
 
@@ -60,20 +61,13 @@ RUN_FILE = "run.h5"
 TRACE_OBSERVABLES = ("creping_force", "creping_force_peak", "delamination_length")
 """Time series of :class:`RunResult` stored under ``/observables``."""
 
-STORED_TERMS = (
-    "kinetic",
-    "axial_strain",
-    "bending_strain",
-    "cohesive_stored",
-    "wall_stored",
-    "self_contact_stored",
-)
+STORED_TERMS = tuple(k for k, role in ENERGY_ROLES.items() if role == "stored")
 """Energy columns held by the system at an instant (J)."""
 
-DISSIPATED_TERMS = ("fracture", "dissipated_axial", "dissipated_bending", "dissipated_friction")
+DISSIPATED_TERMS = tuple(k for k, role in ENERGY_ROLES.items() if role == "dissipated")
 """Energy columns lost irreversibly, accumulated over the run (J)."""
 
-WORK_TERMS = ("work_substrate", "work_prescribed", "work_wall_normal")
+WORK_TERMS = tuple(k for k, role in ENERGY_ROLES.items() if role == "work")
 """Work done on the web by the outside, accumulated over the run (J)."""
 
 ANALYSIS_ARRAYS = ("profile_s", "profile_z", "wavenumber", "spectrum")

@@ -40,6 +40,7 @@ __all__ = [
     "AdhesiveSpec",
     "BladeSpec",
     "NumericsSpec",
+    "PlasticitySpec",
     "ProcessSpec",
     "Scene",
     "SelfContactSpec",
@@ -56,6 +57,15 @@ __all__ = [
 
 
 @dataclass(frozen=True)
+class PlasticitySpec:
+    """Bilinear elasto-plastic web with kinematic hardening (Sec. 3.2, Fig. 3.1)."""
+
+    plastic_modulus: float  # E2, Pa, 0 <= E2 <= E1
+    yield_stress: float  # sigma_y, Pa
+    sublayers: int = 20  # n of eqs. 3.2-3.5
+
+
+@dataclass(frozen=True)
 class WebSpec:
     """The paper web (SI units)."""
 
@@ -66,6 +76,7 @@ class WebSpec:
     viscosity: float = 20.0  # mu, Pa s, >= 0
     width: float = 1.0  # w, m
     basis_weight: float | None = None  # kg/m^2, only if the scene gave it
+    plasticity: PlasticitySpec | None = None  # [web.plasticity]; None = elastic web
 
 
 @dataclass(frozen=True)
@@ -226,6 +237,13 @@ SCHEMA: dict[str, Table] = {
             "width": Field(LENGTH, 1.0, _positive),
         },
     ),
+    "web.plasticity": Table(
+        fields={
+            "plastic_modulus": Field(PRESSURE, REQUIRED, _non_negative),  # <= youngs_modulus
+            "yield_stress": Field(PRESSURE, REQUIRED, _positive),
+            "sublayers": Field(INTEGER, 20, _at_least(2)),
+        },
+    ),
     "adhesive": Table(
         required=True,
         fields={
@@ -273,7 +291,6 @@ SCHEMA: dict[str, Table] = {
 """Accepted tables and keys (the public scene-file interface)."""
 
 UNSUPPORTED_TABLES: tuple[str, ...] = (
-    "web.plasticity",
     "tensile_test",
     "layers",
     "forming_fabric",
@@ -375,6 +392,16 @@ def parse_override_args(items: Iterable[str]) -> dict[str, object]:
 
 # --------------------------------------------------------------------------- loader
 
+
+def _table_content(data: Mapping, name: str) -> object:
+    """The content of a (possibly dotted, nested) table, or None when absent."""
+    node: object = data
+    for part in name.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            return None
+        node = node[part]
+    return node
+
 _MISSING = object()
 
 
@@ -447,7 +474,7 @@ class _Loader:
 
     def check_structure(self, data: dict) -> None:
         """Refuse unknown/unsupported tables and keys, and missing required tables."""
-        allowed_tables = ", ".join(SCHEMA)
+        allowed_tables = ", ".join(name for name in SCHEMA if "." not in name)
         for name, content in data.items():
             if name in UNSUPPORTED_TABLES:
                 raise self._unsupported((name,))
@@ -467,12 +494,28 @@ class _Loader:
             for key, value in content.items():
                 if f"{name}.{key}" in UNSUPPORTED_TABLES:
                     raise self._unsupported((name, key))
+                if f"{name}.{key}" in SCHEMA:
+                    self._check_subtable(f"{name}.{key}", value)
+                    continue
                 if key not in table.fields:
                     allowed = ", ".join(table.fields)
                     raise self.error(name, key, f"unknown key; allowed keys: {allowed}", value)
         for name, table in SCHEMA.items():
             if table.required and name not in data:
                 raise SceneError(f"{self.source}: [{name}]: missing required table")
+
+    def _check_subtable(self, name: str, content: object) -> None:
+        """A nested table such as [web.plasticity]: a table with known keys only."""
+        if not isinstance(content, Mapping):
+            raise SceneError(
+                f"{self._label(tuple(name.split('.')))}: {name} = {format_value(content)}: "
+                f"[{name}] must be a table"
+            )
+        fields = SCHEMA[name].fields
+        for key, value in content.items():
+            if key not in fields:
+                allowed = ", ".join(fields)
+                raise self.error(name, key, f"unknown key; allowed keys: {allowed}", value)
 
     def _unsupported(self, path: tuple[str, ...]) -> SceneError:
         dotted = ".".join(path)
@@ -487,7 +530,7 @@ class _Loader:
         """Convert every given value to SI, check its range, fill static defaults."""
         values: dict[str, dict[str, float | int | None]] = {}
         for name, table in SCHEMA.items():
-            content = data.get(name)
+            content = _table_content(data, name)
             if content is None and not table.required and name != "numerics":
                 continue  # optional feature table absent -> feature off
             content = content or {}
@@ -530,9 +573,12 @@ class _Loader:
 
     def build_scene(self, values: dict, data: dict) -> Scene:
         """Apply the rules that involve several keys and fill value-dependent defaults."""
-        raw = {name: dict(data.get(name) or {}) for name in SCHEMA}
+        raw = {name: dict(_table_content(data, name) or {}) for name in SCHEMA}
         numerics = self._numerics(values["numerics"], raw["numerics"])
         web = self._web(values["web"], raw["web"])
+        if "web.plasticity" in values:
+            web = dataclasses.replace(web, plasticity=self._plasticity(
+                values["web.plasticity"], raw["web.plasticity"], web))
         a0 = web.length / (numerics.particles - 1)
         axial_stiffness = web.youngs_modulus * web.width * web.thickness / a0
         adhesive = self._adhesive(values["adhesive"], raw["adhesive"], web)
@@ -676,6 +722,16 @@ class _Loader:
         elif reel is not None:
             v["creping_ratio"] = (v_in - reel) / v_in
         return ProcessSpec(**v)
+
+    def _plasticity(self, v: dict, raw: dict, web: WebSpec) -> PlasticitySpec:
+        if v["plastic_modulus"] > web.youngs_modulus:
+            raise self.error(
+                "web.plasticity", "plastic_modulus",
+                f"must be <= youngs_modulus ({format_si(web.youngs_modulus, PRESSURE)}): the "
+                "bilinear law hardens at E2 <= E1 after yield",
+                raw["plastic_modulus"], related=("youngs_modulus",),
+            )
+        return PlasticitySpec(**v)
 
     def _self_contact(self, v: dict, raw: dict, web: WebSpec, a0: float) -> SelfContactSpec:
         if v["stiffness"] is None:

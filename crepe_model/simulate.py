@@ -98,7 +98,8 @@ def run_system(
     advance(0, clock, *system.effect_args(), recorder, acc)
     compile_time = wallclock.perf_counter() - started
     integrator.record(recorder, clock, system.particles, system.axial, system.bending,
-                      system.cohesive, system.yankee, system.blade, system.self_contact, acc)
+                      system.cohesive, system.yankee, system.blade, system.self_contact,
+                      system.plastic, acc)
     integrator.snapshot(recorder, clock, system.particles, system.cohesive)
     chunk = max(n_steps // CHUNKS, 1)
     started = wallclock.perf_counter()

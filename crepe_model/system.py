@@ -13,6 +13,7 @@ import numpy as np
 from .effects.axial import AxialLinks, make_axial_links
 from .effects.bending import BendingTriples, make_bending_triples
 from .effects.cohesive import CohesiveLinks, make_cohesive_links
+from .effects.plasticity import Plasticity, make_plasticity
 from .effects.reel import Reel, make_reel
 from .effects.relaxation import BackgroundDamping
 from .effects.self_contact import SelfContact, make_self_contact
@@ -36,6 +37,7 @@ class ParticleSystem:
     self_contact: SelfContact | None
     reel: Reel | None
     background: BackgroundDamping | None
+    plastic: Plasticity | None
     spacing: np.ndarray  # rest spacing a0 around each particle (m)
     width: float  # web width w (m)
     wave_speed: float  # largest sqrt(E/rho) (m/s)
@@ -48,7 +50,7 @@ class ParticleSystem:
             "axial": self.axial, "bending": self.bending, "cohesive_zone": self.cohesive,
             "self_contact": self.self_contact, "yankee_contact": self.yankee,
             "blade_contact": self.blade, "creping_ratio": self.reel,
-            "background_damping": self.background,
+            "background_damping": self.background, "plasticity": self.plastic,
         }
         return [name for name, effect in present.items() if effect is not None]
 
@@ -56,7 +58,7 @@ class ParticleSystem:
         """Positional effect arguments of :func:`crepe_model.integrator.advance`."""
         return (
             self.particles, self.axial, self.bending, self.cohesive, self.yankee, self.blade,
-            self.self_contact, self.reel, self.background,
+            self.self_contact, self.reel, self.background, self.plastic,
         )
 
 
@@ -106,6 +108,21 @@ def uniform_chain(scene: Scene) -> ChainProperties:
     )
 
 
+def web_plasticity(scene: Scene, props: ChainProperties) -> Plasticity | None:
+    """The plastic state of the web's links and triples, or None for an elastic web."""
+    spec = scene.web.plasticity
+    if spec is None:
+        return None
+    mid = lambda a: 0.5 * (a[:-1] + a[1:])  # noqa: E731
+    e1 = props.youngs_modulus
+    ratio = spec.plastic_modulus / scene.web.youngs_modulus
+    return make_plasticity(
+        mid(e1), ratio * mid(e1), np.full(e1.size - 1, spec.yield_stress),
+        mid(props.thickness), e1[1:-1], ratio * e1[1:-1], np.full(e1.size - 2, spec.yield_stress),
+        props.thickness[1:-1], props.spacing, props.width, spec.sublayers,
+    )
+
+
 def build_creping_system(scene: Scene) -> ParticleSystem:
     """The creping scene of Secs. 2.2-2.3: web on the Yankee, blade, optional effects."""
     props = uniform_chain(scene)
@@ -150,6 +167,6 @@ def build_creping_system(scene: Scene) -> ParticleSystem:
         reel = make_reel(n - 1, n - 1, scene.process.reel_speed, blade.direction)
     return ParticleSystem(
         particles, axial, bending, cohesive, None, blade,
-        contact, reel, None, np.full(n, a0), w,
+        contact, reel, None, web_plasticity(scene, props), np.full(n, a0), w,
         float(np.sqrt(props.youngs_modulus / props.density).max()), v_in,
     )

@@ -140,7 +140,7 @@ def buckle_system(p: dict[str, float]) -> tuple[ParticleSystem, float]:
         Particles(pos, np.zeros((n, 2)), np.zeros((n, 2)), mass, free),
         make_axial_links(*links), make_bending_triples(*triples), cohesive,
         None, None, None, None,
-        BackgroundDamping(omega), np.full(n, a0), 1.0, float(np.sqrt(e_mod / rho)), 0.0,
+        BackgroundDamping(omega), None, np.full(n, a0), 1.0, float(np.sqrt(e_mod / rho)), 0.0,
     )
     return system, omega
 

@@ -19,6 +19,7 @@ from crepe_model.scene import (
     AdhesiveSpec,
     BladeSpec,
     NumericsSpec,
+    PlasticitySpec,
     ProcessSpec,
     Scene,
     SelfContactSpec,
@@ -325,13 +326,15 @@ def test_schema_matches_dataclasses() -> None:
         "process": ProcessSpec,
         "self_contact": SelfContactSpec,
         "numerics": NumericsSpec,
+        "web.plasticity": PlasticitySpec,
     }
     assert set(specs) == set(SCHEMA)
     scene_fields = {f.name for f in dataclasses.fields(Scene)}
-    assert set(SCHEMA) <= scene_fields
+    assert {name for name in SCHEMA if "." not in name} <= scene_fields
     for name, cls in specs.items():
         fields = {f.name: f for f in dataclasses.fields(cls)}
-        assert set(fields) == set(SCHEMA[name].fields), name
+        nested = {key.split(".")[1] for key in SCHEMA if key.startswith(f"{name}.")}
+        assert set(fields) == set(SCHEMA[name].fields) | nested, name
         for key, spec in SCHEMA[name].fields.items():
             default = fields[key].default
             if default is not dataclasses.MISSING and default is not None:
@@ -654,7 +657,7 @@ def test_override_string_forms() -> None:
         ({"blade..angle": 1}, ["override 'blade..angle'"]),
         ({"blade.angle.x": 1}, ["blade.angle", "not a table"]),
         ({"layers.count": 2}, ["[layers]", "not supported by this version"]),
-        ({"web.plasticity.yield": 1}, ["[web.plasticity]", "not supported"]),
+        ({"web.plasticity.yield": 1}, ["[web.plasticity] yield", "unknown key"]),
         ({"blade.angle": "200 deg"}, ["override blade.angle", '"200 deg"', "(0, 180) deg"]),
         ({"process.reel_speed": 10.0}, ["override process.reel_speed", "not both"]),
     ],

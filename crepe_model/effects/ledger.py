@@ -7,7 +7,8 @@ DISSIPATED_BENDING = 3  # viscous bending, eq. 2.5
 DISSIPATED_FRICTION = 4  # Coulomb friction at the blade and in self-contact
 WORK_WALL_NORMAL = 5  # work of the (implicit) blade and Yankee penalty normal forces
 DISSIPATED_BACKGROUND = 6  # mass-proportional relaxation damping (quasi-static runs)
-SIZE = 7
+WORK_PLASTIC = 7  # work of the plastic stresses (elastic part stored, the rest lost)
+SIZE = 8
 
 NAMES = (
     "work_substrate",
@@ -17,4 +18,5 @@ NAMES = (
     "dissipated_friction",
     "work_wall_normal",
     "dissipated_background",
+    "work_plastic",
 )

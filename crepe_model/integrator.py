@@ -70,6 +70,7 @@ RUNNING = 0
 FINISHED = 1
 BLOWN_UP = 2
 NEIGHBOUR_OVERFLOW = 3
+LINK_COLLAPSED = 4
 
 
 def make_recorder(
@@ -207,7 +208,8 @@ def advance(
     n_steps, clock, particles, axial, bending, cohesive, yankee, blade, contact, reel,
     background, plastic, recorder, acc,
 ):
-    """Run up to n_steps steps; returns RUNNING, BLOWN_UP or NEIGHBOUR_OVERFLOW."""
+    """Run up to n_steps steps; returns RUNNING, BLOWN_UP, NEIGHBOUR_OVERFLOW or
+    LINK_COLLAPSED (clock.fault then holds the particle or link and the step)."""
     dt = clock.dt
     pos = particles.pos
     vel = particles.vel
@@ -215,13 +217,17 @@ def advance(
     for _ in range(n_steps):
         time = clock.time[0]
         if plastic is None:
-            apply_axial(axial, pos, vel, force, acc, dt)
+            collapsed = apply_axial(axial, pos, vel, force, acc, dt)
             if bending is not None:
                 apply_bending(bending, pos, vel, force, acc, dt)
         else:
-            apply_plastic_axial(axial, plastic, pos, vel, force, acc, dt)
+            collapsed = apply_plastic_axial(axial, plastic, pos, vel, force, acc, dt)
             if bending is not None:
                 apply_plastic_bending(bending, plastic, pos, vel, force, acc, dt)
+        if collapsed >= 0:
+            clock.fault[0] = collapsed
+            clock.fault[1] = clock.step[0]
+            return LINK_COLLAPSED
         if cohesive is not None:
             apply_cohesive(cohesive, pos, force, acc, time, dt)
         if background is not None:

@@ -7,7 +7,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import integrator
+from .effects.axial import COLLAPSE
 from .effects.self_contact import grown
+from .energy import energy_balance_error
 from .errors import SimulationError
 from .integrator import ENERGY_COLUMNS, Clock, advance, make_recorder
 from .scene import Scene
@@ -78,6 +80,48 @@ def blow_up_message(system: ParticleSystem, clock: Clock, dt: float, limit: Step
     )
 
 
+def collapse_message(system: ParticleSystem, clock: Clock, dt: float) -> str:
+    """Which link collapsed, when, and the likely cause."""
+    link, step = int(clock.fault[0]), int(clock.fault[1])
+    i, j = int(system.axial.first[link]), int(system.axial.second[link])
+    length = float(np.hypot(*(system.particles.pos[j] - system.particles.pos[i])))
+    rest = float(system.axial.rest_length[link])
+    cause = ("the plastic law (plastic_modulus, yield_stress) is too soft for the creping "
+             "stress" if system.plastic is not None else "the web is too soft for the load")
+    return (
+        f"web collapsed at step {step} (t = {step * dt:.6g} s): link {link} between particles "
+        f"{i} and {j} is {length / rest:.0%} of its rest length {rest:.4g} m (the limit is "
+        f"{COLLAPSE:.0%}); {cause}, or the time step is too large"
+    )
+
+
+ENERGY_GUARD = 0.05
+"""Largest energy-balance residual, as a fraction of the work done, before a run is stopped:
+an explicit step that has become unstable somewhere can create energy without any particle
+reaching the blow-up speed."""
+
+
+def check_energy(recorder, system: ParticleSystem, clock: Clock, dt: float) -> None:
+    """Stop the run when its energy balance has broken down."""
+    rows = int(recorder.count[0])
+    if rows < 2:
+        return
+    energies = {name: recorder.energies[:rows, k] for k, name in enumerate(ENERGY_COLUMNS)}
+    error = energy_balance_error(energies)
+    if error <= ENERGY_GUARD:
+        return
+    pos = system.particles.pos
+    lengths = np.hypot(*(pos[system.axial.second] - pos[system.axial.first]).T)
+    shortest = int(np.argmin(lengths / system.axial.rest_length))
+    raise SimulationError(
+        f"energy balance broken by t = {clock.time[0]:.6g} s: the residual is {error:.0%} of "
+        f"the work done, so the explicit step (time_step = {dt:.4g} s) has become unstable "
+        f"somewhere; the shortest link, {shortest}, is at "
+        f"{lengths[shortest] / system.axial.rest_length[shortest]:.0%} of its rest length. "
+        "Reduce time_step"
+    )
+
+
 def run_system(
     system: ParticleSystem, scene: Scene, duration: float, dt: float, limit: StepLimit,
     record_interval: float, snapshot_interval: float,
@@ -111,6 +155,9 @@ def run_system(
             continue
         if status == integrator.BLOWN_UP:
             raise SimulationError(blow_up_message(system, clock, dt, limit))
+        if status == integrator.LINK_COLLAPSED:
+            raise SimulationError(collapse_message(system, clock, dt))
+        check_energy(recorder, system, clock, dt)
         if progress is not None:
             progress(int(clock.step[0]), n_steps)
     wall_time = wallclock.perf_counter() - started

@@ -7,8 +7,10 @@ damped oscillator under symplectic Euler is stable for dt < (2/omega)(sqrt(1+zet
 omega = sqrt(K/m), zeta = C/(2 m omega) (2/omega for zeta = 0, 2m/C for zeta >> 1). The
 limit is the smallest over particles and directions. The blade and Yankee penalties are
 integrated implicitly (:mod:`crepe_model.effects.walls`) and do not limit the step.
-``time_step = "auto"`` takes SAFETY times the limit, and also keeps a particle moving at the
-fastest web speed from crossing more than a quarter of the self-contact distance per step.
+``time_step = "auto"`` takes SAFETY times the limit (for a plastic web, the limit with links
+shortened to PLASTIC_COMPRESSION a0), and also keeps a particle moving at the fastest web
+speed from crossing more than a quarter of the self-contact distance per step. A run whose
+energy balance breaks down is stopped (:mod:`crepe_model.simulate`).
 """
 
 from dataclasses import dataclass
@@ -41,14 +43,22 @@ def critical_step(stiffness: np.ndarray, damping: np.ndarray, mass: np.ndarray) 
     return 2.0 / omega * (np.sqrt(1.0 + zeta**2) - zeta)
 
 
-def stability_limit(system: ParticleSystem) -> StepLimit:
-    """The largest stable explicit time step for this system."""
+PLASTIC_COMPRESSION = 0.5
+"""Link length, as a fraction of a0, that the automatic step of a plastic web allows for:
+past yield a soft web shortens far more than an elastic one, and the bending stiffness of a
+triple grows as (a0/l)^3 (its dashpots as a0/l) as its arms shorten."""
+
+
+def stability_limit(system: ParticleSystem, compression: float = 1.0) -> StepLimit:
+    """The largest stable explicit time step, for links shortened to ``compression`` a0."""
     n = system.particles.mass.size
     along_k, along_c = axial_stiffness_rows(system.axial, n)
     across_k = np.zeros(n)
     across_c = np.zeros(n)
     if system.bending is not None:
         across_k, across_c = bending_stiffness_rows(system.bending, system.spacing, n)
+        across_k = across_k / compression**3
+        across_c = across_c / compression
     if system.cohesive is not None:
         rows = cohesive_stiffness_rows(system.cohesive, n)
         along_k = along_k + rows
@@ -73,7 +83,8 @@ def choose_time_step(system: ParticleSystem, requested: float | None) -> tuple[f
     """The step to run: SAFETY x limit for ``None`` ("auto"), else ``requested`` if stable."""
     limit = stability_limit(system)
     if requested is None:
-        dt = SAFETY * limit.limit
+        compression = PLASTIC_COMPRESSION if system.plastic is not None else 1.0
+        dt = SAFETY * stability_limit(system, compression).limit
         if system.self_contact is not None:
             fastest = max(system.substrate_speed, 1e-12)
             dt = min(dt, 0.25 * system.self_contact.critical_distance / fastest)

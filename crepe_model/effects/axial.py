@@ -26,9 +26,15 @@ def make_axial_links(
     )
 
 
+COLLAPSE = 0.25  # a link shorter than this fraction of its rest length has collapsed
+
+
 @kernel
 def apply_axial(links, pos, vel, force, ledger_acc, dt):
-    """Add elastic (2.1) and dashpot (2.2) forces; book the dashpot dissipation."""
+    """Add elastic (2.1) and dashpot (2.2) forces; book the dashpot dissipation.
+
+    Returns the index of a collapsed link (shorter than COLLAPSE a0), or -1."""
+    collapsed = -1
     dissipated = 0.0
     for k in range(links.first.size):
         i = links.first[k]
@@ -36,6 +42,8 @@ def apply_axial(links, pos, vel, force, ledger_acc, dt):
         dx = pos[j, 0] - pos[i, 0]
         dy = pos[j, 1] - pos[i, 1]
         length = np.sqrt(dx * dx + dy * dy)
+        if length < COLLAPSE * links.rest_length[k]:
+            collapsed = k
         ex = dx / length
         ey = dy / length
         rate = (vel[j, 0] - vel[i, 0]) * ex + (vel[j, 1] - vel[i, 1]) * ey
@@ -46,6 +54,7 @@ def apply_axial(links, pos, vel, force, ledger_acc, dt):
         force[j, 1] -= tension * ey
         dissipated += links.damping[k] * rate * rate
     ledger_acc[ledger.DISSIPATED_AXIAL] += dissipated * dt
+    return collapsed
 
 
 @kernel

@@ -5,10 +5,10 @@ Each link carries a stress sigma and a back stress alpha; each bending triple ca
 for every sublayer j at z_j = (j - (1+n)/2) h/n (eq. 3.3). Strains enter as increments: the
 sublayer strain is eps_j = eps_mean - z_j kappa (eq. 3.2), with eps_mean the mean strain of the
 two arms and kappa = (theta - theta0)/a0 the curvature on the rest length (the small-angle
-form of eq. 3.4 that the elastic engine uses too). The return mapping keeps
-|sigma - alpha| <= sigma_y with the hardening modulus H = E1 E2/(E1 - E2), so the slope
-after yield is E2 and reverse loading yields at sigma_y below the shifted centre
-(Bauschinger). E2 = E1 is elastic.
+form of eq. 3.4 that the elastic engine uses too), theta followed through its increments.
+The return mapping keeps |sigma - alpha| <= sigma_y with the hardening modulus
+H = E1 E2/(E1 - E2), so the slope after yield is E2 and reverse loading yields at sigma_y
+below the shifted centre (Bauschinger). E2 = E1 is elastic.
 
 The moment is M = sum_j (-sigma_j z_j w h/n) (eq. 3.5) plus the elastic bending of each
 sublayer about its own centre, E1 kappa w h^3/(12 n^2), which makes an unyielded section
@@ -27,6 +27,7 @@ import numpy as np
 
 from . import ledger
 from .angles import fast_atan2
+from .axial import COLLAPSE
 from .bending import arm_rate, wrapped
 from .compiled import inline_kernel, kernel
 
@@ -94,7 +95,10 @@ def kinematic_update(stress, back, increment, modulus, hardening, yield_stress):
 
 @kernel
 def apply_plastic_axial(links, plastic, pos, vel, force, ledger_acc, dt):
-    """Axial force sigma w h (eq. 3.1) plus the dashpot (2.2); book the plastic work."""
+    """Axial force sigma w h (eq. 3.1) plus the dashpot (2.2); book the plastic work.
+
+    Returns the index of a collapsed link (shorter than COLLAPSE a0), or -1."""
+    collapsed = -1
     dissipated = 0.0
     work = 0.0
     for k in range(links.first.size):
@@ -103,6 +107,8 @@ def apply_plastic_axial(links, plastic, pos, vel, force, ledger_acc, dt):
         dx = pos[j, 0] - pos[i, 0]
         dy = pos[j, 1] - pos[i, 1]
         length = np.sqrt(dx * dx + dy * dy)
+        if length < COLLAPSE * links.rest_length[k]:
+            collapsed = k
         ex = dx / length
         ey = dy / length
         strain = (length - links.rest_length[k]) / links.rest_length[k]
@@ -125,6 +131,7 @@ def apply_plastic_axial(links, plastic, pos, vel, force, ledger_acc, dt):
         dissipated += links.damping[k] * rate * rate
     ledger_acc[ledger.DISSIPATED_AXIAL] += dissipated * dt
     ledger_acc[ledger.WORK_PLASTIC] += work
+    return collapsed
 
 
 @inline_kernel
@@ -163,7 +170,10 @@ def apply_plastic_bending(triples, plastic, pos, vel, force, ledger_acc, dt):
         l2 = np.sqrt(l2_sq)
         rest = plastic.triple_rest[k]
         theta = fast_atan2(d1x * d2y - d1y * d2x, d1x * d2x + d1y * d2y)
-        curvature = wrapped(theta - triples.rest_angle[k]) / rest
+        # the turning angle is followed through its increments, so that a plastic hinge
+        # folding past 180 deg does not jump from +pi to -pi
+        previous = triples.rest_angle[k] + plastic.triple_curvature[k] * rest
+        curvature = plastic.triple_curvature[k] + wrapped(theta - previous) / rest
         mean_strain = 0.5 * (l1 + l2) / rest - 1.0
         curvature_increment = curvature - plastic.triple_curvature[k]
         mean_increment = mean_strain - plastic.triple_strain[k]

@@ -1,0 +1,138 @@
+"""Elasto-plastic web (Sec. 3.2): the bilinear kinematic-hardening law, and E2 = E1 is the
+elastic engine."""
+
+import numpy as np
+import pytest
+from conftest import creping_dict
+
+from crepe_model.effects import ledger
+from crepe_model.effects.axial import make_axial_links
+from crepe_model.effects.bending import apply_bending, make_bending_triples
+from crepe_model.effects.plasticity import (
+    apply_plastic_axial,
+    apply_plastic_bending,
+    make_plasticity,
+    plastic_stored_energy,
+)
+from crepe_model.errors import SimulationError
+from crepe_model.results import energy_balance_error
+from crepe_model.scene import scene_from_dict
+from crepe_model.simulate import run_scene
+from crepe_model.system import build_creping_system
+from crepe_model.timestep import stability_limit
+
+E1, E2, SY = 1e9, 1e8, 3e7
+H = E1 * E2 / (E1 - E2)
+
+
+def one_link(e2=E2):
+    plastic = make_plasticity(np.array([E1]), np.array([e2]), np.array([SY]), np.array([1e-4]),
+                              np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), 1e-3, 1.0, 20)
+    links = make_axial_links(np.array([0]), np.array([1]), np.array([1e-3]),
+                             np.array([E1 * 1e-4 / 1e-3]), np.array([0.0]))
+    return links, plastic
+
+
+def stress_at(links, plastic, strain, acc):
+    pos = np.array([[0.0, 0.0], [1e-3 * (1 + strain), 0.0]])
+    force = np.zeros((2, 2))
+    apply_plastic_axial(links, plastic, pos, np.zeros((2, 2)), force, acc, 1e-9)
+    return force[0, 0] / 1e-4  # tension / (w h)
+
+
+def bilinear_reference(path):
+    """Closed-form bilinear kinematic hardening along a strain path, by tiny steps."""
+    stress, back, out = 0.0, 0.0, []
+    previous = 0.0
+    for strain in path:
+        trial = stress + E1 * (strain - previous)
+        excess = abs(trial - back) - SY
+        if excess > 0:
+            sign = np.sign(trial - back)
+            slip = excess / (E1 + H)
+            stress, back = trial - E1 * slip * sign, back + H * slip * sign
+        else:
+            stress = trial
+        previous = strain
+        out.append(stress)
+    return np.array(out)
+
+
+def test_single_link_load_unload_reverse_follows_kinematic_hardening():
+    links, plastic = one_link()
+    eps_y = SY / E1
+    path = np.concatenate([np.linspace(0, 5 * eps_y, 200), np.linspace(5 * eps_y, -5 * eps_y, 400),
+                           np.linspace(-5 * eps_y, 2 * eps_y, 300)])
+    acc = np.zeros(ledger.SIZE)
+    stresses = np.array([stress_at(links, plastic, e, acc) for e in path])
+    np.testing.assert_allclose(stresses, bilinear_reference(path), rtol=1e-9, atol=1e-3)
+    # the textbook landmarks: slope E2 after yield; unloading elastic over 2 sigma_y, so
+    # reverse yield at sigma_peak - 2 sigma_y (Bauschinger effect)
+    peak = SY + E2 * (5 * eps_y - eps_y)
+    assert stresses[199] == pytest.approx(peak, rel=1e-9)
+    unloading = path[200:600]
+    at = {m: 200 + int(np.argmin(np.abs(unloading - m * eps_y))) for m in (4, 3, 2)}
+    assert stresses[at[4]] == pytest.approx(peak - E1 * (path[199] - path[at[4]]), rel=1e-6)
+    assert stresses[at[3]] == pytest.approx(peak - 2 * SY, rel=1e-2)
+    assert stresses[at[2]] == pytest.approx(peak - 2 * SY - E2 * eps_y, rel=1e-2)
+    # dissipation: work minus the stored elastic energy is positive after a loop
+    axial, _ = plastic_stored_energy(plastic)
+    assert acc[ledger.WORK_PLASTIC] - axial > 0.0
+
+
+def test_equal_moduli_never_yield():
+    links, plastic = one_link(e2=E1)
+    acc = np.zeros(ledger.SIZE)
+    assert stress_at(links, plastic, 0.05, acc) == pytest.approx(E1 * 0.05)
+
+
+def test_unyielded_sublayer_bending_equals_elastic_bending():
+    # a bent triple below yield: the sublayer moment is the elastic k_b/a0 theta
+    pos = np.array([[0.0, 0.0], [1e-5, 0.0], [2e-5, 2e-7]])
+    vel = np.zeros_like(pos)
+    h, w, a0 = 3e-5, 1.0, 1e-5
+    triples = make_bending_triples(np.array([0]), np.array([1]), np.array([2]),
+                                   np.array([E1 * w * h**3 / (12 * a0)]), np.array([0.0]),
+                                   np.array([0.0]))
+    plastic = make_plasticity(np.full(2, E1), np.full(2, E2), np.full(2, 1e12), np.full(2, h),
+                              np.array([E1]), np.array([E2]), np.array([1e12]), np.array([h]),
+                              a0, w, 20)
+    elastic, plastic_force = np.zeros_like(pos), np.zeros_like(pos)
+    apply_bending(triples, pos, vel, elastic, np.zeros(ledger.SIZE), 1e-9)
+    apply_plastic_bending(triples, plastic, pos, vel, plastic_force, np.zeros(ledger.SIZE), 1e-9)
+    np.testing.assert_allclose(plastic_force, elastic, rtol=1e-9, atol=1e-12 * abs(elastic).max())
+
+
+@pytest.fixture(scope="module")
+def elastic_and_equal_moduli():
+    data = creping_dict(duration="10 us", time_step="1 ns")  # same step for both
+    elastic = run_scene(scene_from_dict(data))
+    data["web"]["plasticity"] = {"plastic_modulus": "100 MPa", "yield_stress": "1 MPa"}
+    equal = run_scene(scene_from_dict(data))  # E2 = E1 = 100 MPa
+    return elastic, equal
+
+
+def test_e2_equal_e1_reproduces_the_elastic_engine(elastic_and_equal_moduli):
+    elastic, equal = elastic_and_equal_moduli
+    assert "plasticity" in equal.effects and "plasticity" not in elastic.effects
+    scale = np.abs(elastic.creping_force).max()
+    assert np.abs(equal.creping_force - elastic.creping_force).max() < 1e-6 * scale
+    assert np.abs(equal.final_position - elastic.final_position).max() < 1e-9
+
+
+def test_unstable_plastic_step_is_stopped_by_the_energy_guard():
+    data = creping_dict(duration="20 us")
+    data["web"]["plasticity"] = {"plastic_modulus": "20 MPa", "yield_stress": "5 MPa"}
+    limit = stability_limit(build_creping_system(scene_from_dict(data))).limit
+    # below the limit of the rest geometry, but unstable once yielded links have shortened
+    data["numerics"]["time_step"] = 0.95 * limit
+    with pytest.raises(SimulationError, match="energy balance broken .* shortest link"):
+        run_scene(scene_from_dict(data))
+
+
+def test_plastic_creping_conserves_energy():
+    data = creping_dict(duration="20 us")
+    data["web"]["plasticity"] = {"plastic_modulus": "20 MPa", "yield_stress": "1 MPa"}
+    run = run_scene(scene_from_dict(data))
+    assert run.energies["dissipated_plastic"][-1] > 0.0
+    assert energy_balance_error(run.energies) < 0.01

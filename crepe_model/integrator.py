@@ -28,7 +28,8 @@ from .effects.walls import blade_contact, wall_energy, yankee_contact
 
 Particles = namedtuple("Particles", "pos vel force mass free")
 Particles.__doc__ = """Positions and velocities (N, 2), force buffer (N, 2), masses (N,), and
-free (uint8): 0 for particles whose velocity is prescribed (clamps, the reel)."""
+free (N, 2) uint8: 0 for a velocity component that is prescribed (clamps, grips, the reel);
+walls act only on particles free in both directions."""
 
 Clock = namedtuple("Clock", "dt time step fault speed_limit width")
 Clock.__doc__ = """dt (s); time (1,), step (1,) counters; fault (2,) [particle, step];
@@ -156,7 +157,7 @@ def snapshot(recorder, clock, particles, cohesive):
 @kernel
 def integrate_particles(particles, yankee, blade, recorder, acc, dt, speed_limit):
     """Eqs. 2.16-2.18 per particle: v += dt f/m, wall contacts on v, r += dt v; the force
-    buffer is cleared for the next step. Prescribed particles keep their velocity and book
+    buffer is cleared for the next step. Prescribed velocity components are kept and book
     the work of their constraint force -f. Returns the index of a blown-up particle or -1."""
     pos = particles.pos
     vel = particles.vel
@@ -169,9 +170,17 @@ def integrate_particles(particles, yankee, blade, recorder, acc, dt, speed_limit
     yankee_depth = 0.0
     blade_depth = 0.0
     for i in range(pos.shape[0]):
-        if particles.free[i]:
+        free_x = particles.free[i, 0]
+        free_y = particles.free[i, 1]
+        if free_x:
             vel[i, 0] += dt * force[i, 0] / particles.mass[i]
+        else:
+            prescribed_power -= force[i, 0] * vel[i, 0]
+        if free_y:
             vel[i, 1] += dt * force[i, 1] / particles.mass[i]
+        else:
+            prescribed_power -= force[i, 1] * vel[i, 1]
+        if free_x and free_y:
             if not (vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1] < limit2):
                 return i
             if yankee is not None:
@@ -184,8 +193,6 @@ def integrate_particles(particles, yankee, blade, recorder, acc, dt, speed_limit
                 wall_work += work
                 friction_loss += lost
                 blade_depth = max(blade_depth, depth)
-        else:
-            prescribed_power -= force[i, 0] * vel[i, 0] + force[i, 1] * vel[i, 1]
         pos[i, 0] += dt * vel[i, 0]
         pos[i, 1] += dt * vel[i, 1]
         force[i, 0] = 0.0

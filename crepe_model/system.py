@@ -139,7 +139,7 @@ def build_creping_system(scene: Scene) -> ParticleSystem:
     vel = np.zeros((n, 2))
     vel[:, 0] = v_in
     mass = props.density * props.thickness * a0 * w
-    particles = Particles(pos, vel, np.zeros((n, 2)), mass, np.ones(n, dtype=np.uint8))
+    particles = Particles(pos, vel, np.zeros((n, 2)), mass, np.ones((n, 2), dtype=np.uint8))
     links, triples = chain_elements(props)
     axial = make_axial_links(*links)
     bending = make_bending_triples(*triples)

@@ -16,16 +16,18 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .analysis import ALPHA_THESIS, analyse, fitted_alpha, maximum_creping_force
+from .effects import ledger
 from .effects.axial import make_axial_links
 from .effects.bending import make_bending_triples
 from .effects.cohesive import make_cohesive_links
+from .effects.plasticity import apply_plastic_axial, apply_plastic_bending, make_plasticity
 from .effects.relaxation import BackgroundDamping
 from .errors import CrepeError
 from .integrator import Particles
 from .scene import Scene, scene_from_dict
 from .simulate import run_scene, run_system
 from .system import ChainProperties, ParticleSystem, chain_elements
-from .timestep import choose_time_step
+from .timestep import choose_time_step, stability_limit
 
 
 @dataclass
@@ -123,7 +125,7 @@ def buckle_system(p: dict[str, float]) -> tuple[ParticleSystem, float]:
     # first-mode clamped imperfection of 1% h inside the pre-delaminated zone
     pos[inside, 1] = 0.01 * h * np.cos(0.5 * np.pi * x[inside] / b0) ** 2
     mass = np.full(n, rho * h * a0)
-    free = np.ones(n, dtype=np.uint8)
+    free = np.ones((n, 2), dtype=np.uint8)
     free[[0, -1]] = 0
     props = ChainProperties(np.full(n, h), np.full(n, rho), np.full(n, e_mod), np.zeros(n),
                             a0, 1.0)
@@ -200,9 +202,94 @@ def validate_buckle_delamination(params: dict[str, float]) -> ValidationReport:
     )
 
 
+CANTILEVER_DEFAULTS = {
+    # Appendix B: h 1 mm, w 1 m, L 12.5 mm, N 201, E1 10 GPa, E2 2 GPa, sigma_y 10 MPa,
+    # rho 3000, n 20; tip deflection in steps of h/100
+    "length": 12.5e-3, "thickness": 1e-3, "youngs_modulus": 10e9, "plastic_modulus": 2e9,
+    "yield_stress": 10e6, "particles": 201, "sublayers": 20, "density": 3000.0,
+    "max_deflection": 0.6e-3, "increments": 60,
+}
+
+
+def cantilever_system(p: dict[str, float]) -> tuple[ParticleSystem, float]:
+    """A cantilever clamped at x = 0 (the root and a ghost particle at -a0 held) (Fig. B.1)."""
+    n = int(p["particles"])
+    length, h, rho = p["length"], p["thickness"], p["density"]
+    a0 = length / (n - 1)
+    count = n + 1  # the ghost particle behind the root clamps the slope
+    pos = np.zeros((count, 2))
+    pos[:, 0] = (np.arange(count) - 1) * a0
+    free = np.ones((count, 2), dtype=np.uint8)
+    free[[0, 1]] = 0  # the clamp
+    free[-1, 1] = 0  # the tip: deflection prescribed, free to move along the beam
+    full = lambda value: np.full(count, float(value))  # noqa: E731
+    props = ChainProperties(full(h), full(rho), full(p["youngs_modulus"]), full(0.0), a0, 1.0)
+    links, triples = chain_elements(props)
+    e1, e2, sy = p["youngs_modulus"], p["plastic_modulus"], p["yield_stress"]
+    plastic = make_plasticity(
+        full(e1)[1:], full(e2)[1:], full(sy)[1:], full(h)[1:], full(e1)[2:], full(e2)[2:],
+        full(sy)[2:], full(h)[2:], a0, 1.0, int(p["sublayers"]),
+    )
+    inertia = h**3 / 12.0
+    omega = 3.516 * np.sqrt(e1 * inertia / (rho * h * length**4))  # first cantilever mode
+    system = ParticleSystem(
+        Particles(pos, np.zeros((count, 2)), np.zeros((count, 2)), np.full(count, rho * h * a0),
+                  free),
+        make_axial_links(*links), make_bending_triples(*triples), None, None, None, None, None,
+        BackgroundDamping(omega), plastic, np.full(count, a0), 1.0, float(np.sqrt(e1 / rho)), 0.0,
+    )
+    return system, omega
+
+
+def tip_reaction(system: ParticleSystem) -> float:
+    """The force (N) that holds the tip at its deflection, from the internal forces there."""
+    force = np.zeros_like(system.particles.pos)
+    scratch = np.zeros(ledger.SIZE)
+    pos, vel = system.particles.pos, system.particles.vel
+    apply_plastic_axial(system.axial, system.plastic, pos, vel, force, scratch, 0.0)
+    apply_plastic_bending(system.bending, system.plastic, pos, vel, force, scratch, 0.0)
+    return float(-force[-1, 1])
+
+
+def validate_cantilever(params: dict[str, float]) -> ValidationReport:
+    """Appendix B: load-deflection of an end-loaded elasto-plastic cantilever, quasi-static
+    under displacement control; before yield against P = 3 E I delta / L^3 (within 3%)."""
+    p = {**CANTILEVER_DEFAULTS, **params}
+    system, omega = cantilever_system(p)
+    limit = stability_limit(system)
+    dt = 0.7 * limit.limit  # the cantilever's links hardly shorten: no plastic allowance
+    scene = max_force_scene({})  # carries units only; the system is built above
+    period = 2.0 * np.pi / omega
+    steps = int(p["increments"])
+    rise = p["max_deflection"] / steps
+    deflection, load = [0.0], [0.0]
+    wall = 0.0
+    for _ in range(steps):
+        system.particles.vel[-1, 1] = rise / (0.5 * period)
+        wall += run_system(system, scene, 0.5 * period, dt, limit, period, period).wall_time
+        system.particles.vel[-1, 1] = 0.0
+        wall += run_system(system, scene, 0.5 * period, dt, limit, period, period).wall_time
+        deflection.append(float(system.particles.pos[-1, 1]))
+        load.append(tip_reaction(system))
+    deflection, load = np.array(deflection), np.array(load)
+    e1, h, length = p["youngs_modulus"], p["thickness"], p["length"]
+    stiffness = 3.0 * e1 * h**3 / 12.0 / length**3
+    yield_deflection = 2.0 / 3.0 * p["yield_stress"] * length**2 / (e1 * h)
+    elastic = (deflection > 0) & (deflection < 0.8 * yield_deflection)
+    slope = float(load[elastic] @ deflection[elastic] / (deflection[elastic] @ deflection[elastic]))
+    return ValidationReport(
+        "cantilever", slope, stiffness, 0.03,
+        {"yield_deflection": yield_deflection,
+         "load_at_max_over_elastic": float(load[-1] / (stiffness * deflection[-1])),
+         "deflection": deflection.tolist(), "load": load.tolist(), "wall_time": wall,
+         "time_step": dt},
+    )
+
+
 CASES: dict[str, tuple[Callable[[dict], ValidationReport], dict]] = {
     "max-force": (validate_max_force, MAX_FORCE_DEFAULTS),
     "buckle-delamination": (validate_buckle_delamination, BUCKLE_DEFAULTS),
+    "cantilever": (validate_cantilever, CANTILEVER_DEFAULTS),
 }
 
 

@@ -25,6 +25,7 @@ def apply_reel(reel, cohesive, vel, free):
     if reel.active[0] or not cohesive.broken[reel.bond]:
         return
     reel.active[0] = 1
-    free[reel.particle] = 0
+    free[reel.particle, 0] = 0
+    free[reel.particle, 1] = 0
     vel[reel.particle, 0] = reel.velocity[0]
     vel[reel.particle, 1] = reel.velocity[1]

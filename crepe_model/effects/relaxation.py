@@ -13,13 +13,12 @@ BackgroundDamping.__doc__ = """gamma (1/s): each free particle feels -gamma m v.
 
 @kernel
 def apply_background_damping(damping, vel, mass, free, force, ledger_acc, dt):
-    """Add -gamma m v to the free particles; book the dissipation."""
+    """Add -gamma m v to the free velocity components; book the dissipation."""
     power = 0.0
     for i in range(mass.size):
-        if free[i]:
-            fx = -damping.rate * mass[i] * vel[i, 0]
-            fy = -damping.rate * mass[i] * vel[i, 1]
-            force[i, 0] += fx
-            force[i, 1] += fy
-            power -= fx * vel[i, 0] + fy * vel[i, 1]
+        for d in range(2):
+            if free[i, d]:
+                f = -damping.rate * mass[i] * vel[i, d]
+                force[i, d] += f
+                power -= f * vel[i, d]
     ledger_acc[ledger.DISSIPATED_BACKGROUND] += power * dt

@@ -109,7 +109,7 @@ def wall_energy(yankee, blade, pos, free):
     """Penalty energy k d^2 / 2 stored in the Yankee and blade contacts of free particles (J)."""
     energy = 0.0
     for i in range(pos.shape[0]):
-        if not free[i]:
+        if not (free[i, 0] and free[i, 1]):
             continue
         if yankee is not None and pos[i, 1] < 0.0:
             energy += 0.5 * yankee.stiffness * pos[i, 1] ** 2

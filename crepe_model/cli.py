@@ -120,10 +120,17 @@ def command_validate(args: argparse.Namespace) -> None:
           f"relative error {report.relative_error:.2%} (tolerance {report.tolerance:.0%}): "
           f"{'PASS' if report.passed else 'FAIL'}")
     for key, value in data.items():
-        if key not in ("case", "measured", "reference", "relative_error", "passed", "tolerance"):
+        shown = ("case", "measured", "reference", "relative_error", "passed", "tolerance")
+        if key not in shown and not isinstance(value, list):
             print(f"  {key}: {value}")
     if args.json:
         Path(args.json).write_text(json.dumps(data, indent=2))
+    if args.plot:
+        if "load" not in report.details:
+            raise CrepeError(f"--plot: the {report.case} case has no curve to plot")
+        from .plots import plot_cantilever
+
+        print(plot_cantilever(report.details, report.reference, Path(args.plot)))
 
 
 def command_bench(args: argparse.Namespace) -> None:
@@ -170,9 +177,10 @@ def parser() -> argparse.ArgumentParser:
     plot.add_argument("directory")
     plot.set_defaults(func=command_plot)
     val = sub.add_parser("validate", help="run a validation case")
-    val.add_argument("case", help="max-force or buckle-delamination")
+    val.add_argument("case", help="max-force, buckle-delamination or cantilever")
     val.add_argument("--param", action="append", default=[], metavar="KEY=VALUE")
     val.add_argument("--json", help="write the report as JSON")
+    val.add_argument("--plot", help="write the load-deflection curve (cantilever) as PNG")
     val.set_defaults(func=command_validate)
     bench = sub.add_parser("bench", help="benchmark the engine on the Fig. 2.10 scene")
     bench.add_argument("--duration", default="200 us", help='simulated time (default "200 us")')

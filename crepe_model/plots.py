@@ -321,3 +321,22 @@ def plot_all(data: RunData, out_dir: Path) -> list[Path]:
     for make in (plot_snapshots, plot_traces, plot_spectrum, plot_energy, animate):
         paths.extend(make(data, out_dir))
     return paths
+
+
+def plot_cantilever(details: dict, reference_stiffness: float, path: Path) -> Path:
+    """Load against tip deflection (Fig. B.2) with the elastic line P = 3 E I delta / L^3."""
+    deflection = np.asarray(details["deflection"])
+    load = np.asarray(details["load"])
+    fig = _figure(5.0, 3.8)
+    ax = fig.add_subplot(1, 1, 1)
+    ax.plot(deflection * MM, load, "o-", ms=3, lw=1.0, label="particle model")
+    ax.plot(deflection * MM, reference_stiffness * deflection, "k--", lw=0.8,
+            label="elastic beam, P = 3EI\u03b4/L\u00b3")
+    ax.axvline(details["yield_deflection"] * MM, color="0.6", lw=0.6, ls=":",
+               label="first yield at the root")
+    ax.set_xlabel("tip deflection \u03b4 (mm)")
+    ax.set_ylabel("end load P (N per m width)")
+    ax.set_ylim(0.0, 1.1 * max(load.max(), 1e-12))
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, Path(path))

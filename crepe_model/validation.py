@@ -207,7 +207,7 @@ CANTILEVER_DEFAULTS = {
     # rho 3000, n 20; tip deflection in steps of h/100
     "length": 12.5e-3, "thickness": 1e-3, "youngs_modulus": 10e9, "plastic_modulus": 2e9,
     "yield_stress": 10e6, "particles": 201, "sublayers": 20, "density": 3000.0,
-    "max_deflection": 0.6e-3, "increments": 60,
+    "max_deflection": 0.6e-3, "increments": 60, "hold": 1.5,
 }
 
 
@@ -236,7 +236,8 @@ def cantilever_system(p: dict[str, float]) -> tuple[ParticleSystem, float]:
         Particles(pos, np.zeros((count, 2)), np.zeros((count, 2)), np.full(count, rho * h * a0),
                   free),
         make_axial_links(*links), make_bending_triples(*triples), None, None, None, None, None,
-        BackgroundDamping(omega), plastic, np.full(count, a0), 1.0, float(np.sqrt(e1 / rho)), 0.0,
+        BackgroundDamping(2.0 * omega), plastic, np.full(count, a0), 1.0,
+        float(np.sqrt(e1 / rho)), 0.0,
     )
     return system, omega
 
@@ -253,7 +254,11 @@ def tip_reaction(system: ParticleSystem) -> float:
 
 def validate_cantilever(params: dict[str, float]) -> ValidationReport:
     """Appendix B: load-deflection of an end-loaded elasto-plastic cantilever, quasi-static
-    under displacement control; before yield against P = 3 E I delta / L^3 (within 3%)."""
+    under displacement control; before yield against P = 3 E I delta / L^3 (within 3%).
+
+    Each increment raises the tip over half a period of the first mode, then holds it for
+    ``hold`` periods under critical damping of that mode (dynamic relaxation), and reads the
+    load that holds the tip."""
     p = {**CANTILEVER_DEFAULTS, **params}
     system, omega = cantilever_system(p)
     limit = stability_limit(system)
@@ -268,18 +273,23 @@ def validate_cantilever(params: dict[str, float]) -> ValidationReport:
         system.particles.vel[-1, 1] = rise / (0.5 * period)
         wall += run_system(system, scene, 0.5 * period, dt, limit, period, period).wall_time
         system.particles.vel[-1, 1] = 0.0
-        wall += run_system(system, scene, 0.5 * period, dt, limit, period, period).wall_time
+        hold = p["hold"] * period
+        wall += run_system(system, scene, hold, dt, limit, hold, hold).wall_time
         deflection.append(float(system.particles.pos[-1, 1]))
         load.append(tip_reaction(system))
     deflection, load = np.array(deflection), np.array(load)
     e1, h, length = p["youngs_modulus"], p["thickness"], p["length"]
-    stiffness = 3.0 * e1 * h**3 / 12.0 / length**3
+    # the two held particles fix the slope of the segment between them, i.e. at its middle:
+    # the discrete beam is clamped half a spacing behind the root
+    span = length + 0.5 * length / (int(p["particles"]) - 1)
+    stiffness = 3.0 * e1 * h**3 / 12.0 / span**3
     yield_deflection = 2.0 / 3.0 * p["yield_stress"] * length**2 / (e1 * h)
     elastic = (deflection > 0) & (deflection < 0.8 * yield_deflection)
     slope = float(load[elastic] @ deflection[elastic] / (deflection[elastic] @ deflection[elastic]))
     return ValidationReport(
         "cantilever", slope, stiffness, 0.03,
         {"yield_deflection": yield_deflection,
+         "relative_error_with_length_L": abs(slope / (3.0 * e1 * h**3 / 12.0 / length**3) - 1),
          "load_at_max_over_elastic": float(load[-1] / (stiffness * deflection[-1])),
          "deflection": deflection.tolist(), "load": load.tolist(), "wall_time": wall,
          "time_step": dt},

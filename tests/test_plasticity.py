@@ -136,3 +136,25 @@ def test_plastic_creping_conserves_energy():
     run = run_scene(scene_from_dict(data))
     assert run.energies["dissipated_plastic"][-1] > 0.0
     assert energy_balance_error(run.energies) < 0.01
+
+
+@pytest.fixture(scope="module")
+def cantilever():
+    from crepe_model.validation import run_validation
+
+    # Appendix B at 51 particles (the thesis's 201 take minutes: the beam is 4 a0 thick)
+    return run_validation("cantilever", {"particles": 51, "increments": 20})
+
+
+def test_cantilever_follows_the_elastic_beam_before_yield(cantilever):
+    assert cantilever.passed, {k: v for k, v in cantilever.as_dict().items()
+                               if not isinstance(v, list)}
+
+
+def test_cantilever_softens_after_yield(cantilever):
+    deflection = np.array(cantilever.details["deflection"])
+    load = np.array(cantilever.details["load"])
+    assert np.all(np.diff(load) > 0.0)  # E2 > 0: it still hardens
+    slopes = np.diff(load) / np.diff(deflection)
+    assert slopes[-1] < 0.5 * cantilever.reference  # the partly yielded section is soft
+    assert cantilever.details["load_at_max_over_elastic"] < 0.6

@@ -136,10 +136,14 @@ def dominant_wave(s: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray,
     wavenumber = np.fft.rfftfreq(size, step)
     allowed = np.nonzero(wavenumber >= 1.5 / (s.size * step))[0]
     peak = allowed[int(np.argmax(spectrum[allowed]))]
+    if peak == allowed[0] and spectrum[peak - 1] > spectrum[peak]:
+        # still rising towards longer waves: no crepe wavelength within the profile
+        return wavenumber, spectrum, float("nan"), float("nan")
     if 0 < peak < spectrum.size - 1:
         left, centre, right = spectrum[peak - 1 : peak + 2]
         curvature = left - 2.0 * centre + right
         shift = 0.5 * (left - right) / curvature if curvature < 0.0 else 0.0
+        shift = min(max(shift, -0.5), 0.5)
         k = wavenumber[peak] + shift * (wavenumber[1] - wavenumber[0])
         amplitude = centre - 0.25 * (left - right) * shift
     else:

@@ -64,8 +64,11 @@ def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
 def print_summary(digest: dict, out_dir: Path) -> None:
     """The headline numbers of a run."""
     keys = ("creping_force_mean", "creping_force_max", "wavelength", "amplitude",
-            "delamination_length_max", "energy_balance_error", "particle_steps_per_second")
+            "delamination_length_max", "energy_balance_error", "particle_steps_per_second",
+            "stretch", "initial_modulus", "amplitude_to_wavelength")
     for key in keys:
+        if key not in digest:
+            continue
         value = digest.get(key)
         print(f"  {key:28s} {value:.4g}" if isinstance(value, float) else f"  {key:28s} {value}")
     print(f"results in {out_dir}")

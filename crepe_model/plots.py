@@ -318,9 +318,46 @@ def plot_all(data: RunData, out_dir: Path) -> list[Path]:
     """All figures and the animation; returns the written paths."""
     out_dir = Path(out_dir)
     paths: list[Path] = []
-    for make in (plot_snapshots, plot_traces, plot_spectrum, plot_energy, animate):
+    for make in (plot_snapshots, plot_traces, plot_spectrum, plot_energy, plot_tensile, animate):
         paths.extend(make(data, out_dir))
     return paths
+
+
+def plot_tensile(data: RunData, out_dir: Path) -> list[Path]:
+    """The virtual tensile test: stress-strain curve (Figs. 3.6-3.8) and the sheet before and
+    after it (Fig. 3.5d). Nothing when the run had no [tensile_test]."""
+    test = data.tensile
+    if not test:
+        return []
+    strain = np.asarray(test["strain"])
+    stress = np.asarray(test["stress"])
+    fig = _figure(6.0, 7.0)
+    top = fig.add_subplot(2, 1, 1)
+    top.plot(strain * 100.0, stress / 1e6, "-", color="tab:blue", lw=1.2)
+    top.plot(strain * 100.0, test["initial_modulus"] * strain / 1e6, "k--", lw=0.7,
+             label=f"initial modulus {test['initial_modulus'] / 1e6:.3g} MPa")
+    if np.isfinite(test["inflection_strain"]):
+        top.axvline(test["inflection_strain"] * 100.0, color="0.6", ls=":", lw=0.8,
+                    label="inflection")
+    top.axvline(test["stretch"] * 100.0, color="tab:red", lw=0.8,
+                label=f"stretch {test['stretch'] * 100:.3g}%")
+    top.set_ylim(0.0, 1.1 * stress.max())
+    top.set_xlabel("strain (%)")
+    top.set_ylabel("stress (MPa)")
+    top.legend(fontsize=8)
+    top.grid(alpha=0.3)
+    bottom = fig.add_subplot(2, 1, 2)
+    before = np.asarray(test["relaxed_position"]) * MM
+    after = np.asarray(test["stretched_position"]) * MM
+    lift = 1.5 * max(np.ptp(before[:, 1]), np.ptp(after[:, 1]), 0.05)
+    bottom.plot(before[:, 0], before[:, 1] - before[:, 1].min() + lift, lw=0.8,
+                label="relaxed creped sheet")
+    bottom.plot(after[:, 0], after[:, 1] - after[:, 1].min(), lw=0.8, label="after the test")
+    bottom.set_aspect("equal")
+    bottom.set_xlabel("x (mm)")
+    bottom.set_ylabel("y (mm), offset")
+    bottom.legend(fontsize=8, loc="upper right")
+    return [_save(fig, Path(out_dir) / "tensile.png")]
 
 
 def plot_cantilever(details: dict, reference_stiffness: float, path: Path) -> Path:

@@ -122,6 +122,7 @@ class RunData:
     final_bonded: np.ndarray  # (N,) bool
     blade: dict[str, Any]  # tip, direction, normal (arrays), edge_length (float)
     run: dict[str, Any] = field(default_factory=dict)  # run metadata, effects as list[str]
+    tensile: dict[str, Any] = field(default_factory=dict)  # [tensile_test]: curve, shapes
     path: Path | None = None
 
 
@@ -277,6 +278,14 @@ def save_run(result: RunResult, analysis: object | None, directory: Path) -> Pat
         blade.attrs["normal"] = np.asarray(result.blade_normal, dtype=float)
         blade.attrs["edge_length"] = float(result.edge_length)
 
+        if result.tensile is not None:
+            test = f.create_group("tensile")
+            for name, value in _fields(result.tensile).items():
+                if np.ndim(value) >= 1:
+                    test.create_dataset(name, data=np.asarray(value, dtype=float))
+                else:
+                    test.attrs[name] = float(value)
+
         run = f.create_group("run")
         run.attrs["effects"] = _strings(list(result.effects))
         for name, value in _run_metadata(result).items():
@@ -315,6 +324,10 @@ def load_run(path: Path) -> RunData:
         blade = {k: _plain(v) for k, v in f["blade"].attrs.items()}
         run = {k: _plain(v) for k, v in f["run"].attrs.items()}
         run["effects"] = list(run.get("effects", []))
+        tensile: dict[str, Any] = {}
+        if "tensile" in f:
+            tensile = {k: _plain(v) for k, v in f["tensile"].attrs.items()}
+            tensile.update({name: ds[()] for name, ds in f["tensile"].items()})
         return RunData(
             snapshot_time=snapshot_time,
             snapshot_position=snapshot_position,
@@ -329,6 +342,7 @@ def load_run(path: Path) -> RunData:
             final_bonded=f["final/bonded"][()].astype(bool),
             blade=blade,
             run=run,
+            tensile=tensile,
             path=path,
         )
 
@@ -364,6 +378,17 @@ def summary(result: RunResult, analysis: object | None) -> dict[str, Any]:
         scene_hash=scene_hash(scene),
         version=_version(),
     )
+    wavelength = values.get("wavelength", math.nan)
+    values["amplitude_to_wavelength"] = (
+        values.get("amplitude", math.nan) / wavelength if wavelength else math.nan)
+    if result.tensile is not None:
+        values.update(
+            stretch=float(result.tensile.stretch),
+            initial_modulus=float(result.tensile.initial_modulus),
+            inflection_strain=float(result.tensile.inflection_strain),
+            relaxation_residual_kinetic=float(result.tensile.residual_kinetic_fraction),
+            tensile_wall_time=float(result.tensile.wall_time),
+        )
     return _json_safe(values)
 
 

@@ -44,6 +44,7 @@ __all__ = [
     "ProcessSpec",
     "Scene",
     "SelfContactSpec",
+    "TensileTestSpec",
     "WebSpec",
     "load_scene",
     "parse_override_args",
@@ -130,6 +131,16 @@ class NumericsSpec:
 
 
 @dataclass(frozen=True)
+class TensileTestSpec:
+    """Relaxation and virtual tensile test of the creped sheet (Secs. 3.4-3.5)."""
+
+    stop_stress_ratio: float = 0.3  # stop at this fraction of sigma_y
+    pulling_speed: float = 0.5  # m/s, end displacement rate
+    relaxation_time: float = 100e-6  # s, damped relaxation of the released sheet
+    points: int = 200  # samples of the stress-strain curve
+
+
+@dataclass(frozen=True)
 class Scene:
     """A fully resolved, validated scene. ``source`` is not part of equality."""
 
@@ -139,6 +150,7 @@ class Scene:
     process: ProcessSpec
     numerics: NumericsSpec
     self_contact: SelfContactSpec | None = None
+    tensile_test: TensileTestSpec | None = None
     source: str = field(default="<dict>", compare=False)
 
     @property
@@ -277,6 +289,14 @@ SCHEMA: dict[str, Table] = {
             "critical_distance": Field(LENGTH, None, _positive),  # default h / 50
         },
     ),
+    "tensile_test": Table(
+        fields={
+            "stop_stress_ratio": Field(DIMENSIONLESS, 0.3, _positive),
+            "pulling_speed": Field(SPEED, 0.5, _positive),
+            "relaxation_time": Field(TIME, 100e-6, _non_negative),
+            "points": Field(INTEGER, 200, _at_least(10)),
+        },
+    ),
     "numerics": Table(
         fields={
             "particles": Field(INTEGER, 601, _at_least(3)),
@@ -291,7 +311,6 @@ SCHEMA: dict[str, Table] = {
 """Accepted tables and keys (the public scene-file interface)."""
 
 UNSUPPORTED_TABLES: tuple[str, ...] = (
-    "tensile_test",
     "layers",
     "forming_fabric",
     "basis_weight_variation",
@@ -352,6 +371,7 @@ def resolved_dict(scene: Scene) -> dict[str, dict[str, float | int]]:
         "blade": scene.blade,
         "process": scene.process,
         "self_contact": scene.self_contact,
+        "tensile_test": scene.tensile_test,
         "numerics": scene.numerics,
     }
     result: dict[str, dict[str, float | int]] = {}
@@ -595,6 +615,14 @@ class _Loader:
         self_contact = None
         if "self_contact" in values:
             self_contact = self._self_contact(values["self_contact"], raw["self_contact"], web, a0)
+        tensile_test = None
+        if "tensile_test" in values:
+            if web.plasticity is None:
+                raise self.error(
+                    "tensile_test", None,
+                    "needs [web.plasticity]: the test stops at stop_stress_ratio x yield_stress",
+                )
+            tensile_test = TensileTestSpec(**values["tensile_test"])
         return Scene(
             web=web,
             adhesive=adhesive,
@@ -602,6 +630,7 @@ class _Loader:
             process=process,
             numerics=numerics,
             self_contact=self_contact,
+            tensile_test=tensile_test,
             source=self.source,
         )
 

@@ -50,6 +50,7 @@ class RunResult:
     max_yankee_penetration: float
     min_self_contact_gap: float  # smallest d/d_c seen (1 if no contact)
     neighbour_rebuilds: int
+    tensile: object | None = None  # crepe_model.tensile.TensileResult when [tensile_test]
     extras: dict = field(default_factory=dict)
 
     @property
@@ -125,9 +126,10 @@ def check_energy(recorder, system: ParticleSystem, clock: Clock, dt: float) -> N
 def run_system(
     system: ParticleSystem, scene: Scene, duration: float, dt: float, limit: StepLimit,
     record_interval: float, snapshot_interval: float,
-    progress: Callable[[int, int], None] | None = None,
+    progress: Callable[[int, int], None] | None = None, until_debonded: bool = False,
 ) -> RunResult:
-    """Advance ``system`` for ``duration`` and collect the records."""
+    """Advance ``system`` for ``duration`` (or, with ``until_debonded``, until the whole web
+    has left the Yankee) and collect the records."""
     n_steps = max(int(round(duration / dt)), 1)
     record_every = max(int(round(record_interval / dt)), 1)
     snapshot_every = max(int(round(snapshot_interval / dt)), 1)
@@ -160,6 +162,8 @@ def run_system(
         check_energy(recorder, system, clock, dt)
         if progress is not None:
             progress(int(clock.step[0]), n_steps)
+        if until_debonded and system.cohesive is not None and system.cohesive.broken.all():
+            break
     wall_time = wallclock.perf_counter() - started
     rows = int(recorder.count[0])
     shots = int(recorder.snapshot_count[0])
@@ -193,11 +197,18 @@ def run_system(
 
 
 def run_scene(scene: Scene, progress: Callable[[int, int], None] | None = None) -> RunResult:
-    """Run a creping scene as its file describes."""
+    """Run a creping scene as its file describes; with [tensile_test], creping ends when the
+    whole web has debonded (or at the duration) and the creped sheet is then tested."""
     system = build_creping_system(scene)
     dt, limit = choose_time_step(system, scene.numerics.time_step)
     numerics = scene.numerics
-    return run_system(
+    testing = scene.tensile_test is not None
+    result = run_system(
         system, scene, numerics.duration, dt, limit, numerics.record_interval,
-        numerics.snapshot_interval, progress,
+        numerics.snapshot_interval, progress, until_debonded=testing,
     )
+    if testing:
+        from .tensile import tensile_test
+
+        result.tensile = tensile_test(system, scene)
+    return result

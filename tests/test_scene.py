@@ -23,6 +23,7 @@ from crepe_model.scene import (
     ProcessSpec,
     Scene,
     SelfContactSpec,
+    TensileTestSpec,
     WebSpec,
     load_scene,
     parse_override_args,
@@ -327,6 +328,7 @@ def test_schema_matches_dataclasses() -> None:
         "self_contact": SelfContactSpec,
         "numerics": NumericsSpec,
         "web.plasticity": PlasticitySpec,
+        "tensile_test": TensileTestSpec,
     }
     assert set(specs) == set(SCHEMA)
     scene_fields = {f.name for f in dataclasses.fields(Scene)}

@@ -1,0 +1,198 @@
+"""Relaxation and the virtual tensile test of the creped sheet (Secs. 3.4-3.5).
+
+After creping, the debonded sheet (from the leading end back to the first particle still
+bonded) is cut out of the system with its full plastic state, released (the reel condition
+lifted), and relaxed with mass-proportional damping for ``relaxation_time``. Its end-to-end
+line is turned onto the x axis; the first particle is held, the last is pulled along x at
+``pulling_speed`` (both ends gripped: no rotation), with the viscous web and self-contact
+still active and no background damping. The load that holds the pulled end gives the
+nominal stress F/(w h); the engineering strain is the change of the end-to-end distance over
+its relaxed value. The test stops at stop_stress_ratio x sigma_y (0.3 in the thesis).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .effects import ledger
+from .effects.axial import apply_axial, make_axial_links
+from .effects.bending import apply_bending, make_bending_triples
+from .effects.plasticity import Plasticity, apply_plastic_axial, apply_plastic_bending
+from .effects.relaxation import BackgroundDamping
+from .effects.self_contact import apply_self_contact, make_self_contact
+from .errors import SimulationError
+from .integrator import Particles
+from .scene import Scene
+from .simulate import run_system
+from .system import ParticleSystem
+from .timestep import choose_time_step
+
+
+@dataclass
+class TensileResult:
+    """The stress-strain curve of the creped sheet and what it tells."""
+
+    strain: np.ndarray  # engineering strain of the end-to-end distance
+    stress: np.ndarray  # nominal stress F / (w h), Pa
+    stretch: float  # strain when the stop stress is reached
+    initial_modulus: float  # Pa, slope of the first part of the curve
+    inflection_strain: float  # strain at the first maximum of the slope (nan if none)
+    relaxed_position: np.ndarray  # (M, 2) the sheet after relaxation, turned onto x
+    stretched_position: np.ndarray  # (M, 2) at the end of the test
+    residual_kinetic_fraction: float  # kinetic energy left after relaxation / its peak
+    wall_time: float  # s
+
+
+def creped_range(system: ParticleSystem) -> tuple[int, int]:
+    """First and one-past-last particle of the debonded sheet at the leading end."""
+    n = system.particles.mass.size
+    if system.cohesive is None:
+        return 0, n
+    broken = np.zeros(n, dtype=bool)
+    broken[system.cohesive.particle] = system.cohesive.broken == 1
+    start = n
+    while start > 0 and broken[start - 1]:
+        start -= 1
+    if n - start < 5:
+        raise SimulationError(
+            f"tensile test: only {n - start} particles of the web debonded during creping; "
+            "run creping longer (numerics.duration) or raise the creping ratio"
+        )
+    return start, n
+
+
+def slice_plasticity(plastic: Plasticity, start: int, stop: int) -> Plasticity:
+    """The plastic state of links start..stop-2 and triples centred start+1..stop-2."""
+    links = slice(start, stop - 1)
+    triples = slice(start, stop - 2)
+    fields = {}
+    for name, value in plastic._asdict().items():
+        part = links if name.startswith("link_") else triples
+        fields[name] = np.ascontiguousarray(value[part]).copy()
+    return Plasticity(**fields)
+
+
+def cut_sheet(system: ParticleSystem, start: int, stop: int, friction: float) -> ParticleSystem:
+    """The sheet between particles start and stop as a free system with its history."""
+    p = system.particles
+    n = stop - start
+    ax, bd = system.axial, system.bending
+    links = slice(start, stop - 1)
+    triples = slice(start, stop - 2)
+    axial = make_axial_links(np.arange(n - 1), np.arange(1, n), ax.rest_length[links],
+                             ax.stiffness[links], ax.damping[links])
+    bending = make_bending_triples(np.arange(n - 2), np.arange(1, n - 1), np.arange(2, n),
+                                   bd.moment_stiffness[triples], bd.rotation_damping[triples],
+                                   bd.rest_angle[triples])
+    contact = None
+    if system.self_contact is not None:
+        old = system.self_contact
+        contact = make_self_contact(old.stiffness, old.critical_distance, friction,
+                                    np.zeros(n, dtype=np.int64), np.arange(n), axial.first,
+                                    axial.second, old.skin, 16 * n)
+    particles = Particles(p.pos[start:stop].copy(), np.zeros((n, 2)), np.zeros((n, 2)),
+                          p.mass[start:stop].copy(), np.ones((n, 2), dtype=np.uint8))
+    return ParticleSystem(
+        particles, axial, bending, None, None, None, contact, None, None,
+        slice_plasticity(system.plastic, start, stop), system.spacing[start:stop].copy(),
+        system.width, system.wave_speed, 0.0,
+    )
+
+
+def pull_force(sheet: ParticleSystem) -> float:
+    """The x-force (N) that holds the pulled (last) particle: minus the internal force on it."""
+    force = np.zeros_like(sheet.particles.pos)
+    scratch = np.zeros(ledger.SIZE)
+    pos, vel = sheet.particles.pos, sheet.particles.vel
+    if sheet.plastic is None:
+        apply_axial(sheet.axial, pos, vel, force, scratch, 0.0)
+        apply_bending(sheet.bending, pos, vel, force, scratch, 0.0)
+    else:
+        apply_plastic_axial(sheet.axial, sheet.plastic, pos, vel, force, scratch, 0.0)
+        apply_plastic_bending(sheet.bending, sheet.plastic, pos, vel, force, scratch, 0.0)
+    if sheet.self_contact is not None:
+        apply_self_contact(sheet.self_contact, pos, vel, sheet.particles.mass, force, scratch,
+                           1.0)
+    return float(-force[-1, 0])
+
+
+def turn_onto_x(pos: np.ndarray) -> np.ndarray:
+    """The sheet rotated about its first particle so that its ends lie on the x axis."""
+    chord = pos[-1] - pos[0]
+    angle = np.arctan2(chord[1], chord[0])
+    c, s = np.cos(-angle), np.sin(-angle)
+    rel = pos - pos[0]
+    return pos[0] + rel @ np.array([[c, s], [-s, c]])
+
+
+def initial_modulus(strain: np.ndarray, stress: np.ndarray, stop_stress: float) -> float:
+    """Least-squares slope through the origin of the points below 10% of the stop stress."""
+    low = (stress <= 0.1 * stop_stress) & (strain > 0.0)
+    if np.count_nonzero(low) < 3:
+        low = np.zeros_like(low)
+        low[1:4] = True
+    return float(stress[low] @ strain[low] / (strain[low] @ strain[low]))
+
+
+def inflection_strain(strain: np.ndarray, stress: np.ndarray) -> float:
+    """Strain of the first interior maximum of the (smoothed) tangent modulus, or nan."""
+    if strain.size < 9:
+        return float("nan")
+    kernel = np.ones(5) / 5.0
+    slope = np.convolve(np.gradient(stress, strain), kernel, mode="same")
+    inner = slope[2:-2]
+    peaks = np.nonzero((inner[1:-1] > inner[:-2]) & (inner[1:-1] >= inner[2:]))[0]
+    return float(strain[2:-2][peaks[0] + 1]) if peaks.size else float("nan")
+
+
+def relax(sheet: ParticleSystem, scene: Scene, duration: float, dt, limit) -> float:
+    """Damped relaxation of the free sheet; returns the residual kinetic-energy fraction."""
+    if duration <= 0.0:
+        return 0.0
+    sheet.background = BackgroundDamping(20.0 / duration)
+    result = run_system(sheet, scene, duration, dt, limit, duration / 200, duration)
+    sheet.background = None
+    kinetic = result.energies["kinetic"]
+    return float(kinetic[-1] / max(kinetic.max(), 1e-300))
+
+
+def tensile_test(system: ParticleSystem, scene: Scene) -> TensileResult:
+    """Cut out the creped sheet, relax it, and pull it to stop_stress_ratio x sigma_y."""
+    spec = scene.tensile_test
+    start, stop = creped_range(system)
+    sheet = cut_sheet(system, start, stop, scene.blade.friction)
+    # a quasi-static test of its own: the automatic step, not the creping one
+    dt, limit = choose_time_step(sheet, None)
+    residual = relax(sheet, scene, spec.relaxation_time, dt, limit)
+    sheet.particles.pos[:] = turn_onto_x(sheet.particles.pos)
+    sheet.particles.vel[:] = 0.0
+    relaxed = sheet.particles.pos.copy()
+    length0 = relaxed[-1, 0] - relaxed[0, 0]
+    sheet.particles.free[[0, -1]] = 0
+    sheet.particles.vel[-1] = (spec.pulling_speed, 0.0)
+    stop_stress = spec.stop_stress_ratio * scene.web.plasticity.yield_stress
+    section = scene.web.width * scene.web.thickness
+    # the longest test: the sheet pulled straight (its rest length) and strained to sigma_y/E2
+    rest = float(sheet.axial.rest_length.sum())
+    longest = (rest - length0) + rest * 0.5
+    interval = longest / spec.pulling_speed / spec.points
+    strains, stresses, wall = [0.0], [max(pull_force(sheet), 0.0) / section], 0.0
+    while stresses[-1] < stop_stress:
+        if len(strains) > 4 * spec.points:
+            raise SimulationError(
+                f"tensile test: the stop stress {stop_stress:.4g} Pa was not reached after a "
+                f"strain of {strains[-1]:.3g}"
+            )
+        wall += run_system(sheet, scene, interval, dt, limit, interval, interval).wall_time
+        strains.append((sheet.particles.pos[-1, 0] - relaxed[0, 0] - length0) / length0)
+        stresses.append(pull_force(sheet) / section)
+    strain, stress = np.array(strains), np.array(stresses)
+    # the strain at which the stop stress is reached, between the last two samples
+    stretch = float(np.interp(stop_stress, stress[-2:], strain[-2:]))
+    return TensileResult(
+        strain=strain, stress=stress, stretch=stretch,
+        initial_modulus=initial_modulus(strain, stress, stop_stress),
+        inflection_strain=inflection_strain(strain, stress),
+        relaxed_position=relaxed, stretched_position=sheet.particles.pos.copy(),
+        residual_kinetic_fraction=residual, wall_time=wall,
+    )

@@ -1,0 +1,60 @@
+"""Relaxation and the virtual tensile test of the creped sheet (Secs. 3.4-3.5)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from crepe_model.analysis import analyse
+from crepe_model.results import load_run, save_run, summary
+from crepe_model.scene import load_scene
+from crepe_model.simulate import run_scene
+from crepe_model.system import build_creping_system
+from crepe_model.tensile import creped_range, cut_sheet
+
+SCENE = Path(__file__).parents[1] / "examples" / "scenes" / "fig3_7_creping_ratio.toml"
+
+
+@pytest.fixture(scope="module")
+def tested():
+    return run_scene(load_scene(SCENE, {"tensile_test.pulling_speed": "2 m/s"}))
+
+
+def test_tensile_curve_reaches_the_stop_stress(tested):
+    test = tested.tensile
+    stop = 0.3 * tested.scene.web.plasticity.yield_stress
+    assert test.stress[-1] >= stop > test.stress[-2]
+    assert np.all(np.diff(test.strain) > 0.0)  # displacement control
+    assert 0.0 < test.stretch <= test.strain[-1]
+    # the creped sheet is far softer than its base sheet (thesis: ~20 MPa from E1 = 1 GPa)
+    assert 0.0 < test.initial_modulus < 0.1 * tested.scene.web.youngs_modulus
+    # it stiffens as the folds open: the last slope exceeds the initial modulus
+    last_slope = (test.stress[-1] - test.stress[-3]) / (test.strain[-1] - test.strain[-3])
+    assert last_slope > test.initial_modulus
+
+
+def test_summary_and_results_carry_the_test(tested, tmp_path):
+    digest = summary(tested, analyse(tested))
+    for key in ("stretch", "initial_modulus", "amplitude_to_wavelength"):
+        assert digest[key] is not None and digest[key] > 0.0
+    save_run(tested, analyse(tested), tmp_path)
+    data = load_run(tmp_path)
+    np.testing.assert_allclose(data.tensile["stress"], tested.tensile.stress)
+    assert data.tensile["stretch"] == pytest.approx(tested.tensile.stretch)
+
+
+def test_the_cut_sheet_keeps_its_plastic_history():
+    scene = load_scene(SCENE, {"numerics.duration": "30 us"})
+    system = build_creping_system(scene)
+    from crepe_model.simulate import run_system
+    from crepe_model.timestep import choose_time_step
+
+    dt, limit = choose_time_step(system, 1e-9)
+    run_system(system, scene, 30e-6, dt, limit, 1e-7, 1e-5)
+    start, stop = creped_range(system)
+    sheet = cut_sheet(system, start, stop, 0.3)
+    assert np.abs(system.plastic.link_back[start:stop - 1]).max() > 0.0  # it did yield
+    np.testing.assert_array_equal(sheet.plastic.link_back, system.plastic.link_back[start:stop - 1])
+    np.testing.assert_array_equal(sheet.plastic.sublayer_stress,
+                                  system.plastic.sublayer_stress[start:stop - 2])
+    np.testing.assert_array_equal(sheet.particles.pos, system.particles.pos[start:stop])

@@ -236,7 +236,7 @@ def advance(
             clock.fault[1] = clock.step[0]
             return LINK_COLLAPSED
         if cohesive is not None:
-            apply_cohesive(cohesive, pos, vel, particles.mass, force, acc, time, dt)
+            apply_cohesive(cohesive, pos, force, acc, time, dt)
         if background is not None:
             apply_background_damping(
                 background, vel, particles.mass, particles.free, force, acc, dt

@@ -148,7 +148,7 @@ def build_creping_system(scene: Scene) -> ParticleSystem:
     nodes[:, 1] = 0.0
     cohesive = make_cohesive_links(
         np.arange(n), nodes, w * a0, adhesive.strength, adhesive.critical_separation,
-        adhesive.mode_I_energy, adhesive.mode_II_energy, v_in, friction=scene.blade.friction,
+        adhesive.mode_I_energy, adhesive.mode_II_energy, v_in,
     )
     blade = make_blade(
         (0.0, 0.0), scene.blade.angle, scene.blade.edge_length,

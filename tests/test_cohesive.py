@@ -19,8 +19,7 @@ def single_link(g1=100.0, g2=100.0):
 def traction(links, sep_t, sep_n):
     pos = np.array([[sep_t, sep_n]])
     force = np.zeros((1, 2))
-    apply_cohesive(links, pos, np.zeros((1, 2)), np.ones(1), force, np.zeros(ledger.SIZE), 0.0,
-                   1e-9)
+    apply_cohesive(links, pos, force, np.zeros(ledger.SIZE), 0.0, 1e-9)
     return force[0] / AREA
 
 

@@ -24,18 +24,17 @@ CohesiveLinks = namedtuple(
     "CohesiveLinks",
     "particle node_start area strength critical_separation "
     "max_separation_n max_separation_t mode_I_energy mode_II_energy "
-    "peak_n peak_t broken broken_at_n broken_at_t substrate_velocity friction",
+    "peak_n peak_t broken broken_at_n broken_at_t substrate_velocity",
 )
 CohesiveLinks.__doc__ = """Per bonded particle: node start (m), area w a0 (m2), sigma_c (Pa),
 delta_c (m), delta_m per mode (m), G_IC, G_IIC (N/m); state: largest separations reached (m),
-broken flag, separations at failure; substrate_velocity: length-1 array, V_in (m/s);
-friction: Coulomb coefficient of a debonded particle pressed on the moving Yankee."""
+broken flag, separations at failure; substrate_velocity: length-1 array, V_in (m/s)."""
 
 
 def make_cohesive_links(
     particle: np.ndarray, node_start: np.ndarray, area: np.ndarray, strength: np.ndarray,
     critical_separation: np.ndarray, mode_I_energy: np.ndarray, mode_II_energy: np.ndarray,
-    substrate_velocity: float, broken: np.ndarray | None = None, friction: float = 0.0,
+    substrate_velocity: float, broken: np.ndarray | None = None,
 ) -> CohesiveLinks:
     """Pack the cohesive arrays; delta_m = 2 G / sigma_c per mode (eq. 2.6)."""
     n = len(particle)
@@ -59,7 +58,6 @@ def make_cohesive_links(
         broken_at_n=np.zeros(n),
         broken_at_t=np.zeros(n),
         substrate_velocity=np.array([substrate_velocity], dtype=np.float64),
-        friction=float(friction),
     )
 
 
@@ -92,16 +90,11 @@ def mode_traction(separation, peak, strength, critical, maximum):
 
 
 @kernel
-def apply_cohesive(links, pos, vel, mass, force, ledger_acc, time, dt):
-    """Add cohesive forces (2.10), update damage and failure (2.7); book the substrate work.
-
-    A debonded particle pressed on the Yankee (the layer in compression) is dragged by the
-    moving surface with Coulomb friction mu f_n (Sec. 2.2.3: the substrate uses the blade's
-    penalty model, friction included); it can stop, not reverse, the slip in a step."""
+def apply_cohesive(links, pos, force, ledger_acc, time, dt):
+    """Add cohesive forces (2.10), update damage and failure (2.7); book the substrate work."""
     speed = links.substrate_velocity[0]
     shift = speed * time
     work_rate = 0.0
-    lost = 0.0
     for k in range(links.particle.size):
         i = links.particle[k]
         sep_n = pos[i, 1] - links.node_start[k, 1]
@@ -109,15 +102,7 @@ def apply_cohesive(links, pos, vel, mass, force, ledger_acc, time, dt):
         critical = links.critical_separation[k]
         if sep_n < 0.0:
             # the adhesive layer squeezed between web and Yankee: bonded or not, reversible
-            pressure = -strength * sep_n / critical * links.area[k]
-            force[i, 1] += pressure
-            if links.broken[k] and links.friction > 0.0:
-                slip = vel[i, 0] - speed
-                drag = min(links.friction * pressure, 0.5 * mass[i] * abs(slip) / dt)
-                drag = -drag if slip > 0.0 else drag
-                force[i, 0] += drag
-                work_rate += drag * speed
-                lost -= drag * slip
+            force[i, 1] -= strength * sep_n / critical * links.area[k]
         if links.broken[k]:
             continue
         sep_t = pos[i, 0] - (links.node_start[k, 0] + shift)
@@ -144,7 +129,6 @@ def apply_cohesive(links, pos, vel, mass, force, ledger_acc, time, dt):
         force[i, 1] -= sigma * links.area[k]
         work_rate += fx * speed
     ledger_acc[ledger.WORK_SUBSTRATE] += work_rate * dt
-    ledger_acc[ledger.DISSIPATED_FRICTION] += lost * dt
 
 
 @kernel

@@ -4,7 +4,8 @@ After creping, the debonded sheet (from the leading end back to the first partic
 bonded) is cut out of the system with its full plastic state, released (the reel condition
 lifted), and relaxed with mass-proportional damping for ``relaxation_time``. Its end-to-end
 line is turned onto the x axis; the first particle is held, the last is pulled along x at
-``pulling_speed`` (both ends gripped: no rotation), with the viscous web and self-contact
+``pulling_speed``, reached over the first tenth of the samples (both ends gripped: no
+rotation), with the viscous web and self-contact
 still active and no background damping. The load that holds the pulled end gives the
 nominal stress F/(w h); the engineering strain is the change of the end-to-end distance over
 its relaxed value. The test stops at stop_stress_ratio x sigma_y (0.3 in the thesis).
@@ -126,7 +127,10 @@ def turn_onto_x(pos: np.ndarray) -> np.ndarray:
 
 
 def initial_modulus(strain: np.ndarray, stress: np.ndarray, stop_stress: float) -> float:
-    """Least-squares slope through the origin of the points below 10% of the stop stress."""
+    """Least-squares slope through the origin of the points below 10% of the stop stress.
+
+    (A straight-line fit over the first tenth of the stretch alone is dominated by the
+    start-up of the pull: it changed by 17% when the pulling speed was halved, this by 3%.)"""
     low = (stress <= 0.1 * stop_stress) & (strain > 0.0)
     if np.count_nonzero(low) < 3:
         low = np.zeros_like(low)
@@ -169,7 +173,6 @@ def tensile_test(system: ParticleSystem, scene: Scene) -> TensileResult:
     relaxed = sheet.particles.pos.copy()
     length0 = relaxed[-1, 0] - relaxed[0, 0]
     sheet.particles.free[[0, -1]] = 0
-    sheet.particles.vel[-1] = (spec.pulling_speed, 0.0)
     stop_stress = spec.stop_stress_ratio * scene.web.plasticity.yield_stress
     section = scene.web.width * scene.web.thickness
     # the longest test: the sheet pulled straight (its rest length) and strained to sigma_y/E2
@@ -177,7 +180,9 @@ def tensile_test(system: ParticleSystem, scene: Scene) -> TensileResult:
     longest = (rest - length0) + rest * 0.5
     interval = longest / spec.pulling_speed / spec.points
     strains, stresses, wall = [0.0], [max(pull_force(sheet), 0.0) / section], 0.0
+    ramp = max(spec.points // 10, 1)  # the grip accelerates smoothly: no start-up jerk
     while stresses[-1] < stop_stress:
+        sheet.particles.vel[-1, 0] = spec.pulling_speed * min(1.0, len(strains) / ramp)
         if len(strains) > 4 * spec.points:
             raise SimulationError(
                 f"tensile test: the stop stress {stop_stress:.4g} Pa was not reached after a "

@@ -2,6 +2,7 @@
 
 import argparse
 import json
+import os
 import sys
 from importlib import resources
 from pathlib import Path
@@ -136,6 +137,28 @@ def command_validate(args: argparse.Namespace) -> None:
         print(plot_cantilever(report.details, report.reference, Path(args.plot)))
 
 
+def command_sweep(args: argparse.Namespace) -> None:
+    """Run a parametric study; the last line counts the points."""
+    from .sweep import load_sweep, run_sweep, write_tables
+
+    sweep = load_sweep(args.sweep)
+    out = Path(args.output) if args.output else Path("runs") / Path(args.sweep).stem
+    bar = tqdm(total=len(sweep.points()), unit="point", desc=Path(args.sweep).stem)
+
+    def update(done: int, total: int) -> None:
+        bar.update(done - bar.n)
+
+    try:
+        outcome = run_sweep(sweep, out, workers=args.workers, scheduler=args.scheduler,
+                            progress=update)
+    finally:
+        bar.close()
+    for path in write_tables(sweep, outcome, out):
+        print(path)
+    print(f"points: total {len(outcome.rows)}, computed {outcome.computed}, "
+          f"cached {outcome.cached}")
+
+
 def command_bench(args: argparse.Namespace) -> None:
     """Fig. 2.10 scene with and without self-contact: ns per particle-step (the best of
     --repeat runs, as the machine's other load only ever slows a run down), compile time."""
@@ -185,6 +208,13 @@ def parser() -> argparse.ArgumentParser:
     val.add_argument("--json", help="write the report as JSON")
     val.add_argument("--plot", help="write the load-deflection curve (cantilever) as PNG")
     val.set_defaults(func=command_validate)
+    sweep = sub.add_parser("sweep", help="run a parametric study (resumable)")
+    sweep.add_argument("sweep", help="sweep file: base scene and [vary] lists")
+    sweep.add_argument("-o", "--output", help="results directory (default runs/<sweep name>)")
+    sweep.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                       help="local worker processes (default: one per core)")
+    sweep.add_argument("--scheduler", help="a Dask scheduler address, e.g. tcp://host:8786")
+    sweep.set_defaults(func=command_sweep)
     bench = sub.add_parser("bench", help="benchmark the engine on the Fig. 2.10 scene")
     bench.add_argument("--duration", default="200 us", help='simulated time (default "200 us")')
     bench.add_argument("--repeat", type=int, default=3, help="runs per case (best is kept)")

@@ -377,3 +377,22 @@ def plot_cantilever(details: dict, reference_stiffness: float, path: Path) -> Pa
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return _save(fig, Path(path))
+
+
+def plot_impact(impacts: dict[str, dict[str, float]], path: Path) -> Path:
+    """Grouped bars of the impact factors (Tables 2.1 and 3.1)."""
+    keys = list(impacts)
+    outputs = sorted({o for row in impacts.values() for o in row})
+    fig = _figure(6.5, 3.8)
+    ax = fig.add_subplot(1, 1, 1)
+    width = 0.8 / max(len(outputs), 1)
+    for k, output in enumerate(outputs):
+        heights = [100.0 * impacts[key].get(output, np.nan) for key in keys]
+        ax.bar(np.arange(len(keys)) + k * width, heights, width, label=output)
+    ax.axhline(0.0, color="k", lw=0.6)
+    ax.set_xticks(np.arange(len(keys)) + 0.4 - width / 2)
+    ax.set_xticklabels(keys, fontsize=8)
+    ax.set_ylabel("impact factor (%)")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3, axis="y")
+    return _save(fig, Path(path))

@@ -1,0 +1,231 @@
+"""Parametric studies (Tables 2.1 and 3.1): the Cartesian product of scene overrides, run in
+local processes or on a Dask cluster, resumable, with the thesis's impact factors.
+
+A sweep file (TOML) names a base scene and the values to vary::
+
+    base = "fig3_7_creping_ratio.toml"   # relative to the sweep file, or absolute
+    [vary]
+    "blade.angle" = ["80 deg", "90 deg"]
+    "process.creping_ratio" = [0.2, 0.3]
+
+Each point's summary is stored as ``points/<scene hash>.json``, written atomically; a
+restarted sweep loads finished points instead of running them again. The impact factor of a
+parameter on an output is (relative change of the output) / (relative change of the
+parameter) from its minimum to its maximum (Table 2.1), averaged over the combinations of the
+other parameters.
+"""
+
+import csv
+import itertools
+import json
+import math
+import os
+import tempfile
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import CrepeError
+from .scene import load_scene, resolved_dict, scene_hash
+
+OUTPUTS = ("wavelength", "amplitude", "creping_force_mean", "stretch", "initial_modulus")
+"""Summary keys whose impact factors are tabulated (those a run produced)."""
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A resolved sweep: the base scene file and the values of each varied key."""
+
+    base: Path
+    vary: dict[str, list]
+    source: Path
+
+    def points(self) -> list[dict]:
+        """Every combination of the varied values, as scene overrides."""
+        keys = list(self.vary)
+        return [dict(zip(keys, values, strict=True))
+                for values in itertools.product(*(self.vary[k] for k in keys))]
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read and check a sweep file; every point's scene is validated before anything runs."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise CrepeError(f"{path}: sweep file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise CrepeError(f"{path}: invalid TOML: {exc}") from None
+    unknown = sorted(set(data) - {"base", "vary"})
+    if unknown:
+        raise CrepeError(f"{path}: unknown key(s) {unknown}; a sweep has base and [vary]")
+    if not isinstance(data.get("base"), str):
+        raise CrepeError(f'{path}: base = "scene.toml" (a path) is required')
+    base = Path(data["base"])
+    base = base if base.is_absolute() else path.parent / base
+    vary = data.get("vary")
+    if not isinstance(vary, dict) or not vary:
+        raise CrepeError(f"{path}: [vary] must map dotted scene keys to lists of values")
+    for key, values in vary.items():
+        if not isinstance(values, list) or not values:
+            raise CrepeError(f'{path}: [vary] "{key}" = {values!r}: expected a non-empty list')
+    sweep = Sweep(base, vary, path)
+    for point in sweep.points():
+        load_scene(base, point)  # a bad key or value is refused here, before any run
+    return sweep
+
+
+def run_point(base: str, overrides: dict) -> dict:
+    """Run one point (creping, and the tensile test if the scene has one); its summary."""
+    from .analysis import analyse
+    from .results import summary
+    from .simulate import run_scene
+
+    result = run_scene(load_scene(base, overrides))
+    return summary(result, analyse(result))
+
+
+def write_atomically(path: Path, text: str) -> None:
+    """Write a file so that it either exists whole or not at all."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+@dataclass
+class SweepOutcome:
+    """Every point's overrides and summary, and how many were computed or cached."""
+
+    rows: list[dict]
+    computed: int
+    cached: int
+
+
+def submitter(workers: int, scheduler: str | None):
+    """(submit(fn, *args) -> future, as_completed, close) for local processes or Dask."""
+    if scheduler:
+        from dask.distributed import Client, as_completed
+
+        client = Client(scheduler, timeout="30s")
+        return (lambda fn, *a: client.submit(fn, *a, pure=False)), as_completed, client.close
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    pool = ProcessPoolExecutor(max_workers=workers)
+    return pool.submit, as_completed, pool.shutdown
+
+
+def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, scheduler: str | None = None,
+              progress: Callable[[int, int], None] | None = None) -> SweepOutcome:
+    """Run every point not stored yet; store each as it finishes."""
+    points_dir = Path(out_dir) / "points"
+    todo, done = [], {}
+    for point in sweep.points():
+        key = scene_hash(load_scene(sweep.base, point))
+        stored = points_dir / f"{key}.json"
+        if stored.exists():
+            done[key] = json.loads(stored.read_text())
+        else:
+            todo.append((key, point))
+    cached = len(done)
+    total = cached + len(todo)
+    if progress is not None:
+        progress(cached, total)
+    if todo:
+        submit, completed, close = submitter(workers, scheduler)
+        try:
+            futures = {submit(run_point, str(sweep.base), point): (key, point)
+                       for key, point in todo}
+            for future in completed(futures):
+                key, point = futures[future]
+                record = {"overrides": point, "summary": future.result()}
+                write_atomically(points_dir / f"{key}.json", json.dumps(record, indent=1))
+                done[key] = record
+                if progress is not None:
+                    progress(len(done), total)
+        finally:
+            close()
+    rows = []
+    for point in sweep.points():
+        key = scene_hash(load_scene(sweep.base, point))
+        rows.append({"point": key, **point, **done[key]["summary"]})
+    return SweepOutcome(rows, len(todo), cached)
+
+
+def parameter_value(sweep: Sweep, point: dict, key: str) -> float:
+    """The SI value of a varied key at a point, read from the resolved scene."""
+    node = resolved_dict(load_scene(sweep.base, point))
+    for part in key.split("."):
+        node = node[part]
+    return float(node)
+
+
+def impact_factors(sweep: Sweep, rows: list[dict]) -> dict[str, dict[str, float]]:
+    """Table 2.1 impact factors: d(output)/output over d(param)/param, min to max."""
+    table: dict[str, dict[str, float]] = {}
+    for key in sweep.vary:
+        values = {row["point"]: parameter_value(sweep, {k: row[k] for k in sweep.vary}, key)
+                  for row in rows}
+        low, high = min(values.values()), max(values.values())
+        if high == low or low == 0.0:
+            continue
+        others = [k for k in sweep.vary if k != key]
+        groups: dict[tuple, dict[str, dict]] = {}
+        for row in rows:
+            group = groups.setdefault(tuple(json.dumps(row[k]) for k in others), {})
+            if values[row["point"]] == low:
+                group["low"] = row
+            elif values[row["point"]] == high:
+                group["high"] = row
+        table[key] = {}
+        for output in OUTPUTS:
+            ratios = []
+            for group in groups.values():
+                a = group.get("low", {}).get(output)
+                b = group.get("high", {}).get(output)
+                if a is not None and b is not None and a != 0:
+                    ratios.append(((b - a) / a) / ((high - low) / low))
+            if ratios:
+                table[key][output] = sum(ratios) / len(ratios)
+    return table
+
+
+def write_tables(sweep: Sweep, outcome: SweepOutcome, out_dir: Path) -> list[Path]:
+    """points.csv, points.parquet, impact.md and impact.png in ``out_dir``."""
+    out_dir = Path(out_dir)
+    columns = sorted({k for row in outcome.rows for k in row},
+                     key=lambda k: (k not in ("point", *sweep.vary), k))
+    flat = [{k: (json.dumps(v) if isinstance(v, list | dict) else v) for k, v in row.items()}
+            for row in outcome.rows]
+    csv_path = out_dir / "points.csv"
+    with csv_path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(flat)
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    parquet_path = out_dir / "points.parquet"
+    pq.write_table(pa.table({c: [str(r.get(c)) if isinstance(r.get(c), str) or c in sweep.vary
+                                 else r.get(c) for r in flat] for c in columns}), parquet_path)
+    impacts = impact_factors(sweep, outcome.rows)
+    outputs = [o for o in OUTPUTS if any(o in v for v in impacts.values())]
+    lines = ["| parameter | " + " | ".join(outputs) + " |",
+             "|---|" + "---|" * len(outputs)]
+    for key, row in impacts.items():
+        cells = [f"{100 * row[o]:.1f}%" if o in row and math.isfinite(row[o]) else "-"
+                 for o in outputs]
+        lines.append(f"| {key} | " + " | ".join(cells) + " |")
+    md_path = out_dir / "impact.md"
+    md_path.write_text("Impact factors (relative change of the output over relative change "
+                       "of the parameter, minimum to maximum; Table 2.1)\n\n"
+                       + "\n".join(lines) + "\n")
+    from .plots import plot_impact
+
+    return [csv_path, parquet_path, md_path, plot_impact(impacts, out_dir / "impact.png")]

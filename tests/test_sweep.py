@@ -1,0 +1,146 @@
+"""Parametric sweeps: local processes, a real Dask scheduler and worker, resuming."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+BASE = """
+[web]
+thickness = "50 um"
+density = 300
+youngs_modulus = "100 MPa"
+length = "1 mm"
+[adhesive]
+mode_I_energy = 100
+mode_II_energy = 100
+[blade]
+angle = "85 deg"
+[process]
+yankee_speed = "20 m/s"
+creping_ratio = 0.3
+[numerics]
+particles = 51
+duration = "{duration}"
+"""
+
+SWEEP = """
+base = "base.toml"
+[vary]
+"blade.angle" = ["80 deg", "90 deg"]
+"adhesive.mode_II_energy" = [50, 100]
+"""
+
+
+def make_sweep(tmp_path: Path, duration: str = "8 us") -> Path:
+    (tmp_path / "base.toml").write_text(BASE.format(duration=duration))
+    path = tmp_path / "sweep.toml"
+    path.write_text(SWEEP)
+    return path
+
+
+def crepe(*args, **kwargs):
+    return subprocess.run([sys.executable, "-m", "crepe_model.cli", *args],
+                          capture_output=True, text=True, **kwargs)
+
+
+def last_line(done) -> str:
+    return done.stdout.strip().splitlines()[-1]
+
+
+def test_local_sweep_writes_tables_and_resumes(tmp_path):
+    sweep = make_sweep(tmp_path)
+    out = tmp_path / "out"
+    first = crepe("sweep", str(sweep), "-o", str(out), "--workers", "2")
+    assert first.returncode == 0, first.stderr
+    assert last_line(first) == "points: total 4, computed 4, cached 0"
+    for name in ("points.csv", "points.parquet", "impact.md", "impact.png"):
+        assert (out / name).stat().st_size > 0
+    rows = (out / "points.csv").read_text().splitlines()
+    assert len(rows) == 5
+    impact = (out / "impact.md").read_text()
+    assert "adhesive.mode_II_energy" in impact
+    # Table 2.1: a higher fracture energy raises the mean creping force
+    import csv
+
+    table = list(csv.DictReader((out / "points.csv").open()))
+    by_energy = {}
+    for row in table:
+        by_energy.setdefault(row["adhesive.mode_II_energy"], []).append(
+            float(row["creping_force_mean"]))
+    assert sum(by_energy["100"]) > sum(by_energy["50"])
+    again = crepe("sweep", str(sweep), "-o", str(out), "--workers", "2")
+    assert last_line(again) == "points: total 4, computed 0, cached 4"
+
+
+def test_bad_sweep_key_is_refused_before_running(tmp_path):
+    sweep = make_sweep(tmp_path)
+    sweep.write_text(SWEEP.replace("blade.angle", "blade.angel"))
+    done = crepe("sweep", str(sweep), "-o", str(tmp_path / "out"))
+    assert done.returncode == 2 and "angel" in done.stderr
+    assert not (tmp_path / "out" / "points").exists()
+
+
+def test_killed_sweep_restarts_without_recomputing(tmp_path):
+    sweep = make_sweep(tmp_path, duration="40 us")
+    out = tmp_path / "out"
+    points = out / "points"
+    proc = subprocess.Popen([sys.executable, "-m", "crepe_model.cli", "sweep", str(sweep),
+                             "-o", str(out), "--workers", "1"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.time() + 300
+    while time.time() < deadline and not list(points.glob("*.json")):
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    finished = {p.name for p in points.glob("*.json")}
+    assert finished, "no point finished before the kill"
+    assert not list(points.glob(".*.tmp"))  # never a half-written result
+    for path in points.glob("*.json"):
+        json.loads(path.read_text())
+    again = crepe("sweep", str(sweep), "-o", str(out), "--workers", "1")
+    assert again.returncode == 0, again.stderr
+    cached = len(finished)
+    assert last_line(again) == f"points: total 4, computed {4 - cached}, cached {cached}"
+
+
+@pytest.fixture
+def dask_cluster(tmp_path):
+    bin_dir = Path(sys.executable).parent
+    scheduler_file = tmp_path / "scheduler.json"
+    scheduler = subprocess.Popen(
+        [str(bin_dir / "dask"), "scheduler", "--host", "127.0.0.1", "--port", "0",
+         "--no-dashboard", "--scheduler-file", str(scheduler_file)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.time() + 60
+    while time.time() < deadline and not scheduler_file.exists():
+        time.sleep(0.1)
+    address = json.loads(scheduler_file.read_text())["address"]
+    worker = subprocess.Popen(
+        [str(bin_dir / "dask"), "worker", address, "--nworkers", "1", "--nthreads", "1",
+         "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        start_new_session=True, cwd=tmp_path)
+    try:
+        yield address
+    finally:
+        for proc in (worker, scheduler):
+            os.killpg(proc.pid, signal.SIGTERM)
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+
+
+def test_sweep_on_a_dask_cluster(tmp_path, dask_cluster):
+    assert dask_cluster.startswith("tcp://127.0.0.1:")
+    sweep = make_sweep(tmp_path)
+    out = tmp_path / "out"
+    done = crepe("sweep", str(sweep), "-o", str(out), "--scheduler", dask_cluster, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert last_line(done) == "points: total 4, computed 4, cached 0"
+    assert len(list((out / "points").glob("*.json"))) == 4

@@ -1,0 +1,67 @@
+"""Trends of Chapter 3 (Figs. 3.3-3.4, 3.7-3.8) on the Fig. 3.7 scene (80 deg). Trends the
+model does not reproduce are strict xfails carrying the measured numbers."""
+
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from crepe_model.analysis import analyse
+from crepe_model.scene import load_scene, scene_from_dict
+from crepe_model.simulate import run_scene
+
+SCENE = Path(__file__).parents[1] / "examples" / "scenes" / "fig3_7_creping_ratio.toml"
+
+
+def creping_only(plastic_modulus: str):
+    data = tomllib.loads(SCENE.read_text())
+    data.pop("tensile_test")
+    data["web"]["plasticity"]["plastic_modulus"] = plastic_modulus
+    return analyse(run_scene(scene_from_dict(data)))
+
+
+def tested(**overrides):
+    return run_scene(load_scene(SCENE, {"tensile_test.pulling_speed": "2 m/s",
+                                        **overrides})).tensile
+
+
+@pytest.fixture(scope="module")
+def by_plastic_modulus():
+    return {e2: creping_only(e2) for e2 in ("1 GPa", "100 MPa")}
+
+
+@pytest.fixture(scope="module")
+def tensile_runs():
+    return {
+        "base": tested(),
+        "ratio": tested(**{"process.creping_ratio": 0.3}),
+        "energy": tested(**{"adhesive.mode_I_energy": "50 N/m",
+                            "adhesive.mode_II_energy": "50 N/m"}),
+    }
+
+
+def test_lower_plastic_modulus_lowers_force_and_wavelength(by_plastic_modulus):
+    # Figs. 3.3-3.4; measured: 1283 -> 1184 N/m and 1.33 -> 0.56 mm for E2 = E1 -> 0.1 E1
+    elastic, plastic = by_plastic_modulus["1 GPa"], by_plastic_modulus["100 MPa"]
+    assert plastic.first_stage_force_max < elastic.first_stage_force_max
+    assert plastic.wavelength < elastic.wavelength
+
+
+def test_higher_creping_ratio_raises_stretch(tensile_runs):
+    # Fig. 3.7; measured: 0.69 -> 0.86 at creping ratio 0.2 -> 0.3
+    assert tensile_runs["ratio"].stretch > tensile_runs["base"].stretch
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "Fig. 3.7 not reproduced: the initial modulus rises, 1.10 -> 1.22 MPa, at creping ratio "
+    "0.2 -> 0.3; the thesis has it falling"))
+def test_higher_creping_ratio_lowers_initial_modulus(tensile_runs):
+    assert tensile_runs["ratio"].initial_modulus < tensile_runs["base"].initial_modulus
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "Fig. 3.8 not reproduced: at G 25 -> 50 N/m the stretch rises 0.69 -> 2.50 and the initial "
+    "modulus falls 1.10 -> 0.18 MPa; the thesis has the opposite (relaxation-sensitive)"))
+def test_higher_fracture_energy_lowers_stretch_and_raises_modulus(tensile_runs):
+    assert tensile_runs["energy"].stretch < tensile_runs["base"].stretch
+    assert tensile_runs["energy"].initial_modulus > tensile_runs["base"].initial_modulus

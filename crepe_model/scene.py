@@ -136,7 +136,7 @@ class TensileTestSpec:
 
     stop_stress_ratio: float = 0.3  # stop at this fraction of sigma_y
     pulling_speed: float = 0.5  # m/s, end displacement rate
-    relaxation_time: float = 300e-6  # s, damped relaxation of the released sheet
+    relaxation_time: float = 100e-6  # s, chunk of damped relaxation (repeated until at rest)
     points: int = 200  # samples of the stress-strain curve
 
 
@@ -293,7 +293,7 @@ SCHEMA: dict[str, Table] = {
         fields={
             "stop_stress_ratio": Field(DIMENSIONLESS, 0.3, _positive),
             "pulling_speed": Field(SPEED, 0.5, _positive),
-            "relaxation_time": Field(TIME, 300e-6, _non_negative),
+            "relaxation_time": Field(TIME, 100e-6, _non_negative),
             "points": Field(INTEGER, 200, _at_least(10)),
         },
     ),

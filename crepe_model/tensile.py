@@ -1,8 +1,10 @@
 """Relaxation and the virtual tensile test of the creped sheet (Secs. 3.4-3.5).
 
 After creping, the debonded sheet (from the leading end back to the first particle still
-bonded) is cut out of the system with its full plastic state, released (the reel condition
-lifted), and relaxed with mass-proportional damping for ``relaxation_time``. Its end-to-end
+bonded) is cut out of the system with its full plastic state, released from the blade and
+the reel condition with its two ends held where they were, and relaxed with
+mass-proportional damping in chunks of ``relaxation_time`` until its kinetic energy has died
+away (:func:`relax`). Its end-to-end
 line is turned onto the x axis; the first particle is held, the last is pulled along x at
 ``pulling_speed``, reached over the first tenth of the samples (both ends gripped: no
 rotation), with the viscous web and self-contact
@@ -41,6 +43,7 @@ class TensileResult:
     relaxed_position: np.ndarray  # (M, 2) the sheet after relaxation, turned onto x
     stretched_position: np.ndarray  # (M, 2) at the end of the test
     residual_kinetic_fraction: float  # kinetic energy left after relaxation / its peak
+    relaxation_time: float  # s of damped relaxation it took
     wall_time: float  # s
 
 
@@ -127,15 +130,16 @@ def turn_onto_x(pos: np.ndarray) -> np.ndarray:
 
 
 def initial_modulus(strain: np.ndarray, stress: np.ndarray, stop_stress: float) -> float:
-    """Least-squares slope through the origin of the points below 10% of the stop stress.
+    """Slope of a straight line fitted to the start of the curve: the samples until the stress
+    has risen by 10% of the stop stress above its starting value (at least four).
 
-    (A straight-line fit over the first tenth of the stretch alone is dominated by the
-    start-up of the pull: it changed by 17% when the pulling speed was halved, this by 3%.)"""
-    low = (stress <= 0.1 * stop_stress) & (strain > 0.0)
-    if np.count_nonzero(low) < 3:
-        low = np.zeros_like(low)
-        low[1:4] = True
-    return float(stress[low] @ strain[low] / (strain[low] @ strain[low]))
+    The held relaxation leaves the sheet with a small residual stress at zero strain, hence the
+    free intercept. (A fit over a fixed strain window is dominated by the start-up of the
+    pull.)"""
+    first = stress - stress[0] <= 0.1 * stop_stress
+    first[: min(4, stress.size)] = True
+    first &= np.cumsum(~first) == 0  # only the leading run of samples
+    return float(np.polyfit(strain[first], stress[first], 1)[0])
 
 
 def inflection_strain(strain: np.ndarray, stress: np.ndarray) -> float:
@@ -149,15 +153,38 @@ def inflection_strain(strain: np.ndarray, stress: np.ndarray) -> float:
     return float(strain[2:-2][peaks[0] + 1]) if peaks.size else float("nan")
 
 
-def relax(sheet: ParticleSystem, scene: Scene, duration: float, dt, limit) -> float:
-    """Damped relaxation of the free sheet; returns the residual kinetic-energy fraction."""
-    if duration <= 0.0:
-        return 0.0
-    sheet.background = BackgroundDamping(20.0 / duration)
-    result = run_system(sheet, scene, duration, dt, limit, duration / 200, duration)
+RELAXED = 1e-4  # relaxation ends when the kinetic energy is below this fraction of its peak
+MAX_RELAXATIONS = 20  # at most this many relaxation_time chunks
+
+
+def relax(sheet: ParticleSystem, scene: Scene, chunk: float, dt, limit) -> tuple[float, float]:
+    """Damped relaxation of the free sheet, in chunks of ``chunk`` seconds, until its kinetic
+    energy is below RELAXED of its peak (at most MAX_RELAXATIONS chunks). The damping rate is
+    twice the first free-free bending frequency of the sheet, (4.73/L)^2 sqrt(E h^2/(12 rho)):
+    near-critical for the slow curling mode. Returns (residual fraction, time taken)."""
+    if chunk <= 0.0:
+        return 0.0, 0.0
+    web = scene.web
+    length = float(np.hypot(*(sheet.particles.pos[-1] - sheet.particles.pos[0])))
+    length = max(length, float(sheet.axial.rest_length.sum()) / 4.0)
+    omega = (4.73 / length) ** 2 * np.sqrt(web.youngs_modulus * web.thickness**2
+                                            / (12.0 * web.density))
+    sheet.background = BackgroundDamping(2.0 * omega)
+    # the ends stay where creping left them (the sheet is held, as between blade and reel):
+    # a free sheet would coil up under its residual plastic curvature
+    sheet.particles.free[[0, -1]] = 0
+    sheet.particles.vel[[0, -1]] = 0.0
+    peak, kinetic, elapsed = 0.0, 0.0, 0.0
+    for _ in range(MAX_RELAXATIONS):
+        energies = run_system(sheet, scene, chunk, dt, limit, chunk / 50, chunk).energies
+        peak = max(peak, float(energies["kinetic"].max()))
+        kinetic = float(energies["kinetic"][-1])
+        elapsed += chunk
+        if kinetic <= RELAXED * peak:
+            break
     sheet.background = None
-    kinetic = result.energies["kinetic"]
-    return float(kinetic[-1] / max(kinetic.max(), 1e-300))
+    sheet.particles.free[[0, -1]] = 1
+    return kinetic / max(peak, 1e-300), elapsed
 
 
 def tensile_test(system: ParticleSystem, scene: Scene) -> TensileResult:
@@ -167,7 +194,7 @@ def tensile_test(system: ParticleSystem, scene: Scene) -> TensileResult:
     sheet = cut_sheet(system, start, stop, scene.blade.friction)
     # a quasi-static test of its own: the automatic step, not the creping one
     dt, limit = choose_time_step(sheet, None)
-    residual = relax(sheet, scene, spec.relaxation_time, dt, limit)
+    residual, relaxation = relax(sheet, scene, spec.relaxation_time, dt, limit)
     sheet.particles.pos[:] = turn_onto_x(sheet.particles.pos)
     sheet.particles.vel[:] = 0.0
     relaxed = sheet.particles.pos.copy()
@@ -179,7 +206,7 @@ def tensile_test(system: ParticleSystem, scene: Scene) -> TensileResult:
     rest = float(sheet.axial.rest_length.sum())
     longest = (rest - length0) + rest * 0.5
     interval = longest / spec.pulling_speed / spec.points
-    strains, stresses, wall = [0.0], [max(pull_force(sheet), 0.0) / section], 0.0
+    strains, stresses, wall = [0.0], [pull_force(sheet) / section], 0.0
     ramp = max(spec.points // 10, 1)  # the grip accelerates smoothly: no start-up jerk
     while stresses[-1] < stop_stress:
         sheet.particles.vel[-1, 0] = spec.pulling_speed * min(1.0, len(strains) / ramp)
@@ -199,5 +226,5 @@ def tensile_test(system: ParticleSystem, scene: Scene) -> TensileResult:
         initial_modulus=initial_modulus(strain, stress, stop_stress),
         inflection_strain=inflection_strain(strain, stress),
         relaxed_position=relaxed, stretched_position=sheet.particles.pos.copy(),
-        residual_kinetic_fraction=residual, wall_time=wall,
+        residual_kinetic_fraction=residual, relaxation_time=relaxation, wall_time=wall,
     )

@@ -26,8 +26,10 @@ def test_tensile_curve_reaches_the_stop_stress(tested):
     assert test.stress[-1] >= stop > test.stress[-2]
     assert np.all(np.diff(test.strain) > 0.0)  # displacement control
     assert 0.0 < test.stretch <= test.strain[-1]
-    # the creped sheet is far softer than its base sheet (thesis: ~20 MPa from E1 = 1 GPa)
+    # the creped sheet is far softer than its base sheet (thesis: ~20 MPa from E1 = 1 GPa;
+    # measured 14.7 MPa)
     assert 0.0 < test.initial_modulus < 0.1 * tested.scene.web.youngs_modulus
+    assert test.residual_kinetic_fraction < 1e-3  # relaxed to rest before the pull
     # it stiffens as the folds open: the last slope exceeds the initial modulus
     last_slope = (test.stress[-1] - test.stress[-3]) / (test.strain[-1] - test.strain[-3])
     assert last_slope > test.initial_modulus

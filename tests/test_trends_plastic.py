@@ -47,21 +47,17 @@ def test_lower_plastic_modulus_lowers_force_and_wavelength(by_plastic_modulus):
     assert plastic.wavelength < elastic.wavelength
 
 
-def test_higher_creping_ratio_raises_stretch(tensile_runs):
-    # Fig. 3.7; measured: 0.69 -> 0.86 at creping ratio 0.2 -> 0.3
+def test_higher_creping_ratio_raises_stretch_and_lowers_modulus(tensile_runs):
+    # Fig. 3.7; measured at creping ratio 0.2 -> 0.3: stretch 0.19 -> 0.39, initial modulus
+    # 14.7 -> 6.0 MPa
     assert tensile_runs["ratio"].stretch > tensile_runs["base"].stretch
-
-
-@pytest.mark.xfail(strict=True, reason=(
-    "Fig. 3.7 not reproduced: the initial modulus rises, 1.10 -> 1.22 MPa, at creping ratio "
-    "0.2 -> 0.3; the thesis has it falling"))
-def test_higher_creping_ratio_lowers_initial_modulus(tensile_runs):
     assert tensile_runs["ratio"].initial_modulus < tensile_runs["base"].initial_modulus
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "Fig. 3.8 not reproduced: at G 25 -> 50 N/m the stretch rises 0.69 -> 2.50 and the initial "
-    "modulus falls 1.10 -> 0.18 MPa; the thesis has the opposite (relaxation-sensitive)"))
+    "Fig. 3.8 not reproduced: at G 25 -> 50 N/m the stretch stays (0.191 -> 0.194) and the "
+    "initial modulus falls (14.7 -> 5.1 MPa); the thesis has the stretch falling and the "
+    "modulus rising"))
 def test_higher_fracture_energy_lowers_stretch_and_raises_modulus(tensile_runs):
     assert tensile_runs["energy"].stretch < tensile_runs["base"].stretch
     assert tensile_runs["energy"].initial_modulus > tensile_runs["base"].initial_modulus

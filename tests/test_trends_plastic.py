@@ -20,7 +20,7 @@ def creping_only(plastic_modulus: str):
     return analyse(run_scene(scene_from_dict(data)))
 
 
-def tested(**overrides):
+def pulled(**overrides):
     return run_scene(load_scene(SCENE, {"tensile_test.pulling_speed": "2 m/s",
                                         **overrides})).tensile
 
@@ -33,9 +33,9 @@ def by_plastic_modulus():
 @pytest.fixture(scope="module")
 def tensile_runs():
     return {
-        "base": tested(),
-        "ratio": tested(**{"process.creping_ratio": 0.3}),
-        "energy": tested(**{"adhesive.mode_I_energy": "50 N/m",
+        "base": pulled(),
+        "ratio": pulled(**{"process.creping_ratio": 0.3}),
+        "energy": pulled(**{"adhesive.mode_I_energy": "50 N/m",
                             "adhesive.mode_II_energy": "50 N/m"}),
     }
 

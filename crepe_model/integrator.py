@@ -170,17 +170,9 @@ def integrate_particles(particles, yankee, blade, recorder, acc, dt, speed_limit
     yankee_depth = 0.0
     blade_depth = 0.0
     for i in range(pos.shape[0]):
-        free_x = particles.free[i, 0]
-        free_y = particles.free[i, 1]
-        if free_x:
+        if particles.free[i, 0] and particles.free[i, 1]:
             vel[i, 0] += dt * force[i, 0] / particles.mass[i]
-        else:
-            prescribed_power -= force[i, 0] * vel[i, 0]
-        if free_y:
             vel[i, 1] += dt * force[i, 1] / particles.mass[i]
-        else:
-            prescribed_power -= force[i, 1] * vel[i, 1]
-        if free_x and free_y:
             if not (vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1] < limit2):
                 return i
             if yankee is not None:
@@ -193,6 +185,12 @@ def integrate_particles(particles, yankee, blade, recorder, acc, dt, speed_limit
                 wall_work += work
                 friction_loss += lost
                 blade_depth = max(blade_depth, depth)
+        else:
+            for d in range(2):
+                if particles.free[i, d]:
+                    vel[i, d] += dt * force[i, d] / particles.mass[i]
+                else:
+                    prescribed_power -= force[i, d] * vel[i, d]
         pos[i, 0] += dt * vel[i, 0]
         pos[i, 1] += dt * vel[i, 1]
         force[i, 0] = 0.0

@@ -7,8 +7,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import integrator
-from .effects.axial import COLLAPSE
-from .effects.self_contact import grown
+from .effects.axial import COLLAPSE, apply_axial
+from .effects.bending import apply_bending
+from .effects.plasticity import apply_plastic_axial, apply_plastic_bending
+from .effects.self_contact import apply_self_contact, grown
 from .energy import energy_balance_error
 from .errors import SimulationError
 from .integrator import ENERGY_COLUMNS, Clock, advance, make_recorder
@@ -57,6 +59,27 @@ class RunResult:
     def particle_steps_per_second(self) -> float:
         """Throughput of the compiled loop."""
         return self.steps * self.particles / max(self.wall_time, 1e-12)
+
+
+def internal_forces(system: ParticleSystem) -> np.ndarray:
+    """The web's internal forces (N) on every particle in its present state: axial, bending
+    (elastic or plastic) and self-contact. Evaluating them changes no state (the plastic
+    strain increments are zero)."""
+    force = np.zeros_like(system.particles.pos)
+    scratch = np.zeros(len(ENERGY_COLUMNS) - len(integrator.STORED_COLUMNS))
+    pos, vel = system.particles.pos, system.particles.vel
+    if system.plastic is None:
+        apply_axial(system.axial, pos, vel, force, scratch, 0.0)
+        if system.bending is not None:
+            apply_bending(system.bending, pos, vel, force, scratch, 0.0)
+    else:
+        apply_plastic_axial(system.axial, system.plastic, pos, vel, force, scratch, 0.0)
+        if system.bending is not None:
+            apply_plastic_bending(system.bending, system.plastic, pos, vel, force, scratch, 0.0)
+    if system.self_contact is not None:
+        apply_self_contact(system.self_contact, pos, vel, system.particles.mass, force,
+                           scratch, 1.0)
+    return force
 
 
 def bonded_particles(system: ParticleSystem) -> np.ndarray:

@@ -17,16 +17,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .effects import ledger
-from .effects.axial import apply_axial, make_axial_links
-from .effects.bending import apply_bending, make_bending_triples
-from .effects.plasticity import Plasticity, apply_plastic_axial, apply_plastic_bending
+from .effects.axial import make_axial_links
+from .effects.bending import make_bending_triples
+from .effects.plasticity import Plasticity
 from .effects.relaxation import BackgroundDamping
-from .effects.self_contact import apply_self_contact, make_self_contact
+from .effects.self_contact import make_self_contact
 from .errors import SimulationError
 from .integrator import Particles
 from .scene import Scene
-from .simulate import run_system
+from .simulate import internal_forces, run_system
 from .system import ParticleSystem
 from .timestep import choose_time_step
 
@@ -105,19 +104,7 @@ def cut_sheet(system: ParticleSystem, start: int, stop: int, friction: float) ->
 
 def pull_force(sheet: ParticleSystem) -> float:
     """The x-force (N) that holds the pulled (last) particle: minus the internal force on it."""
-    force = np.zeros_like(sheet.particles.pos)
-    scratch = np.zeros(ledger.SIZE)
-    pos, vel = sheet.particles.pos, sheet.particles.vel
-    if sheet.plastic is None:
-        apply_axial(sheet.axial, pos, vel, force, scratch, 0.0)
-        apply_bending(sheet.bending, pos, vel, force, scratch, 0.0)
-    else:
-        apply_plastic_axial(sheet.axial, sheet.plastic, pos, vel, force, scratch, 0.0)
-        apply_plastic_bending(sheet.bending, sheet.plastic, pos, vel, force, scratch, 0.0)
-    if sheet.self_contact is not None:
-        apply_self_contact(sheet.self_contact, pos, vel, sheet.particles.mass, force, scratch,
-                           1.0)
-    return float(-force[-1, 0])
+    return float(-internal_forces(sheet)[-1, 0])
 
 
 def turn_onto_x(pos: np.ndarray) -> np.ndarray:

@@ -16,16 +16,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .analysis import ALPHA_THESIS, analyse, fitted_alpha, maximum_creping_force
-from .effects import ledger
 from .effects.axial import make_axial_links
 from .effects.bending import make_bending_triples
 from .effects.cohesive import make_cohesive_links
-from .effects.plasticity import apply_plastic_axial, apply_plastic_bending, make_plasticity
+from .effects.plasticity import make_plasticity
 from .effects.relaxation import BackgroundDamping
 from .errors import CrepeError
 from .integrator import Particles
 from .scene import Scene, scene_from_dict
-from .simulate import run_scene, run_system
+from .simulate import internal_forces, run_scene, run_system
 from .system import ChainProperties, ParticleSystem, chain_elements
 from .timestep import choose_time_step, stability_limit
 
@@ -244,12 +243,7 @@ def cantilever_system(p: dict[str, float]) -> tuple[ParticleSystem, float]:
 
 def tip_reaction(system: ParticleSystem) -> float:
     """The force (N) that holds the tip at its deflection, from the internal forces there."""
-    force = np.zeros_like(system.particles.pos)
-    scratch = np.zeros(ledger.SIZE)
-    pos, vel = system.particles.pos, system.particles.vel
-    apply_plastic_axial(system.axial, system.plastic, pos, vel, force, scratch, 0.0)
-    apply_plastic_bending(system.bending, system.plastic, pos, vel, force, scratch, 0.0)
-    return float(-force[-1, 1])
+    return float(-internal_forces(system)[-1, 1])
 
 
 def validate_cantilever(params: dict[str, float]) -> ValidationReport:

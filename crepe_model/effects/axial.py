@@ -5,7 +5,7 @@ from collections import namedtuple
 import numpy as np
 
 from . import ledger
-from .compiled import kernel
+from .compiled import inline_kernel, kernel
 
 AxialLinks = namedtuple("AxialLinks", "first second rest_length stiffness damping")
 AxialLinks.__doc__ = """Links i-j: rest length a0 (m), k_a = E w h / a0 (N/m),
@@ -29,6 +29,27 @@ def make_axial_links(
 COLLAPSE = 0.25  # a link shorter than this fraction of its rest length has collapsed
 
 
+@inline_kernel
+def link_geometry(pos, vel, i, j):
+    """Length, unit vector (ex, ey) and extension rate of the link i -> j."""
+    dx = pos[j, 0] - pos[i, 0]
+    dy = pos[j, 1] - pos[i, 1]
+    length = np.sqrt(dx * dx + dy * dy)
+    ex = dx / length
+    ey = dy / length
+    rate = (vel[j, 0] - vel[i, 0]) * ex + (vel[j, 1] - vel[i, 1]) * ey
+    return length, ex, ey, rate
+
+
+@inline_kernel
+def add_tension(force, i, j, tension, ex, ey):
+    """Equal and opposite forces along the link (eq. 2.1)."""
+    force[i, 0] += tension * ex
+    force[i, 1] += tension * ey
+    force[j, 0] -= tension * ex
+    force[j, 1] -= tension * ey
+
+
 @kernel
 def apply_axial(links, pos, vel, force, ledger_acc, dt):
     """Add elastic (2.1) and dashpot (2.2) forces; book the dashpot dissipation.
@@ -39,19 +60,11 @@ def apply_axial(links, pos, vel, force, ledger_acc, dt):
     for k in range(links.first.size):
         i = links.first[k]
         j = links.second[k]
-        dx = pos[j, 0] - pos[i, 0]
-        dy = pos[j, 1] - pos[i, 1]
-        length = np.sqrt(dx * dx + dy * dy)
+        length, ex, ey, rate = link_geometry(pos, vel, i, j)
         if length < COLLAPSE * links.rest_length[k]:
             collapsed = k
-        ex = dx / length
-        ey = dy / length
-        rate = (vel[j, 0] - vel[i, 0]) * ex + (vel[j, 1] - vel[i, 1]) * ey
         tension = links.stiffness[k] * (length - links.rest_length[k]) + links.damping[k] * rate
-        force[i, 0] += tension * ex
-        force[i, 1] += tension * ey
-        force[j, 0] -= tension * ex
-        force[j, 1] -= tension * ey
+        add_tension(force, i, j, tension, ex, ey)
         dissipated += links.damping[k] * rate * rate
     ledger_acc[ledger.DISSIPATED_AXIAL] += dissipated * dt
     return collapsed

@@ -19,7 +19,7 @@ import numpy as np
 
 from . import ledger
 from .angles import fast_atan2
-from .compiled import kernel
+from .compiled import inline_kernel, kernel
 
 BendingTriples = namedtuple(
     "BendingTriples", "left centre right moment_stiffness rotation_damping rest_angle"
@@ -70,6 +70,22 @@ def arm_rate(pos, vel, tail, head, l_sq):
     ) / l_sq
 
 
+@inline_kernel
+def add_arm_forces(force, a, b, c, scale_a, scale_c, d1x, d1y, d2x, d2y):
+    """Forces scale_a (d1y, -d1x) on a and scale_c (d2y, -d2x) on c, their negative sum on b
+    (eq. 2.4): the moment's forces normal to the arms d1 = r_b - r_a, d2 = r_c - r_b."""
+    fax = scale_a * d1y
+    fay = -scale_a * d1x
+    fcx = scale_c * d2y
+    fcy = -scale_c * d2x
+    force[a, 0] += fax
+    force[a, 1] += fay
+    force[c, 0] += fcx
+    force[c, 1] += fcy
+    force[b, 0] -= fax + fcx
+    force[b, 1] -= fay + fcy
+
+
 @kernel
 def apply_bending(triples, pos, vel, force, ledger_acc, dt):
     """Add elastic (2.3, 2.4) and viscous (2.5) bending forces; book the dissipation.
@@ -109,16 +125,7 @@ def apply_bending(triples, pos, vel, force, ledger_acc, dt):
         scale_a = moment / l1_sq - coefficient * omega1 / l1
         scale_c = moment / l2_sq + coefficient * omega2 / l2
         dissipated += coefficient * (omega1 * omega1 * l1 + omega2 * omega2 * l2)
-        fax = scale_a * d1y
-        fay = -scale_a * d1x
-        fcx = scale_c * d2y
-        fcy = -scale_c * d2x
-        force[a, 0] += fax
-        force[a, 1] += fay
-        force[c, 0] += fcx
-        force[c, 1] += fcy
-        force[b, 0] -= fax + fcx
-        force[b, 1] -= fay + fcy
+        add_arm_forces(force, a, b, c, scale_a, scale_c, d1x, d1y, d2x, d2y)
     ledger_acc[ledger.DISSIPATED_BENDING] += dissipated * dt
 
 

@@ -27,8 +27,8 @@ import numpy as np
 
 from . import ledger
 from .angles import fast_atan2
-from .axial import COLLAPSE
-from .bending import arm_rate, wrapped
+from .axial import COLLAPSE, add_tension, link_geometry
+from .bending import add_arm_forces, arm_rate, wrapped
 from .compiled import inline_kernel, kernel
 
 Plasticity = namedtuple(
@@ -104,13 +104,9 @@ def apply_plastic_axial(links, plastic, pos, vel, force, ledger_acc, dt):
     for k in range(links.first.size):
         i = links.first[k]
         j = links.second[k]
-        dx = pos[j, 0] - pos[i, 0]
-        dy = pos[j, 1] - pos[i, 1]
-        length = np.sqrt(dx * dx + dy * dy)
+        length, ex, ey, rate = link_geometry(pos, vel, i, j)
         if length < COLLAPSE * links.rest_length[k]:
             collapsed = k
-        ex = dx / length
-        ey = dy / length
         strain = (length - links.rest_length[k]) / links.rest_length[k]
         increment = strain - plastic.link_strain[k]
         old = plastic.link_stress[k]
@@ -122,12 +118,8 @@ def apply_plastic_axial(links, plastic, pos, vel, force, ledger_acc, dt):
         plastic.link_back[k] = back
         plastic.link_strain[k] = strain
         work += 0.5 * (old + stress) * increment * plastic.link_volume[k]
-        rate = (vel[j, 0] - vel[i, 0]) * ex + (vel[j, 1] - vel[i, 1]) * ey
         tension = stress * plastic.link_section[k] + links.damping[k] * rate
-        force[i, 0] += tension * ex
-        force[i, 1] += tension * ey
-        force[j, 0] -= tension * ex
-        force[j, 1] -= tension * ey
+        add_tension(force, i, j, tension, ex, ey)
         dissipated += links.damping[k] * rate * rate
     ledger_acc[ledger.DISSIPATED_AXIAL] += dissipated * dt
     ledger_acc[ledger.WORK_PLASTIC] += work
@@ -188,16 +180,7 @@ def apply_plastic_bending(triples, plastic, pos, vel, force, ledger_acc, dt):
         scale_a = moment / l1_sq - coefficient * omega1 / l1
         scale_c = moment / l2_sq + coefficient * omega2 / l2
         dissipated += coefficient * (omega1 * omega1 * l1 + omega2 * omega2 * l2)
-        fax = scale_a * d1y
-        fay = -scale_a * d1x
-        fcx = scale_c * d2y
-        fcy = -scale_c * d2x
-        force[a, 0] += fax
-        force[a, 1] += fay
-        force[c, 0] += fcx
-        force[c, 1] += fcy
-        force[b, 0] -= fax + fcx
-        force[b, 1] -= fay + fcy
+        add_arm_forces(force, a, b, c, scale_a, scale_c, d1x, d1y, d2x, d2y)
     ledger_acc[ledger.DISSIPATED_BENDING] += dissipated * dt
     ledger_acc[ledger.WORK_PLASTIC] += work
 

@@ -184,6 +184,64 @@ def command_bench(args: argparse.Namespace) -> None:
     print(f"self-contact costs {ratio:.2f}x per particle-step")
 
 
+UNIT_DIMENSIONS = {"m/s": "[length]/[time]", "1": "", "rad": "angle", "N/m": "[mass]/[time]**2",
+                   "kg/m2": "[mass]/[length]**2", "Pa": "[mass]/[length]/[time]**2",
+                   "Pa.s": "[mass]/[length]/[time]", "s": "[time]", "": ""}
+
+
+def unit_settings(items: list[str]) -> dict[str, float]:
+    """``NAME=VALUE`` settings of CrepingUnit inputs and parameters, converted to SI."""
+    from .scene import parse_override_args
+    from .unit import BY_NAME
+    from .units import to_si
+
+    values = {}
+    for name, raw in parse_override_args(items).items():
+        variable = BY_NAME.get(name)
+        if variable is None or variable.causality == "output":
+            known = ", ".join(v for v, x in BY_NAME.items() if x.causality != "output")
+            raise CrepeError(f"--set {name}: not an input or parameter of the unit ({known})")
+        values[name] = to_si(raw, UNIT_DIMENSIONS[variable.unit], name, "--set")
+        if variable.integer:
+            values[name] = int(values[name])
+    return values
+
+
+def command_unit_eval(args: argparse.Namespace) -> None:
+    """Evaluate the CrepingUnit once at the given inputs, as the FMU would; print JSON."""
+    from .unit import BY_NAME, CrepingUnit
+
+    unit = CrepingUnit()
+    unit.values.update(unit_settings(args.set))
+    messages = unit.initialize(0.0)
+    for level, text in messages:
+        print(f"{level}: {text}", file=sys.stderr)
+    if unit.problem or any(level == "error" for level, _ in messages):
+        raise CrepeError(messages[-1][1])
+    print(json.dumps({name: unit.values[name] for name, v in BY_NAME.items()}, indent=1))
+
+
+def command_unit_table(args: argparse.Namespace) -> None:
+    """Build the CrepingUnit's response table (fidelity 0) with the particle model."""
+    from .response_table import DEFAULT_GRID, build_table, grid_points
+
+    command = "crepe unit table " + " ".join(
+        f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items()
+        if k in ("fidelity", "workers", "work_dir", "output"))
+    bar = tqdm(total=len(grid_points(DEFAULT_GRID)), unit="point", desc="response table")
+
+    def update(done: int, total: int) -> None:
+        bar.update(done - bar.n)
+
+    try:
+        table = build_table(Path(args.output), Path(args.work_dir), fidelity=args.fidelity,
+                            workers=args.workers, command=command, progress=update)
+    finally:
+        bar.close()
+    print(f"{args.output}: {len(table['formed'])} points, {len(table['failures'])} failed, "
+          f"{table['point_wall_time']:.0f} s of runs")
+
+
 def parser() -> argparse.ArgumentParser:
     """The argument parser."""
     p = argparse.ArgumentParser(prog="crepe", description="Particle-dynamics creping simulator")
@@ -219,6 +277,20 @@ def parser() -> argparse.ArgumentParser:
     bench.add_argument("--duration", default="200 us", help='simulated time (default "200 us")')
     bench.add_argument("--repeat", type=int, default=3, help="runs per case (best is kept)")
     bench.set_defaults(func=command_bench)
+    unit = sub.add_parser("unit", help="the CrepingUnit (the FMU's model) without an FMU")
+    unit_sub = unit.add_subparsers(dest="unit_command", required=True)
+    evaluate = unit_sub.add_parser("eval", help="outputs at one setpoint, as JSON")
+    evaluate.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                          help='an input or parameter, e.g. --set "yankee_speed=1500 m/min" '
+                               "--set fidelity=1")
+    evaluate.set_defaults(func=command_unit_eval)
+    table = unit_sub.add_parser("table", help="build the response table of fidelity 0")
+    table.add_argument("-o", "--output", default="crepe_model/data/response_table.json")
+    table.add_argument("--fidelity", type=int, default=1, choices=(1, 2, 3))
+    table.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    table.add_argument("--work-dir", default="runs/response_table",
+                       help="where finished grid points are kept (resumable)")
+    table.set_defaults(func=command_unit_table)
     return p
 
 

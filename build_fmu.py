@@ -1,0 +1,126 @@
+"""Build the FMUs: ``python build_fmu.py [--dest dist] [--only NAME ...]``.
+
+Writes ``dist/CrepingUnit.fmu`` and the paper-machine example's plant units. Each FMU is
+built with pythonfmu from its slave script, carries the ``crepe_model`` package and a
+``requirements.txt`` in its resources, and gets a complete modelDescription.xml written from
+the slave's variable list (:func:`crepe_model.fmi.model_description`).
+"""
+
+import argparse
+import importlib.util
+import re
+import shutil
+import sys
+import tempfile
+import tomllib
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+sys.path.insert(0, str(ROOT))
+
+from crepe_model.fmi import model_description  # noqa: E402
+
+FMU_REQUIREMENTS = ("numpy", "numba", "pint", "h5py")
+"""What the CrepingUnit imports at run time (versions as in pyproject.toml)."""
+
+
+@dataclass(frozen=True)
+class FmuSpec:
+    """One FMU: its slave script, the module holding its VARIABLES, and its experiment."""
+
+    name: str
+    script: Path
+    variables: str  # "module:ATTRIBUTE"
+    default_experiment: dict[str, float]
+
+
+FMUS = (
+    FmuSpec("CrepingUnit", ROOT / "fmu_src" / "crepingunit_slave.py",
+            "crepe_model.unit:VARIABLES",
+            {"startTime": 0.0, "stopTime": 10.0, "stepSize": 0.1}),
+    *(FmuSpec(name, ROOT / "examples" / "paper_machine" / "units" / f"{module}.py",
+              f"{module}:VARIABLES", {"startTime": 0.0, "stopTime": 600.0, "stepSize": 0.1})
+      for name, module in (("YankeeReelDrive", "pm_drive"), ("SprayBoom", "pm_spray"),
+                           ("StretchController", "pm_controller"))),
+)
+
+
+def requirements() -> str:
+    """requirements.txt of the FMU: FMU_REQUIREMENTS with pyproject.toml's specifiers."""
+    deps = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["dependencies"]
+    wanted = [d for d in deps if re.split(r"[<>=!~\[ ]", d, maxsplit=1)[0] in FMU_REQUIREMENTS]
+    return "\n".join(wanted) + "\n"
+
+
+def load_variables(spec: FmuSpec):
+    module_name, attribute = spec.variables.split(":")
+    if module_name.startswith("crepe_model"):
+        module = importlib.import_module(module_name)
+    else:
+        loader = importlib.util.spec_from_file_location(module_name, spec.script)
+        module = importlib.util.module_from_spec(loader)
+        loader.loader.exec_module(module)
+    return list(getattr(module, attribute))
+
+
+def staged_package(stage: Path) -> Path:
+    """A clean copy of crepe_model (no caches) to ship in the FMU's resources."""
+    target = stage / "crepe_model"
+    shutil.copytree(ROOT / "crepe_model", target,
+                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
+    return target
+
+
+def rewrite_description(fmu: Path, variables, description: str,
+                        default_experiment: dict[str, float]) -> None:
+    """Replace modelDescription.xml inside ``fmu`` (the binary never reads it)."""
+    with zipfile.ZipFile(fmu) as source:
+        entries = {info: source.read(info) for info in source.infolist()}
+    generated = next(data for info, data in entries.items()
+                     if info.filename == "modelDescription.xml").decode()
+    text = model_description(generated, variables, description, default_experiment)
+    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as target:
+        for info, data in entries.items():
+            if info.filename == "modelDescription.xml":
+                target.writestr("modelDescription.xml", text)
+            else:
+                target.writestr(info, data)
+
+
+def build(spec: FmuSpec, dest: Path) -> Path:
+    """Build one FMU into ``dest``; returns its path."""
+    from pythonfmu import Fmi2Slave
+    from pythonfmu.builder import FmuBuilder
+
+    with tempfile.TemporaryDirectory(prefix="crepe_fmu_") as tmp:
+        stage = Path(tmp)
+        (stage / "requirements.txt").write_text(requirements())
+        files = [staged_package(stage), stage / "requirements.txt"]
+        built = FmuBuilder.build_FMU(spec.script, dest=stage / "out", project_files=files,
+                                     needsExecutionTool=False, canGetAndSetFMUstate=True,
+                                     canSerializeFMUstate=True)
+        slave = sys.modules[spec.script.stem]
+        model_class = next(c for c in vars(slave).values() if isinstance(c, type)
+                           and issubclass(c, Fmi2Slave) and c.__name__ == spec.name)
+        rewrite_description(Path(built), load_variables(spec), model_class.description,
+                            spec.default_experiment)
+        dest.mkdir(parents=True, exist_ok=True)
+        return Path(shutil.copy2(built, dest / f"{spec.name}.fmu"))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--dest", default=str(ROOT / "dist"), help="output folder (dist/)")
+    parser.add_argument("--only", nargs="*", help="build only these FMUs (by model name)")
+    args = parser.parse_args(argv)
+    for spec in FMUS:
+        if args.only and spec.name not in args.only:
+            continue
+        print(build(spec, Path(args.dest)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

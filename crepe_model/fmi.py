@@ -1,0 +1,151 @@
+"""FMI 2.0 co-simulation interfaces, described once and used twice: the FMU slaves register
+their variables from a :class:`Variable` list (:func:`register`), and ``build_fmu.py`` writes
+the complete modelDescription.xml from the same list (:func:`model_description`): SI units
+with display units, ranges, start values, causality/variability/initial, Outputs and
+InitialUnknowns, DefaultExperiment and log categories. pythonfmu's own description lacks
+most of these; its binary never reads the file, so replacing it is safe.
+"""
+
+import math
+from collections.abc import Callable, Iterable, MutableMapping
+from dataclasses import dataclass
+from xml.dom import minidom
+from xml.etree import ElementTree
+
+UNITS: dict[str, tuple[dict[str, int], dict[str, float]]] = {
+    # SI unit: (base-unit exponents, display units as {name: factor}; display = factor x SI)
+    "m/s": ({"m": 1, "s": -1}, {"m/min": 60.0}),
+    "1": ({}, {"%": 100.0}),
+    "rad": ({"rad": 1}, {"deg": 180.0 / math.pi}),
+    "N/m": ({"kg": 1, "s": -2}, {}),
+    "kg/m2": ({"kg": 1, "m": -2}, {"g/m2": 1e3, "mg/m2": 1e6}),
+    "Pa": ({"kg": 1, "m": -1, "s": -2}, {"MPa": 1e-6}),
+    "Pa.s": ({"kg": 1, "m": -1, "s": -1}, {}),
+    "m": ({"m": 1}, {"mm": 1e3, "um": 1e6}),
+    "s": ({"s": 1}, {"ms": 1e3}),
+    "1/s": ({"s": -1}, {}),
+    "m/s2": ({"m": 1, "s": -2}, {"m/min/s": 60.0}),
+    "N.m/kg": ({"m": 3, "s": -2}, {}),  # adhesion energy per adhesive add-on (N/m per kg/m2)
+}
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One FMI scalar variable. ``minimum``/``maximum`` are its declared range (inputs: the
+    valid box outside which values are clamped; parameters: the allowed range)."""
+
+    name: str
+    causality: str  # "input", "parameter" or "output"
+    description: str
+    unit: str = ""  # a key of UNITS; "" for an Integer
+    display_unit: str = ""
+    start: float | int | None = None
+    minimum: float | None = None
+    maximum: float | None = None
+    nominal: float | None = None
+    integer: bool = False
+
+    @property
+    def variability(self) -> str:
+        if self.causality == "parameter":
+            return "fixed"
+        return "discrete" if self.integer else "continuous"
+
+    @property
+    def initial(self) -> str | None:
+        return "calculated" if self.causality == "output" else None
+
+
+def start_values(variables: Iterable[Variable]) -> dict[str, float | int]:
+    """The start value of every input and parameter (outputs start at 0 until computed)."""
+    return {v.name: (v.start if v.start is not None else 0) for v in variables}
+
+
+def register(slave, variables: Iterable[Variable], store: MutableMapping[str, float | int],
+             on_set: Callable[[str], None] | None = None) -> None:
+    """Register ``variables`` with a pythonfmu slave, reading and writing ``store``."""
+    from pythonfmu import Fmi2Causality, Fmi2Variability, Integer, Real
+
+    for v in variables:
+        def getter(name=v.name):
+            return store[name]
+
+        def setter(value, name=v.name):
+            store[name] = value
+            if on_set is not None:
+                on_set(name)
+
+        kind = Integer if v.integer else Real
+        slave.register_variable(kind(
+            v.name, causality=getattr(Fmi2Causality, v.causality),
+            variability=getattr(Fmi2Variability, v.variability), description=v.description,
+            getter=getter, setter=None if v.causality == "output" else setter,
+        ))
+
+
+def _number(value: float | int) -> str:
+    return repr(int(value)) if isinstance(value, int) else repr(float(value))
+
+
+def _variable_element(v: Variable, reference: int) -> ElementTree.Element:
+    attrib = {"name": v.name, "valueReference": str(reference), "description": v.description,
+              "causality": v.causality, "variability": v.variability}
+    if v.initial:
+        attrib["initial"] = v.initial
+    element = ElementTree.Element("ScalarVariable", attrib)
+    typed: dict[str, str] = {}
+    if v.unit:
+        typed["unit"] = v.unit
+    if v.display_unit:
+        typed["displayUnit"] = v.display_unit
+    for key, value in (("min", v.minimum), ("max", v.maximum), ("nominal", v.nominal)):
+        if value is not None:
+            typed[key] = _number(value)
+    if v.causality != "output":
+        typed["start"] = _number(v.start if v.start is not None else 0)
+    ElementTree.SubElement(element, "Integer" if v.integer else "Real", typed)
+    return element
+
+
+def _unit_definitions(variables: list[Variable]) -> ElementTree.Element:
+    definitions = ElementTree.Element("UnitDefinitions")
+    for name in sorted({v.unit for v in variables if v.unit}):
+        exponents, displays = UNITS[name]
+        unit = ElementTree.SubElement(definitions, "Unit", {"name": name})
+        ElementTree.SubElement(unit, "BaseUnit", {k: str(e) for k, e in exponents.items()})
+        for display, factor in displays.items():
+            ElementTree.SubElement(unit, "DisplayUnit", {"name": display,
+                                                         "factor": repr(factor)})
+    return definitions
+
+
+def model_description(generated: str, variables: list[Variable], description: str,
+                      default_experiment: dict[str, float]) -> str:
+    """modelDescription.xml for ``variables``, keeping what pythonfmu ``generated`` (the
+    root attributes, CoSimulation capabilities, log categories and value references)."""
+    source = ElementTree.fromstring(generated)
+    references = {e.get("name"): int(e.get("valueReference"))
+                  for e in source.iter("ScalarVariable")}
+    missing = [v.name for v in variables if v.name not in references]
+    if missing:
+        raise ValueError(f"the slave did not register {missing}")
+    root = ElementTree.Element("fmiModelDescription", dict(source.attrib))
+    root.set("description", description)
+    root.append(source.find("CoSimulation"))
+    root.append(_unit_definitions(variables))
+    categories = source.find("LogCategories")
+    if categories is not None:
+        root.append(categories)
+    ElementTree.SubElement(root, "DefaultExperiment",
+                           {k: repr(float(x)) for k, x in default_experiment.items()})
+    model_variables = ElementTree.SubElement(root, "ModelVariables")
+    for v in variables:
+        model_variables.append(_variable_element(v, references[v.name]))
+    structure = ElementTree.SubElement(root, "ModelStructure")
+    outputs = [str(i + 1) for i, v in enumerate(variables) if v.causality == "output"]
+    for section in ("Outputs", "InitialUnknowns"):
+        node = ElementTree.SubElement(structure, section)
+        for index in outputs:
+            ElementTree.SubElement(node, "Unknown", {"index": index})
+    text = ElementTree.tostring(root, encoding="unicode")
+    return minidom.parseString(text).toprettyxml(indent="  ", encoding="UTF-8").decode()

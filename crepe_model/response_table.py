@@ -1,0 +1,196 @@
+"""The CrepingUnit's response table (fidelity 0): the particle model evaluated on a grid over
+the valid input box, and multilinear interpolation in it. The table file records the
+command, grid, fidelity, material and code version that made it. Interpolation is numpy
+only: no numba kernel is compiled in table mode.
+
+``crepe unit table`` builds it (:func:`build_table`); each grid point is stored under
+``points/`` as it finishes, so an interrupted build resumes where it stopped.
+"""
+
+import datetime
+import itertools
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .unit import BY_NAME, FAST, FIDELITIES, INPUTS, RESPONSE, evaluate
+
+FORMAT = "crepe_model response table 1"
+TABLE_FILE = "response_table.json"
+
+DEFAULT_GRID: dict[str, list[float]] = {
+    "yankee_speed": [15.0, 32.5, 50.0],  # 900, 1950, 3000 m/min
+    "creping_ratio": [0.15, 0.275, 0.40],
+    "creping_angle": [math.radians(a) for a in (70.0, 85.0, 100.0)],
+    "adhesion_energy": [20.0, 63.245553203367585, 200.0],  # geometric: G enters as sqrt
+    "basis_weight": [0.015, 0.020, 0.025],
+}
+
+
+@dataclass
+class ResponseTable:
+    """Grid axes (SI, in INPUTS order), outputs on the grid (NaN where a run failed) and
+    whether a crepe formed there; ``meta`` is the provenance record of the file."""
+
+    axes: list[np.ndarray]
+    outputs: np.ndarray  # (len(RESPONSE), n_points), C order over the axes
+    formed: np.ndarray  # (n_points,), 1 formed, 0 not, NaN failed
+    material: dict[str, float]
+    meta: dict
+
+    def __post_init__(self) -> None:
+        shape = [a.size for a in self.axes]
+        self._strides = np.array([int(np.prod(shape[k + 1:])) for k in range(len(shape))])
+        self._corners = np.array(list(itertools.product((0, 1), repeat=len(shape))))
+        self._wavy = np.array([name in ("crepe_wavelength", "crepe_amplitude")
+                               for name in RESPONSE])
+
+    def interpolate(self, inputs: dict[str, float]) -> tuple[dict[str, float], bool]:
+        """Multilinear interpolation at ``inputs`` (inside the grid's box). Failed nodes are
+        left out (the weights of the others renormalised); wavelength and amplitude are
+        interpolated over the nodes where a crepe formed, and a crepe forms where those
+        nodes carry at least half the weight."""
+        x = np.array([inputs[name] for name in INPUTS])
+        lower = np.empty(len(self.axes), dtype=np.int64)
+        fraction = np.empty(len(self.axes))
+        for k, axis in enumerate(self.axes):
+            i = min(max(int(np.searchsorted(axis, x[k], side="right")) - 1, 0), axis.size - 2)
+            lower[k] = i
+            fraction[k] = min(max((x[k] - axis[i]) / (axis[i + 1] - axis[i]), 0.0), 1.0)
+        weights = np.prod(np.where(self._corners == 1, fraction, 1.0 - fraction), axis=1)
+        nodes = (lower + self._corners) @ self._strides
+        values = self.outputs[:, nodes]
+        formed = self.formed[nodes]
+        ok = np.isfinite(formed)
+        if not ok.any():
+            raise ValueError(f"no grid node around {inputs} has a result")
+        w = np.where(ok, weights, 0.0)
+        formed_weight = float(w @ np.where(ok, formed, 0.0)) / w.sum()
+        wavy_w = np.where(ok & (formed == 1.0), weights, 0.0)
+        response = {}
+        for k, name in enumerate(RESPONSE):
+            use = wavy_w if self._wavy[k] else w
+            total = use.sum()
+            response[name] = (float(np.where(use > 0, values[k], 0.0) @ use) / total
+                              if total > 0 else 0.0)
+        crepe = formed_weight >= 0.5
+        if not crepe:
+            response["crepe_wavelength"] = response["crepe_amplitude"] = 0.0
+        return response, crepe
+
+
+def table_path() -> Path:
+    return Path(str(resources.files("crepe_model") / "data" / TABLE_FILE))
+
+
+def load_table(path: str | Path | None = None) -> ResponseTable:
+    """Read a response table file (the packaged one by default)."""
+    data = json.loads(Path(path or table_path()).read_text())
+    if data.get("format") != FORMAT:
+        raise ValueError(f"{path}: not a {FORMAT!r} file")
+    axes = [np.array(data["axes"][name], dtype=float) for name in INPUTS]
+    outputs = np.array([[math.nan if x is None else x for x in data["outputs"][name]]
+                        for name in RESPONSE], dtype=float)
+    formed = np.array([math.nan if x is None else x for x in data["formed"]], dtype=float)
+    return ResponseTable(axes, outputs, formed, dict(data["material"]), data)
+
+
+def grid_points(grid: dict[str, list[float]]) -> list[dict[str, float]]:
+    """Every node of the grid (C order, INPUTS order), as an inputs dict."""
+    return [dict(zip(INPUTS, values, strict=True))
+            for values in itertools.product(*(grid[name] for name in INPUTS))]
+
+
+def evaluate_point(inputs: dict[str, float], material: dict[str, float],
+                   fidelity: int) -> dict:
+    """One grid node: its response, or the error that stopped its run."""
+    from .errors import CrepeError
+
+    started = time.perf_counter()
+    try:
+        response, formed = evaluate(inputs, material, fidelity)
+    except CrepeError as exc:
+        return {"inputs": inputs, "error": str(exc), "wall_time": time.perf_counter() - started}
+    return {"inputs": inputs, "response": response, "formed": formed,
+            "wall_time": time.perf_counter() - started}
+
+
+def check_grid(grid: dict[str, list[float]]) -> None:
+    for name in INPUTS:
+        axis = grid.get(name)
+        v = BY_NAME[name]
+        if not axis or len(axis) < 2 or sorted(axis) != list(axis):
+            raise ValueError(f"grid axis {name}: need at least 2 increasing values")
+        if axis[0] > v.minimum or axis[-1] < v.maximum:
+            raise ValueError(f"grid axis {name} = {axis} must cover the valid range "
+                             f"[{v.minimum:g}, {v.maximum:g}] {v.unit}")
+
+
+def build_table(out: Path, work_dir: Path, grid: dict[str, list[float]] | None = None,
+                fidelity: int = FAST, material: dict[str, float] | None = None,
+                workers: int = 1, command: str = "",
+                progress: Callable[[int, int], None] | None = None) -> dict:
+    """Evaluate every grid node (resumable under ``work_dir/points``) and write the table."""
+    from .effects.compiled import source_tree_hash
+    from .sweep import submitter, write_atomically
+    from .unit import default_material
+
+    grid = grid or DEFAULT_GRID
+    check_grid(grid)
+    material = material or default_material()
+    points = grid_points(grid)
+    stored = Path(work_dir) / "points"
+    tag = f"f{fidelity}-{source_tree_hash()}"
+    results: dict[int, dict] = {}
+    todo = []
+    for index, inputs in enumerate(points):
+        path = stored / f"{tag}-{index:05d}.json"
+        if path.exists():
+            record = json.loads(path.read_text())
+            if record["inputs"] == inputs and record["material"] == material:
+                results[index] = record
+                continue
+        todo.append(index)
+    started = time.perf_counter()
+    if todo:
+        submit, completed, close = submitter(workers, None)
+        try:
+            futures = {submit(evaluate_point, points[i], material, fidelity): i for i in todo}
+            for future in completed(futures):
+                index = futures[future]
+                record = {**future.result(), "material": material}
+                write_atomically(stored / f"{tag}-{index:05d}.json", json.dumps(record))
+                results[index] = record
+                if progress is not None:
+                    progress(len(results), len(points))
+        finally:
+            close()
+    records = [results[i] for i in range(len(points))]
+    table = {
+        "format": FORMAT,
+        "command": command,
+        "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "code_version": __version__,
+        "source_hash": source_tree_hash(),
+        "fidelity": fidelity,
+        "fidelity_name": FIDELITIES[fidelity].name,
+        "fidelity_settings": FIDELITIES[fidelity].__dict__,
+        "material": material,
+        "axes": {name: list(grid[name]) for name in INPUTS},
+        "outputs": {name: [r["response"][name] if "response" in r else None for r in records]
+                    for name in RESPONSE},
+        "formed": [float(r["formed"]) if "response" in r else None for r in records],
+        "failures": {str(i): r["error"] for i, r in enumerate(records) if "error" in r},
+        "point_wall_time": sum(r["wall_time"] for r in records),
+        "build_wall_time": time.perf_counter() - started,
+    }
+    write_atomically(Path(out), json.dumps(table, indent=1) + "\n")
+    return table
+

@@ -1,0 +1,349 @@
+"""The CrepingUnit: the particle model as a plant unit. Process setpoints in, the
+quasi-steady creping response out (creping force, crepe wavelength and amplitude, stretch and
+initial modulus of the creped sheet), for the FMU in ``fmu_src/`` and the ``crepe unit``
+command. No FMI here: :class:`CrepingUnit` is a plain object the slave adapts.
+
+Time semantics: creping is microseconds, a plant step milliseconds to seconds. The response
+to the setpoints held over a step is the quasi-steady response of a particle-model run at
+those setpoints (creping, relaxation, tensile test; :func:`crepe_model.sweep.run_point`).
+The reel-side outputs (wavelength, amplitude, stretch, initial modulus: properties of the
+sheet) appear ``reel_delay`` seconds after the blade-side ones (creping forces).
+
+Fidelity 0 interpolates a response table (:mod:`crepe_model.response_table`); 1-3 run the
+particle model live, at the resolutions of :data:`FIDELITIES`, for each new setpoint
+(quantized to :data:`RESOLUTION`), caching results per instance.
+"""
+
+import copy
+import math
+import traceback
+from dataclasses import dataclass
+from importlib import resources
+
+from .fmi import Variable, start_values
+
+MIN_PER_S = 60.0
+DEG = math.pi / 180.0
+
+VARIABLES: tuple[Variable, ...] = (
+    # inputs: the valid box is Table 1.1 of the thesis (creping ratio from 15% as in Table 3.1)
+    Variable("yankee_speed", "input", "Yankee (creping) speed V_in", "m/s", "m/min",
+             start=1200 / MIN_PER_S, minimum=900 / MIN_PER_S, maximum=3000 / MIN_PER_S,
+             nominal=20.0),
+    Variable("creping_ratio", "input", "creping ratio (V_in - V_reel)/V_in", "1", "%",
+             start=0.2, minimum=0.15, maximum=0.40, nominal=0.2),
+    Variable("creping_angle", "input", "creping (blade) angle delta", "rad", "deg",
+             start=80 * DEG, minimum=70 * DEG, maximum=100 * DEG, nominal=1.4),
+    Variable("adhesion_energy", "input",
+             "adhesive mode-I fracture energy G_IC (G_IIC = mode_ratio x G_IC)", "N/m",
+             start=25.0, minimum=20.0, maximum=200.0, nominal=50.0),
+    Variable("basis_weight", "input",
+             "web basis weight BW (h[um] = BW[g/m2] + 20, rho = BW/h)", "kg/m2", "g/m2",
+             start=0.020, minimum=0.015, maximum=0.025, nominal=0.02),
+    # parameters
+    Variable("youngs_modulus", "parameter", "web Young's modulus E1", "Pa", "MPa",
+             start=1e9, minimum=1e8, maximum=1e10, nominal=1e9),
+    Variable("plastic_modulus", "parameter", "web plastic (hardening) modulus E2 <= E1",
+             "Pa", "MPa", start=1e8, minimum=1e6, maximum=1e10, nominal=1e8),
+    Variable("yield_stress", "parameter", "web yield stress sigma_y", "Pa", "MPa",
+             start=3e7, minimum=1e6, maximum=3e8, nominal=3e7),
+    Variable("viscosity", "parameter", "web viscosity mu (Sec. 2.2.1)", "Pa.s",
+             start=20.0, minimum=0.0, maximum=1e3, nominal=20.0),
+    Variable("mode_ratio", "parameter", "G_IIC / G_IC", "1",
+             start=1.0, minimum=0.1, maximum=10.0, nominal=1.0),
+    Variable("fidelity", "parameter",
+             "0 table (interpolated), 1 fast, 2 standard, 3 reference (particle model live)",
+             start=0, minimum=0, maximum=3, integer=True),
+    Variable("reel_delay", "parameter",
+             "transport time from blade to reel, delays the reel-side outputs", "s",
+             start=0.0, minimum=0.0, maximum=3600.0, nominal=1.0),
+    # outputs
+    Variable("creping_force", "output", "mean creping force per width (blade side)", "N/m",
+             nominal=500.0),
+    Variable("creping_force_peak", "output", "peak creping force per width (blade side)",
+             "N/m", nominal=1500.0),
+    Variable("crepe_wavelength", "output", "dominant crepe wavelength (reel side; 0 if no "
+             "crepe formed)", "m", "mm", nominal=1e-3),
+    Variable("crepe_amplitude", "output", "crepe amplitude (reel side; 0 if no crepe formed)",
+             "m", "um", nominal=1e-4),
+    Variable("stretch", "output", "stretch of the creped sheet, tensile strain at "
+             "0.3 sigma_y (reel side)", "1", "%", nominal=0.3),
+    Variable("initial_modulus", "output", "initial tensile modulus of the creped sheet "
+             "(reel side)", "Pa", "MPa", nominal=5e6),
+    Variable("model_status", "output", "0 computed at these inputs, 1 interpolated, "
+             "2 inputs clamped to the valid range, 3 no crepe formed", integer=True),
+)
+BY_NAME = {v.name: v for v in VARIABLES}
+INPUTS = tuple(v.name for v in VARIABLES if v.causality == "input")
+PARAMETERS = tuple(v.name for v in VARIABLES if v.causality == "parameter")
+MATERIAL = ("youngs_modulus", "plastic_modulus", "yield_stress", "viscosity", "mode_ratio")
+BLADE_SIDE = ("creping_force", "creping_force_peak")
+REEL_SIDE = ("crepe_wavelength", "crepe_amplitude", "stretch", "initial_modulus")
+RESPONSE = BLADE_SIDE + REEL_SIDE
+
+COMPUTED, INTERPOLATED, CLAMPED, NO_CREPE = 0, 1, 2, 3
+
+RESOLUTION = {  # live fidelities run the model once per cell of this grid (SI)
+    "yankee_speed": 5.0 / MIN_PER_S,  # 5 m/min
+    "creping_ratio": 0.005,
+    "creping_angle": 0.5 * DEG,
+    "adhesion_energy": 1.0,
+    "basis_weight": 1e-4,  # 0.1 g/m2
+}
+
+PHYSICAL = {  # outside these the inputs mean nothing: the step is discarded
+    "yankee_speed": (lambda x: x > 0.0, "> 0 m/s"),
+    "creping_ratio": (lambda x: 0.0 <= x < 1.0, "in [0, 1)"),
+    "creping_angle": (lambda x: 0.0 < x < math.pi, "in (0, pi) rad, i.e. (0, 180) deg"),
+    "adhesion_energy": (lambda x: x > 0.0, "> 0 N/m"),
+    "basis_weight": (lambda x: x > 0.0, "> 0 kg/m2"),
+}
+
+NO_CREPE_AMPLITUDE = 0.25
+"""A crepe has formed when its amplitude is at least this fraction of the web thickness."""
+
+
+@dataclass(frozen=True)
+class Fidelity:
+    """Discretisation of a live evaluation (the base scene is data/creping_unit.toml)."""
+
+    name: str
+    particles: int
+    sublayers: int
+    contact_stiffness_factor: float  # self-contact stiffness as a multiple of E a0 w
+    pulling_speed: float  # m/s
+    curve_points: int
+
+    def overrides(self, youngs_modulus: float, web_length: float) -> dict[str, float | int]:
+        spacing = web_length / (self.particles - 1)
+        return {
+            "numerics.particles": self.particles,
+            "web.plasticity.sublayers": self.sublayers,
+            "self_contact.stiffness": self.contact_stiffness_factor * youngs_modulus * spacing,
+            "tensile_test.pulling_speed": self.pulling_speed,
+            "tensile_test.points": self.curve_points,
+        }
+
+
+FIDELITIES = {
+    1: Fidelity("fast", 121, 10, 0.1, 2.0, 60),
+    2: Fidelity("standard", 201, 20, 1.0, 0.5, 200),
+    3: Fidelity("reference", 401, 20, 1.0, 0.25, 200),
+}
+TABLE, FAST, STANDARD, REFERENCE = 0, 1, 2, 3
+WEB_LENGTH = 4e-3  # m, the web of data/creping_unit.toml
+UNIT_SCENE = "creping_unit.toml"
+
+
+class UnitInputError(ValueError):
+    """An input or parameter the model cannot take (named, with its value and range)."""
+
+
+def base_scene_path() -> str:
+    return str(resources.files("crepe_model") / "data" / UNIT_SCENE)
+
+
+def scene_overrides(inputs: dict[str, float], material: dict[str, float],
+                    fidelity: int) -> dict[str, float | int]:
+    """The scene keys (SI numbers) of a setpoint, on top of data/creping_unit.toml."""
+    adhesion = inputs["adhesion_energy"]
+    return {
+        "process.yankee_speed": inputs["yankee_speed"],
+        "process.creping_ratio": inputs["creping_ratio"],
+        "blade.angle": inputs["creping_angle"],
+        "adhesive.mode_I_energy": adhesion,
+        "adhesive.mode_II_energy": material["mode_ratio"] * adhesion,
+        "web.basis_weight": inputs["basis_weight"],
+        "web.youngs_modulus": material["youngs_modulus"],
+        "web.plasticity.plastic_modulus": material["plastic_modulus"],
+        "web.plasticity.yield_stress": material["yield_stress"],
+        "web.viscosity": material["viscosity"],
+        **FIDELITIES[fidelity].overrides(material["youngs_modulus"], WEB_LENGTH),
+    }
+
+
+def thickness(basis_weight: float) -> float:
+    """h[um] = BW[g/m2] + 20 (Secs. 3.6.3, 4.3.1), in m."""
+    return (basis_weight * 1e3 + 20.0) * 1e-6
+
+
+def response_of(summary: dict, basis_weight: float) -> tuple[dict[str, float], bool]:
+    """The unit's outputs from a run summary, and whether a crepe formed."""
+    amplitude = summary.get("amplitude") or 0.0
+    wavelength = summary.get("wavelength") or 0.0
+    formed = bool(wavelength > 0.0 and amplitude >= NO_CREPE_AMPLITUDE * thickness(basis_weight))
+    response = {
+        "creping_force": float(summary["creping_force_mean"]),
+        "creping_force_peak": float(summary["creping_force_max"]),
+        "crepe_wavelength": float(wavelength) if formed else 0.0,
+        "crepe_amplitude": float(amplitude) if formed else 0.0,
+        "stretch": float(summary.get("stretch") or 0.0),
+        "initial_modulus": float(summary.get("initial_modulus") or 0.0),
+    }
+    return response, formed
+
+
+def evaluate(inputs: dict[str, float], material: dict[str, float],
+             fidelity: int) -> tuple[dict[str, float], bool]:
+    """Run the particle model at a setpoint (creping, relaxation, tensile test)."""
+    from .sweep import run_point
+
+    summary = run_point(base_scene_path(), scene_overrides(inputs, material, fidelity))
+    return response_of(summary, inputs["basis_weight"])
+
+
+def default_material() -> dict[str, float]:
+    return {name: float(BY_NAME[name].start) for name in MATERIAL}
+
+
+def check_parameters(values: dict[str, float | int]) -> None:
+    """Refuse parameters outside their declared range (UnitInputError names the first)."""
+    for name in PARAMETERS:
+        v = BY_NAME[name]
+        value = values[name]
+        if not (isinstance(value, int | float) and math.isfinite(value)
+                and v.minimum <= value <= v.maximum):
+            unit = f" {v.unit}" if v.unit else ""
+            raise UnitInputError(f"parameter {name} = {value!r}{unit} is outside its allowed "
+                                 f"range [{v.minimum:g}, {v.maximum:g}]{unit}")
+    if values["plastic_modulus"] > values["youngs_modulus"]:
+        raise UnitInputError(
+            f"parameter plastic_modulus = {values['plastic_modulus']:g} Pa exceeds "
+            f"youngs_modulus = {values['youngs_modulus']:g} Pa (E2 <= E1 is required)")
+
+
+def check_inputs(values: dict[str, float]) -> tuple[dict[str, float], list[str]]:
+    """Inputs clamped to the valid box, and a warning per clamped input. Raises
+    UnitInputError for a non-finite or physically impossible value."""
+    clamped, warnings = {}, []
+    for name in INPUTS:
+        value = float(values[name])
+        physical, allowed = PHYSICAL[name]
+        v = BY_NAME[name]
+        if not (math.isfinite(value) and physical(value)):
+            raise UnitInputError(f"input {name} = {value!r} {v.unit} is not physical: the "
+                                 f"model needs {allowed}")
+        inside = min(max(value, v.minimum), v.maximum)
+        if inside != value:
+            warnings.append(f"input {name} = {value:.6g} {v.unit} is outside the valid range "
+                            f"[{v.minimum:.6g}, {v.maximum:.6g}] {v.unit}; clamped to "
+                            f"{inside:.6g}")
+        clamped[name] = inside
+    return clamped, warnings
+
+
+def quantized(inputs: dict[str, float]) -> dict[str, float]:
+    """The inputs rounded to the live-evaluation grid RESOLUTION."""
+    return {name: round(inputs[name] / RESOLUTION[name]) * RESOLUTION[name] for name in INPUTS}
+
+
+class CrepingUnit:
+    """The unit's state: values of every variable, the live-result cache and the reel
+    delay line. ``initialize`` after setting parameters, then ``step`` per communication
+    step. Every method returns its messages as ``(level, text)``, level in
+    {"warning", "error"}; nothing raises for bad user input."""
+
+    def __init__(self) -> None:
+        self.values: dict[str, float | int] = start_values(VARIABLES)
+        self.cache: dict[str, list] = {}  # key of (quantized inputs, material, fidelity)
+        self.history: list[list] = []  # [time, reel-side outputs] at each change, in order
+        self.problem = ""  # a parameter error: every step is refused until reset
+        self.table = None
+
+    # ------------------------------------------------------------------ state
+    def state(self) -> dict:
+        """Everything needed to resume (a JSON-ready deep copy)."""
+        return copy.deepcopy({"values": self.values, "cache": self.cache,
+                              "history": self.history, "problem": self.problem})
+
+    def restore(self, state: dict) -> None:
+        """Resume from :meth:`state` (``values`` is updated in place: the FMI getters and
+        setters hold it)."""
+        state = copy.deepcopy(state)
+        self.values.clear()
+        self.values.update(state["values"])
+        self.cache = state["cache"]
+        self.history = state["history"]
+        self.problem = state["problem"]
+
+    # ------------------------------------------------------------------ evaluation
+    def material(self) -> dict[str, float]:
+        return {name: float(self.values[name]) for name in MATERIAL}
+
+    def response(self, inputs: dict[str, float]) -> tuple[dict[str, float], int]:
+        """Outputs and status at (clamped) inputs, from the table or a live run."""
+        fidelity = int(self.values["fidelity"])
+        if fidelity == TABLE:
+            if self.table is None:
+                from .response_table import load_table
+
+                self.table = load_table()
+            response, formed = self.table.interpolate(inputs)
+            return response, INTERPOLATED if formed else NO_CREPE
+        setpoint = quantized(inputs)
+        key = repr((sorted(setpoint.items()), sorted(self.material().items()), fidelity))
+        if key not in self.cache:
+            response, formed = evaluate(setpoint, self.material(), fidelity)
+            self.cache[key] = [response, formed]
+        response, formed = self.cache[key]
+        return dict(response), COMPUTED if formed else NO_CREPE
+
+    def initialize(self, time: float) -> list[tuple[str, str]]:
+        """Check the parameters and compute the outputs at the start values."""
+        self.history = []
+        try:
+            check_parameters(self.values)
+            self.check_table_material()
+        except UnitInputError as exc:
+            self.problem = str(exc)
+            return [("error", self.problem + "; every doStep is refused until reset")]
+        self.problem = ""
+        _, messages = self.step(time, 0.0)
+        return messages
+
+    def check_table_material(self) -> None:
+        if int(self.values["fidelity"]) != TABLE:
+            return
+        from .response_table import load_table
+
+        self.table = load_table()
+        for name, value in self.table.material.items():
+            if not math.isclose(float(self.values[name]), value, rel_tol=1e-9):
+                raise UnitInputError(
+                    f"parameter {name} = {self.values[name]:g}: the response table (fidelity "
+                    f"0) was computed for {name} = {value:g}; set fidelity >= 1 to run the "
+                    f"particle model at other material parameters")
+
+    def step(self, time: float, step_size: float) -> tuple[bool, list[tuple[str, str]]]:
+        """Outputs at time + step_size for the inputs held over the step. False (with an
+        error message) when the inputs are impossible; the outputs then keep their values."""
+        if self.problem:
+            return False, [("error", self.problem + "; reset the instance")]
+        try:
+            inputs, warnings = check_inputs(self.values)
+        except UnitInputError as exc:
+            return False, [("error", f"{exc}; step at t = {time:g} s refused")]
+        messages = [("warning", w) for w in warnings]
+        try:
+            response, status = self.response(inputs)
+        except Exception:  # a failed live run: reported with its traceback, state kept
+            return False, [("error", "the particle model failed at "
+                            f"{inputs}:\n{traceback.format_exc()}")]
+        if warnings and status != NO_CREPE:
+            status = CLAMPED
+        self.values.update({name: response[name] for name in BLADE_SIDE})
+        self.values["model_status"] = status
+        reel = [response[name] for name in REEL_SIDE]
+        if not self.history or self.history[-1][1] != reel:  # a change of the reel signal
+            self.history.append([time, reel])
+        self.values.update(zip(REEL_SIDE, self.delayed(time + step_size), strict=True))
+        return True, messages
+
+    def delayed(self, time: float) -> list[float]:
+        """Reel-side outputs of the sheet that left the blade at time - reel_delay (before
+        the first record: the first record, the steady state the run started from)."""
+        cutoff = time - float(self.values["reel_delay"])
+        cutoff += 1e-12 * max(1.0, abs(cutoff))  # a record at the cutoff itself counts
+        while len(self.history) > 1 and self.history[1][0] <= cutoff:
+            self.history.pop(0)  # superseded: no later step can see it
+        return list(self.history[0][1])

@@ -1,0 +1,63 @@
+"""The CrepingUnit FMU (FMI 2.0 co-simulation): a thin pythonfmu adapter over
+:class:`crepe_model.unit.CrepingUnit`, which holds the model, the variables and their
+checks. Every call is guarded: a Python exception is logged with its traceback and turned
+into fmi2Discard (doStep) or a refused state, never into fmi2Fatal."""
+
+import traceback
+
+from pythonfmu import Fmi2Slave
+from pythonfmu.enums import Fmi2Status
+
+from crepe_model.fmi import register
+from crepe_model.unit import VARIABLES
+from crepe_model.unit import CrepingUnit as UnitModel
+
+LEVELS = {"warning": Fmi2Status.warning, "error": Fmi2Status.error}
+
+
+class CrepingUnit(Fmi2Slave):
+    """Creping force, crepe wavelength and stretch from process setpoints."""
+
+    author = "crepe_model developers"
+    description = ("Quasi-steady creping response (Pan 2019 particle model): creping force, "
+                   "crepe wavelength and amplitude, stretch and initial modulus of the creped "
+                   "sheet, from Yankee speed, creping ratio, blade angle, adhesion and basis "
+                   "weight")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.unit = UnitModel()
+        self.start_time = 0.0
+        register(self, VARIABLES, self.unit.values)
+
+    def report(self, messages) -> None:
+        for level, text in messages:
+            self.log(text, LEVELS[level])
+
+    def failed(self, where: str) -> None:
+        self.log(f"{where}: {traceback.format_exc()}", Fmi2Status.error)
+
+    def setup_experiment(self, start_time: float):
+        self.start_time = float(start_time or 0.0)
+
+    def exit_initialization_mode(self):
+        try:
+            self.report(self.unit.initialize(self.start_time))
+        except Exception:
+            self.failed("exitInitializationMode")
+            self.unit.problem = "the unit failed to initialise (see the logged traceback)"
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            ok, messages = self.unit.step(current_time, step_size)
+        except Exception:
+            self.failed(f"doStep at t = {current_time:g} s")
+            return False
+        self.report(messages)
+        return ok
+
+    def _get_fmu_state(self):
+        return {"unit": self.unit.state()}
+
+    def _set_fmu_state(self, state):
+        self.unit.restore(state["unit"])

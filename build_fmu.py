@@ -110,15 +110,85 @@ def build(spec: FmuSpec, dest: Path) -> Path:
         return Path(shutil.copy2(built, dest / f"{spec.name}.fmu"))
 
 
+CROSS_CHECK_OPTIONS = {"StartTime": 0.0, "StopTime": 10.0, "StepSize": 0.1, "RelTol": 1e-4}
+CROSS_CHECK_INPUTS = (
+    # time (s), yankee_speed (m/s), creping_ratio, creping_angle (deg), adhesion (N/m), BW (kg/m2)
+    (0.0, 20.0, 0.20, 80.0, 25.0, 0.020),
+    (2.0, 20.0, 0.20, 80.0, 25.0, 0.020),
+    (4.0, 26.7, 0.25, 80.0, 40.0, 0.018),  # ramps
+    (6.0, 26.7, 0.25, 88.0, 40.0, 0.018),
+    (8.0, 55.0, 0.25, 88.0, 40.0, 0.018),  # above 3000 m/min: clamped, model_status 2
+    (10.0, 55.0, 0.25, 88.0, 40.0, 0.018),
+)
+
+
+def cross_check_folder(root: Path) -> Path:
+    from crepe_model import __version__
+
+    return root / "fmus" / "2.0" / "cs" / "linux64" / "crepe_model" / __version__ / "CrepingUnit"
+
+
+def write_cross_check(fmu: Path, root: Path) -> Path:
+    """The fmi-cross-check files of the CrepingUnit (table mode): the FMU, its input signals,
+    the reference result simulated with fmpy, the options and a README."""
+    import numpy as np
+    from fmpy.util import write_csv
+
+    folder = cross_check_folder(root)
+    folder.mkdir(parents=True, exist_ok=True)
+    names = ("yankee_speed", "creping_ratio", "creping_angle", "adhesion_energy",
+             "basis_weight")
+    rows = [(t, v, c, np.radians(a), g, bw) for t, v, c, a, g, bw in CROSS_CHECK_INPUTS]
+    signals = np.array(rows, dtype=[("time", float)] + [(n, float) for n in names])
+    write_csv(folder / "CrepingUnit_in.csv", signals)
+    (folder / "CrepingUnit_ref.opt").write_text(
+        "".join(f"{k},{v!r}\n" for k, v in CROSS_CHECK_OPTIONS.items()))
+    shutil.copy2(fmu, folder / "CrepingUnit.fmu")
+    result = simulate_cross_check(folder)
+    write_csv(folder / "CrepingUnit_ref.csv", result)
+    (folder / "README.md").write_text(CROSS_CHECK_README)
+    return folder
+
+
+def simulate_cross_check(folder: Path):
+    """Simulate the folder's FMU with its input file and options, as the cross-check does."""
+    from fmpy import simulate_fmu
+    from fmpy.util import read_csv, read_ref_opt_file
+
+    options = read_ref_opt_file(folder / "CrepingUnit_ref.opt")
+    return simulate_fmu(folder / "CrepingUnit.fmu", start_time=options["StartTime"],
+                        stop_time=options["StopTime"], step_size=options["StepSize"],
+                        output_interval=options["StepSize"],
+                        input=read_csv(folder / "CrepingUnit_in.csv"))
+
+
+CROSS_CHECK_README = """# CrepingUnit cross-check (FMI 2.0 co-simulation, linux64)
+
+Written by `python build_fmu.py --cross-check cross-check` (crepe_model). The FMU runs in
+table mode (`fidelity = 0`, the default): its outputs interpolate the response table
+shipped inside it. `CrepingUnit_in.csv` ramps and steps the five inputs; from t = 8 s the
+Yankee speed (55 m/s) is above the valid range and is clamped (`model_status` 2).
+`CrepingUnit_ref.csv` is the fmpy result with the options of `CrepingUnit_ref.opt`.
+Simulated with: fmpy `simulate_fmu(fmu, start_time, stop_time, step_size, output_interval =
+step_size, input = CrepingUnit_in.csv)`; the FMU needs a Python host with numpy (see the
+crepe_model README, "FMU").
+"""
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dest", default=str(ROOT / "dist"), help="output folder (dist/)")
     parser.add_argument("--only", nargs="*", help="build only these FMUs (by model name)")
+    parser.add_argument("--cross-check", metavar="DIR",
+                        help="also write the CrepingUnit's fmi-cross-check files under DIR")
     args = parser.parse_args(argv)
     for spec in FMUS:
         if args.only and spec.name not in args.only:
             continue
-        print(build(spec, Path(args.dest)))
+        path = build(spec, Path(args.dest))
+        print(path)
+        if args.cross_check and spec.name == "CrepingUnit":
+            print(write_cross_check(path, Path(args.cross_check)))
     return 0
 
 

@@ -242,6 +242,17 @@ def command_unit_table(args: argparse.Namespace) -> None:
           f"{table['point_wall_time']:.0f} s of runs")
 
 
+def command_unit_accuracy(args: argparse.Namespace) -> None:
+    """Cost and error of every fidelity against the reference, at points off the grid."""
+    from .response_table import accuracy_markdown, accuracy_study
+
+    command = f"crepe unit accuracy --workers {args.workers} -o {args.output}"
+    text = accuracy_markdown(accuracy_study(workers=args.workers), command)
+    Path(args.output).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.output).write_text(text)
+    print(text)
+
+
 def parser() -> argparse.ArgumentParser:
     """The argument parser."""
     p = argparse.ArgumentParser(prog="crepe", description="Particle-dynamics creping simulator")
@@ -291,6 +302,10 @@ def parser() -> argparse.ArgumentParser:
     table.add_argument("--work-dir", default="runs/response_table",
                        help="where finished grid points are kept (resumable)")
     table.set_defaults(func=command_unit_table)
+    accuracy = unit_sub.add_parser("accuracy", help="cost and error of each fidelity")
+    accuracy.add_argument("-o", "--output", default="runs/fidelity.md")
+    accuracy.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    accuracy.set_defaults(func=command_unit_accuracy)
     return p
 
 

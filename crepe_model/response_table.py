@@ -194,3 +194,83 @@ def build_table(out: Path, work_dir: Path, grid: dict[str, list[float]] | None =
     write_atomically(Path(out), json.dumps(table, indent=1) + "\n")
     return table
 
+
+
+OFF_GRID = (  # typical operating points, off the table's grid (SI)
+    {"yankee_speed": 20.0, "creping_ratio": 0.22, "creping_angle": math.radians(80.0),
+     "adhesion_energy": 30.0, "basis_weight": 0.018},
+    {"yankee_speed": 25.0, "creping_ratio": 0.25, "creping_angle": math.radians(78.0),
+     "adhesion_energy": 45.0, "basis_weight": 0.019},
+    {"yankee_speed": 40.0, "creping_ratio": 0.30, "creping_angle": math.radians(92.0),
+     "adhesion_energy": 100.0, "basis_weight": 0.022},
+    {"yankee_speed": 16.7, "creping_ratio": 0.35, "creping_angle": math.radians(75.0),
+     "adhesion_energy": 150.0, "basis_weight": 0.024},
+)
+COMPARED = ("creping_force", "crepe_wavelength", "stretch")
+
+
+def accuracy_study(workers: int = 1, points=OFF_GRID) -> list[dict]:
+    """Each fidelity at each point: its outputs and wall time (the table's interpolation
+    time for fidelity 0), for :func:`accuracy_markdown`."""
+    from .sweep import submitter
+    from .unit import TABLE, default_material
+
+    material = default_material()
+    table = load_table()
+    rows = []
+    for k, inputs in enumerate(points):
+        started = time.perf_counter()
+        response, formed = table.interpolate(inputs)
+        rows.append({"point": k, "fidelity": TABLE, "response": response, "formed": formed,
+                     "wall_time": time.perf_counter() - started, "inputs": inputs})
+    submit, completed, close = submitter(workers, None)
+    try:
+        futures = {submit(evaluate_point, inputs, material, fidelity): (k, fidelity)
+                   for fidelity in sorted(FIDELITIES, reverse=True)
+                   for k, inputs in enumerate(points)}
+        for future in completed(futures):
+            k, fidelity = futures[future]
+            rows.append({"point": k, "fidelity": fidelity, **future.result()})
+    finally:
+        close()
+    return sorted(rows, key=lambda r: (r["point"], r["fidelity"]))
+
+
+def accuracy_markdown(rows: list[dict], command: str) -> str:
+    """Cost of a new setpoint and error against the reference fidelity, per fidelity."""
+    from .unit import REFERENCE, TABLE
+
+    reference = {r["point"]: r for r in rows if r["fidelity"] == REFERENCE}
+    names = {TABLE: "0 table", **{f: f"{f} {s.name}" for f, s in FIDELITIES.items()}}
+    lines = [f"Measured with `{command}` ({len(reference)} points off the table grid).", "",
+             "| fidelity | cost of a new setpoint (median) | "
+             + " | ".join(f"error on {n} (median, max)" for n in COMPARED) + " |",
+             "|---|---|" + "---|" * len(COMPARED)]
+    for fidelity in sorted(names):
+        mine = [r for r in rows if r["fidelity"] == fidelity and "response" in r]
+        cost = float(np.median([r["wall_time"] for r in mine])) if mine else math.nan
+        cells = []
+        for name in COMPARED:
+            errors = [abs(r["response"][name] / reference[r["point"]]["response"][name] - 1.0)
+                      for r in mine if "response" in reference.get(r["point"], {})
+                      and reference[r["point"]]["response"][name] != 0.0]
+            cells.append(f"{100 * np.median(errors):.1f}%, {100 * max(errors):.1f}%"
+                         if errors else "-")
+        cost_text = f"{cost * 1e6:.0f} us" if cost < 0.01 else f"{cost:.1f} s"
+        lines.append(f"| {names[fidelity]} | {cost_text} | " + " | ".join(cells) + " |")
+    lines += ["", "| point | inputs | fidelity | creping force (N/m) | wavelength (mm) | "
+              "stretch | crepe formed | wall time (s) |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        inputs = r.get("inputs", {})
+        text = (f"{inputs['yankee_speed'] * 60:.0f} m/min, {inputs['creping_ratio']:.0%}, "
+                f"{math.degrees(inputs['creping_angle']):.0f} deg, "
+                f"{inputs['adhesion_energy']:.0f} N/m, {inputs['basis_weight'] * 1e3:.0f} g/m2")
+        if "response" not in r:
+            lines.append(f"| {r['point']} | {text} | {names[r['fidelity']]} | failed: "
+                         f"{r['error']} | | | | {r['wall_time']:.1f} |")
+            continue
+        o = r["response"]
+        lines.append(f"| {r['point']} | {text} | {names[r['fidelity']]} | "
+                     f"{o['creping_force']:.0f} | {o['crepe_wavelength'] * 1e3:.2f} | "
+                     f"{o['stretch']:.3f} | {r['formed']} | {r['wall_time']:.3g} |")
+    return "\n".join(lines) + "\n"

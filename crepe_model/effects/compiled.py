@@ -7,11 +7,12 @@ Compiled kernels are cached in one folder per version of the package's source, n
 the source: an FMU importer extracts the package to a new temporary folder on every load,
 and a kernel that inlines a helper from another module must be recompiled when that module
 changes. The folder is ``$CREPE_MODEL_CACHE_DIR`` or ``~/.cache/crepe_model`` (under
-``$XDG_CACHE_HOME`` if set), then ``numba/<hash of the package's .py files>/``.
+``$XDG_CACHE_HOME`` if set), then ``numba/<hash of the modules defining kernels>/``.
 """
 
 import hashlib
 import os
+import re
 from pathlib import Path
 
 from numba import njit
@@ -20,12 +21,18 @@ from numba.core.caching import CacheImpl, InTreeCacheLocator
 PACKAGE = Path(__file__).resolve().parents[1]
 
 
+KERNEL_DECORATOR = re.compile(rb"^@(inline_)?kernel\b", re.MULTILINE)
+
+
 def source_tree_hash(package: Path = PACKAGE) -> str:
-    """SHA-256 over the relative paths and contents of every .py file of the package."""
+    """SHA-256 over the relative paths and contents of the package's compiled code: this
+    file and every module defining a kernel (editing any other module keeps the cache)."""
     digest = hashlib.sha256()
     for path in sorted(package.rglob("*.py")):
-        digest.update(path.relative_to(package).as_posix().encode())
-        digest.update(path.read_bytes())
+        text = path.read_bytes()
+        if path.name == "compiled.py" or KERNEL_DECORATOR.search(text):
+            digest.update(path.relative_to(package).as_posix().encode())
+            digest.update(text)
     return digest.hexdigest()[:16]
 
 

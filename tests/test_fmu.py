@@ -1,0 +1,210 @@
+"""The CrepingUnit FMU as importers see it: built by build_fmu.py, checked by fmpy validate,
+run by fmpy (low level and simulate_fmu) and libcosim with identical outputs, with
+independent instances, reset, FMU state, bad inputs, clean exits and reused numba kernels."""
+
+import math
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from crepe_model import unit
+
+sys.path.insert(0, str(Path(__file__).parent))
+import fmu_hosts  # noqa: E402
+from fmu_hosts import SCHEDULE, LowLevel  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+
+
+@pytest.fixture(scope="session")
+def fmu(tmp_path_factory) -> str:
+    sys.path.insert(0, str(ROOT))
+    import build_fmu
+
+    spec = next(s for s in build_fmu.FMUS if s.name == "CrepingUnit")
+    return str(build_fmu.build(spec, tmp_path_factory.mktemp("dist")))
+
+
+def test_fmpy_validate_reports_no_problems(fmu):
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(fmu) == []
+    completed = subprocess.run([sys.executable, "-m", "fmpy.cli", "validate", fmu],
+                               capture_output=True, text=True)
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+
+
+def test_model_description_carries_units_ranges_and_structure(fmu):
+    description, vars_ = fmu_hosts.variables(fmu)
+    units = {u.name: u for u in description.unitDefinitions}
+    displays = {d.name for u in units.values() for d in u.displayUnits}
+    assert {"m/min", "deg", "g/m2", "um", "%", "MPa"} <= displays
+    for v in vars_.values():
+        if v.type == "Real":
+            assert v.unit in units, v.name
+        spec = unit.BY_NAME[v.name]
+        assert v.causality == spec.causality and v.description
+        if v.causality in ("input", "parameter"):
+            assert float(v.start) == pytest.approx(spec.start)
+            assert float(v.min) == pytest.approx(spec.minimum)
+            assert float(v.max) == pytest.approx(spec.maximum)
+    assert vars_["model_status"].variability == "discrete"
+    assert all(vars_[n].variability == "fixed" for n in unit.PARAMETERS)
+    outputs = [v for v in description.modelVariables if v.causality == "output"]
+    assert [u.variable for u in description.outputs] == outputs
+    assert [u.variable for u in description.initialUnknowns] == outputs
+    assert description.defaultExperiment.stepSize is not None
+    with zipfile.ZipFile(fmu) as archive:
+        names = archive.namelist()
+        requirements = archive.read("resources/requirements.txt").decode()
+    assert "resources/crepe_model/unit.py" in names
+    assert "resources/crepe_model/data/response_table.json" in names
+    assert "numba" in requirements and "numpy" in requirements
+    assert "needsExecutionTool=\"false\"" in zipfile.ZipFile(fmu).read(
+        "modelDescription.xml").decode()
+
+
+def test_three_hosts_give_identical_outputs(fmu):
+    rows = {name: host(fmu, SCHEDULE, 6) for name, host in fmu_hosts.HOSTS.items()}
+    assert rows["low-level"] == rows["simulate"] == rows["libcosim"]
+    assert {r["model_status"] for r in rows["low-level"]} <= {unit.INTERPOLATED, unit.NO_CREPE}
+    assert rows["low-level"][2]["creping_force"] != rows["low-level"][0]["creping_force"]
+
+
+def test_instances_in_one_process_are_independent(fmu):
+    slow = LowLevel(fmu, "slow", start={"reel_delay": 0.5})
+    fast = LowLevel(fmu, "fast", unzipdir=slow.unzipdir)
+    alone = fmu_hosts.run_low_level(fmu, [{"yankee_speed": 18.0}], 4)
+    for k in range(4):
+        slow.set({"yankee_speed": 18.0})
+        fast.set({"yankee_speed": 45.0, "creping_ratio": 0.35})
+        slow.fmu.doStep(k * 0.1, 0.1)
+        fast.fmu.doStep(k * 0.1, 0.1)
+        assert slow.get()["creping_force"] == alone[k]["creping_force"]
+        assert fast.get()["creping_force"] != slow.get()["creping_force"]
+    slow.free()
+    fast.free()
+
+
+def test_reset_returns_to_the_start_values(fmu):
+    host = LowLevel(fmu)
+    host.fmu.doStep(0.0, 0.1)
+    first = host.get()
+    host.set({"yankee_speed": 40.0})
+    host.fmu.doStep(0.1, 0.1)
+    assert host.get() != first
+    host.fmu.reset()
+    host.initialise({})
+    host.fmu.doStep(0.0, 0.1)
+    assert host.get() == first
+    host.free()
+
+
+def test_fmu_state_rollback_and_serialisation_replay_identically(fmu):
+    host = LowLevel(fmu, start={"reel_delay": 0.35})
+    inputs = [{"yankee_speed": 20.0 + 2 * k, "creping_ratio": 0.2 + 0.01 * k} for k in range(8)]
+
+    def run(offset):
+        rows = []
+        for k, values in enumerate(inputs):
+            host.set(values)
+            host.fmu.doStep((offset + k) * 0.1, 0.1)
+            rows.append(host.get())
+        return rows
+
+    run(0)
+    state = host.fmu.getFMUstate()
+    serialized = host.fmu.serializeFMUstate(state)
+    reference = run(8)
+    host.fmu.setFMUstate(state)  # rollback: the delay line and outputs come back
+    assert run(8) == reference
+    restored = host.fmu.deSerializeFMUstate(serialized)
+    host.fmu.setFMUstate(restored)
+    assert run(8) == reference
+    host.fmu.freeFMUstate(state)
+    host.free()
+
+
+@pytest.mark.parametrize("name, value", [("yankee_speed", math.nan), ("yankee_speed", -1.0),
+                                         ("creping_ratio", 1.0), ("creping_angle", math.inf),
+                                         ("adhesion_energy", 0.0)])
+def test_impossible_input_discards_the_step_with_a_message(fmu, name, value):
+    from fmpy.fmi1 import FMICallException
+
+    host = LowLevel(fmu)
+    host.fmu.doStep(0.0, 0.1)
+    good = host.get()
+    host.set({name: value})
+    with pytest.raises(FMICallException, match="discard"):
+        host.fmu.doStep(0.1, 0.1)
+    errors = [text for status, text in host.messages if status == 3]
+    assert errors and name in errors[-1] and "model needs" in errors[-1]
+    assert host.get() == good  # outputs kept
+    host.set({name: unit.BY_NAME[name].start})  # the same instance goes on
+    host.fmu.doStep(0.2, 0.1)
+    assert host.get() == good
+    host.free()
+
+
+def test_input_outside_the_valid_box_is_clamped_with_a_warning(fmu):
+    host = LowLevel(fmu)
+    host.set({"yankee_speed": 60.0})
+    host.fmu.doStep(0.0, 0.1)
+    assert host.get()["model_status"] == unit.CLAMPED
+    assert any(status == 1 and "yankee_speed" in text and "clamped" in text
+               for status, text in host.messages)
+    host.free()
+
+
+def test_bad_parameter_is_reported_and_refused_until_reset(fmu):
+    from fmpy.fmi1 import FMICallException
+
+    host = LowLevel(fmu, start={"yield_stress": -5.0})
+    assert any(status == 3 and "yield_stress" in text for status, text in host.messages)
+    with pytest.raises(FMICallException, match="discard"):
+        host.fmu.doStep(0.0, 0.1)
+    host.fmu.reset()
+    host.initialise({})
+    host.fmu.doStep(0.0, 0.1)  # accepted again
+    assert host.get()["creping_force"] > 0
+    host.free()
+
+
+@pytest.mark.parametrize("host", sorted(fmu_hosts.HOSTS))
+def test_host_processes_exit_cleanly_twenty_times(fmu, host):
+    script = str(Path(__file__).parent / "fmu_hosts.py")
+    codes = [subprocess.run([sys.executable, script, host, fmu], capture_output=True).returncode
+             for _ in range(20)]
+    assert codes == [0] * 20
+
+
+LIVE_HOST = """
+import sys, time
+sys.path.insert(0, sys.argv[2])
+from fmu_hosts import LowLevel
+host = LowLevel(sys.argv[1], start={"fidelity": 1}, unzipdir=sys.argv[3])
+stats = sys.modules["crepe_model.integrator"].advance.stats
+print(len(stats.cache_hits), len(stats.cache_misses), host.get()["creping_force"])
+host.free()
+"""
+
+
+def test_numba_kernels_are_reused_across_extractions(fmu, tmp_path):
+    """Importers extract to a new folder per load: a load from a fresh folder must find the
+    compiled kernels in the cache (hits, no misses) and compute the same result."""
+    from fmpy import extract
+
+    runs = []
+    for k in range(2):
+        folder = extract(fmu, unzipdir=str(tmp_path / f"extracted{k}"))
+        out = subprocess.run([sys.executable, "-c", LIVE_HOST, fmu, str(Path(__file__).parent),
+                              folder], capture_output=True, text=True)
+        assert out.returncode == 0, out.stderr
+        runs.append(out.stdout.split())
+    hits, misses, force = runs[1]
+    assert int(hits) > 0 and int(misses) == 0, runs
+    assert force == runs[0][2]

@@ -1,0 +1,222 @@
+"""The CrepingUnit without FMI: input checks, clamping, the reel delay line, state, the
+response table and its provenance, and live evaluation."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from crepe_model import unit
+from crepe_model.response_table import grid_points, load_table
+from crepe_model.unit import CrepingUnit
+
+pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+
+
+def initialised(**values) -> CrepingUnit:
+    model = CrepingUnit()
+    model.values.update(values)
+    messages = model.initialize(0.0)
+    assert not model.problem, messages
+    return model
+
+
+def test_interface_names_are_the_public_contract():
+    assert unit.INPUTS == ("yankee_speed", "creping_ratio", "creping_angle", "adhesion_energy",
+                           "basis_weight")
+    assert unit.PARAMETERS == ("youngs_modulus", "plastic_modulus", "yield_stress",
+                               "viscosity", "mode_ratio", "fidelity", "reel_delay")
+    outputs = tuple(v.name for v in unit.VARIABLES if v.causality == "output")
+    assert outputs == ("creping_force", "creping_force_peak", "crepe_wavelength",
+                       "crepe_amplitude", "stretch", "initial_modulus", "model_status")
+
+
+def test_valid_box_covers_table_1_1():
+    by = unit.BY_NAME
+    assert by["yankee_speed"].minimum <= 900 / 60 and by["yankee_speed"].maximum >= 3000 / 60
+    assert by["creping_ratio"].minimum <= 0.20 and by["creping_ratio"].maximum >= 0.40
+    assert by["creping_angle"].minimum <= math.radians(70)
+    assert by["creping_angle"].maximum >= math.radians(100)
+    assert by["adhesion_energy"].minimum <= 20 and by["adhesion_energy"].maximum >= 200
+    assert by["basis_weight"].minimum <= 0.015 and by["basis_weight"].maximum >= 0.025
+
+
+@pytest.mark.parametrize("name, value", [
+    ("yankee_speed", math.nan), ("yankee_speed", 0.0), ("yankee_speed", -3.0),
+    ("creping_ratio", -0.1), ("creping_ratio", 1.0), ("creping_angle", math.inf),
+    ("creping_angle", 0.0), ("creping_angle", math.pi), ("adhesion_energy", 0.0),
+    ("basis_weight", -0.01),
+])
+def test_impossible_inputs_refuse_the_step_and_keep_the_outputs(name, value):
+    model = initialised()
+    before = dict(model.values)
+    model.values[name] = value
+    ok, messages = model.step(0.0, 0.1)
+    assert not ok
+    level, text = messages[-1]
+    assert level == "error" and name in text and repr(value) in text
+    assert all(model.values[k] == before[k] for k in unit.RESPONSE)
+    model.values[name] = before[name]  # usable again with a good value
+    assert model.step(0.1, 0.1)[0]
+
+
+def formed_node() -> dict[str, float]:
+    """Inputs of a table node where a crepe formed."""
+    table = load_table()
+    points = grid_points(table.meta["axes"])
+    return points[next(i for i, f in enumerate(table.formed) if f == 1.0)]
+
+
+def test_status_says_interpolated_or_no_crepe():
+    model = initialised(**formed_node())
+    assert model.values["model_status"] == unit.INTERPOLATED
+    assert model.values["crepe_wavelength"] > 0 and model.values["crepe_amplitude"] > 0
+    table = load_table()
+    points = grid_points(table.meta["axes"])
+    flat = points[next(i for i, f in enumerate(table.formed) if f == 0.0)]
+    model = initialised(**flat)
+    assert model.values["model_status"] == unit.NO_CREPE
+    assert model.values["crepe_wavelength"] == 0 and model.values["crepe_amplitude"] == 0
+    assert model.values["creping_force"] > 0 and model.values["stretch"] > 0
+
+
+def test_outside_the_valid_box_is_clamped_warned_and_flagged():
+    model = initialised(**formed_node())
+    node_speed = model.values["yankee_speed"]
+    model.values["yankee_speed"] = 55.0 if node_speed == 50.0 else 1.0
+    ok, messages = model.step(0.0, 0.1)
+    assert ok and model.values["model_status"] == unit.CLAMPED
+    assert any(level == "warning" and "yankee_speed" in text and "clamped" in text
+               for level, text in messages)
+    clamped = {k: model.values[k] for k in unit.RESPONSE}
+    edge = unit.BY_NAME["yankee_speed"].maximum if node_speed == 50.0 else \
+        unit.BY_NAME["yankee_speed"].minimum
+    model.values["yankee_speed"] = edge  # the edge of the box gives the same outputs
+    model.step(0.1, 0.1)
+    assert {k: model.values[k] for k in unit.RESPONSE} == clamped
+    assert model.values["model_status"] == unit.INTERPOLATED
+
+
+def test_bad_parameters_refuse_every_step_until_reset():
+    model = CrepingUnit()
+    model.values["plastic_modulus"] = 2e9  # above E1
+    messages = model.initialize(0.0)
+    assert model.problem and "plastic_modulus" in messages[0][1]
+    ok, messages = model.step(0.0, 0.1)
+    assert not ok and "plastic_modulus" in messages[0][1]
+    model = CrepingUnit()
+    model.values["fidelity"] = 7
+    model.initialize(0.0)
+    assert "fidelity = 7" in model.problem and "[0, 3]" in model.problem
+
+
+def test_table_mode_refuses_material_the_table_was_not_made_for():
+    model = CrepingUnit()
+    model.values["youngs_modulus"] = 5e8
+    model.initialize(0.0)
+    assert "youngs_modulus" in model.problem and "fidelity >= 1" in model.problem
+
+
+def test_reel_side_outputs_follow_after_the_reel_delay():
+    model = initialised(reel_delay=1.0)
+    first = {k: model.values[k] for k in unit.RESPONSE}
+    model.values["creping_ratio"] = 0.35
+    t, trace = 0.0, []
+    for _ in range(20):
+        model.step(t, 0.1)
+        t += 0.1
+        trace.append((round(t, 6), model.values["creping_force"], model.values["stretch"]))
+    changed_force = [time for time, force, _ in trace if force != first["creping_force"]]
+    changed_stretch = [time for time, _, s in trace if s != first["stretch"]]
+    assert changed_force[0] == pytest.approx(0.1)  # blade side: at once
+    assert changed_stretch[0] == pytest.approx(1.0)  # reel side: one reel_delay later
+    assert len(model.history) <= 2  # records no step can see any more are dropped
+
+
+def test_state_round_trip_replays_identically():
+    model = initialised(reel_delay=0.5)
+    model.values["creping_angle"] = math.radians(90)
+    model.step(0.0, 0.1)
+    saved = json.loads(json.dumps(model.state()))  # survives serialisation
+    outputs = []
+    for k in range(8):
+        model.values["yankee_speed"] = 20.0 + k
+        model.step(0.1 * (k + 1), 0.1)
+        outputs.append({n: model.values[n] for n in unit.RESPONSE})
+    model.restore(saved)
+    for k in range(8):
+        model.values["yankee_speed"] = 20.0 + k
+        model.step(0.1 * (k + 1), 0.1)
+        assert {n: model.values[n] for n in unit.RESPONSE} == outputs[k]
+
+
+def test_a_failing_live_run_is_reported_with_its_traceback(monkeypatch):
+    def broken(*args):
+        raise RuntimeError("kernel exploded")
+
+    monkeypatch.setattr(unit, "evaluate", broken)
+    model = initialised(fidelity=1)  # initialise reports the failure, does not raise
+    ok, messages = model.step(0.0, 0.1)
+    assert not ok and "Traceback" in messages[0][1] and "kernel exploded" in messages[0][1]
+
+
+def test_live_results_are_cached_per_quantized_setpoint(monkeypatch):
+    calls = []
+
+    def fake(inputs, material, fidelity):
+        calls.append(inputs)
+        return ({k: inputs["yankee_speed"] for k in unit.RESPONSE}, True)
+
+    monkeypatch.setattr(unit, "evaluate", fake)
+    model = initialised(fidelity=1)
+    for speed in (20.0, 20.01, 20.02, 25.0, 20.0):  # 20.0x lie in one 5 m/min cell
+        model.values["yankee_speed"] = speed
+        model.step(0.0, 0.1)
+    assert len(calls) == 2 and model.values["model_status"] == unit.COMPUTED
+
+
+# ----------------------------------------------------------------------------- the table
+
+
+def test_table_records_its_provenance():
+    table = load_table()
+    meta = table.meta
+    for key in ("command", "created", "code_version", "source_hash", "fidelity", "axes",
+                "material", "fidelity_settings"):
+        assert meta[key] not in (None, "", {})
+    assert meta["fidelity"] in unit.FIDELITIES
+    assert meta["material"] == unit.default_material()
+    points = grid_points(meta["axes"])
+    assert len(points) == table.outputs.shape[1] == table.formed.size
+    assert np.isfinite(table.formed).mean() > 0.9, meta["failures"]
+
+
+def test_table_interpolation_is_exact_at_nodes_and_linear_between():
+    table = load_table()
+    points = grid_points(table.meta["axes"])
+    k = next(i for i, f in enumerate(table.formed) if f == 1.0)
+    response, formed = table.interpolate(points[k])
+    assert formed
+    for j, name in enumerate(unit.RESPONSE):
+        assert response[name] == pytest.approx(table.outputs[j, k], rel=1e-12)
+    # halfway along the speed axis between two finite nodes: the mean of the two forces
+    axis = table.axes[0]
+    stride = int(np.prod([a.size for a in table.axes[1:]]))
+    k = next(i for i in range(table.formed.size - stride) if points[i]["yankee_speed"] == axis[0]
+             and np.isfinite(table.outputs[0, [i, i + stride]]).all())
+    middle = dict(points[k], yankee_speed=0.5 * (axis[0] + axis[1]))
+    expected = 0.5 * (table.outputs[0, k] + table.outputs[0, k + stride])
+    assert table.interpolate(middle)[0]["creping_force"] == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("which", ["first", "middle"])
+def test_table_points_are_what_the_model_computes(which):
+    """Recompute grid nodes with the particle model at the table's fidelity."""
+    table = load_table()
+    points = grid_points(table.meta["axes"])
+    k = 0 if which == "first" else len(points) // 2
+    response, formed = unit.evaluate(points[k], table.material, table.meta["fidelity"])
+    assert formed == bool(table.formed[k])
+    for j, name in enumerate(unit.RESPONSE):
+        assert response[name] == pytest.approx(table.outputs[j, k], rel=1e-6, abs=1e-12), name

@@ -253,6 +253,16 @@ def command_unit_accuracy(args: argparse.Namespace) -> None:
     print(text)
 
 
+def command_unit_bench(args: argparse.Namespace) -> None:
+    """What the FMU costs: table-mode cycles/s, fast setpoints, start-up, cold compile."""
+    from .unit_bench import bench
+
+    if not Path(args.fmu).is_file():
+        raise CrepeError(f"--fmu {args.fmu}: no such FMU; build it with python build_fmu.py")
+    numbers = bench(args.fmu)
+    print(json.dumps(numbers, indent=1))
+
+
 def parser() -> argparse.ArgumentParser:
     """The argument parser."""
     p = argparse.ArgumentParser(prog="crepe", description="Particle-dynamics creping simulator")
@@ -306,6 +316,9 @@ def parser() -> argparse.ArgumentParser:
     accuracy.add_argument("-o", "--output", default="runs/fidelity.md")
     accuracy.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     accuracy.set_defaults(func=command_unit_accuracy)
+    unit_bench = unit_sub.add_parser("bench", help="what the FMU costs, through fmpy")
+    unit_bench.add_argument("--fmu", default="dist/CrepingUnit.fmu")
+    unit_bench.set_defaults(func=command_unit_bench)
     return p
 
 

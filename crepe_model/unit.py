@@ -17,6 +17,7 @@ particle model live, at the resolutions of :data:`FIDELITIES`, for each new setp
 import copy
 import math
 import traceback
+from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
 
@@ -243,7 +244,8 @@ class CrepingUnit:
     step. Every method returns its messages as ``(level, text)``, level in
     {"warning", "error"}; nothing raises for bad user input."""
 
-    def __init__(self) -> None:
+    def __init__(self, evaluator: Callable | None = None) -> None:
+        self.evaluator = evaluator  # None: evaluate() in this process
         self.values: dict[str, float | int] = start_values(VARIABLES)
         self.cache: dict[str, list] = {}  # key of (quantized inputs, material, fidelity)
         self.history: list[list] = []  # [time, reel-side outputs] at each change, in order
@@ -283,7 +285,7 @@ class CrepingUnit:
         setpoint = quantized(inputs)
         key = repr((sorted(setpoint.items()), sorted(self.material().items()), fidelity))
         if key not in self.cache:
-            response, formed = evaluate(setpoint, self.material(), fidelity)
+            response, formed = (self.evaluator or evaluate)(setpoint, self.material(), fidelity)
             self.cache[key] = [response, formed]
         response, formed = self.cache[key]
         return dict(response), COMPUTED if formed else NO_CREPE

@@ -1,6 +1,7 @@
 """The CrepingUnit FMU (FMI 2.0 co-simulation): a thin pythonfmu adapter over
 :class:`crepe_model.unit.CrepingUnit`, which holds the model, the variables and their
-checks. Every call is guarded: a Python exception is logged with its traceback and turned
+checks; live evaluations run in a worker process (:mod:`crepe_model.unit_worker`). Every
+call is guarded: a Python exception is logged with its traceback and turned
 into fmi2Discard (doStep) or a refused state, never into fmi2Fatal."""
 
 import traceback
@@ -11,6 +12,7 @@ from pythonfmu.enums import Fmi2Status
 from crepe_model.fmi import register
 from crepe_model.unit import VARIABLES
 from crepe_model.unit import CrepingUnit as UnitModel
+from crepe_model.unit_worker import WORKER
 
 LEVELS = {"warning": Fmi2Status.warning, "error": Fmi2Status.error}
 
@@ -26,7 +28,7 @@ class CrepingUnit(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.unit = UnitModel()
+        self.unit = UnitModel(evaluator=WORKER.evaluate)  # live runs in a worker process
         self.start_time = 0.0
         register(self, VARIABLES, self.unit.values)
 

@@ -183,28 +183,55 @@ def test_host_processes_exit_cleanly_twenty_times(fmu, host):
 
 
 LIVE_HOST = """
-import sys, time
+import sys
 sys.path.insert(0, sys.argv[2])
 from fmu_hosts import LowLevel
 host = LowLevel(sys.argv[1], start={"fidelity": 1}, unzipdir=sys.argv[3])
-stats = sys.modules["crepe_model.integrator"].advance.stats
-print(len(stats.cache_hits), len(stats.cache_misses), host.get()["creping_force"])
+worker = sys.modules["crepe_model.unit_worker"].WORKER
+print(worker.last_cache["hits"], worker.last_cache["misses"], host.get()["creping_force"])
 host.free()
 """
 
 
-def test_numba_kernels_are_reused_across_extractions(fmu, tmp_path):
-    """Importers extract to a new folder per load: a load from a fresh folder must find the
-    compiled kernels in the cache (hits, no misses) and compute the same result."""
+def run_live_host(fmu: str, folder: str) -> list[str]:
+    out = subprocess.run([sys.executable, "-c", LIVE_HOST, fmu, str(Path(__file__).parent),
+                          folder], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    return out.stdout.split()
+
+
+def test_live_evaluation_reuses_kernels_across_extractions_and_exits_cleanly(fmu, tmp_path):
+    """Importers extract to a new folder per load. Live evaluations (fidelity 1, in the
+    FMU's worker process) from fresh folders find the compiled kernels in the cache (hits,
+    no misses), equal unit.evaluate in this process, and their hosts exit with code 0."""
     from fmpy import extract
 
-    runs = []
-    for k in range(2):
-        folder = extract(fmu, unzipdir=str(tmp_path / f"extracted{k}"))
-        out = subprocess.run([sys.executable, "-c", LIVE_HOST, fmu, str(Path(__file__).parent),
-                              folder], capture_output=True, text=True)
-        assert out.returncode == 0, out.stderr
-        runs.append(out.stdout.split())
-    hits, misses, force = runs[1]
-    assert int(hits) > 0 and int(misses) == 0, runs
-    assert force == runs[0][2]
+    runs = [run_live_host(fmu, extract(fmu, unzipdir=str(tmp_path / f"extracted{k}")))
+            for k in range(4)]  # run_live_host asserts the exit code
+    assert all(int(hits) > 0 and int(misses) == 0 for hits, misses, _ in runs[1:]), runs
+    inputs = {name: unit.BY_NAME[name].start for name in unit.INPUTS}
+    response, _ = unit.evaluate(unit.quantized(inputs), unit.default_material(), unit.FAST)
+    assert {force for _, _, force in runs} == {repr(response["creping_force"])}
+
+
+def test_cross_check_folder_reproduces_its_reference(fmu, tmp_path):
+    """The committed fmi-cross-check files, re-simulated with a freshly built FMU, pass
+    fmpy's result validation (no signal outside the band around the reference)."""
+    import shutil
+
+    from fmpy.util import read_csv, validate_result
+
+    import build_fmu
+
+    committed = build_fmu.cross_check_folder(ROOT / "examples" / "cross-check")
+    folder = tmp_path / "CrepingUnit"
+    shutil.copytree(committed, folder, ignore=shutil.ignore_patterns("*.fmu"))
+    shutil.copy2(fmu, folder / "CrepingUnit.fmu")
+    for name in ("CrepingUnit_in.csv", "CrepingUnit_ref.csv", "CrepingUnit_ref.opt",
+                 "README.md"):
+        assert (folder / name).is_file(), name
+    reference = read_csv(folder / "CrepingUnit_ref.csv")
+    result = build_fmu.simulate_cross_check(folder)
+    assert validate_result(result, reference, stop_time=10.0) == 0
+    assert set(reference.dtype.names) == {"time", *fmu_hosts.OUTPUTS, "model_status"}
+    assert {int(s) for s in reference["model_status"]} >= {unit.CLAMPED}

@@ -1,0 +1,91 @@
+"""Live evaluations of the CrepingUnit in a worker process.
+
+The FMU runs inside its host's Python process. Running the numba engine there, through
+pythonfmu 0.6.9's wrapper, corrupted the host's heap (an abort at exit in about half the
+runs, measured with fmpy); the same evaluation run directly, or in table mode through the
+wrapper, never did. So live evaluations (fidelity >= 1) run in one worker process per host,
+``python -m crepe_model.unit_worker``, started at the first live evaluation and kept warm;
+it reads one JSON request per line and answers one JSON line (floats round-trip exactly).
+A crash of the model can then never take the host down: the instance reports it and starts
+a new worker at the next evaluation.
+"""
+
+import json
+import os
+import subprocess
+import sys
+import threading
+import traceback
+from pathlib import Path
+
+PACKAGE_ROOT = str(Path(__file__).resolve().parents[1])
+
+
+class Worker:
+    """The worker process, started on first use; ``evaluate`` has unit.evaluate's
+    signature. ``last_cache`` holds the engine's numba cache hits and misses so far."""
+
+    def __init__(self) -> None:
+        self.process: subprocess.Popen | None = None
+        self.lock = threading.Lock()
+        self.last_cache: dict[str, int] = {}
+
+    def start(self) -> subprocess.Popen:
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (PACKAGE_ROOT, env.get("PYTHONPATH"))
+                                            if p)
+        return subprocess.Popen([sys.executable, "-m", "crepe_model.unit_worker"],
+                                stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                stderr=subprocess.DEVNULL, text=True, env=env,
+                                cwd=PACKAGE_ROOT)
+
+    def evaluate(self, inputs: dict, material: dict, fidelity: int) -> tuple[dict, bool]:
+        with self.lock:
+            if self.process is None or self.process.poll() is not None:
+                self.process = self.start()
+            request = json.dumps({"inputs": inputs, "material": material,
+                                  "fidelity": fidelity})
+            try:
+                self.process.stdin.write(request + "\n")
+                self.process.stdin.flush()
+                line = self.process.stdout.readline()
+            except OSError:
+                line = ""
+            if not line:
+                code = self.process.wait()
+                self.process = None
+                raise RuntimeError(f"the live-evaluation worker stopped (exit code {code})")
+        reply = json.loads(line)
+        if "error" in reply:
+            raise RuntimeError(f"live evaluation failed in the worker:\n{reply['error']}")
+        self.last_cache = reply["cache"]
+        return reply["response"], reply["formed"]
+
+
+WORKER = Worker()
+
+
+def serve() -> None:
+    """The worker's loop: requests on stdin, replies on the original stdout."""
+    replies = os.fdopen(os.dup(sys.stdout.fileno()), "w")
+    sys.stdout = sys.stderr  # nothing else may write into the reply stream
+    from . import integrator
+    from .unit import evaluate
+
+    for line in sys.stdin:
+        request = json.loads(line)
+        try:
+            response, formed = evaluate(request["inputs"], request["material"],
+                                        request["fidelity"])
+            stats = integrator.advance.stats
+            reply = {"response": response, "formed": formed,
+                     "cache": {"hits": sum(stats.cache_hits.values()),
+                               "misses": sum(stats.cache_misses.values())}}
+        except Exception:
+            reply = {"error": traceback.format_exc()}
+        replies.write(json.dumps(reply) + "\n")
+        replies.flush()
+
+
+if __name__ == "__main__":
+    serve()

@@ -7,6 +7,7 @@ only: no numba kernel is compiled in table mode.
 ``points/`` as it finishes, so an interrupted build resumes where it stopped.
 """
 
+import bisect
 import datetime
 import itertools
 import json
@@ -49,41 +50,42 @@ class ResponseTable:
         shape = [a.size for a in self.axes]
         self._strides = np.array([int(np.prod(shape[k + 1:])) for k in range(len(shape))])
         self._corners = np.array(list(itertools.product((0, 1), repeat=len(shape))))
-        self._wavy = np.array([name in ("crepe_wavelength", "crepe_amplitude")
-                               for name in RESPONSE])
+        self._axis_lists = [list(map(float, a)) for a in self.axes]
+        wavy = np.array([name in ("crepe_wavelength", "crepe_amplitude") for name in RESPONSE])
+        filled = np.nan_to_num(self.outputs, nan=0.0)  # failed nodes get zero weight anyway
+        self._plain, self._wavy = filled[~wavy], filled[wavy]
+        self._plain_names = [n for n, w in zip(RESPONSE, wavy, strict=True) if not w]
+        self._wavy_names = [n for n, w in zip(RESPONSE, wavy, strict=True) if w]
+        self._ok = np.isfinite(self.formed)
+        self._formed = np.where(self._ok, self.formed, 0.0)
 
     def interpolate(self, inputs: dict[str, float]) -> tuple[dict[str, float], bool]:
         """Multilinear interpolation at ``inputs`` (inside the grid's box). Failed nodes are
         left out (the weights of the others renormalised); wavelength and amplitude are
         interpolated over the nodes where a crepe formed, and a crepe forms where those
         nodes carry at least half the weight."""
-        x = np.array([inputs[name] for name in INPUTS])
-        lower = np.empty(len(self.axes), dtype=np.int64)
-        fraction = np.empty(len(self.axes))
-        for k, axis in enumerate(self.axes):
-            i = min(max(int(np.searchsorted(axis, x[k], side="right")) - 1, 0), axis.size - 2)
-            lower[k] = i
-            fraction[k] = min(max((x[k] - axis[i]) / (axis[i + 1] - axis[i]), 0.0), 1.0)
-        weights = np.prod(np.where(self._corners == 1, fraction, 1.0 - fraction), axis=1)
-        nodes = (lower + self._corners) @ self._strides
-        values = self.outputs[:, nodes]
-        formed = self.formed[nodes]
-        ok = np.isfinite(formed)
-        if not ok.any():
+        lower, fraction = [], []
+        for name, axis in zip(INPUTS, self._axis_lists, strict=True):
+            x = inputs[name]
+            i = min(max(bisect.bisect_right(axis, x) - 1, 0), len(axis) - 2)
+            lower.append(i)
+            fraction.append(min(max((x - axis[i]) / (axis[i + 1] - axis[i]), 0.0), 1.0))
+        frac = np.array(fraction)
+        weights = np.where(self._corners == 1, frac, 1.0 - frac).prod(axis=1)
+        nodes = (np.array(lower) + self._corners) @ self._strides
+        w = np.where(self._ok[nodes], weights, 0.0)
+        total = w.sum()
+        if total <= 0.0:
             raise ValueError(f"no grid node around {inputs} has a result")
-        w = np.where(ok, weights, 0.0)
-        formed_weight = float(w @ np.where(ok, formed, 0.0)) / w.sum()
-        wavy_w = np.where(ok & (formed == 1.0), weights, 0.0)
-        response = {}
-        for k, name in enumerate(RESPONSE):
-            use = wavy_w if self._wavy[k] else w
-            total = use.sum()
-            response[name] = (float(np.where(use > 0, values[k], 0.0) @ use) / total
-                              if total > 0 else 0.0)
-        crepe = formed_weight >= 0.5
-        if not crepe:
-            response["crepe_wavelength"] = response["crepe_amplitude"] = 0.0
-        return response, crepe
+        formed = self._formed[nodes]
+        wavy_w = w * formed
+        wavy_total = wavy_w.sum()
+        response = dict(zip(self._plain_names, (self._plain[:, nodes] @ w) / total,
+                            strict=True))
+        crepe = wavy_total >= 0.5 * total
+        wavy = (self._wavy[:, nodes] @ wavy_w) / wavy_total if crepe else (0.0, 0.0)
+        response.update(zip(self._wavy_names, wavy, strict=True))
+        return {name: float(response[name]) for name in RESPONSE}, bool(crepe)
 
 
 def table_path() -> Path:

@@ -8,6 +8,17 @@ A sweep file (TOML) names a base scene and the values to vary::
     "blade.angle" = ["80 deg", "90 deg"]
     "process.creping_ratio" = [0.2, 0.3]
 
+A ``[tie.KEY]`` table makes other scene keys move with the varied key ``KEY``: each tied list
+has one value per value of ``KEY``, taken at the same position (the thesis's E2 = 0.1 E1, or
+G_IC = G_IIC)::
+
+    [vary]
+    "web.youngs_modulus" = ["100 MPa", "1 GPa"]
+    [tie."web.youngs_modulus"]
+    "web.plasticity.plastic_modulus" = ["10 MPa", "100 MPa"]
+
+Tied keys add no points; their impact is reported under the key they follow.
+
 Each point's summary is stored as ``points/<scene hash>.json``, written atomically; a
 restarted sweep loads finished points instead of running them again. The impact factor of a
 parameter on an output is (relative change of the output) / (relative change of the
@@ -23,7 +34,7 @@ import os
 import tempfile
 import tomllib
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import CrepeError
@@ -35,17 +46,31 @@ OUTPUTS = ("wavelength", "amplitude", "creping_force_mean", "stretch", "initial_
 
 @dataclass(frozen=True)
 class Sweep:
-    """A resolved sweep: the base scene file and the values of each varied key."""
+    """A resolved sweep: the base scene file, the values of each varied key, and the keys
+    tied to a varied key (one value per value of that key)."""
 
     base: Path
     vary: dict[str, list]
     source: Path
+    tie: dict[str, dict[str, list]] = field(default_factory=dict)
 
     def points(self) -> list[dict]:
-        """Every combination of the varied values, as scene overrides."""
+        """Every combination of the varied values, with the tied keys, as scene overrides."""
         keys = list(self.vary)
-        return [dict(zip(keys, values, strict=True))
-                for values in itertools.product(*(self.vary[k] for k in keys))]
+        points = []
+        for indices in itertools.product(*(range(len(self.vary[k])) for k in keys)):
+            point = {}
+            for key, i in zip(keys, indices, strict=True):
+                point[key] = self.vary[key][i]
+                for tied, values in self.tie.get(key, {}).items():
+                    point[tied] = values[i]
+            points.append(point)
+        return points
+
+    def label(self, key: str) -> str:
+        """A varied key as the impact table names it, with the keys tied to it."""
+        tied = list(self.tie.get(key, {}))
+        return f"{key} (with {', '.join(tied)})" if tied else key
 
 
 def load_sweep(path: str | Path) -> Sweep:
@@ -57,9 +82,10 @@ def load_sweep(path: str | Path) -> Sweep:
         raise CrepeError(f"{path}: sweep file not found") from None
     except tomllib.TOMLDecodeError as exc:
         raise CrepeError(f"{path}: invalid TOML: {exc}") from None
-    unknown = sorted(set(data) - {"base", "vary"})
+    unknown = sorted(set(data) - {"base", "vary", "tie"})
     if unknown:
-        raise CrepeError(f"{path}: unknown key(s) {unknown}; a sweep has base and [vary]")
+        raise CrepeError(f"{path}: unknown key(s) {unknown}; a sweep has base, [vary] and "
+                         "optionally [tie.KEY] tables")
     if not isinstance(data.get("base"), str):
         raise CrepeError(f'{path}: base = "scene.toml" (a path) is required')
     base = Path(data["base"])
@@ -70,10 +96,32 @@ def load_sweep(path: str | Path) -> Sweep:
     for key, values in vary.items():
         if not isinstance(values, list) or not values:
             raise CrepeError(f'{path}: [vary] "{key}" = {values!r}: expected a non-empty list')
-    sweep = Sweep(base, vary, path)
+    tie = check_ties(path, vary, data.get("tie", {}))
+    sweep = Sweep(base, vary, path, tie)
     for point in sweep.points():
         load_scene(base, point)  # a bad key or value is refused here, before any run
     return sweep
+
+
+def check_ties(path: Path, vary: dict[str, list], tie) -> dict[str, dict[str, list]]:
+    """[tie.KEY] tables: KEY is varied, each tied key appears once, one value per KEY value."""
+    if not isinstance(tie, dict):
+        raise CrepeError(f'{path}: tie must be tables [tie."varied.key"]')
+    seen: set[str] = set()
+    for leader, tied in tie.items():
+        if leader not in vary:
+            raise CrepeError(f'{path}: [tie."{leader}"]: "{leader}" is not a key of [vary]')
+        if not isinstance(tied, dict) or not tied:
+            raise CrepeError(f'{path}: [tie."{leader}"] must map dotted scene keys to lists')
+        for key, values in tied.items():
+            if key in vary or key in seen:
+                raise CrepeError(f'{path}: [tie."{leader}"] "{key}" is already varied or tied')
+            seen.add(key)
+            if not isinstance(values, list) or len(values) != len(vary[leader]):
+                raise CrepeError(
+                    f'{path}: [tie."{leader}"] "{key}" = {values!r}: expected a list of '
+                    f'{len(vary[leader])} values, one per value of "{leader}"')
+    return tie
 
 
 def run_point(base: str, overrides: dict) -> dict:
@@ -169,8 +217,9 @@ def parameter_value(sweep: Sweep, point: dict, key: str) -> float:
 def impact_factors(sweep: Sweep, rows: list[dict]) -> dict[str, dict[str, float]]:
     """Table 2.1 impact factors: d(output)/output over d(param)/param, min to max."""
     table: dict[str, dict[str, float]] = {}
+    overrides = list(sweep.points()[0])
     for key in sweep.vary:
-        values = {row["point"]: parameter_value(sweep, {k: row[k] for k in sweep.vary}, key)
+        values = {row["point"]: parameter_value(sweep, {k: row[k] for k in overrides}, key)
                   for row in rows}
         low, high = min(values.values()), max(values.values())
         if high == low or low == 0.0:
@@ -199,8 +248,9 @@ def impact_factors(sweep: Sweep, rows: list[dict]) -> dict[str, dict[str, float]
 def write_tables(sweep: Sweep, outcome: SweepOutcome, out_dir: Path) -> list[Path]:
     """points.csv, points.parquet, impact.md and impact.png in ``out_dir``."""
     out_dir = Path(out_dir)
+    overrides = list(sweep.points()[0])
     columns = sorted({k for row in outcome.rows for k in row},
-                     key=lambda k: (k not in ("point", *sweep.vary), k))
+                     key=lambda k: (k not in ("point", *overrides), k))
     flat = [{k: (json.dumps(v) if isinstance(v, list | dict) else v) for k, v in row.items()}
             for row in outcome.rows]
     csv_path = out_dir / "points.csv"
@@ -212,7 +262,7 @@ def write_tables(sweep: Sweep, outcome: SweepOutcome, out_dir: Path) -> list[Pat
     import pyarrow.parquet as pq
 
     parquet_path = out_dir / "points.parquet"
-    pq.write_table(pa.table({c: [str(r.get(c)) if isinstance(r.get(c), str) or c in sweep.vary
+    pq.write_table(pa.table({c: [str(r.get(c)) if isinstance(r.get(c), str) or c in overrides
                                  else r.get(c) for r in flat] for c in columns}), parquet_path)
     impacts = impact_factors(sweep, outcome.rows)
     outputs = [o for o in OUTPUTS if any(o in v for v in impacts.values())]
@@ -221,7 +271,7 @@ def write_tables(sweep: Sweep, outcome: SweepOutcome, out_dir: Path) -> list[Pat
     for key, row in impacts.items():
         cells = [f"{100 * row[o]:.1f}%" if o in row and math.isfinite(row[o]) else "-"
                  for o in outputs]
-        lines.append(f"| {key} | " + " | ".join(cells) + " |")
+        lines.append(f"| {sweep.label(key)} | " + " | ".join(cells) + " |")
     md_path = out_dir / "impact.md"
     md_path.write_text("Impact factors (relative change of the output over relative change "
                        "of the parameter, minimum to maximum; Table 2.1)\n\n"

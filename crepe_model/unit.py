@@ -251,6 +251,7 @@ class CrepingUnit:
         self.history: list[list] = []  # [time, reel-side outputs] at each change, in order
         self.problem = ""  # a parameter error: every step is refused until reset
         self.table = None
+        self.last_interpolation: tuple = (None, {}, False)  # (inputs, response, formed)
 
     # ------------------------------------------------------------------ state
     def state(self) -> dict:
@@ -280,8 +281,11 @@ class CrepingUnit:
                 from .response_table import load_table
 
                 self.table = load_table()
-            response, formed = self.table.interpolate(inputs)
-            return response, INTERPOLATED if formed else NO_CREPE
+            key = tuple(inputs.values())
+            if self.last_interpolation[0] != key:  # plant inputs often hold for many steps
+                self.last_interpolation = (key, *self.table.interpolate(inputs))
+            _, response, formed = self.last_interpolation
+            return dict(response), INTERPOLATED if formed else NO_CREPE
         setpoint = quantized(inputs)
         key = repr((sorted(setpoint.items()), sorted(self.material().items()), fidelity))
         if key not in self.cache:

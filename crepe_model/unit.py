@@ -244,8 +244,9 @@ class CrepingUnit:
     step. Every method returns its messages as ``(level, text)``, level in
     {"warning", "error"}; nothing raises for bad user input."""
 
-    def __init__(self, evaluator: Callable | None = None) -> None:
+    def __init__(self, evaluator: Callable | None = None, table_file: str | None = None) -> None:
         self.evaluator = evaluator  # None: evaluate() in this process
+        self.table_file = table_file  # None: the packaged response table
         self.values: dict[str, float | int] = start_values(VARIABLES)
         self.cache: dict[str, list] = {}  # key of (quantized inputs, material, fidelity)
         self.history: list[list] = []  # [time, reel-side outputs] at each change, in order
@@ -280,7 +281,7 @@ class CrepingUnit:
             if self.table is None:
                 from .response_table import load_table
 
-                self.table = load_table()
+                self.table = load_table(self.table_file)
             key = tuple(inputs.values())
             if self.last_interpolation[0] != key:  # plant inputs often hold for many steps
                 self.last_interpolation = (key, *self.table.interpolate(inputs))
@@ -312,7 +313,7 @@ class CrepingUnit:
             return
         from .response_table import load_table
 
-        self.table = load_table()
+        self.table = load_table(self.table_file)
         for name, value in self.table.material.items():
             if not math.isclose(float(self.values[name]), value, rel_tol=1e-9):
                 raise UnitInputError(

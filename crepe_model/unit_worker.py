@@ -30,19 +30,23 @@ class Worker:
         self.lock = threading.Lock()
         self.last_cache: dict[str, int] = {}
 
-    def start(self) -> subprocess.Popen:
+    def start(self, package_root: str) -> subprocess.Popen:
         env = dict(os.environ)
-        env["PYTHONPATH"] = os.pathsep.join(p for p in (PACKAGE_ROOT, env.get("PYTHONPATH"))
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (package_root, env.get("PYTHONPATH"))
                                             if p)
         return subprocess.Popen([sys.executable, "-m", "crepe_model.unit_worker"],
                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                 stderr=subprocess.DEVNULL, text=True, env=env,
-                                cwd=PACKAGE_ROOT)
+                                cwd=package_root)
 
-    def evaluate(self, inputs: dict, material: dict, fidelity: int) -> tuple[dict, bool]:
+    def evaluate(self, inputs: dict, material: dict, fidelity: int,
+                 package_root: str = PACKAGE_ROOT) -> tuple[dict, bool]:
+        """unit.evaluate in the worker, started from ``package_root`` (the folder holding the
+        crepe_model package: an FMU instance passes its own resources folder, since the
+        importer may delete the folder the package was first imported from)."""
         with self.lock:
             if self.process is None or self.process.poll() is not None:
-                self.process = self.start()
+                self.process = self.start(package_root)
             request = json.dumps({"inputs": inputs, "material": material,
                                   "fidelity": fidelity})
             try:

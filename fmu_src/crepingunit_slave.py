@@ -5,16 +5,31 @@ call is guarded: a Python exception is logged with its traceback and turned
 into fmi2Discard (doStep) or a refused state, never into fmi2Fatal."""
 
 import traceback
+from functools import partial
+from pathlib import Path
+from urllib.parse import unquote, urlparse
 
 from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
+import crepe_model.response_table  # noqa: F401 (imported now: see resources_folder)
 from crepe_model.fmi import register
 from crepe_model.unit import VARIABLES
 from crepe_model.unit import CrepingUnit as UnitModel
 from crepe_model.unit_worker import WORKER
 
 LEVELS = {"warning": Fmi2Status.warning, "error": Fmi2Status.error}
+
+
+def resources_folder(resources: str | None) -> Path:
+    """This instance's resources folder. Files are read from here, not from where the
+    crepe_model package was first imported in the process: another FMU instance may have
+    imported it from an extraction folder its importer has deleted since."""
+    if not resources:
+        return Path(crepe_model.response_table.__file__).resolve().parents[1]
+    if resources.startswith("file:"):
+        resources = unquote(urlparse(resources).path)
+    return Path(resources)
 
 
 class CrepingUnit(Fmi2Slave):
@@ -28,7 +43,10 @@ class CrepingUnit(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.unit = UnitModel(evaluator=WORKER.evaluate)  # live runs in a worker process
+        resources = resources_folder(self.resources)
+        self.unit = UnitModel(  # live runs in a worker process
+            evaluator=partial(WORKER.evaluate, package_root=str(resources)),
+            table_file=str(resources / "crepe_model" / "data" / "response_table.json"))
         self.start_time = 0.0
         register(self, VARIABLES, self.unit.values)
 

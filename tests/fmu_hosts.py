@@ -160,7 +160,31 @@ def run_libcosim(path: str, schedule: list[dict], steps: int, start: dict | None
     return rows
 
 
-HOSTS = {"low-level": run_low_level, "simulate": run_simulate, "libcosim": run_libcosim}
+def run_ecos(path: str, schedule: list[dict], steps: int, start: dict | None = None):
+    """ecospy (Vico's ecos), in-process."""
+    from ecospy import EcosSimulation, EcosSimulationStructure
+
+    structure = EcosSimulationStructure()
+    structure.add_model("unit", str(path))
+    if start:
+        structure.add_parameter_set("start", {f"unit::{k}": v for k, v in start.items()})
+    simulation = EcosSimulation(structure=structure, step_size=STEP)
+    simulation.init(parameter_set="start" if start else None)
+    rows = []
+    for inputs in schedule_inputs(schedule, steps):
+        for name, value in inputs.items():
+            simulation.set_real(f"unit::{name}", float(value))
+        simulation.step()
+        row = {n: simulation.get_real(f"unit::{n}") for n in OUTPUTS}
+        row["model_status"] = simulation.get_integer("unit::model_status")
+        rows.append(row)
+    simulation.terminate()
+    simulation.free()
+    return rows
+
+
+HOSTS = {"low-level": run_low_level, "simulate": run_simulate, "libcosim": run_libcosim,
+         "ecos": run_ecos}
 
 SCHEDULE = [{"yankee_speed": 20.0}, {}, {"yankee_speed": 30.0, "creping_ratio": 0.3},
             {"creping_angle": 1.5}, {"adhesion_energy": 60.0, "basis_weight": 0.018}]

@@ -68,8 +68,23 @@ def test_model_description_carries_units_ranges_and_structure(fmu):
         "modelDescription.xml").decode()
 
 
-def test_three_hosts_give_identical_outputs(fmu):
-    rows = {name: host(fmu, SCHEDULE, 6) for name, host in fmu_hosts.HOSTS.items()}
+def ecos_loads() -> bool:
+    try:
+        import ecospy  # noqa: F401 (its native library needs Debian's libtbb12)
+    except (ImportError, OSError):
+        return False
+    return True
+
+
+NEEDS_ECOS = pytest.mark.skipif(not ecos_loads(), reason="ecospy's library does not load "
+                                "here (it needs Debian's libtbb12; .ci/run installs it)")
+HOST_PARAMS = [pytest.param(name, marks=NEEDS_ECOS) if name == "ecos" else name
+               for name in sorted(fmu_hosts.HOSTS)]
+
+
+def test_fmpy_and_libcosim_give_identical_outputs(fmu):
+    rows = {name: fmu_hosts.HOSTS[name](fmu, SCHEDULE, 6)
+            for name in ("low-level", "simulate", "libcosim")}
     assert rows["low-level"] == rows["simulate"] == rows["libcosim"]
     assert {r["model_status"] for r in rows["low-level"]} <= {unit.INTERPOLATED, unit.NO_CREPE}
     assert rows["low-level"][2]["creping_force"] != rows["low-level"][0]["creping_force"]
@@ -174,7 +189,16 @@ def test_bad_parameter_is_reported_and_refused_until_reset(fmu):
     host.free()
 
 
-@pytest.mark.parametrize("host", sorted(fmu_hosts.HOSTS))
+@NEEDS_ECOS
+def test_ecos_gives_the_same_outputs_and_leaves_later_instances_working(fmu):
+    """ecos deletes its extraction folder when its instance is freed, while the crepe_model
+    package imported from there stays in the process: later instances must still work."""
+    first = fmu_hosts.run_ecos(fmu, SCHEDULE, 6)
+    assert fmu_hosts.run_low_level(fmu, SCHEDULE, 6) == first
+    assert fmu_hosts.run_ecos(fmu, SCHEDULE, 6) == first
+
+
+@pytest.mark.parametrize("host", HOST_PARAMS)
 def test_host_processes_exit_cleanly_twenty_times(fmu, host):
     script = str(Path(__file__).parent / "fmu_hosts.py")
     codes = [subprocess.run([sys.executable, script, host, fmu], capture_output=True).returncode

@@ -1,0 +1,173 @@
+"""StretchController (FMI 2.0 co-simulation, pythonfmu): a PI loop trimming the
+creping-ratio setpoint to hold a target stretch (stretch rises with creping ratio).
+
+With the error ``e = stretch_target - stretch`` held over a step of length dt (the value the
+master sampled at the start of the step)::
+
+    I <- I + integral_gain * e * dt          (exact for a held error)
+    u  = creping_ratio_base + proportional_gain * e + I
+    creping_ratio_setpoint = clamp(u, ratio_min, ratio_max)
+
+Anti-windup: the integral does not grow while the output is saturated in the direction the
+error pushes it (conditional integration), and it is kept within
+``[ratio_min - base, ratio_max - base]``. The output is updated at the end of each step (a
+sampled controller): it holds over the next step, so the loop through the creping unit has
+no algebraic loop. At initialisation the integral is 0 and the output is the base ratio
+(clamped).
+"""
+
+import math
+import traceback
+
+from pythonfmu import Fmi2Slave
+from pythonfmu.enums import Fmi2Status
+
+from crepe_model.fmi import Variable, register, start_values
+
+VARIABLES: tuple[Variable, ...] = (
+    Variable("stretch", "input", "measured stretch of the creped sheet", "1", "%",
+             start=0.3, minimum=0.0, maximum=5.0, nominal=0.3),
+    Variable("stretch_target", "input", "target stretch", "1", "%",
+             start=0.3, minimum=0.0, maximum=5.0, nominal=0.3),
+    Variable("creping_ratio_base", "input",
+             "feed-forward creping ratio (the setpoint with zero trim)", "1", "%",
+             start=0.2, minimum=0.0, maximum=0.6, nominal=0.2),
+    Variable("proportional_gain", "parameter",
+             "creping ratio per unit stretch error (proportional part)", "1",
+             start=0.3, minimum=0.0, maximum=100.0, nominal=0.3),
+    Variable("integral_gain", "parameter",
+             "creping ratio per unit stretch error and second (integral part)", "1/s",
+             start=0.1, minimum=0.0, maximum=100.0, nominal=0.1),
+    Variable("ratio_min", "parameter", "lowest creping-ratio setpoint", "1", "%",
+             start=0.15, minimum=0.0, maximum=0.6, nominal=0.15),
+    Variable("ratio_max", "parameter", "highest creping-ratio setpoint", "1", "%",
+             start=0.40, minimum=0.0, maximum=0.6, nominal=0.4),
+    Variable("creping_ratio_setpoint", "output", "trimmed creping-ratio setpoint", "1", "%",
+             nominal=0.2),
+    Variable("stretch_error", "output", "stretch_target - stretch (at the last sample)", "1",
+             "%", nominal=0.01),
+    Variable("integral", "output", "integral part of the trim", "1", "%", nominal=0.01),
+)
+
+
+def clamped_inputs(values: dict[str, float]) -> tuple[dict[str, float], list[str]]:
+    """The inputs clamped to their declared range, and a warning per clamped input; a
+    non-finite input raises ValueError (the step is refused)."""
+    out, warnings = {}, []
+    for v in VARIABLES:
+        if v.causality != "input":
+            continue
+        value = float(values[v.name])
+        if not math.isfinite(value):
+            raise ValueError(f"input {v.name} = {value!r} {v.unit} is not finite")
+        out[v.name] = min(max(value, v.minimum), v.maximum)
+        if out[v.name] != value:
+            warnings.append(f"input {v.name} = {value:.6g} {v.unit} is outside its range "
+                            f"[{v.minimum:.6g}, {v.maximum:.6g}] {v.unit}; clamped")
+    return out, warnings
+
+
+def parameter_problems(values: dict[str, float]) -> list[str]:
+    """A message per parameter outside its declared range, or ratio limits crossed."""
+    crossed = ([f"parameter ratio_min = {values['ratio_min']!r} exceeds ratio_max = "
+                f"{values['ratio_max']!r}"] if values["ratio_min"] > values["ratio_max"] else [])
+    return crossed + [f"parameter {v.name} = {values[v.name]!r} {v.unit} is outside its range "
+            f"[{v.minimum:g}, {v.maximum:g}] {v.unit}" for v in VARIABLES
+            if v.causality == "parameter" and not (
+                math.isfinite(float(values[v.name]))
+                and v.minimum <= float(values[v.name]) <= v.maximum)]
+
+
+def pi_step(integral: float, error: float, base: float, dt: float, kp: float, ki: float,
+            lo: float, hi: float) -> tuple[float, float]:
+    """(integral, output) after dt with the error held, with conditional integration."""
+    candidate = integral + ki * error * dt
+    raw = base + kp * error + candidate
+    if not ((raw > hi and error > 0.0) or (raw < lo and error < 0.0)):
+        integral = candidate
+    integral = min(max(integral, lo - base), hi - base)
+    return integral, min(max(base + kp * error + integral, lo), hi)
+
+
+class ControllerModel:
+    """The controller's values (every FMI variable, by name); the state is ``integral``."""
+
+    def __init__(self) -> None:
+        self.values: dict[str, float] = start_values(VARIABLES)
+        self.settle()
+
+    def settle(self) -> None:
+        """Initial outputs: zero integral, the base ratio (clamped)."""
+        try:
+            x, _ = clamped_inputs(self.values)
+        except ValueError:
+            return
+        lo, hi = float(self.values["ratio_min"]), float(self.values["ratio_max"])
+        self.values.update(integral=0.0, stretch_error=x["stretch_target"] - x["stretch"],
+                           creping_ratio_setpoint=min(max(x["creping_ratio_base"], lo), hi))
+
+    def step(self, dt: float) -> list[str]:
+        x, warnings = clamped_inputs(self.values)
+        v = self.values
+        error = x["stretch_target"] - x["stretch"]
+        v["integral"], v["creping_ratio_setpoint"] = pi_step(
+            float(v["integral"]), error, x["creping_ratio_base"], dt,
+            float(v["proportional_gain"]), float(v["integral_gain"]), float(v["ratio_min"]),
+            float(v["ratio_max"]))
+        v["stretch_error"] = error
+        return warnings
+
+    def state(self) -> dict:
+        return {"values": dict(self.values)}
+
+    def restore(self, state: dict) -> None:
+        self.values.clear()
+        self.values.update(state["values"])
+
+
+class StretchController(Fmi2Slave):
+    """PI stretch controller trimming the creping-ratio setpoint (anti-windup)."""
+
+    author = "crepe_model developers"
+    description = ("PI controller with anti-windup trimming the creping-ratio setpoint to "
+                   "hold a target stretch of the creped sheet")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.model = ControllerModel()
+        self.initializing = True
+        self.problem = ""  # a parameter outside its range: every step is refused
+        register(self, VARIABLES, self.model.values, on_set=self.changed)
+
+    def changed(self, name: str) -> None:
+        if self.initializing:
+            self.model.settle()
+
+    def exit_initialization_mode(self):
+        self.problem = "; ".join(parameter_problems(self.model.values))
+        if self.problem:
+            self.log(self.problem + "; every doStep is refused", Fmi2Status.error)
+        self.model.settle()
+        self.initializing = False
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if self.problem:
+            self.log(self.problem, Fmi2Status.error)
+            return False
+        try:
+            for text in self.model.step(step_size):
+                self.log(text, Fmi2Status.warning)
+        except Exception:  # a non-finite input or a bug: logged, the step refused
+            self.log(f"doStep at t = {current_time:g} s: {traceback.format_exc()}",
+                     Fmi2Status.error)
+            return False
+        return True
+
+    def _get_fmu_state(self):
+        return {"model": self.model.state(), "initializing": self.initializing,
+                "problem": self.problem}
+
+    def _set_fmu_state(self, state):
+        self.model.restore(state["model"])
+        self.initializing = state["initializing"]
+        self.problem = state["problem"]

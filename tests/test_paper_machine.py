@@ -1,0 +1,319 @@
+"""The paper-machine co-simulation (examples/paper_machine): the plant FMUs, the fmpy and
+libcosim masters on a shortened grade change, their agreement, and the written files.
+
+The FMUs are built once per session into a temporary folder (a few seconds); both masters
+then run the scenario over 120 s at 0.1 s steps (events at 12, 48 and 84 s)."""
+
+import importlib.util
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "paper_machine"
+sys.path.insert(0, str(EXAMPLE))
+sys.path.insert(0, str(ROOT))
+
+import paper_machine as pm  # noqa: E402
+
+SHORT = pm.Scenario(duration=120.0, step=0.1)
+PLANT = ("YankeeReelDrive", "SprayBoom", "StretchController")
+
+
+def unit_module(name: str):
+    """A unit script as a module, under its own name (as the FMUs import it)."""
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, EXAMPLE / "units" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def default(module, name: str) -> float:
+    return next(v.start for v in module.VARIABLES if v.name == name)
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(tmp_path_factory) -> Path:
+    import build_fmu
+
+    dest = tmp_path_factory.mktemp("fmus")
+    for spec in build_fmu.FMUS:
+        build_fmu.build(spec, dest)
+    return dest
+
+
+@pytest.fixture(scope="session")
+def runs(fmu_dir, tmp_path_factory) -> tuple[dict[str, pm.Result], Path]:
+    """Both masters through the command line, in a fresh process (it must exit with 0;
+    see the exit workaround at the end of paper_machine.py), read back from their CSVs."""
+    out = tmp_path_factory.mktemp("paper_machine")
+    command = [sys.executable, str(EXAMPLE / "paper_machine.py"), "--master", "both",
+               "--duration", str(SHORT.duration), "--step", str(SHORT.step),
+               "--fmu-dir", str(fmu_dir), "-o", str(out)]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "fmpy vs libcosim: largest difference 0 " in done.stdout, done.stdout
+    return {master: pm.Result.read_csv(out / f"paper_machine_{master}.csv", master)
+            for master in ("fmpy", "libcosim")}, out
+
+
+@pytest.fixture(scope="session")
+def fmpy_run(runs) -> pm.Result:
+    return runs[0]["fmpy"]
+
+
+def at(result: pm.Result, t: float) -> int:
+    """Row index of time t."""
+    k = int(round(t / SHORT.step))
+    assert math.isclose(result.time[k], t, abs_tol=1e-9)
+    return k
+
+
+def event_time(signal: str) -> float:
+    event = next(e for e in pm.EVENTS if e.signal == signal)
+    return round(event.at * SHORT.steps) * SHORT.step
+
+
+# ----------------------------------------------------------------------------- the FMUs
+
+
+def open_fmu(path: Path, tmp_path: Path, instance: str):
+    """An instantiated FMU2Slave and its value references by name."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    pm.pin_crepe_model()
+    md = read_model_description(str(path))
+    fmu = FMU2Slave(guid=md.guid,
+                    unzipDirectory=extract(str(path), unzipdir=str(tmp_path / instance)),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance)
+    fmu.instantiate(loggingOn=False)
+    return fmu, {v.name: v.valueReference for v in md.modelVariables}
+
+
+@pytest.mark.parametrize("model", PLANT)
+def test_plant_fmu_validates(fmu_dir, model):
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(fmu_dir / f"{model}.fmu")) == []
+
+
+def test_unit_updates_do_not_depend_on_the_step_split():
+    """Held inputs: one step of 30 s equals many small (and uneven) ones, to rounding."""
+    drive, spray, controller = (unit_module(n) for n in ("pm_drive", "pm_spray",
+                                                         "pm_controller"))
+    args = dict(speed_setpoint=1600 / 60, ratio_setpoint=0.25, ramp_rate=1 / 3,
+                tau_yankee=2.0, tau_draw=1.0)
+    splits = ([30.0], [0.1] * 300, [0.7, 3.3, 12.0, 0.05, 13.95])
+    results = []
+    for steps in splits:
+        state = (20.0, 20.0, 0.2)
+        for dt in steps:
+            state = drive.drive_step(*state, dt=dt, **args)
+        results.append(state)
+    for other in results[1:]:
+        np.testing.assert_allclose(other, results[0], rtol=1e-12)
+    # the reference met the setpoint after 20 s; the speed lags it (closed form)
+    ref, speed, ratio = results[0]
+    assert ref == 1600 / 60
+    a, tau = 1 / 3, 2.0
+    v20 = 20 + a * 20 - a * tau + a * tau * math.exp(-20 / tau)
+    assert math.isclose(speed, 1600 / 60 + (v20 - 1600 / 60) * math.exp(-10 / tau),
+                        rel_tol=1e-12)
+    assert math.isclose(ratio, 0.25 - 0.05 * math.exp(-30.0), rel_tol=1e-12)
+    g = [spray.lag(25.0, 40.0, 0.0, 10.0)]
+    for steps in splits:
+        x = 25.0
+        for dt in steps:
+            x = spray.lag(x, 40.0, dt, 10.0)
+        g.append(x)
+    np.testing.assert_allclose(g[1:], 40 - 15 * math.exp(-3.0), rtol=1e-12)
+    integrals = []
+    for steps in splits:
+        integral = 0.0
+        for dt in steps:
+            integral, _ = controller.pi_step(integral, 0.01, 0.2, dt, 0.3, 0.1, 0.15, 0.4)
+        integrals.append(integral)
+    np.testing.assert_allclose(integrals, 0.01 * 0.1 * 30.0, rtol=1e-12)
+
+
+def test_pi_anti_windup():
+    """Saturated for a long time, the integral stays bounded; when the error changes
+    sign the output leaves the limit at once."""
+    c = unit_module("pm_controller")
+    integral, out = 0.0, None
+    for _ in range(10_000):
+        integral, out = c.pi_step(integral, 0.5, 0.2, 0.1, 0.3, 0.1, 0.15, 0.4)
+    assert out == 0.4
+    assert integral <= 0.4 - 0.2 + 1e-15
+    integral, out = c.pi_step(integral, -0.05, 0.2, 0.1, 0.3, 0.1, 0.15, 0.4)
+    assert out < 0.4
+    # without anti-windup the integral would be 0.5 * 0.1 * 1000 s = 50
+    assert integral < 0.25
+
+
+def test_plant_fmu_rollback_and_bad_input(fmu_dir, tmp_path):
+    """The drive FMU: get/set FMU state replays identically; a NaN setpoint is refused
+    (fmi2Discard) without breaking the instance."""
+    from fmpy.fmi1 import FMICallException
+
+    fmu, vr = open_fmu(fmu_dir / "YankeeReelDrive.fmu", tmp_path, "drive")
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        fmu.setReal([vr["yankee_speed_setpoint"]], [25.0])
+        outs = [vr[n] for n in ("yankee_speed_reference", "yankee_speed", "creping_ratio")]
+        for k in range(5):
+            fmu.doStep(k * 0.1, 0.1)
+        state = fmu.getFMUstate()
+        for k in range(5, 15):
+            fmu.doStep(k * 0.1, 0.1)
+        first = fmu.getReal(outs)
+        fmu.setFMUstate(state)
+        for k in range(5, 15):
+            fmu.doStep(k * 0.1, 0.1)
+        assert fmu.getReal(outs) == first
+        fmu.freeFMUstate(state)
+        fmu.setReal([vr["yankee_speed_setpoint"]], [float("nan")])
+        with pytest.raises(FMICallException, match="discard"):
+            fmu.doStep(1.5, 0.1)
+        assert fmu.getReal(outs) == first  # state kept
+        fmu.setReal([vr["yankee_speed_setpoint"]], [25.0])
+        fmu.doStep(1.5, 0.1)
+        assert fmu.getReal(outs)[0] > first[0]
+    finally:
+        fmu.terminate()
+        fmu.freeInstance()
+
+
+def test_plant_fmu_refuses_a_bad_parameter(fmu_dir, tmp_path):
+    """A parameter outside its range: logged as an error, every doStep refused (discard),
+    no fatal status."""
+    from fmpy.fmi1 import FMICallException
+
+    fmu, vr = open_fmu(fmu_dir / "StretchController.fmu", tmp_path, "controller")
+    try:
+        fmu.setReal([vr["ratio_min"]], [0.5])  # above ratio_max = 0.4
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        for k in range(2):
+            with pytest.raises(FMICallException, match="discard"):
+                fmu.doStep(k * 0.1, 0.1)
+    finally:
+        fmu.terminate()
+        fmu.freeInstance()
+
+
+def test_osp_file_is_current(fmu_dir):
+    """The committed OspSystemStructure.xml is what --write-osp generates (FMUs in
+    dist/, 0.1 s)."""
+    expected = pm.osp_structure(fmu_dir, pm.HERE, pm.Scenario(), source_dir=pm.DIST)
+    assert pm.OSP_FILE.read_text() == expected
+
+
+# ----------------------------------------------------------------------------- physics
+
+
+def test_yankee_speed_ramps_at_the_rate_limit(fmpy_run):
+    r, drive = fmpy_run, unit_module("pm_drive")
+    a = default(drive, "ramp_rate")
+    tau = default(drive, "yankee_time_constant")
+    t1 = event_time("drive.yankee_speed_setpoint")
+    v0, v1 = 1200 / 60, 1600 / 60
+    t_end = t1 + (v1 - v0) / a  # 20 s at 20 m/min/s
+    k1, k2 = at(r, t1), at(r, t_end)
+    ref, speed = r["drive.yankee_speed_reference"], r["drive.yankee_speed"]
+    assert np.all(ref[: k1 + 1] == v0) and np.all(speed[: k1 + 1] == v0)
+    s = r.time[k1:k2 + 1] - t1
+    np.testing.assert_allclose(ref[k1:k2 + 1], v0 + a * s, rtol=1e-12)
+    np.testing.assert_allclose(speed[k1:k2 + 1], v0 + a * s - a * tau * (1 - np.exp(-s / tau)),
+                               rtol=1e-12)
+    assert np.all(ref[k2:] == v1)
+    s = r.time[k2:] - t_end
+    np.testing.assert_allclose(speed[k2:], v1 + (speed[k2] - v1) * np.exp(-s / tau), rtol=1e-12)
+    assert abs(speed[-1] - v1) < 1e-9
+    # creping ratio and reel speed are consistent, the ratio lags the controller's setpoint
+    ratio, reel = r["drive.creping_ratio"], r["drive.reel_speed"]
+    np.testing.assert_allclose(ratio, (speed - reel) / speed, rtol=1e-12)
+    sp = r["controller.creping_ratio_setpoint"]
+    decay = math.exp(-SHORT.step / default(drive, "draw_time_constant"))
+    np.testing.assert_allclose(ratio[1:], sp[:-1] + (ratio[:-1] - sp[:-1]) * decay, rtol=1e-12)
+
+
+def test_adhesion_follows_the_spray_step_with_its_lag(fmpy_run):
+    r, spray = fmpy_run, unit_module("pm_spray")
+    gain, base = default(spray, "adhesion_gain"), default(spray, "base_adhesion")
+    tau = default(spray, "time_constant")
+    t2 = event_time("spray.spray_rate")
+    k2 = at(r, t2)
+    before = base + gain * pm.INITIAL["spray.spray_rate"]
+    after = base + gain * next(e.value for e in pm.EVENTS if e.signal == "spray.spray_rate")
+    g = r["spray.adhesion_energy"]
+    assert np.all(g[: k2 + 1] == before)
+    s = r.time[k2:] - t2
+    np.testing.assert_allclose(g[k2:], after + (before - after) * np.exp(-s / tau), rtol=1e-12)
+    assert before == pytest.approx(25.0) and after == pytest.approx(40.0)
+
+
+def test_controller_drives_stretch_to_the_target(fmpy_run):
+    r = fmpy_run
+    error = r["controller.stretch_target"] - r["creping.stretch"]
+    setpoint = r["controller.creping_ratio_setpoint"]
+    edges = [0.0, *(event_time(e.signal) for e in pm.EVENTS), SHORT.duration]
+    for start, end in zip(edges[1:-1], edges[2:], strict=True):
+        phase = np.abs(error[at(r, start):at(r, end)])
+        assert phase.max() > 5e-3  # each event disturbs the stretch...
+        assert phase[-1] < 0.3 * phase.max()  # ...and the loop brings it back
+    assert abs(error[-1]) < 0.1 * np.abs(error[at(r, edges[-2]):]).max()
+    # stretch rises with creping ratio: the faster machine needs less, the stickier coating
+    # and the steeper blade more
+    assert setpoint[at(r, edges[2])] < setpoint[at(r, edges[1])]
+    assert setpoint[at(r, edges[3])] > setpoint[at(r, edges[2])]
+    assert setpoint[-1] > setpoint[at(r, edges[3])]
+    assert np.all((setpoint >= 0.15) & (setpoint <= 0.40))
+    assert np.all(r["creping.model_status"] != 2)  # no input left the CrepingUnit's box
+
+
+# ----------------------------------------------------------------------------- masters
+
+
+def test_masters_agree(runs):
+    """fmpy and libcosim run the same FMUs with the same inputs, times and step sizes (the
+    fmpy master uses libcosim's nanosecond clock): identical arithmetic, so every signal
+    agrees to rounding. Tolerance 1e-12 relative to each signal's largest magnitude
+    (measured: bit-identical)."""
+    fmpy_result, libcosim_result = runs[0]["fmpy"], runs[0]["libcosim"]
+    assert fmpy_result.columns == libcosim_result.columns
+    np.testing.assert_array_equal(fmpy_result.time, libcosim_result.time)
+    varying = 0
+    for name in fmpy_result.columns:
+        a, b = fmpy_result[name], libcosim_result[name]
+        scale = max(np.abs(a).max(), np.abs(b).max())
+        assert np.abs(a - b).max() <= 1e-12 * scale, name
+        varying += bool(np.ptp(a) > 0)
+    assert varying >= 15  # the comparison is not between constants
+
+
+def test_files_written(runs):
+    results, out = runs
+    setpoints = list(pm.INITIAL)
+    for master, result in results.items():
+        assert result.columns[: len(setpoints)] == setpoints
+        assert "creping.stretch" in result.columns and "drive.reel_speed" in result.columns
+        assert result.data.shape == (SHORT.steps + 1, len(result.columns))
+        np.testing.assert_array_equal(result.time, SHORT.times())
+        for name in (f"setpoints_{master}.png", f"outputs_{master}.png"):
+            png = out / name
+            assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+            assert png.stat().st_size > 20_000
+    assert (out / "OspSystemStructure.xml").exists()
+

@@ -22,3 +22,25 @@ def creping_dict(**numerics) -> dict:
 @pytest.fixture
 def small_scene():
     return scene_from_dict(creping_dict())
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config):
+    """End the test process without running the native libraries' exit finalizers once FMUs
+    were loaded in it. pythonfmu 0.6.9's binary can corrupt the heap at process exit when
+    FMUs were loaded by more than one importer in one process (fmpy then libcosim: 4 aborts
+    in 10 runs of the paper-machine master), which this process does by design. The exit
+    behaviour of real hosts is tested in fresh processes (tests/test_fmu.py, 20 exits per
+    host); this guard only keeps the runner's exit status the tests' verdict."""
+    import os
+    import sys
+
+    if "pythonfmu" in sys.modules or "fmpy.fmi2" in sys.modules:
+        status = getattr(config, "crepe_exit_status", 0)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    session.config.crepe_exit_status = int(exitstatus)

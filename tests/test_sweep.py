@@ -144,3 +144,77 @@ def test_sweep_on_a_dask_cluster(tmp_path, dask_cluster):
     assert done.returncode == 0, done.stderr
     assert last_line(done) == "points: total 4, computed 4, cached 0"
     assert len(list((out / "points").glob("*.json"))) == 4
+
+
+TIED = """
+base = "base.toml"
+[vary]
+"web.youngs_modulus" = ["100 MPa", "1 GPa"]
+"blade.angle" = ["80 deg", "90 deg"]
+[tie."web.youngs_modulus"]
+"adhesive.mode_I_energy" = ["25 N/m", "100 N/m"]
+"adhesive.mode_II_energy" = ["30 N/m", "120 N/m"]
+"""
+
+
+def test_tied_keys_move_with_their_key(tmp_path):
+    from crepe_model.scene import load_scene, resolved_dict
+    from crepe_model.sweep import load_sweep
+
+    make_sweep(tmp_path)
+    path = tmp_path / "tied.toml"
+    path.write_text(TIED)
+    sweep = load_sweep(path)
+    points = sweep.points()
+    assert len(points) == 4  # tied keys add no points
+    seen = set()
+    for point in points:
+        resolved = resolved_dict(load_scene(sweep.base, point))
+        e1, adhesive = resolved["web"]["youngs_modulus"], resolved["adhesive"]
+        expected = (25.0, 30.0) if e1 == pytest.approx(1e8) else (100.0, 120.0)
+        assert (adhesive["mode_I_energy"], adhesive["mode_II_energy"]) == expected
+        seen.add((e1, resolved["blade"]["angle"]))
+    assert len(seen) == 4
+
+
+def test_impact_factors_follow_the_leading_key(tmp_path):
+    from crepe_model.scene import load_scene, resolved_dict, scene_hash
+    from crepe_model.sweep import SweepOutcome, impact_factors, load_sweep, write_tables
+
+    make_sweep(tmp_path)
+    path = tmp_path / "tied.toml"
+    path.write_text(TIED)
+    sweep = load_sweep(path)
+    rows = []
+    for point in sweep.points():
+        resolved = resolved_dict(load_scene(sweep.base, point))
+        # an output proportional to the (tied) mode-II energy, independent of the angle
+        rows.append({"point": scene_hash(load_scene(sweep.base, point)), **point,
+                     "wavelength": resolved["adhesive"]["mode_II_energy"]})
+    table = impact_factors(sweep, rows)
+    # E1 100 MPa -> 1 GPa (+900%) moves G_IIC 30 -> 120 N/m (+300%): impact 1/3
+    assert table["web.youngs_modulus"]["wavelength"] == pytest.approx(1 / 3)
+    assert table["blade.angle"]["wavelength"] == pytest.approx(0.0)
+    (tmp_path / "out").mkdir()
+    write_tables(sweep, SweepOutcome(rows, 0, 4), tmp_path / "out")
+    impact = (tmp_path / "out" / "impact.md").read_text()
+    assert ("| web.youngs_modulus (with adhesive.mode_I_energy, adhesive.mode_II_energy) "
+            "| 33.3% |") in impact
+    header = (tmp_path / "out" / "points.csv").read_text().splitlines()[0]
+    assert "adhesive.mode_II_energy" in header
+
+
+@pytest.mark.parametrize("tie, message", [
+    ('[tie."blade.length"]\n"adhesive.mode_I_energy" = [1, 2]', "not a key of [vary]"),
+    ('[tie."blade.angle"]\n"adhesive.mode_I_energy" = [1, 2, 3]', "a list of 2 values"),
+    ('[tie."blade.angle"]\n"web.youngs_modulus" = ["1 GPa", "2 GPa"]', "already varied"),
+])
+def test_bad_ties_are_refused(tmp_path, tie, message):
+    from crepe_model.errors import CrepeError
+    from crepe_model.sweep import load_sweep
+
+    make_sweep(tmp_path)
+    path = tmp_path / "tied.toml"
+    path.write_text(TIED.split("[tie.")[0] + tie + "\n")
+    with pytest.raises(CrepeError, match=message.replace("[", r"\[")):
+        load_sweep(path)

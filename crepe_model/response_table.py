@@ -35,6 +35,13 @@ DEFAULT_GRID: dict[str, list[float]] = {
 }
 
 
+CREPE_WEIGHT = 0.25
+"""A crepe forms where the nodes that formed one carry at least this fraction of the
+interpolation weight. Not 0.5: at the fast fidelity the crepe detection misses crepes that
+finer runs find (off the grid: fast 3 of 4, standard and reference 4 of 4; the table's
+corners there: 39-48% of the weight), so a node without a detected crepe is weak evidence."""
+
+
 @dataclass
 class ResponseTable:
     """Grid axes (SI, in INPUTS order), outputs on the grid (NaN where a run failed) and
@@ -63,7 +70,7 @@ class ResponseTable:
         """Multilinear interpolation at ``inputs`` (inside the grid's box). Failed nodes are
         left out (the weights of the others renormalised); wavelength and amplitude are
         interpolated over the nodes where a crepe formed, and a crepe forms where those
-        nodes carry at least half the weight."""
+        nodes carry at least CREPE_WEIGHT of the weight."""
         lower, fraction = [], []
         for name, axis in zip(INPUTS, self._axis_lists, strict=True):
             x = inputs[name]
@@ -82,7 +89,7 @@ class ResponseTable:
         wavy_total = wavy_w.sum()
         response = dict(zip(self._plain_names, (self._plain[:, nodes] @ w) / total,
                             strict=True))
-        crepe = wavy_total >= 0.5 * total
+        crepe = wavy_total >= CREPE_WEIGHT * total
         wavy = (self._wavy[:, nodes] @ wavy_w) / wavy_total if crepe else (0.0, 0.0)
         response.update(zip(self._wavy_names, wavy, strict=True))
         return {name: float(response[name]) for name in RESPONSE}, bool(crepe)

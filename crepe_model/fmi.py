@@ -149,3 +149,96 @@ def model_description(generated: str, variables: list[Variable], description: st
             ElementTree.SubElement(node, "Unknown", {"index": index})
     text = ElementTree.tostring(root, encoding="unicode")
     return minidom.parseString(text).toprettyxml(indent="  ", encoding="UTF-8").decode()
+
+
+def range_problems(variables: Iterable[Variable], values: MutableMapping) -> list[str]:
+    """A message for each parameter outside its declared range (or not finite)."""
+    return [f"parameter {v.name} = {values[v.name]!r} {v.unit} is outside its range "
+            f"[{v.minimum:g}, {v.maximum:g}] {v.unit}" for v in variables
+            if v.causality == "parameter" and not (
+                math.isfinite(float(values[v.name]))
+                and v.minimum <= float(values[v.name]) <= v.maximum)]
+
+
+def first_order_lag(x: float, target: float, dt: float, tau: float) -> float:
+    """tau x' = target - x over dt with the target held (the exact update)."""
+    if tau <= 0.0:
+        return target
+    return target + (x - target) * math.exp(-dt / tau)
+
+
+class PlantSlave:
+    """FMI behaviour shared by the example plant units (mixed into a pythonfmu Fmi2Slave):
+    a model object with ``values``, ``settle()``, ``step(dt) -> warnings``, ``state()`` and
+    ``restore(state)``. Parameters outside their range are logged at
+    exitInitializationMode and refuse every step (Discard) until reset; an exception in a
+    step is logged with its traceback and discards the step; during initialisation the
+    outputs follow the inputs (``settle``)."""
+
+    variables: tuple[Variable, ...] = ()
+
+    def attach(self, model) -> None:
+        self.model = model
+        self.initializing = True
+        self.problem = ""
+        register(self, self.variables, model.values, on_set=self.changed)
+
+    def parameter_problems(self) -> list[str]:
+        return range_problems(self.variables, self.model.values)
+
+    def changed(self, name: str) -> None:
+        if self.initializing:
+            self.model.settle()
+
+    def exit_initialization_mode(self):
+        from pythonfmu.enums import Fmi2Status
+
+        self.problem = "; ".join(self.parameter_problems())
+        if self.problem:
+            self.log(self.problem + "; every doStep is refused", Fmi2Status.error)
+        self.model.settle()
+        self.initializing = False
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        import traceback
+
+        from pythonfmu.enums import Fmi2Status
+
+        if self.problem:
+            self.log(self.problem, Fmi2Status.error)
+            return False
+        try:
+            for text in self.model.step(step_size):
+                self.log(text, Fmi2Status.warning)
+        except Exception:  # a non-finite input or a bug: logged, the step refused
+            self.log(f"doStep at t = {current_time:g} s: {traceback.format_exc()}",
+                     Fmi2Status.error)
+            return False
+        return True
+
+    def _get_fmu_state(self):
+        return {"model": self.model.state(), "initializing": self.initializing,
+                "problem": self.problem}
+
+    def _set_fmu_state(self, state):
+        self.model.restore(state["model"])
+        self.initializing = state["initializing"]
+        self.problem = state["problem"]
+
+
+def clamped_inputs(variables: Iterable[Variable],
+                   values: MutableMapping) -> tuple[dict[str, float], list[str]]:
+    """The inputs clamped to their declared range, and a warning per clamped input; a
+    non-finite input raises ValueError (the step is refused)."""
+    out, warnings = {}, []
+    for v in variables:
+        if v.causality != "input":
+            continue
+        value = float(values[v.name])
+        if not math.isfinite(value):
+            raise ValueError(f"input {v.name} = {value!r} {v.unit} is not finite")
+        out[v.name] = min(max(value, v.minimum), v.maximum)
+        if out[v.name] != value:
+            warnings.append(f"input {v.name} = {value:.6g} {v.unit} is outside its range "
+                            f"[{v.minimum:.6g}, {v.maximum:.6g}] {v.unit}; clamped")
+    return out, warnings

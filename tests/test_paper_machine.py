@@ -20,6 +20,8 @@ sys.path.insert(0, str(ROOT))
 
 import paper_machine as pm  # noqa: E402
 
+from crepe_model.fmi import first_order_lag  # noqa: E402
+
 SHORT = pm.Scenario(duration=120.0, step=0.1)
 PLANT = ("YankeeReelDrive", "SprayBoom", "StretchController")
 
@@ -128,11 +130,11 @@ def test_unit_updates_do_not_depend_on_the_step_split():
     assert math.isclose(speed, 1600 / 60 + (v20 - 1600 / 60) * math.exp(-10 / tau),
                         rel_tol=1e-12)
     assert math.isclose(ratio, 0.25 - 0.05 * math.exp(-30.0), rel_tol=1e-12)
-    g = [spray.lag(25.0, 40.0, 0.0, 10.0)]
+    g = [first_order_lag(25.0, 40.0, 0.0, 10.0)]
     for steps in splits:
         x = 25.0
         for dt in steps:
-            x = spray.lag(x, 40.0, dt, 10.0)
+            x = first_order_lag(x, 40.0, dt, 10.0)
         g.append(x)
     np.testing.assert_allclose(g[1:], 40 - 15 * math.exp(-3.0), rtol=1e-12)
     integrals = []

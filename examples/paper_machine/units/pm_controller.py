@@ -16,13 +16,10 @@ no algebraic loop. At initialisation the integral is 0 and the output is the bas
 (clamped).
 """
 
-import math
-import traceback
 
 from pythonfmu import Fmi2Slave
-from pythonfmu.enums import Fmi2Status
 
-from crepe_model.fmi import Variable, register, start_values
+from crepe_model.fmi import PlantSlave, Variable, clamped_inputs, start_values
 
 VARIABLES: tuple[Variable, ...] = (
     Variable("stretch", "input", "measured stretch of the creped sheet", "1", "%",
@@ -50,34 +47,6 @@ VARIABLES: tuple[Variable, ...] = (
 )
 
 
-def clamped_inputs(values: dict[str, float]) -> tuple[dict[str, float], list[str]]:
-    """The inputs clamped to their declared range, and a warning per clamped input; a
-    non-finite input raises ValueError (the step is refused)."""
-    out, warnings = {}, []
-    for v in VARIABLES:
-        if v.causality != "input":
-            continue
-        value = float(values[v.name])
-        if not math.isfinite(value):
-            raise ValueError(f"input {v.name} = {value!r} {v.unit} is not finite")
-        out[v.name] = min(max(value, v.minimum), v.maximum)
-        if out[v.name] != value:
-            warnings.append(f"input {v.name} = {value:.6g} {v.unit} is outside its range "
-                            f"[{v.minimum:.6g}, {v.maximum:.6g}] {v.unit}; clamped")
-    return out, warnings
-
-
-def parameter_problems(values: dict[str, float]) -> list[str]:
-    """A message per parameter outside its declared range, or ratio limits crossed."""
-    crossed = ([f"parameter ratio_min = {values['ratio_min']!r} exceeds ratio_max = "
-                f"{values['ratio_max']!r}"] if values["ratio_min"] > values["ratio_max"] else [])
-    return crossed + [f"parameter {v.name} = {values[v.name]!r} {v.unit} is outside its range "
-            f"[{v.minimum:g}, {v.maximum:g}] {v.unit}" for v in VARIABLES
-            if v.causality == "parameter" and not (
-                math.isfinite(float(values[v.name]))
-                and v.minimum <= float(values[v.name]) <= v.maximum)]
-
-
 def pi_step(integral: float, error: float, base: float, dt: float, kp: float, ki: float,
             lo: float, hi: float) -> tuple[float, float]:
     """(integral, output) after dt with the error held, with conditional integration."""
@@ -99,7 +68,7 @@ class ControllerModel:
     def settle(self) -> None:
         """Initial outputs: zero integral, the base ratio (clamped)."""
         try:
-            x, _ = clamped_inputs(self.values)
+            x, _ = clamped_inputs(VARIABLES, self.values)
         except ValueError:
             return
         lo, hi = float(self.values["ratio_min"]), float(self.values["ratio_max"])
@@ -107,7 +76,7 @@ class ControllerModel:
                            creping_ratio_setpoint=min(max(x["creping_ratio_base"], lo), hi))
 
     def step(self, dt: float) -> list[str]:
-        x, warnings = clamped_inputs(self.values)
+        x, warnings = clamped_inputs(VARIABLES, self.values)
         v = self.values
         error = x["stretch_target"] - x["stretch"]
         v["integral"], v["creping_ratio_setpoint"] = pi_step(
@@ -125,49 +94,22 @@ class ControllerModel:
         self.values.update(state["values"])
 
 
-class StretchController(Fmi2Slave):
+class StretchController(PlantSlave, Fmi2Slave):
     """PI stretch controller trimming the creping-ratio setpoint (anti-windup)."""
 
     author = "crepe_model developers"
     description = ("PI controller with anti-windup trimming the creping-ratio setpoint to "
                    "hold a target stretch of the creped sheet")
 
+    variables = VARIABLES
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.model = ControllerModel()
-        self.initializing = True
-        self.problem = ""  # a parameter outside its range: every step is refused
-        register(self, VARIABLES, self.model.values, on_set=self.changed)
+        self.attach(ControllerModel())
 
-    def changed(self, name: str) -> None:
-        if self.initializing:
-            self.model.settle()
-
-    def exit_initialization_mode(self):
-        self.problem = "; ".join(parameter_problems(self.model.values))
-        if self.problem:
-            self.log(self.problem + "; every doStep is refused", Fmi2Status.error)
-        self.model.settle()
-        self.initializing = False
-
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        if self.problem:
-            self.log(self.problem, Fmi2Status.error)
-            return False
-        try:
-            for text in self.model.step(step_size):
-                self.log(text, Fmi2Status.warning)
-        except Exception:  # a non-finite input or a bug: logged, the step refused
-            self.log(f"doStep at t = {current_time:g} s: {traceback.format_exc()}",
-                     Fmi2Status.error)
-            return False
-        return True
-
-    def _get_fmu_state(self):
-        return {"model": self.model.state(), "initializing": self.initializing,
-                "problem": self.problem}
-
-    def _set_fmu_state(self, state):
-        self.model.restore(state["model"])
-        self.initializing = state["initializing"]
-        self.problem = state["problem"]
+    def parameter_problems(self) -> list[str]:
+        values = self.model.values
+        crossed = ([f"parameter ratio_min = {values['ratio_min']!r} exceeds ratio_max = "
+                    f"{values['ratio_max']!r}"] if values["ratio_min"] > values["ratio_max"]
+                   else [])
+        return crossed + super().parameter_problems()

@@ -19,12 +19,10 @@ values sees a consistent system).
 """
 
 import math
-import traceback
 
 from pythonfmu import Fmi2Slave
-from pythonfmu.enums import Fmi2Status
 
-from crepe_model.fmi import Variable, register, start_values
+from crepe_model.fmi import PlantSlave, Variable, clamped_inputs, first_order_lag, start_values
 
 MIN_PER_S = 60.0
 
@@ -54,39 +52,6 @@ VARIABLES: tuple[Variable, ...] = (
 )
 
 
-def clamped_inputs(values: dict[str, float]) -> tuple[dict[str, float], list[str]]:
-    """The inputs clamped to their declared range, and a warning per clamped input; a
-    non-finite input raises ValueError (the step is refused)."""
-    out, warnings = {}, []
-    for v in VARIABLES:
-        if v.causality != "input":
-            continue
-        value = float(values[v.name])
-        if not math.isfinite(value):
-            raise ValueError(f"input {v.name} = {value!r} {v.unit} is not finite")
-        out[v.name] = min(max(value, v.minimum), v.maximum)
-        if out[v.name] != value:
-            warnings.append(f"input {v.name} = {value:.6g} {v.unit} is outside its range "
-                            f"[{v.minimum:.6g}, {v.maximum:.6g}] {v.unit}; clamped")
-    return out, warnings
-
-
-def parameter_problems(values: dict[str, float]) -> list[str]:
-    """A message per parameter outside its declared range."""
-    return [f"parameter {v.name} = {values[v.name]!r} {v.unit} is outside its range "
-            f"[{v.minimum:g}, {v.maximum:g}] {v.unit}" for v in VARIABLES
-            if v.causality == "parameter" and not (
-                math.isfinite(float(values[v.name]))
-                and v.minimum <= float(values[v.name]) <= v.maximum)]
-
-
-def lag(x: float, target: float, dt: float, tau: float) -> float:
-    """First-order lag tau x' = target - x over dt with the target held (exact)."""
-    if tau <= 0.0:
-        return target
-    return target + (x - target) * math.exp(-dt / tau)
-
-
 def lag_of_ramp(x: float, start: float, slope: float, dt: float, tau: float) -> float:
     """First-order lag over dt driven by the linear input start + slope*s (exact):
     x(s) = u(s) - slope*tau + (x0 - start + slope*tau) exp(-s/tau)."""
@@ -109,8 +74,8 @@ def drive_step(reference: float, speed: float, ratio: float, speed_setpoint: flo
         if reach > 0.0:
             speed = lag_of_ramp(speed, reference, slope, reach, tau_yankee)
         reference = speed_setpoint
-        speed = lag(speed, reference, dt - reach, tau_yankee)
-    return reference, speed, lag(ratio, ratio_setpoint, dt, tau_draw)
+        speed = first_order_lag(speed, reference, dt - reach, tau_yankee)
+    return reference, speed, first_order_lag(ratio, ratio_setpoint, dt, tau_draw)
 
 
 class DriveModel:
@@ -130,7 +95,7 @@ class DriveModel:
     def settle(self) -> None:
         """Steady state at the current inputs (initialisation)."""
         try:
-            inputs, _ = clamped_inputs(self.values)
+            inputs, _ = clamped_inputs(VARIABLES, self.values)
         except ValueError:
             return  # keep the previous outputs until the input is finite
         self.ratio = inputs["creping_ratio_setpoint"]
@@ -138,7 +103,7 @@ class DriveModel:
         self.publish(speed, speed)
 
     def step(self, dt: float) -> list[str]:
-        inputs, warnings = clamped_inputs(self.values)
+        inputs, warnings = clamped_inputs(VARIABLES, self.values)
         v = self.values
         reference, speed, self.ratio = drive_step(
             v["yankee_speed_reference"], v["yankee_speed"], self.ratio,
@@ -157,7 +122,7 @@ class DriveModel:
         self.ratio = state["ratio"]
 
 
-class YankeeReelDrive(Fmi2Slave):
+class YankeeReelDrive(PlantSlave, Fmi2Slave):
     """Yankee and reel drives: ramp-limited, lagged Yankee speed; reel in draw control."""
 
     author = "crepe_model developers"
@@ -165,42 +130,8 @@ class YankeeReelDrive(Fmi2Slave):
                    "and a first-order lag; reel speed in draw control from the creping-ratio "
                    "setpoint (first-order lag); creping ratio (V_yankee - V_reel)/V_yankee")
 
+    variables = VARIABLES
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.model = DriveModel()
-        self.initializing = True
-        self.problem = ""  # a parameter outside its range: every step is refused
-        register(self, VARIABLES, self.model.values, on_set=self.changed)
-
-    def changed(self, name: str) -> None:
-        if self.initializing:
-            self.model.settle()
-
-    def exit_initialization_mode(self):
-        self.problem = "; ".join(parameter_problems(self.model.values))
-        if self.problem:
-            self.log(self.problem + "; every doStep is refused", Fmi2Status.error)
-        self.model.settle()
-        self.initializing = False
-
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        if self.problem:
-            self.log(self.problem, Fmi2Status.error)
-            return False
-        try:
-            for text in self.model.step(step_size):
-                self.log(text, Fmi2Status.warning)
-        except Exception:  # a non-finite input or a bug: logged, the step refused
-            self.log(f"doStep at t = {current_time:g} s: {traceback.format_exc()}",
-                     Fmi2Status.error)
-            return False
-        return True
-
-    def _get_fmu_state(self):
-        return {"model": self.model.state(), "initializing": self.initializing,
-                "problem": self.problem}
-
-    def _set_fmu_state(self, state):
-        self.model.restore(state["model"])
-        self.initializing = state["initializing"]
-        self.problem = state["problem"]
+        self.attach(DriveModel())

@@ -14,13 +14,10 @@ starts in steady state at the current spray rate; during initialisation mode the
 already follows the input.
 """
 
-import math
-import traceback
 
 from pythonfmu import Fmi2Slave
-from pythonfmu.enums import Fmi2Status
 
-from crepe_model.fmi import Variable, register, start_values
+from crepe_model.fmi import PlantSlave, Variable, clamped_inputs, first_order_lag, start_values
 
 VARIABLES: tuple[Variable, ...] = (
     Variable("spray_rate", "input", "adhesive add-on sprayed per Yankee area", "kg/m2",
@@ -39,39 +36,6 @@ VARIABLES: tuple[Variable, ...] = (
 )
 
 
-def clamped_inputs(values: dict[str, float]) -> tuple[dict[str, float], list[str]]:
-    """The inputs clamped to their declared range, and a warning per clamped input; a
-    non-finite input raises ValueError (the step is refused)."""
-    out, warnings = {}, []
-    for v in VARIABLES:
-        if v.causality != "input":
-            continue
-        value = float(values[v.name])
-        if not math.isfinite(value):
-            raise ValueError(f"input {v.name} = {value!r} {v.unit} is not finite")
-        out[v.name] = min(max(value, v.minimum), v.maximum)
-        if out[v.name] != value:
-            warnings.append(f"input {v.name} = {value:.6g} {v.unit} is outside its range "
-                            f"[{v.minimum:.6g}, {v.maximum:.6g}] {v.unit}; clamped")
-    return out, warnings
-
-
-def parameter_problems(values: dict[str, float]) -> list[str]:
-    """A message per parameter outside its declared range."""
-    return [f"parameter {v.name} = {values[v.name]!r} {v.unit} is outside its range "
-            f"[{v.minimum:g}, {v.maximum:g}] {v.unit}" for v in VARIABLES
-            if v.causality == "parameter" and not (
-                math.isfinite(float(values[v.name]))
-                and v.minimum <= float(values[v.name]) <= v.maximum)]
-
-
-def lag(x: float, target: float, dt: float, tau: float) -> float:
-    """First-order lag tau x' = target - x over dt with the target held (exact)."""
-    if tau <= 0.0:
-        return target
-    return target + (x - target) * math.exp(-dt / tau)
-
-
 class SprayModel:
     """The spray boom's values (every FMI variable, by name); the state is
     ``adhesion_energy``."""
@@ -82,7 +46,7 @@ class SprayModel:
 
     def target(self) -> tuple[float, list[str]]:
         """Steady-state adhesion at the (clamped) spray rate, and the clamping warnings."""
-        inputs, warnings = clamped_inputs(self.values)
+        inputs, warnings = clamped_inputs(VARIABLES, self.values)
         return (float(self.values["base_adhesion"])
                 + float(self.values["adhesion_gain"]) * inputs["spray_rate"]), warnings
 
@@ -97,8 +61,8 @@ class SprayModel:
     def step(self, dt: float) -> list[str]:
         target, warnings = self.target()
         self.values["adhesion_target"] = target
-        self.values["adhesion_energy"] = lag(float(self.values["adhesion_energy"]), target, dt,
-                                             float(self.values["time_constant"]))
+        self.values["adhesion_energy"] = first_order_lag(
+            float(self.values["adhesion_energy"]), target, dt, float(self.values["time_constant"]))
         return warnings
 
     def state(self) -> dict:
@@ -109,7 +73,7 @@ class SprayModel:
         self.values.update(state["values"])
 
 
-class SprayBoom(Fmi2Slave):
+class SprayBoom(PlantSlave, Fmi2Slave):
     """Adhesive spray boom: spray rate to coating fracture energy, with a lag."""
 
     author = "crepe_model developers"
@@ -117,42 +81,8 @@ class SprayBoom(Fmi2Slave):
                    "fracture energy of the Yankee coating (N/m) through a gain and a "
                    "first-order lag")
 
+    variables = VARIABLES
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.model = SprayModel()
-        self.initializing = True
-        self.problem = ""  # a parameter outside its range: every step is refused
-        register(self, VARIABLES, self.model.values, on_set=self.changed)
-
-    def changed(self, name: str) -> None:
-        if self.initializing:
-            self.model.settle()
-
-    def exit_initialization_mode(self):
-        self.problem = "; ".join(parameter_problems(self.model.values))
-        if self.problem:
-            self.log(self.problem + "; every doStep is refused", Fmi2Status.error)
-        self.model.settle()
-        self.initializing = False
-
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        if self.problem:
-            self.log(self.problem, Fmi2Status.error)
-            return False
-        try:
-            for text in self.model.step(step_size):
-                self.log(text, Fmi2Status.warning)
-        except Exception:  # a non-finite input or a bug: logged, the step refused
-            self.log(f"doStep at t = {current_time:g} s: {traceback.format_exc()}",
-                     Fmi2Status.error)
-            return False
-        return True
-
-    def _get_fmu_state(self):
-        return {"model": self.model.state(), "initializing": self.initializing,
-                "problem": self.problem}
-
-    def _set_fmu_state(self, state):
-        self.model.restore(state["model"])
-        self.initializing = state["initializing"]
-        self.problem = state["problem"]
+        self.attach(SprayModel())

@@ -206,6 +206,26 @@ def test_host_processes_exit_cleanly_twenty_times(fmu, host):
     assert codes == [0] * 20
 
 
+TABLE_HOST = """
+import sys
+sys.path.insert(0, sys.argv[2])
+from fmu_hosts import LowLevel
+host = LowLevel(sys.argv[1])
+host.fmu.doStep(0.0, 0.1)
+print(host.get()["model_status"], "numba" in sys.modules)
+host.free()
+"""
+
+
+def test_table_mode_compiles_nothing(fmu):
+    """fidelity 0 interpolates with numpy: numba is not even imported in the host."""
+    out = subprocess.run([sys.executable, "-c", TABLE_HOST, fmu, str(Path(__file__).parent)],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    status, numba_loaded = out.stdout.split()
+    assert int(status) in (unit.INTERPOLATED, unit.NO_CREPE) and numba_loaded == "False"
+
+
 LIVE_HOST = """
 import sys
 sys.path.insert(0, sys.argv[2])

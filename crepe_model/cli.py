@@ -214,10 +214,11 @@ def command_unit_eval(args: argparse.Namespace) -> None:
     unit = CrepingUnit()
     unit.values.update(unit_settings(args.set))
     messages = unit.initialize(0.0)
-    for level, text in messages:
-        print(f"{level}: {text}", file=sys.stderr)
-    if unit.problem or any(level == "error" for level, _ in messages):
-        raise CrepeError(messages[-1][1])
+    errors = [text for level, text in messages if level == "error"]
+    for text in (text for level, text in messages if level != "error"):
+        print(f"warning: {text}", file=sys.stderr)
+    if errors:
+        raise CrepeError(errors[0])
     print(json.dumps({name: unit.values[name] for name, v in BY_NAME.items()}, indent=1))
 
 

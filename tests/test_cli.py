@@ -87,3 +87,26 @@ def test_run_writes_results_and_summary(tmp_path):
 def test_unknown_validation_case_exits_2():
     done = crepe("validate", "no-such-case")
     assert done.returncode == 2 and "max-force" in done.stderr
+
+
+def test_unit_eval_prints_the_fmu_outputs_in_si():
+    out = subprocess.run([sys.executable, "-m", "crepe_model.cli", "unit", "eval", "--set",
+                          "yankee_speed=1500 m/min", "--set", "creping_angle=75 deg"],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    values = json.loads(out.stdout)
+    assert values["yankee_speed"] == pytest.approx(25.0)
+    assert values["model_status"] in (1, 3) and values["creping_force"] > 0
+
+
+@pytest.mark.parametrize("setting, words", [
+    ("yankee_speed=-3 m/s", ["yankee_speed", "-3.0", "> 0 m/s"]),
+    ("thickness=3", ["thickness", "not an input or parameter"]),
+    ("creping_angle=90 kg", ["creping_angle", "angle"]),
+    ("fidelity=9", ["fidelity", "[0, 3]"]),
+])
+def test_unit_eval_bad_setting_exits_2_with_one_line(setting, words):
+    out = subprocess.run([sys.executable, "-m", "crepe_model.cli", "unit", "eval", "--set",
+                          setting], capture_output=True, text=True)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert all(w in out.stderr for w in words), out.stderr

@@ -248,9 +248,12 @@ def command_unit_accuracy(args: argparse.Namespace) -> None:
     from .response_table import accuracy_markdown, accuracy_study
 
     command = f"crepe unit accuracy --workers {args.workers} -o {args.output}"
-    text = accuracy_markdown(accuracy_study(workers=args.workers), command)
-    Path(args.output).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.output).write_text(text)
+    rows = accuracy_study(workers=args.workers)
+    output = Path(args.output)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    output.with_suffix(".json").write_text(json.dumps(rows, indent=1))  # every run, in full
+    text = accuracy_markdown(rows, command)
+    output.write_text(text)
     print(text)
 
 

@@ -19,6 +19,34 @@ def creping_dict(**numerics) -> dict:
     }
 
 
+SMALL_SCENE_TOML = """
+[web]
+thickness = "50 um"
+density = 300
+youngs_modulus = "100 MPa"
+length = "1 mm"
+[adhesive]
+mode_I_energy = 100
+mode_II_energy = 100
+[blade]
+angle = "85 deg"
+[process]
+yankee_speed = "20 m/s"
+{process_extra}
+[numerics]
+particles = 51
+duration = "{duration}"
+{numerics_extra}
+"""
+
+
+def small_scene_toml(process_extra: str = "", duration: str = "5 us",
+                     numerics_extra: str = "") -> str:
+    """A 51-particle scene file (1 mm web) for the command-line and sweep tests."""
+    return SMALL_SCENE_TOML.format(process_extra=process_extra, duration=duration,
+                                   numerics_extra=numerics_extra)
+
+
 @pytest.fixture
 def small_scene():
     return scene_from_dict(creping_dict())

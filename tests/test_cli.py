@@ -5,31 +5,13 @@ import subprocess
 import sys
 
 import pytest
+from conftest import small_scene_toml
 
 BAD_SCENES = {
     "thickness = \"50 kg\"": ("thickness", "length"),
     "creping_ratio = 1.2": ("creping_ratio", "[0, 1)"),
     "colour = 3": ("colour", "unknown"),
 }
-
-GOOD = """
-[web]
-thickness = "50 um"
-density = 300
-youngs_modulus = "100 MPa"
-length = "1 mm"
-[adhesive]
-mode_I_energy = 100
-mode_II_energy = 100
-[blade]
-angle = "85 deg"
-[process]
-yankee_speed = "20 m/s"
-{process_extra}
-[numerics]
-particles = 51
-duration = "5 us"
-"""
 
 
 def crepe(*args, cwd=None):
@@ -39,12 +21,11 @@ def crepe(*args, cwd=None):
 
 @pytest.mark.parametrize("line", list(BAD_SCENES))
 def test_bad_scene_exits_2_with_message(tmp_path, line):
-    text = GOOD.format(process_extra="")
+    text = small_scene_toml()
     if line.startswith("thickness"):
         text = text.replace('thickness = "50 um"', line)
     elif line.startswith("creping_ratio"):
-        text = text.replace("{process_extra}", line)
-        text = GOOD.format(process_extra=line)
+        text = small_scene_toml(line)
     else:
         text = text.replace("[blade]", f"[blade]\n{line}")
     path = tmp_path / "bad.toml"
@@ -58,8 +39,7 @@ def test_bad_scene_exits_2_with_message(tmp_path, line):
 
 def test_unsafe_time_step_exits_2(tmp_path):
     path = tmp_path / "fast.toml"
-    path.write_text(GOOD.format(process_extra="").replace('duration = "5 us"',
-                                                         'duration = "5 us"\ntime_step = "1 us"'))
+    path.write_text(small_scene_toml(numerics_extra='time_step = "1 us"'))
     done = crepe("run", str(path))
     assert done.returncode == 2 and "stability limit" in done.stderr
     assert "Traceback" not in done.stderr
@@ -67,7 +47,7 @@ def test_unsafe_time_step_exits_2(tmp_path):
 
 def test_run_writes_results_and_summary(tmp_path):
     path = tmp_path / "good.toml"
-    path.write_text(GOOD.format(process_extra="creping_ratio = 0.3"))
+    path.write_text(small_scene_toml("creping_ratio = 0.3"))
     out = tmp_path / "out"
     done = crepe("run", str(path), "-o", str(out), "--summary", str(tmp_path / "s.json"))
     assert done.returncode == 0, done.stderr

@@ -9,25 +9,7 @@ import time
 from pathlib import Path
 
 import pytest
-
-BASE = """
-[web]
-thickness = "50 um"
-density = 300
-youngs_modulus = "100 MPa"
-length = "1 mm"
-[adhesive]
-mode_I_energy = 100
-mode_II_energy = 100
-[blade]
-angle = "85 deg"
-[process]
-yankee_speed = "20 m/s"
-creping_ratio = 0.3
-[numerics]
-particles = 51
-duration = "{duration}"
-"""
+from conftest import small_scene_toml
 
 SWEEP = """
 base = "base.toml"
@@ -38,7 +20,7 @@ base = "base.toml"
 
 
 def make_sweep(tmp_path: Path, duration: str = "8 us") -> Path:
-    (tmp_path / "base.toml").write_text(BASE.format(duration=duration))
+    (tmp_path / "base.toml").write_text(small_scene_toml("creping_ratio = 0.3", duration))
     path = tmp_path / "sweep.toml"
     path.write_text(SWEEP)
     return path

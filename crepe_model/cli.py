@@ -4,6 +4,7 @@ import argparse
 import json
 import os
 import sys
+import warnings
 from importlib import resources
 from pathlib import Path
 
@@ -137,8 +138,9 @@ def command_validate(args: argparse.Namespace) -> None:
         print(plot_cantilever(report.details, report.reference, Path(args.plot)))
 
 
-def command_sweep(args: argparse.Namespace) -> None:
-    """Run a parametric study; the last line counts the points."""
+def command_sweep(args: argparse.Namespace) -> int:
+    """Run a parametric study; the last line counts the points. A point that fails is
+    reported and not stored (a rerun retries it); the others go on. Status 2 if any failed."""
     from .sweep import load_sweep, run_sweep, write_tables
 
     sweep = load_sweep(args.sweep)
@@ -155,8 +157,12 @@ def command_sweep(args: argparse.Namespace) -> None:
         bar.close()
     for path in write_tables(sweep, outcome, out):
         print(path)
-    print(f"points: total {len(outcome.rows)}, computed {outcome.computed}, "
-          f"cached {outcome.cached}")
+    for point, message in outcome.failed:
+        print(f"error: point {json.dumps(point)} failed: {message}", file=sys.stderr)
+    failed = f", failed {len(outcome.failed)}" if outcome.failed else ""
+    print(f"points: total {outcome.total}, computed {outcome.computed}, "
+          f"cached {outcome.cached}{failed}")
+    return 2 if outcome.failed else 0
 
 
 def command_bench(args: argparse.Namespace) -> None:
@@ -326,15 +332,20 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def one_line_warning(message, category, filename, lineno, line=None) -> str:
+    """Warnings as ``warning: <message>`` lines, without source locations."""
+    return f"warning: {message}\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; user errors print one line and exit with status 2."""
     args = parser().parse_args(argv)
+    warnings.formatwarning = one_line_warning
     try:
-        args.func(args)
+        return args.func(args) or 0
     except CrepeError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    return 0
 
 
 if __name__ == "__main__":

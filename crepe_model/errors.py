@@ -15,3 +15,7 @@ class SceneError(CrepeError):
 
 class SimulationError(CrepeError):
     """The simulation failed numerically (blow-up, unstable time step, ...)."""
+
+
+class InstabilityError(SimulationError):
+    """The explicit step went unstable (non-finite state or broken energy balance)."""

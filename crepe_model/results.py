@@ -94,6 +94,7 @@ RUN_ATTRS = (
     "max_yankee_penetration",
     "min_self_contact_gap",
     "neighbour_rebuilds",
+    "time_step_restarts",
 )
 
 
@@ -375,6 +376,7 @@ def summary(result: RunResult, analysis: object | None) -> dict[str, Any]:
         max_yankee_penetration=float(result.max_yankee_penetration),
         min_self_contact_gap=float(result.min_self_contact_gap),
         neighbour_rebuilds=int(result.neighbour_rebuilds),
+        time_step_restarts=int(result.time_step_restarts),
         scene_hash=scene_hash(scene),
         version=_version(),
     )

@@ -1,6 +1,7 @@
 """Run a scene: build the system, pick the step, drive the compiled loop, collect results."""
 
 import time as wallclock
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -12,7 +13,7 @@ from .effects.bending import apply_bending
 from .effects.plasticity import apply_plastic_axial, apply_plastic_bending
 from .effects.self_contact import apply_self_contact, grown
 from .energy import energy_balance_error
-from .errors import SimulationError
+from .errors import InstabilityError, SimulationError
 from .integrator import ENERGY_COLUMNS, Clock, advance, make_recorder
 from .scene import Scene
 from .system import ParticleSystem, build_creping_system
@@ -52,6 +53,7 @@ class RunResult:
     max_yankee_penetration: float
     min_self_contact_gap: float  # smallest d/d_c seen (1 if no contact)
     neighbour_rebuilds: int
+    time_step_restarts: int = 0  # automatic-step runs restarted at half the step
     tensile: object | None = None  # crepe_model.tensile.TensileResult when [tensile_test]
     extras: dict = field(default_factory=dict)
 
@@ -137,7 +139,7 @@ def check_energy(recorder, system: ParticleSystem, clock: Clock, dt: float) -> N
     pos = system.particles.pos
     lengths = np.hypot(*(pos[system.axial.second] - pos[system.axial.first]).T)
     shortest = int(np.argmin(lengths / system.axial.rest_length))
-    raise SimulationError(
+    raise InstabilityError(
         f"energy balance broken by t = {clock.time[0]:.6g} s: the residual is {error:.0%} of "
         f"the work done, so the explicit step (time_step = {dt:.4g} s) has become unstable "
         f"somewhere; the shortest link, {shortest}, is at "
@@ -179,7 +181,7 @@ def run_system(
             system.self_contact = grown(system.self_contact)
             continue
         if status == integrator.BLOWN_UP:
-            raise SimulationError(blow_up_message(system, clock, dt, limit))
+            raise InstabilityError(blow_up_message(system, clock, dt, limit))
         if status == integrator.LINK_COLLAPSED:
             raise SimulationError(collapse_message(system, clock, dt))
         check_energy(recorder, system, clock, dt)
@@ -219,17 +221,37 @@ def run_system(
     )
 
 
+AUTO_RESTARTS = 3
+"""How often a ``time_step = "auto"`` run that went unstable is restarted at half the step."""
+
+
 def run_scene(scene: Scene, progress: Callable[[int, int], None] | None = None) -> RunResult:
     """Run a creping scene as its file describes; with [tensile_test], creping ends when the
-    whole web has debonded (or at the duration) and the creped sheet is then tested."""
-    system = build_creping_system(scene)
-    dt, limit = choose_time_step(system, scene.numerics.time_step)
+    whole web has debonded (or at the duration) and the creped sheet is then tested.
+
+    The automatic step is SAFETY x the limit of the initial state, but the self-contact
+    barrier (2.12) stiffens as e^(d_c/d_s)/d_s^2 when folds are pressed together: a run that
+    goes unstable on the automatic step is restarted at half the step (up to AUTO_RESTARTS
+    times; ``time_step_restarts`` in the summary). A given step is never changed."""
     numerics = scene.numerics
     testing = scene.tensile_test is not None
-    result = run_system(
-        system, scene, numerics.duration, dt, limit, numerics.record_interval,
-        numerics.snapshot_interval, progress, until_debonded=testing,
-    )
+    scale = 1.0
+    for restart in range(AUTO_RESTARTS + 1):
+        system = build_creping_system(scene)
+        dt, limit = choose_time_step(system, numerics.time_step)
+        try:
+            result = run_system(
+                system, scene, numerics.duration, dt * scale, limit, numerics.record_interval,
+                numerics.snapshot_interval, progress, until_debonded=testing,
+            )
+            break
+        except InstabilityError as error:
+            if numerics.time_step is not None or restart == AUTO_RESTARTS:
+                raise
+            warnings.warn(f"{error}; restarting with time_step = {0.5 * scale * dt:.4g} s "
+                          "(automatic step halved)", RuntimeWarning, stacklevel=2)
+            scale *= 0.5
+    result.time_step_restarts = restart
     if testing:
         from .tensile import tensile_test
 

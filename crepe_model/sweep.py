@@ -149,11 +149,18 @@ def write_atomically(path: Path, text: str) -> None:
 
 @dataclass
 class SweepOutcome:
-    """Every point's overrides and summary, and how many were computed or cached."""
+    """Every finished point's overrides and summary, how many were computed or cached, and
+    the points that failed (overrides, message): they are not stored, so a rerun retries them."""
 
     rows: list[dict]
     computed: int
     cached: int
+    failed: list[tuple[dict, str]] = field(default_factory=list)
+
+    @property
+    def total(self) -> int:
+        """Points in the sweep."""
+        return len(self.rows) + len(self.failed)
 
 
 def submitter(workers: int, scheduler: str | None):
@@ -173,7 +180,7 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, scheduler: str | No
               progress: Callable[[int, int], None] | None = None) -> SweepOutcome:
     """Run every point not stored yet; store each as it finishes."""
     points_dir = Path(out_dir) / "points"
-    todo, done = [], {}
+    todo, done, failed = [], {}, []
     for point in sweep.points():
         key = scene_hash(load_scene(sweep.base, point))
         stored = points_dir / f"{key}.json"
@@ -192,7 +199,11 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, scheduler: str | No
                        for key, point in todo}
             for future in completed(futures):
                 key, point = futures[future]
-                record = {"overrides": point, "summary": future.result()}
+                try:
+                    record = {"overrides": point, "summary": future.result()}
+                except CrepeError as error:
+                    failed.append((point, str(error)))
+                    continue
                 write_atomically(points_dir / f"{key}.json", json.dumps(record, indent=1))
                 done[key] = record
                 if progress is not None:
@@ -202,16 +213,18 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, scheduler: str | No
     rows = []
     for point in sweep.points():
         key = scene_hash(load_scene(sweep.base, point))
-        rows.append({"point": key, **point, **done[key]["summary"]})
-    return SweepOutcome(rows, len(todo), cached)
+        if key in done:
+            rows.append({"point": key, **point, **done[key]["summary"]})
+    return SweepOutcome(rows, len(todo) - len(failed), cached, failed)
 
 
 def parameter_value(sweep: Sweep, point: dict, key: str) -> float:
-    """The SI value of a varied key at a point, read from the resolved scene."""
+    """The SI value of a varied key at a point, read from the resolved scene (NaN where it is
+    not a number, such as time_step = "auto")."""
     node = resolved_dict(load_scene(sweep.base, point))
     for part in key.split("."):
-        node = node[part]
-    return float(node)
+        node = node.get(part) if isinstance(node, dict) else None
+    return float(node) if isinstance(node, int | float) else math.nan
 
 
 def impact_factors(sweep: Sweep, rows: list[dict]) -> dict[str, dict[str, float]]:
@@ -222,7 +235,7 @@ def impact_factors(sweep: Sweep, rows: list[dict]) -> dict[str, dict[str, float]
         values = {row["point"]: parameter_value(sweep, {k: row[k] for k in overrides}, key)
                   for row in rows}
         low, high = min(values.values()), max(values.values())
-        if high == low or low == 0.0:
+        if not (math.isfinite(low) and math.isfinite(high)) or high == low or low == 0.0:
             continue
         others = [k for k in sweep.vary if k != key]
         groups: dict[tuple, dict[str, dict]] = {}

@@ -78,3 +78,49 @@ def test_heavy_self_contact_at_70_degrees_and_40_percent():
     assert energy_balance_error(run.energies) < ENERGY_TOLERANCE  # measured 3.6e-4
     assert all(self_crossings(shot) == 0 for shot in run.snapshot_position)
     assert run.max_blade_penetration < 1e-3 * scene.web.thickness
+
+
+# the Table 3.1 corner that went unstable on the automatic step (5.7 ns): basis weight
+# 15 g/m2, 75 deg, creping ratio 30%, E1 100 MPa, E2 10 MPa, G 100 N/m, 51 particles over 2 mm
+# (a0 > h). Folds pressed to d_s = 0.64 d_c stiffen the barrier (2.12) about 4x.
+SOFT_PLASTIC_CORNER = {
+    "web": {"basis_weight": "15 g/m^2", "youngs_modulus": "100 MPa", "viscosity": "20 Pa*s",
+            "length": "2 mm",
+            "plasticity": {"plastic_modulus": "10 MPa", "yield_stress": "30 MPa"}},
+    "adhesive": {"mode_I_energy": "100 N/m", "mode_II_energy": "100 N/m"},
+    "blade": {"angle": "75 deg"},
+    "process": {"yankee_speed": "1200 m/min", "creping_ratio": 0.3},
+    "self_contact": {},
+    "numerics": {"particles": 51, "time_step": "auto", "duration": "40 us"},
+}
+
+
+def test_automatic_step_recovers_from_a_pressed_fold():
+    with pytest.warns(RuntimeWarning, match="restarting with time_step"):
+        result = run_scene(scene_from_dict(SOFT_PLASTIC_CORNER))
+    assert result.time_step_restarts >= 1
+    assert np.isfinite(result.final_position).all()
+    assert energy_balance_error(result.energies) < 0.01
+
+
+def test_a_given_time_step_is_never_changed(monkeypatch):
+    from crepe_model import simulate
+    from crepe_model.errors import InstabilityError
+
+    calls = []
+
+    def unstable(*args, **kwargs):
+        calls.append(args[3])
+        raise InstabilityError("energy balance broken")
+
+    monkeypatch.setattr(simulate, "run_system", unstable)
+    given = {**SOFT_PLASTIC_CORNER, "numerics": {**SOFT_PLASTIC_CORNER["numerics"],
+                                                 "time_step": "2 ns"}}
+    with pytest.raises(InstabilityError):
+        simulate.run_scene(scene_from_dict(given))
+    assert calls == [2e-9]
+    calls.clear()
+    with pytest.raises(InstabilityError), pytest.warns(RuntimeWarning):
+        simulate.run_scene(scene_from_dict(SOFT_PLASTIC_CORNER))
+    assert len(calls) == simulate.AUTO_RESTARTS + 1
+    assert calls == pytest.approx([calls[0] * 0.5**k for k in range(len(calls))])

@@ -68,6 +68,22 @@ def test_bad_sweep_key_is_refused_before_running(tmp_path):
     assert not (tmp_path / "out" / "points").exists()
 
 
+def test_a_failing_point_does_not_stop_the_others(tmp_path):
+    sweep = make_sweep(tmp_path)
+    # 1 us is far above this scene's stability limit: that point is refused, not run
+    sweep.write_text(SWEEP.replace('"blade.angle" = ["80 deg", "90 deg"]',
+                                   '"numerics.time_step" = ["auto", "1 us"]'))
+    out = tmp_path / "out"
+    first = crepe("sweep", str(sweep), "-o", str(out), "--workers", "2")
+    assert first.returncode == 2
+    assert last_line(first) == "points: total 4, computed 2, cached 0, failed 2"
+    assert first.stderr.count("failed: [numerics] time_step") == 2
+    assert "Traceback" not in first.stderr
+    assert len((out / "points.csv").read_text().splitlines()) == 3
+    again = crepe("sweep", str(sweep), "-o", str(out), "--workers", "2")
+    assert last_line(again) == "points: total 4, computed 0, cached 2, failed 2"
+
+
 def test_killed_sweep_restarts_without_recomputing(tmp_path):
     sweep = make_sweep(tmp_path, duration="40 us")
     out = tmp_path / "out"

@@ -88,7 +88,7 @@ def reduced_base() -> str:
     """The shipped Table 3.1 base on a 2 mm web of 51 particles (a0 40 um), 150 us."""
     text = BASE.read_text()
     for key, value in (("length", '"2 mm"'), ("particles", "51"), ("duration", '"150 us"'),
-                       ("time_step", '"2 ns"')):
+                       ("time_step", '"auto"')):
         text, count = re.subn(rf"^{key} = .*$", f"{key} = {value}", text, flags=re.M)
         assert count == 1, key
     return text.replace("[tensile_test]\n", '[tensile_test]\npulling_speed = "4 m/s"\n')

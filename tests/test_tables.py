@@ -1,6 +1,7 @@
 """Table 3.1 of the thesis: the signs of the impact factors, from a reduced version of the
 shipped sweep (examples/sweeps/table3_1_plastic.toml: the same five parameters, ranges and
-ties, on a 2 mm web of 51 particles, 150 us, 2 ns steps, pulled at 4 m/s; about 45 s of CPU).
+ties, on a 2 mm web of 51 particles, 150 us, the automatic step, pulled at 4 m/s; about 40 s of
+CPU).
 
 Every entry of the thesis's table is here once (test_every_entry_is_accounted_for):
 - reproduced: the full-resolution sweep and the reduced one both have the thesis's sign;
@@ -56,20 +57,20 @@ NOT_REPRODUCED = {  # the model's sign, full resolution and reduced, is the oppo
 }
 
 NOT_RESOLVED = {  # full resolution; then the reduced versions: this test's (51 particles, 2 mm,
-    # 150 us, 2 ns, 4 m/s), 51 / 2 mm / 150 us / 1 ns / 2 m/s, 76 / 3 mm / 200 us / 2 ns / 4 m/s
-    # and 101 / 2 mm / 150 us / 1 ns / 4 m/s
-    (BW, LAMBDA): "+7.8% at full resolution (4 of 8 pairs positive); reduced +27.8%, "
+    # 150 us, automatic step, 4 m/s; in brackets the same at 2 ns), 51 / 2 mm / 150 us / 1 ns /
+    # 2 m/s, 76 / 3 mm / 200 us / 2 ns / 4 m/s and 101 / 2 mm / 150 us / 1 ns / 4 m/s
+    (BW, LAMBDA): "+7.8% at full resolution (4 of 8 pairs positive); reduced +57.4% (+27.8%), "
                   "+39.9%, +136.2%, -2.3%; thesis +85.2%",
     (ANGLE, AMPLITUDE): "+2852% at full resolution (median -84.5%, 3 of 7 pairs positive); "
-                        "reduced +14.4%, -37.8%, +123.8%, -175.5%; thesis -140%",
-    (RATIO, LAMBDA): "-19.5% at full resolution (2 of 8 pairs positive); reduced +17.1%, "
+                        "reduced +23.0% (+14.4%), -37.8%, +123.8%, -175.5%; thesis -140%",
+    (RATIO, LAMBDA): "-19.5% at full resolution (2 of 8 pairs positive); reduced +8.7% (+17.1%), "
                      "+5.4%, +2.6%, -21.4%; thesis -8.4%",
-    (E1, LAMBDA): "+1.7% at full resolution (4 of 8 pairs positive); reduced +2.2%, +0.6%, "
+    (E1, LAMBDA): "+1.7% at full resolution (4 of 8 pairs positive); reduced -1.2% (+2.2%), +0.6%, "
                   "-3.6%, +6.0%; thesis +23.1%",
     (G, LAMBDA): "+3.4% at full resolution (median -2.6%, 2 of 8 pairs positive); reduced "
-                 "+2.0%, -2.6%, -4.6%, +4.1%; thesis -13.5%",
+                 "+0.8% (+2.0%), -2.6%, -4.6%, +4.1%; thesis -13.5%",
     (G, AMPLITUDE): "+3.0% at full resolution (median -9.3%, 2 of 8 pairs positive); reduced "
-                    "-5.3%, -5.0%, -0.7%, -12.1%; thesis -11.9%",
+                    "-0.5% (-5.3%), -5.0%, -0.7%, -12.1%; thesis -11.9%",
 }
 
 

@@ -47,10 +47,22 @@ def test_wavelength_and_force_fall_as_the_angle_rises(by_angle):
     assert by_angle[70][1] > by_angle[80][1] > by_angle[90][1]
 
 
+@pytest.fixture(scope="module")
+def lower_mode_i(by_energy):
+    return crepe({"adhesive.mode_I_energy": 25.0})
+
+
 @pytest.mark.xfail(strict=True, reason=(
     "Fig. 2.13 mode mixity not reproduced in size: G_IC 25 N/m at G_IIC 100 N/m lengthens the "
-    "wavelength by 0.4% (0.760 -> 0.763 mm), below the 2% this test asks"))
-def test_lower_mode_i_energy_lengthens_wavelength(by_energy):
-    reference = by_energy[100.0][0]
-    lower, _ = crepe({"adhesive.mode_I_energy": 25.0})
-    assert lower > 1.02 * reference
+    "wavelength by 0.4% (0.760 -> 0.763 mm), below the 2% this test asks; with 401, 801 and "
+    "1001 particles: no wavelength, +2.6%, -28% (the wavelength is not converged in N)"))
+def test_lower_mode_i_energy_lengthens_wavelength(by_energy, lower_mode_i):
+    assert lower_mode_i[0] > 1.02 * by_energy[100.0][0]
+
+
+def test_lower_mode_i_energy_lowers_the_mean_force(by_energy, lower_mode_i):
+    # Fig. 2.13(a): at fixed G_IIC a lower G_IC lets the third-stage delamination run further,
+    # so the mean force falls. Measured at G_IIC 100 N/m, G_IC 100 -> 25 N/m: 818 -> 812 N/m;
+    # the sign is the same with 401, 801 and 1001 particles (735 -> 626, 771 -> 763,
+    # 766 -> 760), and at G_IIC 200 N/m (1269 -> 1264, G_IC 50)
+    assert lower_mode_i[1] < by_energy[100.0][1]

@@ -58,12 +58,15 @@ STORED_COLUMNS = (
 ENERGY_COLUMNS = STORED_COLUMNS + ledger.NAMES
 ENERGY_ROLES = {
     **dict.fromkeys(("kinetic", "axial_strain", "bending_strain", "cohesive_stored",
-                     "wall_stored", "self_contact_stored"), "stored"),
+                     "self_contact_stored"), "stored"),
     **dict.fromkeys(("fracture", "dissipated_plastic", "dissipated_axial",
                      "dissipated_bending", "dissipated_friction", "dissipated_background"),
                     "dissipated"),
     **dict.fromkeys(("work_substrate", "work_prescribed", "work_wall_normal"), "work"),
     "work_plastic": "internal",  # the plastic stresses' work, split into stored and dissipated
+    # the penalty energy k d^2/2 of the implicit wall contacts: their exact work on the web is
+    # booked in work_wall_normal, so counting this as stored too would count it twice
+    "wall_stored": "internal",
 }
 """Role of each column in the energy balance: stored + dissipated - work is conserved."""
 

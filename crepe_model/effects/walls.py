@@ -65,7 +65,7 @@ def implicit_normal_force(stiffness, penetration, normal_velocity, mass, dt):
 def yankee_contact(yankee, i, pos, vel, mass, dt):
     """Frictionless Yankee penalty on particle i (after its explicit update); returns the
     work of the normal force (J) and the penetration at the end of the step (m)."""
-    f_n = implicit_normal_force(yankee.stiffness, -pos[i, 1], -vel[i, 1], mass[i], dt)
+    f_n = implicit_normal_force(yankee.stiffness, -pos[i, 1], vel[i, 1], mass[i], dt)
     if f_n <= 0.0:
         return 0.0, 0.0
     vel[i, 1] += dt * f_n / mass[i]

@@ -37,8 +37,11 @@ from crepe_model.units import (
 __all__ = [
     "SCHEMA",
     "UNSUPPORTED_TABLES",
+    "AdhesionVariationSpec",
     "AdhesiveSpec",
+    "BasisWeightVariationSpec",
     "BladeSpec",
+    "FormingFabricSpec",
     "NumericsSpec",
     "PlasticitySpec",
     "ProcessSpec",
@@ -51,6 +54,7 @@ __all__ = [
     "resolved_dict",
     "scene_from_dict",
     "scene_hash",
+    "sheet_from_basis_weight",
 ]
 
 
@@ -81,13 +85,23 @@ class WebSpec:
 
 
 @dataclass(frozen=True)
+class AdhesionVariationSpec:
+    """Sinusoidal adhesion along the machine direction, eq. 4.1 (SI units, phase in rad)."""
+
+    wavelength: float  # lambda_a, m
+    phase: float = 0.0  # rad, at the web's leading end
+
+
+@dataclass(frozen=True)
 class AdhesiveSpec:
-    """Bilinear cohesive law of the Yankee coating (SI units)."""
+    """Bilinear cohesive law of the Yankee coating (SI units). With ``variation`` the two
+    energies are the maxima G_max of eq. 4.1."""
 
     mode_I_energy: float  # G_IC, N/m  # noqa: N815
     mode_II_energy: float  # G_IIC, N/m  # noqa: N815
     strength: float  # sigma_c = tau_c, Pa
     critical_separation: float  # delta_c, m
+    variation: AdhesionVariationSpec | None = None  # [adhesive.variation]; None = uniform
 
 
 @dataclass(frozen=True)
@@ -131,6 +145,28 @@ class NumericsSpec:
 
 
 @dataclass(frozen=True)
+class FormingFabricSpec:
+    """Wire mark of the forming fabric (Sec. 4.2, Fig. 4.3): the web starts as the sinusoid
+    y = A0 (1 - cos(2 pi x / lambda0 + phase)), x upstream of its leading end, and is free of
+    bending moment in that shape (rest angles from the geometry)."""
+
+    amplitude: float  # A0, m
+    wavelength: float  # lambda0, m
+    phase: float = 0.0  # rad, at the web's leading end
+
+
+@dataclass(frozen=True)
+class BasisWeightVariationSpec:
+    """Alternating low and high basis-weight regions of equal length (Sec. 4.3, Fig. 4.10)
+    around the web's mean basis weight; thickness and density follow from each region's
+    basis weight by the web's empirical relation."""
+
+    ratio: float  # BW2 / BW1 >= 1
+    length: float  # l, length of each region, m
+    offset: float = 0.0  # m of the pattern before the leading end (0: it starts low)
+
+
+@dataclass(frozen=True)
 class TensileTestSpec:
     """Relaxation and virtual tensile test of the creped sheet (Secs. 3.4-3.5)."""
 
@@ -151,6 +187,8 @@ class Scene:
     numerics: NumericsSpec
     self_contact: SelfContactSpec | None = None
     tensile_test: TensileTestSpec | None = None
+    forming_fabric: FormingFabricSpec | None = None
+    basis_weight_variation: BasisWeightVariationSpec | None = None
     source: str = field(default="<dict>", compare=False)
 
     @property
@@ -202,6 +240,10 @@ def _non_negative(value: float) -> str | None:
 
 def _unit_interval(value: float) -> str | None:
     return None if 0 <= value < 1 else "must be in [0, 1)"
+
+
+def _at_least_one(value: float) -> str | None:
+    return None if value >= 1 else "must be >= 1 (the high region's basis weight over the low's)"
 
 
 def _angle(value: float) -> str | None:
@@ -265,6 +307,12 @@ SCHEMA: dict[str, Table] = {
             "critical_separation": Field(LENGTH, None, _positive),  # default 0.01 h
         },
     ),
+    "adhesive.variation": Table(
+        fields={
+            "wavelength": Field(LENGTH, REQUIRED, _positive),  # lambda_a of eq. 4.1
+            "phase": Field(ANGLE, 0.0),
+        },
+    ),
     "blade": Table(
         required=True,
         fields={
@@ -297,6 +345,20 @@ SCHEMA: dict[str, Table] = {
             "points": Field(INTEGER, 200, _at_least(10)),
         },
     ),
+    "forming_fabric": Table(
+        fields={
+            "amplitude": Field(LENGTH, REQUIRED, _non_negative),  # A0
+            "wavelength": Field(LENGTH, REQUIRED, _positive),  # lambda0
+            "phase": Field(ANGLE, 0.0),
+        },
+    ),
+    "basis_weight_variation": Table(
+        fields={
+            "ratio": Field(DIMENSIONLESS, REQUIRED, _at_least_one),  # BW2 / BW1
+            "length": Field(LENGTH, REQUIRED, _positive),  # l, each region
+            "offset": Field(LENGTH, 0.0, _non_negative),
+        },
+    ),
     "numerics": Table(
         fields={
             "particles": Field(INTEGER, 601, _at_least(3)),
@@ -310,12 +372,7 @@ SCHEMA: dict[str, Table] = {
 }
 """Accepted tables and keys (the public scene-file interface)."""
 
-UNSUPPORTED_TABLES: tuple[str, ...] = (
-    "layers",
-    "forming_fabric",
-    "basis_weight_variation",
-    "adhesive.variation",
-)
+UNSUPPORTED_TABLES: tuple[str, ...] = ("layers",)
 """Tables planned for later versions; refused with a clear message for now."""
 
 _REL_TOL = 1e-9  # agreement required when a derived value is restated (see _build_scene)
@@ -323,6 +380,15 @@ _INT_RE = re.compile(r"^\s*[+-]?\d+\s*$")
 
 
 # --------------------------------------------------------------------------- public API
+
+
+def sheet_from_basis_weight(basis_weight):
+    """Thickness (m) and density (kg/m^3) of a sheet of basis weight BW (kg/m^2): the
+    thesis's empirical relation h[um] = BW[g/m^2] + 20, rho = BW / h (Secs. 3.6.3, 4.3.1:
+    12 g/m2 -> 32 um, 375 kg/m3; 18 g/m2 -> 38 um, 474 kg/m3). Works on arrays too."""
+    thickness = (basis_weight * 1e3 + 20.0) * 1e-6
+    return thickness, basis_weight / thickness
+
 
 
 def load_scene(path: str | Path, overrides: Mapping[str, object] | None = None) -> Scene:
@@ -372,6 +438,8 @@ def resolved_dict(scene: Scene) -> dict[str, dict[str, float | int]]:
         "process": scene.process,
         "self_contact": scene.self_contact,
         "tensile_test": scene.tensile_test,
+        "forming_fabric": scene.forming_fabric,
+        "basis_weight_variation": scene.basis_weight_variation,
         "numerics": scene.numerics,
     }
     result: dict[str, dict[str, float | int]] = {}
@@ -602,6 +670,20 @@ class _Loader:
         a0 = web.length / (numerics.particles - 1)
         axial_stiffness = web.youngs_modulus * web.width * web.thickness / a0
         adhesive = self._adhesive(values["adhesive"], raw["adhesive"], web)
+        if "adhesive.variation" in values:
+            adhesive = dataclasses.replace(
+                adhesive, variation=AdhesionVariationSpec(**values["adhesive.variation"]))
+        forming_fabric = None
+        if "forming_fabric" in values:
+            forming_fabric = FormingFabricSpec(**values["forming_fabric"])
+        basis_weight_variation = None
+        if "basis_weight_variation" in values:
+            if web.basis_weight is None:
+                raise self.error(
+                    "basis_weight_variation", None,
+                    "needs [web] basis_weight: the regions' basis weights are set around it",
+                )
+            basis_weight_variation = BasisWeightVariationSpec(**values["basis_weight_variation"])
 
         v = values["blade"]
         if v["contact_stiffness"] is None:
@@ -631,6 +713,8 @@ class _Loader:
             numerics=numerics,
             self_contact=self_contact,
             tensile_test=tensile_test,
+            forming_fabric=forming_fabric,
+            basis_weight_variation=basis_weight_variation,
             source=self.source,
         )
 
@@ -651,10 +735,7 @@ class _Loader:
 
     def _web(self, v: dict, raw: dict) -> WebSpec:
         if v["basis_weight"] is not None:
-            # thesis's empirical relation: h[um] = BW[g/m^2] + 20, rho = BW / h
-            bw = v["basis_weight"]
-            thickness = (bw * 1e3 + 20.0) * 1e-6
-            density = bw / thickness
+            thickness, density = sheet_from_basis_weight(v["basis_weight"])
             given = [k for k in ("thickness", "density") if v[k] is not None]
             consistent = len(given) == 2 and all(
                 math.isclose(v[k], ref, rel_tol=_REL_TOL)

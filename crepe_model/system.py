@@ -18,8 +18,15 @@ from .effects.reel import Reel, make_reel
 from .effects.relaxation import BackgroundDamping
 from .effects.self_contact import SelfContact, make_self_contact
 from .effects.walls import Blade, Yankee, make_blade
+from .inhomogeneity import (
+    adhesion_profile,
+    basis_weight_profile,
+    distance_from_leading_end,
+    fabric_positions,
+    turning_angles,
+)
 from .integrator import Particles
-from .scene import Scene
+from .scene import Scene, sheet_from_basis_weight
 
 IMPERFECTION = 1e-4  # largest initial lift of a particle off the Yankee, in thicknesses
 
@@ -74,8 +81,9 @@ class ChainProperties:
     width: float
 
 
-def chain_elements(props: ChainProperties, offset: int = 0):
-    """Links (2.1, 2.2) and bending triples (2.3-2.5) of one chain; link values are averages."""
+def chain_elements(props: ChainProperties, offset: int = 0, rest_angle: np.ndarray | None = None):
+    """Links (2.1, 2.2) and bending triples (2.3-2.5) of one chain; link values are averages.
+    The triples' rest turning angles are 0 (flat) unless given."""
     n = props.thickness.size
     a0 = props.spacing
     w = props.width
@@ -92,20 +100,50 @@ def chain_elements(props: ChainProperties, offset: int = 0):
         centre - 1, centre, centre + 1,
         props.youngs_modulus[1:-1] * w * hc**3 / (12.0 * a0),
         props.viscosity[1:-1] * w * hc**3 / (12.0 * a0**2),
-        np.zeros(n - 2),
+        np.zeros(n - 2) if rest_angle is None else rest_angle,
     )
     return links, triples
 
 
-def uniform_chain(scene: Scene) -> ChainProperties:
-    """The homogeneous web of a scene."""
+def web_chain(scene: Scene) -> ChainProperties:
+    """The web of a scene: homogeneous, or with the alternating basis weight of
+    [basis_weight_variation] (Sec. 4.3; thickness and density per region from its BW)."""
     web = scene.web
     n = scene.numerics.particles
     full = lambda value: np.full(n, float(value))  # noqa: E731
+    thickness, density = full(web.thickness), full(web.density)
+    if scene.basis_weight_variation is not None:
+        s = distance_from_leading_end(n, scene.rest_spacing)
+        thickness, density = sheet_from_basis_weight(
+            basis_weight_profile(s, web.basis_weight, scene.basis_weight_variation))
     return ChainProperties(
-        full(web.thickness), full(web.density), full(web.youngs_modulus), full(web.viscosity),
+        thickness, density, full(web.youngs_modulus), full(web.viscosity),
         scene.rest_spacing, web.width,
     )
+
+
+def initial_shape(scene: Scene, props: ChainProperties) -> tuple[np.ndarray, np.ndarray]:
+    """Rest positions on the Yankee (N, 2), leading end ``initial_gap`` upstream of the blade
+    tip, and the bending rest angles: flat, or the wire mark of [forming_fabric] (Sec. 4.2)."""
+    n = props.thickness.size
+    a0 = props.spacing
+    if scene.forming_fabric is None:
+        pos = np.zeros((n, 2))
+        pos[:, 0] = -scene.blade.initial_gap - a0 * np.arange(n - 1, -1, -1)
+        return pos, np.zeros(n - 2)
+    pos = fabric_positions(n, a0, scene.forming_fabric, -scene.blade.initial_gap)
+    return pos, turning_angles(pos)
+
+
+def adhesion_energies(scene: Scene, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """G_IC and G_IIC per particle: uniform, or eq. 4.1 with [adhesive.variation]."""
+    adhesive = scene.adhesive
+    if adhesive.variation is None:
+        return np.full(n, adhesive.mode_I_energy), np.full(n, adhesive.mode_II_energy)
+    s = distance_from_leading_end(n, scene.rest_spacing)
+    floor = adhesive.strength * adhesive.critical_separation
+    return tuple(adhesion_profile(s, g, adhesive.variation, floor)
+                 for g in (adhesive.mode_I_energy, adhesive.mode_II_energy))
 
 
 def web_plasticity(scene: Scene, props: ChainProperties) -> Plasticity | None:
@@ -125,30 +163,28 @@ def web_plasticity(scene: Scene, props: ChainProperties) -> Plasticity | None:
 
 def build_creping_system(scene: Scene) -> ParticleSystem:
     """The creping scene of Secs. 2.2-2.3: web on the Yankee, blade, optional effects."""
-    props = uniform_chain(scene)
+    props = web_chain(scene)
     n = props.thickness.size
     a0 = props.spacing
     w = props.width
     v_in = scene.process.yankee_speed
-    pos = np.zeros((n, 2))
-    pos[:, 0] = -scene.blade.initial_gap - a0 * np.arange(n - 1, -1, -1)
+    rest, rest_angle = initial_shape(scene, props)
     # a real web is never perfectly flat: a seeded lift of up to IMPERFECTION h lets the
     # debonded web buckle out of plane (a perfectly flat chain on the Yankee never would)
     rng = np.random.default_rng(scene.numerics.seed)
-    pos[:, 1] = IMPERFECTION * props.thickness * rng.random(n)
+    pos = rest.copy()
+    pos[:, 1] += IMPERFECTION * props.thickness * rng.random(n)
     vel = np.zeros((n, 2))
     vel[:, 0] = v_in
     mass = props.density * props.thickness * a0 * w
     particles = Particles(pos, vel, np.zeros((n, 2)), mass, np.ones((n, 2), dtype=np.uint8))
-    links, triples = chain_elements(props)
+    links, triples = chain_elements(props, rest_angle=rest_angle)
     axial = make_axial_links(*links)
     bending = make_bending_triples(*triples)
     adhesive = scene.adhesive
-    nodes = pos.copy()
-    nodes[:, 1] = 0.0
     cohesive = make_cohesive_links(
-        np.arange(n), nodes, w * a0, adhesive.strength, adhesive.critical_separation,
-        adhesive.mode_I_energy, adhesive.mode_II_energy, v_in,
+        np.arange(n), rest, w * a0, adhesive.strength, adhesive.critical_separation,
+        *adhesion_energies(scene, n), v_in,
     )
     blade = make_blade(
         (0.0, 0.0), scene.blade.angle, scene.blade.edge_length,

@@ -16,8 +16,11 @@ from crepe_model.errors import CrepeError, SceneError, SimulationError
 from crepe_model.scene import (
     SCHEMA,
     UNSUPPORTED_TABLES,
+    AdhesionVariationSpec,
     AdhesiveSpec,
+    BasisWeightVariationSpec,
     BladeSpec,
+    FormingFabricSpec,
     NumericsSpec,
     PlasticitySpec,
     ProcessSpec,
@@ -329,6 +332,9 @@ def test_schema_matches_dataclasses() -> None:
         "numerics": NumericsSpec,
         "web.plasticity": PlasticitySpec,
         "tensile_test": TensileTestSpec,
+        "adhesive.variation": AdhesionVariationSpec,
+        "forming_fabric": FormingFabricSpec,
+        "basis_weight_variation": BasisWeightVariationSpec,
     }
     assert set(specs) == set(SCHEMA)
     scene_fields = {f.name for f in dataclasses.fields(Scene)}

@@ -1,0 +1,78 @@
+"""Inhomogeneous webs, Chapter 4: the forming-fabric pattern (Sec. 4.2), alternating basis
+weight (Sec. 4.3) and sinusoidal adhesion (Sec. 4.4, eq. 4.1) as per-particle arrays.
+
+Every profile is a function of s, the rest (arc-length) distance of a particle from the web's
+leading end, the first part of the web to reach the blade: s = (N - 1 - i) a0 for particle i.
+"""
+
+import numpy as np
+
+from .scene import AdhesionVariationSpec, BasisWeightVariationSpec, FormingFabricSpec
+
+
+def distance_from_leading_end(particles: int, spacing: float) -> np.ndarray:
+    """s of every particle (m); the leading end is the last particle."""
+    return spacing * np.arange(particles - 1, -1, -1, dtype=np.float64)
+
+
+def basis_weight_profile(
+    s: np.ndarray, mean: float, variation: BasisWeightVariationSpec
+) -> np.ndarray:
+    """Alternating regions of length l (Fig. 4.10): BW1 = 2 BW / (1 + r) from the leading end
+    (shifted by ``offset``), then BW2 = r BW1; the two average to the mean BW (kg/m^2)."""
+    low = 2.0 * mean / (1.0 + variation.ratio)
+    region = np.floor((s + variation.offset) / variation.length).astype(np.int64)
+    return np.where(region % 2 == 0, low, variation.ratio * low)
+
+
+def adhesion_profile(
+    s: np.ndarray, maximum: float, variation: AdhesionVariationSpec, floor: float
+) -> np.ndarray:
+    """G(s) = G_max (sin(2 pi s / lambda_a + phase) + 1) / 2, eq. 4.1 (N/m), at least ``floor``:
+    the bilinear law needs delta_m = 2 G / sigma_c > delta_c, so the minima of the sinusoid are
+    raised to sigma_c delta_c (delta_m = 2 delta_c), a small fraction of G_max."""
+    g = 0.5 * maximum * (np.sin(2.0 * np.pi * s / variation.wavelength + variation.phase) + 1.0)
+    return np.maximum(g, floor)
+
+
+def fabric_height(x: np.ndarray, fabric: FormingFabricSpec) -> np.ndarray:
+    """y(x) = A0 (1 - cos(2 pi x / lambda0 + phase)) of the wire mark (Fig. 4.3), x upstream
+    of the leading end along the machine direction (m)."""
+    return fabric.amplitude * (1.0 - np.cos(2.0 * np.pi * x / fabric.wavelength + fabric.phase))
+
+
+def fabric_positions(
+    particles: int, spacing: float, fabric: FormingFabricSpec, leading_x: float
+) -> np.ndarray:
+    """Particles a0 apart (chord length) along the wire-mark curve y(x) = fabric_height(x),
+    x measured upstream from the leading end at ``leading_x``; (N, 2) m, leading end last."""
+    s_curve = np.zeros(particles)  # the curve parameter (upstream distance along x)
+    for k in range(1, particles):
+        x0 = s_curve[k - 1]
+        y0 = fabric_height(np.array([x0]), fabric)[0]
+        x = x0 + spacing
+        for _ in range(50):  # Newton on |P(x) - P(x0)| = a0; dy/dx is bounded by 2 pi A0/l0
+            y = fabric_height(np.array([x]), fabric)[0]
+            slope = (fabric.amplitude * 2.0 * np.pi / fabric.wavelength
+                     * np.sin(2.0 * np.pi * x / fabric.wavelength + fabric.phase))
+            chord = np.hypot(x - x0, y - y0)
+            derivative = ((x - x0) + (y - y0) * slope) / chord
+            step = (chord - spacing) / derivative
+            x -= step
+            if abs(step) < 1e-15 * spacing:
+                break
+        s_curve[k] = x
+    pos = np.empty((particles, 2))
+    pos[::-1, 0] = leading_x - s_curve
+    pos[::-1, 1] = fabric_height(s_curve, fabric)
+    return pos
+
+
+def turning_angles(pos: np.ndarray) -> np.ndarray:
+    """Signed turning angle at every interior particle (rad), as the bending kernels measure
+    it: the rest angles that make a curved initial shape free of bending moment."""
+    d1 = pos[1:-1] - pos[:-2]
+    d2 = pos[2:] - pos[1:-1]
+    cross = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    dot = d1[:, 0] * d2[:, 0] + d1[:, 1] * d2[:, 1]
+    return np.arctan2(cross, dot)

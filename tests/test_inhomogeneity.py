@@ -1,0 +1,167 @@
+"""Inhomogeneous webs, Chapter 4: [forming_fabric], [basis_weight_variation] and
+[adhesive.variation] scene tables, the per-particle arrays they set, and their physics."""
+
+import copy
+
+import numpy as np
+import pytest
+
+from crepe_model.analysis import first_stage_maximum
+from crepe_model.errors import SceneError
+from crepe_model.results import energy_balance_error
+from crepe_model.scene import resolved_dict, scene_from_dict, scene_hash
+from crepe_model.simulate import internal_forces, run_scene
+from crepe_model.system import build_creping_system, initial_shape, web_chain
+
+# the Chapter 4 web (BW 15 g/m2: h 35 um, rho 428 kg/m3; E1 500 MPa, E2 50 MPa, sigma_y
+# 10 MPa; G 50 N/m; 1200 m/min) on a short 4 mm web with a free leading end
+CHAPTER4 = {
+    "web": {"basis_weight": "15 g/m^2", "youngs_modulus": "500 MPa", "length": "4 mm",
+            "plasticity": {"plastic_modulus": "50 MPa", "yield_stress": "10 MPa"}},
+    "adhesive": {"mode_I_energy": "50 N/m", "mode_II_energy": "50 N/m"},
+    "blade": {"angle": "85 deg"},
+    "process": {"yankee_speed": "1200 m/min"},
+    "numerics": {"particles": 201, "duration": "40 us", "record_interval": "0.1 us"},
+}
+
+
+def scene(**tables):
+    data = copy.deepcopy(CHAPTER4)
+    for name, table in tables.items():
+        if name == "adhesion":
+            data["adhesive"]["variation"] = table
+        else:
+            data[name] = table
+    return scene_from_dict(data)
+
+
+# --------------------------------------------------------------------------- scene tables
+
+
+def test_tables_resolve_round_trip_and_leave_uniform_hashes_alone():
+    s = scene(forming_fabric={"amplitude": "10 um", "wavelength": "200 um", "phase": "90 deg"},
+              basis_weight_variation={"ratio": 1.5, "length": "2 mm"},
+              adhesion={"wavelength": "0.2 mm"})
+    assert s.forming_fabric.amplitude == pytest.approx(10e-6)
+    assert s.forming_fabric.phase == pytest.approx(np.pi / 2)
+    assert s.basis_weight_variation.length == pytest.approx(2e-3)
+    assert s.adhesive.variation.wavelength == pytest.approx(2e-4)
+    assert scene_from_dict(resolved_dict(s)) == s
+    uniform = scene()
+    assert "forming_fabric" not in resolved_dict(uniform)
+    assert scene_hash(uniform) != scene_hash(s)
+
+
+@pytest.mark.parametrize(("tables", "fragments"), [
+    ({"basis_weight_variation": {"ratio": 0.5, "length": "2 mm"}},
+     ["[basis_weight_variation] ratio", "0.5", ">= 1"]),
+    ({"basis_weight_variation": {"ratio": 1.5}}, ["[basis_weight_variation] length", "missing"]),
+    ({"forming_fabric": {"amplitude": "-1 um", "wavelength": "200 um"}},
+     ["[forming_fabric] amplitude", ">= 0"]),
+    ({"forming_fabric": {"amplitude": "10 um", "wavelength": "200 kg"}},
+     ["[forming_fabric] wavelength", "200 kg"]),
+    ({"adhesion": {"wavelength": 0}}, ["[adhesive.variation] wavelength", "> 0"]),
+    ({"adhesion": {"wavelength": "1 mm", "period": 2}}, ["period", "unknown key"]),
+])
+def test_bad_tables_are_refused_with_the_key(tables, fragments):
+    with pytest.raises(SceneError) as error:
+        scene(**tables)
+    for fragment in fragments:
+        assert fragment in str(error.value)
+
+
+def test_basis_weight_variation_needs_a_basis_weight():
+    data = copy.deepcopy(CHAPTER4)
+    data["web"] = {"thickness": "35 um", "density": 428, "youngs_modulus": "500 MPa",
+                   "length": "4 mm"}
+    data["basis_weight_variation"] = {"ratio": 1.5, "length": "2 mm"}
+    with pytest.raises(SceneError, match=r"\[basis_weight_variation\].*basis_weight"):
+        scene_from_dict(data)
+
+
+# --------------------------------------------------------------------------- the arrays
+
+
+def test_forming_fabric_shape_is_equally_spaced_and_free_of_moment():
+    s = scene(forming_fabric={"amplitude": "10 um", "wavelength": "200 um"})
+    rest, _ = initial_shape(s, web_chain(s))
+    chords = np.hypot(*np.diff(rest, axis=0).T)
+    assert chords == pytest.approx(s.rest_spacing, rel=1e-9)
+    assert rest[:, 1].min() >= -1e-15 and rest[:, 1].max() == pytest.approx(20e-6, rel=1e-3)
+    system = build_creping_system(s)
+    system.particles.pos[:] = rest
+    # the plastic web in its wire-mark shape: axial and sublayer bending forces vanish
+    weight = s.web.youngs_modulus * s.web.thickness * s.web.width * 1e-9
+    assert np.abs(internal_forces(system)).max() < weight
+
+
+def test_zero_amplitude_fabric_is_the_flat_web():
+    flat = run_scene(scene(numerics={**CHAPTER4["numerics"], "duration": "10 us"}))
+    fabric = run_scene(scene(forming_fabric={"amplitude": 0.0, "wavelength": "200 um"},
+                             numerics={**CHAPTER4["numerics"], "duration": "10 us"}))
+    assert np.allclose(fabric.final_position, flat.final_position, rtol=0, atol=1e-12)
+    assert np.allclose(fabric.creping_force, flat.creping_force, rtol=1e-9, atol=1e-9)
+
+
+def test_basis_weight_regions_follow_the_empirical_relation():
+    # Sec. 4.3.1: 12 and 18 g/m2 regions -> 32 um / 375 kg/m3 and 38 um / 474 kg/m3
+    s = scene(basis_weight_variation={"ratio": 1.5, "length": "1 mm"})
+    props = web_chain(s)
+    lead = props.thickness[::-1]  # from the leading end
+    per_region = round(1e-3 / s.rest_spacing)
+    assert lead[:per_region] == pytest.approx(32e-6)
+    assert lead[per_region + 1:2 * per_region] == pytest.approx(38e-6)
+    assert props.density[::-1][:per_region] == pytest.approx(375.0)
+    assert props.density[::-1][per_region + 1:2 * per_region] == pytest.approx(473.68, rel=1e-4)
+    mass = build_creping_system(s).particles.mass
+    bw = props.density * props.thickness
+    assert mass == pytest.approx(bw * s.rest_spacing * s.web.width)
+    assert bw.mean() == pytest.approx(15e-3, rel=0.01)
+
+
+def test_adhesion_follows_eq_4_1_with_a_floor():
+    s = scene(adhesion={"wavelength": "200 um"})
+    cohesive = build_creping_system(s).cohesive
+    distance = s.rest_spacing * np.arange(200, -1, -1)
+    expected = 25.0 * (np.sin(2 * np.pi * distance / 200e-6) + 1.0)
+    floor = s.adhesive.strength * s.adhesive.critical_separation
+    for energy in (cohesive.mode_I_energy, cohesive.mode_II_energy):
+        assert energy == pytest.approx(np.maximum(expected, floor))
+    assert (cohesive.max_separation_t >= 2 * s.adhesive.critical_separation * (1 - 1e-12)).all()
+
+
+# --------------------------------------------------------------------------- physics
+
+
+def first_stage_window(result):
+    """The plateau of a uniform run: from reaching 99% of the first-stage maximum to the first
+    fall below 95% of it (the onset of buckling)."""
+    force = result.creping_force
+    plateau = first_stage_maximum(force, result.delamination_length)
+    start = int(np.argmax(force >= 0.99 * plateau))
+    after = np.nonzero(force[start:] < 0.95 * plateau)[0]
+    return slice(start, start + int(after[0]))
+
+
+def test_non_uniform_adhesion_makes_the_first_stage_force_oscillate():
+    # Fig. 4.15: with uniform adhesion the force stays at its maximum while the delamination
+    # runs (Fig. 2.7); with lambda_a = 200 um it keeps oscillating. Measured coefficient of
+    # variation over the uniform run's plateau: 0.6% uniform, 9.6% with the variation.
+    uniform = run_scene(scene())
+    varied = run_scene(scene(adhesion={"wavelength": "200 um"}))
+    window = first_stage_window(uniform)
+    cv = lambda f: f[window].std() / f[window].mean()  # noqa: E731
+    assert cv(uniform.creping_force) < 0.02
+    assert cv(varied.creping_force) > 0.05
+    assert energy_balance_error(varied.energies) < 0.01
+
+
+def test_inhomogeneous_creping_runs_close_their_energy_balance():
+    s = scene(forming_fabric={"amplitude": "10 um", "wavelength": "200 um"},
+              basis_weight_variation={"ratio": 1.5, "length": "1 mm"},
+              process={"yankee_speed": "1200 m/min", "reel_speed": "900 m/min"},
+              self_contact={})
+    result = run_scene(s)
+    assert np.isfinite(result.final_position).all()
+    assert energy_balance_error(result.energies) < 0.01
+    assert result.max_blade_penetration < 1e-3 * s.web.thickness

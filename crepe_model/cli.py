@@ -67,7 +67,8 @@ def print_summary(digest: dict, out_dir: Path) -> None:
     """The headline numbers of a run."""
     keys = ("creping_force_mean", "creping_force_max", "wavelength", "amplitude",
             "delamination_length_max", "energy_balance_error", "particle_steps_per_second",
-            "stretch", "initial_modulus", "amplitude_to_wavelength")
+            "stretch", "initial_modulus", "amplitude_to_wavelength",
+            "interlayer_broken_fraction", "explosive_bulk")
     for key in keys:
         if key not in digest:
             continue

@@ -5,8 +5,9 @@ argument; an effect the scene does not enable is passed as ``None`` and numba co
 specialisation of the loop without it (the ``is not None`` branches are pruned at compile
 time), so a scene pays only for the effects it uses.
 
-Order within a step: explicit forces at (r^t, v^t) from axial links, bending, cohesive zone
-and self-contact (2.15); the reel condition; then one pass over the particles:
+Order within a step: explicit forces at (r^t, v^t) from axial links, bending, cohesive zone,
+inter-layer bonds (3.7) and self-contact (2.15); the reel condition; then one pass over the
+particles:
 v^{t+dt} = v^t + dt f/m (2.16, 2.17), the implicit wall contacts (Yankee, blade) correct
 v^{t+dt}, r^{t+dt} = r^t + dt v^{t+dt} (2.18).
 """
@@ -20,6 +21,7 @@ from .effects.axial import apply_axial, axial_energy
 from .effects.bending import apply_bending, bending_energy
 from .effects.cohesive import apply_cohesive, cohesive_energy
 from .effects.compiled import kernel
+from .effects.interlayer import apply_interlayer, interlayer_energy
 from .effects.plasticity import apply_plastic_axial, apply_plastic_bending, plastic_stored_energy
 from .effects.reel import apply_reel
 from .effects.relaxation import apply_background_damping
@@ -53,15 +55,16 @@ STORED_COLUMNS = (
     "wall_stored",
     "self_contact_stored",
     "dissipated_plastic",
+    "interlayer_stored",
 )
 """Energy columns evaluated from the state at each record (the ledger's are integrated)."""
 ENERGY_COLUMNS = STORED_COLUMNS + ledger.NAMES
 ENERGY_ROLES = {
     **dict.fromkeys(("kinetic", "axial_strain", "bending_strain", "cohesive_stored",
-                     "self_contact_stored"), "stored"),
+                     "self_contact_stored", "interlayer_stored"), "stored"),
     **dict.fromkeys(("fracture", "dissipated_plastic", "dissipated_axial",
-                     "dissipated_bending", "dissipated_friction", "dissipated_background"),
-                    "dissipated"),
+                     "dissipated_bending", "dissipated_friction", "dissipated_background",
+                     "dissipated_interlayer"), "dissipated"),
     **dict.fromkeys(("work_substrate", "work_prescribed", "work_wall_normal"), "work"),
     "work_plastic": "internal",  # the plastic stresses' work, split into stored and dissipated
     # the penalty energy k d^2/2 of the implicit wall contacts: their exact work on the web is
@@ -104,7 +107,8 @@ def kinetic_energy(particles):
 
 @kernel
 def record(
-    recorder, clock, particles, axial, bending, cohesive, yankee, blade, contact, plastic, acc
+    recorder, clock, particles, axial, bending, cohesive, yankee, blade, contact, plastic,
+    bonds, acc,
 ):
     """Append one row of time series: interval-mean and peak force, delamination, energies."""
     row = recorder.count[0]
@@ -137,6 +141,8 @@ def record(
     energies[5] = wall_energy(yankee, blade, pos, particles.free)
     if contact is not None:
         energies[6] = self_contact_energy(contact, pos)
+    if bonds is not None:
+        energies[8] = interlayer_energy(bonds, pos)
     for k in range(ledger.SIZE):
         energies[len(STORED_COLUMNS) + k] = acc[k]
     recorder.count[0] = row + 1
@@ -214,7 +220,7 @@ def integrate_particles(particles, yankee, blade, recorder, acc, dt, speed_limit
 @kernel
 def advance(
     n_steps, clock, particles, axial, bending, cohesive, yankee, blade, contact, reel,
-    background, plastic, recorder, acc,
+    background, plastic, bonds, recorder, acc,
 ):
     """Run up to n_steps steps; returns RUNNING, BLOWN_UP, NEIGHBOUR_OVERFLOW or
     LINK_COLLAPSED (clock.fault then holds the particle or link and the step)."""
@@ -238,6 +244,8 @@ def advance(
             return LINK_COLLAPSED
         if cohesive is not None:
             apply_cohesive(cohesive, pos, force, acc, time, dt)
+        if bonds is not None:
+            apply_interlayer(bonds, pos, force, acc)
         if background is not None:
             apply_background_damping(
                 background, vel, particles.mass, particles.free, force, acc, dt
@@ -260,7 +268,7 @@ def advance(
         clock.time[0] = clock.step[0] * dt
         if clock.step[0] % recorder.record_every == 0:
             record(recorder, clock, particles, axial, bending, cohesive, yankee, blade, contact,
-                   plastic, acc)
+                   plastic, bonds, acc)
         if clock.step[0] % recorder.snapshot_every == 0:
             snapshot(recorder, clock, particles, cohesive)
     return RUNNING

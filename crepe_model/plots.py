@@ -126,6 +126,15 @@ def zoom_window(data: RunData, indices: np.ndarray | None = None) -> Window:
     return Window(x0 - margin, x1 + margin, y0 - max(margin, 2.0 * thickness), y1 + margin)
 
 
+def chains_apart(pos: np.ndarray, layers: int) -> np.ndarray:
+    """Positions with a NaN row between the layers, so one line draws each layer apart."""
+    if layers <= 1:
+        return pos
+    gap = np.full((1, 2), np.nan)
+    parts = np.split(pos, layers)
+    return np.concatenate([p for part in parts for p in (part, gap)][:-1])
+
+
 class WebArtist:
     """The drawing of one snapshot panel: Yankee band, blade, web line and particles."""
 
@@ -154,8 +163,12 @@ class WebArtist:
     def show(self, index: int) -> None:
         """Draw snapshot ``index``."""
         pos = np.asarray(self.data.snapshot_position[index]) * MM
+        layers = self.data.scene.get("layers", {}).get("count", 1)
         bonded = np.asarray(self.data.snapshot_bonded[index], dtype=bool)
-        self.line.set_data(pos[:, 0], pos[:, 1])
+        if layers > 1:  # an upper layer is on the Yankee where the bottom layer below it is
+            bonded = np.tile(bonded[: bonded.size // layers], layers)
+        line = chains_apart(pos, layers)
+        self.line.set_data(line[:, 0], line[:, 1])
         self.bonded.set_offsets(pos[bonded] if bonded.any() else np.zeros((0, 2)))
         self.free.set_offsets(pos[~bonded] if (~bonded).any() else np.zeros((0, 2)))
         self.ax.set_title(f"t = {self.data.snapshot_time[index] * US:.2f} us", fontsize=9)

@@ -354,6 +354,10 @@ def load_run(path: Path) -> RunData:
 # --------------------------------------------------------------------------- summary
 
 
+EXPLOSION_FRACTION = 0.25
+"""Share of failed inter-layer bonds from which the thesis calls the regime explosive-bulk."""
+
+
 def summary(result: RunResult, analysis: object | None) -> dict[str, Any]:
     """Key numbers of a run as a JSON-ready dict (SI units; NaN becomes None)."""
     fields = _fields(analysis)
@@ -380,6 +384,12 @@ def summary(result: RunResult, analysis: object | None) -> dict[str, Any]:
         scene_hash=scene_hash(scene),
         version=_version(),
     )
+    if result.interlayer_broken_fraction is not None:
+        # Sec. 3.7.3: sheet explosion once a quarter of the inter-layer bonds have failed
+        values.update(
+            interlayer_broken_fraction=float(result.interlayer_broken_fraction),
+            explosive_bulk=bool(result.interlayer_broken_fraction >= EXPLOSION_FRACTION),
+        )
     wavelength = values.get("wavelength", math.nan)
     values["amplitude_to_wavelength"] = (
         values.get("amplitude", math.nan) / wavelength if wavelength else math.nan)

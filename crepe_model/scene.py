@@ -36,12 +36,12 @@ from crepe_model.units import (
 
 __all__ = [
     "SCHEMA",
-    "UNSUPPORTED_TABLES",
     "AdhesionVariationSpec",
     "AdhesiveSpec",
     "BasisWeightVariationSpec",
     "BladeSpec",
     "FormingFabricSpec",
+    "LayersSpec",
     "NumericsSpec",
     "PlasticitySpec",
     "ProcessSpec",
@@ -167,6 +167,17 @@ class BasisWeightVariationSpec:
 
 
 @dataclass(frozen=True)
+class LayersSpec:
+    """A multi-layer web (Sec. 3.7.1, Fig. 3.9): ``count`` identical layers of the [web]'s
+    thickness, stacked h apart; only the bottom one adheres to the Yankee; neighbouring layers
+    are joined particle by particle by the elastic bonds of eq. 3.7."""
+
+    bond_stiffness: float  # k_bond, N/m
+    bond_critical_separation: float  # delta_c_int, m beyond the initial separation h
+    count: int = 3
+
+
+@dataclass(frozen=True)
 class TensileTestSpec:
     """Relaxation and virtual tensile test of the creped sheet (Secs. 3.4-3.5)."""
 
@@ -189,6 +200,7 @@ class Scene:
     tensile_test: TensileTestSpec | None = None
     forming_fabric: FormingFabricSpec | None = None
     basis_weight_variation: BasisWeightVariationSpec | None = None
+    layers: LayersSpec | None = None
     source: str = field(default="<dict>", compare=False)
 
     @property
@@ -359,6 +371,13 @@ SCHEMA: dict[str, Table] = {
             "offset": Field(LENGTH, 0.0, _non_negative),
         },
     ),
+    "layers": Table(
+        fields={
+            "count": Field(INTEGER, 3, _at_least(2)),
+            "bond_stiffness": Field(PER_LENGTH, None, _positive),  # default 0.1 k_a
+            "bond_critical_separation": Field(LENGTH, None, _positive),  # default 0.25 h
+        },
+    ),
     "numerics": Table(
         fields={
             "particles": Field(INTEGER, 601, _at_least(3)),
@@ -371,9 +390,6 @@ SCHEMA: dict[str, Table] = {
     ),
 }
 """Accepted tables and keys (the public scene-file interface)."""
-
-UNSUPPORTED_TABLES: tuple[str, ...] = ("layers",)
-"""Tables planned for later versions; refused with a clear message for now."""
 
 _REL_TOL = 1e-9  # agreement required when a derived value is restated (see _build_scene)
 _INT_RE = re.compile(r"^\s*[+-]?\d+\s*$")
@@ -440,6 +456,7 @@ def resolved_dict(scene: Scene) -> dict[str, dict[str, float | int]]:
         "tensile_test": scene.tensile_test,
         "forming_fabric": scene.forming_fabric,
         "basis_weight_variation": scene.basis_weight_variation,
+        "layers": scene.layers,
         "numerics": scene.numerics,
     }
     result: dict[str, dict[str, float | int]] = {}
@@ -561,11 +578,9 @@ class _Loader:
     # ---- structure
 
     def check_structure(self, data: dict) -> None:
-        """Refuse unknown/unsupported tables and keys, and missing required tables."""
+        """Refuse unknown tables and keys, and missing required tables."""
         allowed_tables = ", ".join(name for name in SCHEMA if "." not in name)
         for name, content in data.items():
-            if name in UNSUPPORTED_TABLES:
-                raise self._unsupported((name,))
             table = SCHEMA.get(name)
             if table is None:
                 if isinstance(content, Mapping):
@@ -580,8 +595,6 @@ class _Loader:
                     f"[{name}] must be a table"
                 )
             for key, value in content.items():
-                if f"{name}.{key}" in UNSUPPORTED_TABLES:
-                    raise self._unsupported((name, key))
                 if f"{name}.{key}" in SCHEMA:
                     self._check_subtable(f"{name}.{key}", value)
                     continue
@@ -604,13 +617,6 @@ class _Loader:
             if key not in fields:
                 allowed = ", ".join(fields)
                 raise self.error(name, key, f"unknown key; allowed keys: {allowed}", value)
-
-    def _unsupported(self, path: tuple[str, ...]) -> SceneError:
-        dotted = ".".join(path)
-        return SceneError(
-            f"{self._label(path)}: [{dotted}]: not supported by this version of crepe_model "
-            "(planned for a later version); remove this table"
-        )
 
     # ---- conversion of single values
 
@@ -705,6 +711,9 @@ class _Loader:
                     "needs [web.plasticity]: the test stops at stop_stress_ratio x yield_stress",
                 )
             tensile_test = TensileTestSpec(**values["tensile_test"])
+        layers = None
+        if "layers" in values:
+            layers = self._layers(values["layers"], web, axial_stiffness, tensile_test)
         return Scene(
             web=web,
             adhesive=adhesive,
@@ -715,6 +724,7 @@ class _Loader:
             tensile_test=tensile_test,
             forming_fabric=forming_fabric,
             basis_weight_variation=basis_weight_variation,
+            layers=layers,
             source=self.source,
         )
 
@@ -842,6 +852,20 @@ class _Loader:
                 raw["plastic_modulus"], related=("youngs_modulus",),
             )
         return PlasticitySpec(**v)
+
+    def _layers(self, v: dict, web: WebSpec, axial_stiffness: float,
+                tensile_test: TensileTestSpec | None) -> LayersSpec:
+        if tensile_test is not None:
+            raise self.error(
+                "layers", None,
+                "cannot be combined with [tensile_test] yet: the virtual tensile test pulls a "
+                "single-layer sheet; remove one of the two tables",
+            )
+        if v["bond_stiffness"] is None:
+            v["bond_stiffness"] = 0.1 * axial_stiffness  # Sec. 3.7.2
+        if v["bond_critical_separation"] is None:
+            v["bond_critical_separation"] = 0.25 * web.thickness
+        return LayersSpec(**v)
 
     def _self_contact(self, v: dict, raw: dict, web: WebSpec, a0: float) -> SelfContactSpec:
         if v["stiffness"] is None:

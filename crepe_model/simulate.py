@@ -10,6 +10,7 @@ import numpy as np
 from . import integrator
 from .effects.axial import COLLAPSE, apply_axial
 from .effects.bending import apply_bending
+from .effects.interlayer import broken_fraction
 from .effects.plasticity import apply_plastic_axial, apply_plastic_bending
 from .effects.self_contact import apply_self_contact, grown
 from .energy import energy_balance_error
@@ -54,6 +55,7 @@ class RunResult:
     min_self_contact_gap: float  # smallest d/d_c seen (1 if no contact)
     neighbour_rebuilds: int
     time_step_restarts: int = 0  # automatic-step runs restarted at half the step
+    interlayer_broken_fraction: float | None = None  # [layers]: share of failed bonds (3.7)
     tensile: object | None = None  # crepe_model.tensile.TensileResult when [tensile_test]
     extras: dict = field(default_factory=dict)
 
@@ -85,10 +87,13 @@ def internal_forces(system: ParticleSystem) -> np.ndarray:
 
 
 def bonded_particles(system: ParticleSystem) -> np.ndarray:
-    """Which particles are still bonded to the Yankee."""
+    """Which particles are still bonded to the Yankee; in a multi-layer web, a particle of an
+    upper layer counts as bonded where the bottom layer below it is."""
     bonded = np.zeros(system.particles.mass.size, dtype=bool)
     if system.cohesive is not None:
         bonded[system.cohesive.particle] = system.cohesive.broken == 0
+    if system.layers > 1:
+        bonded = np.tile(bonded[: bonded.size // system.layers], system.layers)
     return bonded
 
 
@@ -170,7 +175,7 @@ def run_system(
     compile_time = wallclock.perf_counter() - started
     integrator.record(recorder, clock, system.particles, system.axial, system.bending,
                       system.cohesive, system.yankee, system.blade, system.self_contact,
-                      system.plastic, acc)
+                      system.plastic, system.bonds, acc)
     integrator.snapshot(recorder, clock, system.particles, system.cohesive)
     chunk = max(n_steps // CHUNKS, 1)
     started = wallclock.perf_counter()
@@ -218,6 +223,8 @@ def run_system(
                                 if system.yankee is not None else 0.0),
         min_self_contact_gap=float(contact.min_gap[0]) if contact is not None else 1.0,
         neighbour_rebuilds=int(contact.counts[2]) if contact is not None else 0,
+        interlayer_broken_fraction=(broken_fraction(system.bonds)
+                                    if system.bonds is not None else None),
     )
 
 

@@ -13,6 +13,7 @@ import numpy as np
 from .effects.axial import AxialLinks, make_axial_links
 from .effects.bending import BendingTriples, make_bending_triples
 from .effects.cohesive import CohesiveLinks, make_cohesive_links
+from .effects.interlayer import InterlayerBonds, make_interlayer_bonds
 from .effects.plasticity import Plasticity, make_plasticity
 from .effects.reel import Reel, make_reel
 from .effects.relaxation import BackgroundDamping
@@ -49,6 +50,8 @@ class ParticleSystem:
     width: float  # web width w (m)
     wave_speed: float  # largest sqrt(E/rho) (m/s)
     substrate_speed: float  # V_in (m/s)
+    bonds: InterlayerBonds | None = None  # [layers]: inter-layer bonds (3.7)
+    layers: int = 1  # chains of equal length, layer k holding particles k N .. (k + 1) N - 1
 
     @property
     def effects(self) -> list[str]:
@@ -58,6 +61,7 @@ class ParticleSystem:
             "self_contact": self.self_contact, "yankee_contact": self.yankee,
             "blade_contact": self.blade, "creping_ratio": self.reel,
             "background_damping": self.background, "plasticity": self.plastic,
+            "interlayer_bonds": self.bonds,
         }
         return [name for name, effect in present.items() if effect is not None]
 
@@ -65,7 +69,7 @@ class ParticleSystem:
         """Positional effect arguments of :func:`crepe_model.integrator.advance`."""
         return (
             self.particles, self.axial, self.bending, self.cohesive, self.yankee, self.blade,
-            self.self_contact, self.reel, self.background, self.plastic,
+            self.self_contact, self.reel, self.background, self.plastic, self.bonds,
         )
 
 
@@ -146,44 +150,76 @@ def adhesion_energies(scene: Scene, n: int) -> tuple[np.ndarray, np.ndarray]:
                  for g in (adhesive.mode_I_energy, adhesive.mode_II_energy))
 
 
-def web_plasticity(scene: Scene, props: ChainProperties) -> Plasticity | None:
-    """The plastic state of the web's links and triples, or None for an elastic web."""
+def web_plasticity(scene: Scene, props: ChainProperties, layers: int = 1) -> Plasticity | None:
+    """The plastic state of the web's links and triples (every layer alike), or None for an
+    elastic web."""
     spec = scene.web.plasticity
     if spec is None:
         return None
     mid = lambda a: 0.5 * (a[:-1] + a[1:])  # noqa: E731
+    tile = lambda a: np.tile(a, layers)  # noqa: E731
     e1 = props.youngs_modulus
     ratio = spec.plastic_modulus / scene.web.youngs_modulus
     return make_plasticity(
-        mid(e1), ratio * mid(e1), np.full(e1.size - 1, spec.yield_stress),
-        mid(props.thickness), e1[1:-1], ratio * e1[1:-1], np.full(e1.size - 2, spec.yield_stress),
-        props.thickness[1:-1], props.spacing, props.width, spec.sublayers,
+        tile(mid(e1)), tile(ratio * mid(e1)), np.full(layers * (e1.size - 1), spec.yield_stress),
+        tile(mid(props.thickness)), tile(e1[1:-1]), tile(ratio * e1[1:-1]),
+        np.full(layers * (e1.size - 2), spec.yield_stress), tile(props.thickness[1:-1]),
+        props.spacing, props.width, spec.sublayers,
+    )
+
+
+def stacked(rest: np.ndarray, thickness: np.ndarray, layers: int) -> np.ndarray:
+    """The layers' rest positions (layers N, 2): layer k lies k h above the bottom one."""
+    return np.concatenate([rest + np.outer(k * thickness, (0.0, 1.0)) for k in range(layers)])
+
+
+def layer_elements(props: ChainProperties, rest_angle: np.ndarray, layers: int):
+    """Links and triples of every layer, each a chain of its own."""
+    chains = [chain_elements(props, k * props.thickness.size, rest_angle) for k in range(layers)]
+    join = lambda parts: tuple(map(np.concatenate, zip(*parts, strict=True)))  # noqa: E731
+    return join([c[0] for c in chains]), join([c[1] for c in chains])
+
+
+def interlayer_bonds(scene: Scene, rest: np.ndarray, n: int, layers: int):
+    """Eq. 3.7 bonds between each particle and the one above it in the next layer."""
+    if scene.layers is None:
+        return None
+    lower = np.arange((layers - 1) * n)
+    upper = lower + n
+    return make_interlayer_bonds(
+        lower, upper, np.hypot(*(rest[upper] - rest[lower]).T),
+        scene.layers.bond_stiffness, scene.layers.bond_critical_separation,
     )
 
 
 def build_creping_system(scene: Scene) -> ParticleSystem:
-    """The creping scene of Secs. 2.2-2.3: web on the Yankee, blade, optional effects."""
+    """The creping scene of Secs. 2.2-2.3: web on the Yankee, blade, optional effects; with
+    [layers], several bonded layers of which only the bottom one adheres (Sec. 3.7.1)."""
     props = web_chain(scene)
     n = props.thickness.size
+    layers = scene.layers.count if scene.layers is not None else 1
+    total = layers * n
     a0 = props.spacing
     w = props.width
     v_in = scene.process.yankee_speed
-    rest, rest_angle = initial_shape(scene, props)
+    bottom, rest_angle = initial_shape(scene, props)
+    rest = stacked(bottom, props.thickness, layers)
     # a real web is never perfectly flat: a seeded lift of up to IMPERFECTION h lets the
     # debonded web buckle out of plane (a perfectly flat chain on the Yankee never would)
     rng = np.random.default_rng(scene.numerics.seed)
     pos = rest.copy()
-    pos[:, 1] += IMPERFECTION * props.thickness * rng.random(n)
-    vel = np.zeros((n, 2))
+    pos[:, 1] += IMPERFECTION * np.tile(props.thickness, layers) * rng.random(total)
+    vel = np.zeros((total, 2))
     vel[:, 0] = v_in
-    mass = props.density * props.thickness * a0 * w
-    particles = Particles(pos, vel, np.zeros((n, 2)), mass, np.ones((n, 2), dtype=np.uint8))
-    links, triples = chain_elements(props, rest_angle=rest_angle)
+    mass = np.tile(props.density * props.thickness * a0 * w, layers)
+    particles = Particles(pos, vel, np.zeros((total, 2)), mass,
+                          np.ones((total, 2), dtype=np.uint8))
+    links, triples = layer_elements(props, rest_angle, layers)
     axial = make_axial_links(*links)
     bending = make_bending_triples(*triples)
     adhesive = scene.adhesive
     cohesive = make_cohesive_links(
-        np.arange(n), rest, w * a0, adhesive.strength, adhesive.critical_separation,
+        np.arange(n), bottom, w * a0, adhesive.strength, adhesive.critical_separation,
         *adhesion_energies(scene, n), v_in,
     )
     blade = make_blade(
@@ -194,15 +230,17 @@ def build_creping_system(scene: Scene) -> ParticleSystem:
     if scene.self_contact is not None:
         contact = make_self_contact(
             scene.self_contact.stiffness, scene.self_contact.critical_distance,
-            scene.blade.friction, np.zeros(n, dtype=np.int64), np.arange(n),
+            scene.blade.friction, np.repeat(np.arange(layers), n), np.tile(np.arange(n), layers),
             axial.first, axial.second,
-            skin=a0 + 2.0 * scene.self_contact.critical_distance, capacity=16 * n,
+            skin=a0 + 2.0 * scene.self_contact.critical_distance, capacity=16 * total,
         )
     reel = None
     if scene.process.reel_speed is not None:
-        reel = make_reel(n - 1, n - 1, scene.process.reel_speed, blade.direction)
+        leading = np.arange(layers) * n + n - 1
+        reel = make_reel(leading, n - 1, scene.process.reel_speed, blade.direction)
     return ParticleSystem(
         particles, axial, bending, cohesive, None, blade,
-        contact, reel, None, web_plasticity(scene, props), np.full(n, a0), w,
+        contact, reel, None, web_plasticity(scene, props, layers), np.full(total, a0), w,
         float(np.sqrt(props.youngs_modulus / props.density).max()), v_in,
+        interlayer_bonds(scene, rest, n, layers), layers,
     )

@@ -20,6 +20,7 @@ import numpy as np
 from .effects.axial import axial_stiffness_rows
 from .effects.bending import bending_stiffness_rows
 from .effects.cohesive import cohesive_stiffness_rows
+from .effects.interlayer import interlayer_stiffness_rows
 from .effects.self_contact import self_contact_stiffness_rows
 from .errors import SimulationError
 from .system import ParticleSystem
@@ -65,6 +66,10 @@ def stability_limit(system: ParticleSystem, compression: float = 1.0) -> StepLim
         across_k = across_k + rows
     if system.self_contact is not None:
         across_k = across_k + self_contact_stiffness_rows(system.self_contact, n)
+    if system.bonds is not None:
+        rows = interlayer_stiffness_rows(system.bonds, n)
+        along_k = along_k + rows
+        across_k = across_k + rows
     mass = system.particles.mass
     if system.background is not None:
         along_c = along_c + system.background.rate * mass

@@ -15,12 +15,12 @@ from hypothesis import strategies as st
 from crepe_model.errors import CrepeError, SceneError, SimulationError
 from crepe_model.scene import (
     SCHEMA,
-    UNSUPPORTED_TABLES,
     AdhesionVariationSpec,
     AdhesiveSpec,
     BasisWeightVariationSpec,
     BladeSpec,
     FormingFabricSpec,
+    LayersSpec,
     NumericsSpec,
     PlasticitySpec,
     ProcessSpec,
@@ -335,6 +335,7 @@ def test_schema_matches_dataclasses() -> None:
         "adhesive.variation": AdhesionVariationSpec,
         "forming_fabric": FormingFabricSpec,
         "basis_weight_variation": BasisWeightVariationSpec,
+        "layers": LayersSpec,
     }
     assert set(specs) == set(SCHEMA)
     scene_fields = {f.name for f in dataclasses.fields(Scene)}
@@ -499,25 +500,9 @@ def test_structural_errors(tmp_path: Path, data: dict, fragments: list[str]) -> 
         assert fragment in message
 
 
-@pytest.mark.parametrize("name", UNSUPPORTED_TABLES)
-def test_unsupported_tables(tmp_path: Path, name: str) -> None:
-    data = copy.deepcopy(FULL)
-    if "." in name:
-        table, key = name.split(".")
-        data[table][key] = {"x": 1.0}
-    else:
-        data[name] = {"x": 1.0}
-    path = write(tmp_path, data)
-    with pytest.raises(SceneError) as info:
-        load_scene(path)
-    message = str(info.value)
-    assert f"[{name}]" in message
-    assert "not supported by this version" in message
-
-
-def test_unsupported_array_of_tables(tmp_path: Path) -> None:
-    path = write(tmp_path, to_toml(FULL) + "[[layers]]\nthickness = 1e-5\n")
-    with pytest.raises(SceneError, match=r"\[layers\].*not supported by this version"):
+def test_array_of_tables_is_refused(tmp_path: Path) -> None:
+    path = write(tmp_path, to_toml(FULL) + "[[layers]]\ncount = 2\n")
+    with pytest.raises(SceneError, match=r"\[layers\] must be a table"):
         load_scene(path)
 
 
@@ -664,7 +649,7 @@ def test_override_string_forms() -> None:
         ({"": 1}, ["override ''"]),
         ({"blade..angle": 1}, ["override 'blade..angle'"]),
         ({"blade.angle.x": 1}, ["blade.angle", "not a table"]),
-        ({"layers.count": 2}, ["[layers]", "not supported by this version"]),
+        ({"layers.count": 1}, ["[layers] count", ">= 2"]),
         ({"web.plasticity.yield": 1}, ["[web.plasticity] yield", "unknown key"]),
         ({"blade.angle": "200 deg"}, ["override blade.angle", '"200 deg"', "(0, 180) deg"]),
         ({"process.reel_speed": 10.0}, ["override process.reel_speed", "not both"]),

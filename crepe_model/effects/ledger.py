@@ -8,7 +8,8 @@ DISSIPATED_FRICTION = 4  # Coulomb friction at the blade and in self-contact
 WORK_WALL_NORMAL = 5  # work of the (implicit) blade and Yankee penalty normal forces
 DISSIPATED_BACKGROUND = 6  # mass-proportional relaxation damping (quasi-static runs)
 WORK_PLASTIC = 7  # work of the plastic stresses (elastic part stored, the rest lost)
-SIZE = 8
+DISSIPATED_INTERLAYER = 8  # energy of inter-layer bonds at the instant they fail, eq. 3.7
+SIZE = 9
 
 NAMES = (
     "work_substrate",
@@ -19,4 +20,5 @@ NAMES = (
     "work_wall_normal",
     "dissipated_background",
     "work_plastic",
+    "dissipated_interlayer",
 )

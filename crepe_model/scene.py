@@ -173,7 +173,7 @@ class LayersSpec:
     are joined particle by particle by the elastic bonds of eq. 3.7."""
 
     bond_stiffness: float  # k_bond, N/m
-    bond_critical_separation: float  # delta_c_int, m beyond the initial separation h
+    bond_critical_separation: float  # delta_c_int, m: the opening |d - d0| at which it fails
     count: int = 3
 
 

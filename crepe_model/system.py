@@ -181,13 +181,17 @@ def layer_elements(props: ChainProperties, rest_angle: np.ndarray, layers: int):
 
 
 def interlayer_bonds(scene: Scene, rest: np.ndarray, n: int, layers: int):
-    """Eq. 3.7 bonds between each particle and the one above it in the next layer."""
+    """Eq. 3.7 bonds between each particle and the one above it in the next layer, measured
+    in the lower layer's local frame."""
     if scene.layers is None:
         return None
     lower = np.arange((layers - 1) * n)
     upper = lower + n
+    index = lower % n  # place along the layer; the chord r_{i+1} - r_{i-1} gives the normal
+    before = lower - (index > 0)
+    after = lower + (index < n - 1)
     return make_interlayer_bonds(
-        lower, upper, np.hypot(*(rest[upper] - rest[lower]).T),
+        lower, upper, before, after, rest,
         scene.layers.bond_stiffness, scene.layers.bond_critical_separation,
     )
 

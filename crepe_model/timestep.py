@@ -67,7 +67,7 @@ def stability_limit(system: ParticleSystem, compression: float = 1.0) -> StepLim
     if system.self_contact is not None:
         across_k = across_k + self_contact_stiffness_rows(system.self_contact, n)
     if system.bonds is not None:
-        rows = interlayer_stiffness_rows(system.bonds, n)
+        rows = interlayer_stiffness_rows(system.bonds, system.particles.pos)
         along_k = along_k + rows
         across_k = across_k + rows
     mass = system.particles.mass

@@ -7,7 +7,11 @@ import numpy as np
 import pytest
 
 from crepe_model.effects import ledger
-from crepe_model.effects.interlayer import apply_interlayer, make_interlayer_bonds
+from crepe_model.effects.interlayer import (
+    apply_interlayer,
+    interlayer_energy,
+    make_interlayer_bonds,
+)
 from crepe_model.errors import SceneError
 from crepe_model.results import energy_balance_error, summary
 from crepe_model.scene import resolved_dict, scene_from_dict
@@ -70,7 +74,8 @@ def test_layers_are_stacked_h_apart_and_only_the_bottom_one_adheres():
     assert system.cohesive.particle.tolist() == list(range(n))
     bonds = system.bonds
     assert bonds.lower.size == 2 * n and (bonds.upper - bonds.lower == n).all()
-    assert bonds.rest_length == pytest.approx(25e-6)
+    assert bonds.rest_normal == pytest.approx(25e-6)
+    assert np.abs(bonds.rest_along).max() < 1e-9
     assert system.reel.particles.tolist() == [n - 1, 2 * n - 1, 3 * n - 1]
     assert system.axial.first.size == 3 * (n - 1)  # no link joins one layer to the next
     assert "interlayer_bonds" in system.effects
@@ -79,29 +84,71 @@ def test_layers_are_stacked_h_apart_and_only_the_bottom_one_adheres():
     assert np.abs(internal_forces(system)).max() < weight
 
 
-def test_bond_is_linear_along_the_pair_and_breaks_for_good():
-    # eq. 3.7: f = k_bond (delta - delta0) up to delta_c_int, then 0
-    k, rest, critical = 2.0e6, 25e-6, 6.25e-6
-    bonds = make_interlayer_bonds(np.array([0]), np.array([1]), np.array([rest]), k, critical)
+K_BOND, H, CRITICAL = 2.0e6, 25e-6, 6.25e-6
+
+
+def one_bond(pos):
+    """Lower-layer particles 0, 1, 2 (the bond sits at 1, its frame from the chord 0 -> 2)
+    and particle 3 above 1, at rest in ``pos``."""
+    return make_interlayer_bonds(np.array([1]), np.array([3]), np.array([0]), np.array([2]),
+                                 pos, K_BOND, CRITICAL)
+
+
+REST = np.array([[-10e-6, 0.0], [0.0, 0.0], [10e-6, 0.0], [0.0, H]])
+
+
+def bond_state(bonds, pos):
+    force = np.zeros_like(pos)
     acc = np.zeros(ledger.SIZE)
-    for stretch in (-3e-6, 2e-6, 6e-6):
-        pos = np.array([[0.0, 0.0], [3e-6, 0.0]])
-        pos[1, 1] = np.sqrt((rest + stretch) ** 2 - pos[1, 0] ** 2)
-        force = np.zeros((2, 2))
-        apply_interlayer(bonds, pos, force, acc)
-        unit = pos[1] / np.hypot(*pos[1])
-        assert force[0] == pytest.approx(k * stretch * unit, rel=1e-9)
-        assert force[1] == pytest.approx(-force[0], rel=1e-12)
-    assert not bonds.broken[0] and acc[ledger.DISSIPATED_INTERLAYER] == 0.0
-    past = critical * 1.01
-    pos = np.array([[0.0, 0.0], [0.0, rest + past]])
-    force = np.zeros((2, 2))
     apply_interlayer(bonds, pos, force, acc)
+    return force, interlayer_energy(bonds, pos), acc
+
+
+def test_bond_force_is_minus_the_gradient_and_balanced():
+    bonds = one_bond(REST)
+    rng = np.random.default_rng(1)
+    pos = REST + rng.normal(scale=1e-6, size=REST.shape)
+    force, energy, _ = bond_state(bonds, pos)
+    assert energy > 0.0
+    step = 1e-11
+    for p in range(4):
+        for d in range(2):
+            shifted = [pos.copy(), pos.copy()]
+            shifted[0][p, d] += step
+            shifted[1][p, d] -= step
+            slope = (interlayer_energy(bonds, shifted[0]) - interlayer_energy(bonds, shifted[1]))
+            assert force[p, d] == pytest.approx(-slope / (2 * step), rel=1e-5, abs=1e-9)
+    assert np.abs(force.sum(axis=0)).max() < 1e-12 * np.abs(force).max()
+    torque = (pos[:, 0] * force[:, 1] - pos[:, 1] * force[:, 0]).sum()
+    assert abs(torque) < 1e-12 * np.abs(force).max() * H
+
+
+def test_rigid_motion_leaves_the_bond_unloaded():
+    # measured in the lower layer's own frame: turning the web up the blade stretches nothing
+    bonds = one_bond(REST)
+    angle = np.radians(100.0)
+    rotation = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    moved = REST @ rotation.T + np.array([1e-3, 2e-3])
+    force, energy, _ = bond_state(bonds, moved)
+    assert energy < 1e-30 and np.abs(force).max() < 1e-9
+
+
+def test_shear_and_opening_both_load_the_bond_and_break_it_for_good():
+    bonds = one_bond(REST)
+    for shift in ((3e-6, 0.0), (0.0, 3e-6), (0.0, -3e-6)):  # shear, opening, closing
+        pos = REST.copy()
+        pos[3] += shift
+        force, energy, _ = bond_state(bonds, pos)
+        assert force[3] == pytest.approx(-K_BOND * np.array(shift), rel=1e-9)
+        assert energy == pytest.approx(0.5 * K_BOND * np.dot(shift, shift), rel=1e-9)
+    assert not bonds.broken[0]
+    pos = REST.copy()
+    pos[3, 0] += 1.01 * CRITICAL
+    force, _, acc = bond_state(bonds, pos)
     assert bonds.broken[0] and not force.any()
-    assert acc[ledger.DISSIPATED_INTERLAYER] == pytest.approx(0.5 * k * past**2)
-    pos[1, 1] = rest + 1e-6  # closing the gap again does not heal it
-    apply_interlayer(bonds, pos, force, acc)
-    assert bonds.broken[0] and not force.any()
+    assert acc[ledger.DISSIPATED_INTERLAYER] == pytest.approx(0.5 * K_BOND * (1.01 * CRITICAL) ** 2)
+    force, energy, _ = bond_state(bonds, REST)  # back at rest: it does not heal
+    assert bonds.broken[0] and not force.any() and energy == 0.0
 
 
 @pytest.fixture(scope="module")
@@ -121,7 +168,8 @@ def test_multi_layer_creping_closes_its_energy_balance(strong_and_weak):
 def test_weak_bonds_explode_the_sheet(strong_and_weak):
     # Fig. 3.11: low bonding stiffness (here also a short critical separation) -> explosive
     # bulk, a quarter or more of the inter-layer bonds failed; the thesis's bonds hold.
-    # Measured: 0% of the bonds failed with the defaults, 98.5% with the weak bonds
+    # Measured: 17% of the bonds failed with the defaults (below the 25% of explosion), 100%
+    # with the weak bonds
     strong, weak = strong_and_weak
     assert strong.interlayer_broken_fraction < weak.interlayer_broken_fraction
     assert summary(weak, None)["explosive_bulk"] is True

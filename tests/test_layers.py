@@ -174,3 +174,14 @@ def test_weak_bonds_explode_the_sheet(strong_and_weak):
     assert strong.interlayer_broken_fraction < weak.interlayer_broken_fraction
     assert summary(weak, None)["explosive_bulk"] is True
     assert summary(strong, None)["explosive_bulk"] is False
+
+
+def test_snapshots_draw_each_layer_apart():
+    from crepe_model.plots import chains_apart
+
+    pos = np.arange(18.0).reshape(9, 2)
+    line = chains_apart(pos, 3)
+    assert line.shape == (11, 2)
+    assert np.isnan(line[[3, 7]]).all()
+    assert np.array_equal(line[~np.isnan(line[:, 0])], pos)
+    assert chains_apart(pos, 1) is pos

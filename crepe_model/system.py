@@ -168,9 +168,11 @@ def web_plasticity(scene: Scene, props: ChainProperties, layers: int = 1) -> Pla
     )
 
 
-def stacked(rest: np.ndarray, thickness: np.ndarray, layers: int) -> np.ndarray:
-    """The layers' rest positions (layers N, 2): layer k lies k h above the bottom one."""
-    return np.concatenate([rest + np.outer(k * thickness, (0.0, 1.0)) for k in range(layers)])
+def stacked(rest: np.ndarray, spacing: float, layers: int) -> np.ndarray:
+    """The layers' rest positions (layers N, 2): layer k is the bottom one raised by k h (one
+    spacing for the whole web, so every layer keeps the bottom one's rest lengths and angles
+    where the basis weight varies)."""
+    return np.concatenate([rest + (0.0, k * spacing) for k in range(layers)])
 
 
 def layer_elements(props: ChainProperties, rest_angle: np.ndarray, layers: int):
@@ -207,7 +209,7 @@ def build_creping_system(scene: Scene) -> ParticleSystem:
     w = props.width
     v_in = scene.process.yankee_speed
     bottom, rest_angle = initial_shape(scene, props)
-    rest = stacked(bottom, props.thickness, layers)
+    rest = stacked(bottom, scene.web.thickness, layers)
     # a real web is never perfectly flat: a seeded lift of up to IMPERFECTION h lets the
     # debonded web buckle out of plane (a perfectly flat chain on the Yankee never would)
     rng = np.random.default_rng(scene.numerics.seed)

@@ -16,7 +16,7 @@ from crepe_model.errors import SceneError
 from crepe_model.results import energy_balance_error, summary
 from crepe_model.scene import resolved_dict, scene_from_dict
 from crepe_model.simulate import internal_forces, run_scene
-from crepe_model.system import build_creping_system
+from crepe_model.system import build_creping_system, initial_shape, stacked, web_chain
 
 # the Fig. 3.10 web (h 25 um, E1 0.8 GPa, E2 80 MPa, sigma_y 24 MPa, rho 300; 1200 m/min,
 # V_out 900 m/min; G 50 N/m; 85 deg) on a 2 mm web of 101 particles per layer
@@ -185,3 +185,22 @@ def test_snapshots_draw_each_layer_apart():
     assert np.isnan(line[[3, 7]]).all()
     assert np.array_equal(line[~np.isnan(line[:, 0])], pos)
     assert chains_apart(pos, 1) is pos
+
+
+def test_layers_combine_with_the_chapter_4_tables():
+    data = copy.deepcopy(THREE_LAYERS)
+    data["web"] = {"basis_weight": "15 g/m^2", "youngs_modulus": "0.8 GPa", "length": "2 mm",
+                   "plasticity": {"plastic_modulus": "80 MPa", "yield_stress": "24 MPa"}}
+    data["forming_fabric"] = {"amplitude": "10 um", "wavelength": "200 um"}
+    data["basis_weight_variation"] = {"ratio": 1.5, "length": "0.5 mm"}
+    data["adhesive"]["variation"] = {"wavelength": "300 um"}
+    data["numerics"] = {"particles": 101, "duration": "30 us"}
+    s = scene_from_dict(data)
+    system = build_creping_system(s)
+    bottom, _ = initial_shape(s, web_chain(s))
+    system.particles.pos[:] = stacked(bottom, s.web.thickness, 3)
+    weight = s.web.youngs_modulus * s.web.thickness * s.web.width * 1e-9
+    assert np.abs(internal_forces(system)).max() < weight  # every layer at rest
+    result = run_scene(s)
+    assert result.time_step_restarts == 0
+    assert energy_balance_error(result.energies) < 0.01

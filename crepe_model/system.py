@@ -1,9 +1,11 @@
 """Assemble the particle system of a scene: particles, and one object per enabled effect.
 
-The web is one chain of N particles a0 = L0/(N-1) apart, each of mass m = rho h a0 w
+The web is a chain of N particles a0 = L0/(N-1) apart, each of mass m = rho h a0 w
 (Sec. 2.2.1), lying on the Yankee (y = 0) with its leading end ``initial_gap`` upstream of
-the blade tip (x = 0) and moving at V_in. Property arrays are per particle and per link from
-the start, so inhomogeneous and multi-layer webs only change the arrays.
+the blade tip (x = 0) and moving at V_in. Property arrays are per particle and per link:
+[basis_weight_variation], [forming_fabric] and [adhesive.variation] set them (Chapter 4,
+:mod:`crepe_model.inhomogeneity`), and [layers] stacks several such chains joined by the
+bonds of eq. 3.7 (Sec. 3.7).
 """
 
 from dataclasses import dataclass

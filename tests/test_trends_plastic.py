@@ -21,8 +21,7 @@ def creping_only(plastic_modulus: str):
 
 
 def pulled(**overrides):
-    return run_scene(load_scene(SCENE, {"tensile_test.pulling_speed": "2 m/s",
-                                        **overrides})).tensile
+    return run_scene(load_scene(SCENE, {"tensile_test.pulling_speed": "2 m/s", **overrides}))
 
 
 @pytest.fixture(scope="module")
@@ -37,6 +36,8 @@ def tensile_runs():
         "ratio": pulled(**{"process.creping_ratio": 0.3}),
         "energy": pulled(**{"adhesive.mode_I_energy": "50 N/m",
                             "adhesive.mode_II_energy": "50 N/m"}),
+        "energy_max": pulled(**{"adhesive.mode_I_energy": "100 N/m",
+                                "adhesive.mode_II_energy": "100 N/m"}),
     }
 
 
@@ -50,8 +51,9 @@ def test_lower_plastic_modulus_lowers_force_and_wavelength(by_plastic_modulus):
 def test_higher_creping_ratio_raises_stretch_and_lowers_modulus(tensile_runs):
     # Fig. 3.7; measured at creping ratio 0.2 -> 0.3: stretch 0.19 -> 0.39, initial modulus
     # 14.7 -> 6.0 MPa
-    assert tensile_runs["ratio"].stretch > tensile_runs["base"].stretch
-    assert tensile_runs["ratio"].initial_modulus < tensile_runs["base"].initial_modulus
+    ratio, base = tensile_runs["ratio"].tensile, tensile_runs["base"].tensile
+    assert ratio.stretch > base.stretch
+    assert ratio.initial_modulus < base.initial_modulus
 
 
 @pytest.mark.xfail(strict=True, reason=(
@@ -59,5 +61,23 @@ def test_higher_creping_ratio_raises_stretch_and_lowers_modulus(tensile_runs):
     "initial modulus falls (14.7 -> 5.1 MPa); the thesis has the stretch falling and the "
     "modulus rising"))
 def test_higher_fracture_energy_lowers_stretch_and_raises_modulus(tensile_runs):
-    assert tensile_runs["energy"].stretch < tensile_runs["base"].stretch
-    assert tensile_runs["energy"].initial_modulus > tensile_runs["base"].initial_modulus
+    higher, base = tensile_runs["energy"].tensile, tensile_runs["base"].tensile
+    assert higher.stretch < base.stretch
+    assert higher.initial_modulus > base.initial_modulus
+
+
+def test_over_the_table_3_1_range_fracture_energy_lowers_stretch_and_raises_modulus(
+    tensile_runs,
+):
+    # Fig. 3.8 over G 25 -> 100 N/m, Table 3.1's range (the step to 50 N/m above is not
+    # reproduced). Measured at 25, 50, 75, 100 N/m: stretch 0.191, 0.194, 0.124, 0.077;
+    # initial modulus 14.7, 5.1, 7.9, 24.2 MPa; amplitude 57, 33, 10, 5.5 um
+    highest, base = tensile_runs["energy_max"].tensile, tensile_runs["base"].tensile
+    assert highest.stretch < base.stretch
+    assert highest.initial_modulus > base.initial_modulus
+
+
+def test_higher_fracture_energy_lowers_the_amplitude(tensile_runs):
+    # Fig. 3.8(a): A falls with G (57, 33, 5.5 um at 25, 50, 100 N/m); lambda does not here
+    amplitudes = [analyse(tensile_runs[k]).amplitude for k in ("base", "energy", "energy_max")]
+    assert amplitudes[0] > amplitudes[1] > amplitudes[2]

@@ -59,26 +59,30 @@ class ValidationReport:
 
 
 MAX_FORCE_DEFAULTS = {
-    # Fig. 2.9: h 50 um, rho 300, mu 20, G_IC = G_IIC = 200 N/m; L0 and N as Fig. 2.6
+    # Fig. 2.9: h 50 um, rho 300, mu 20, G_IC = G_IIC = 200 N/m; L0 and N as Fig. 2.6;
+    # sigma_c = strength_ratio E (0.01, Sec. 2.2.2)
     "youngs_modulus": 100e6, "thickness": 50e-6, "density": 300.0, "viscosity": 20.0,
     "mode_II_energy": 200.0, "yankee_speed": 20.0, "length": 10e-3, "particles": 601,
-    "angle": 90.0,
+    "angle": 90.0, "strength_ratio": 0.01,
 }
 
 
 def max_force_scene(params: dict[str, float]) -> Scene:
     """The single-fold scene of Fig. 2.9, run until the first-stage plateau is reached."""
     p = {**MAX_FORCE_DEFAULTS, **params}
-    strength = 0.01 * p["youngs_modulus"]
-    # the leading bond fails after a slip of delta_m = 2 G / sigma_c at V_in; then buckling
+    strength = p["strength_ratio"] * p["youngs_modulus"]
+    # the web reaches the blade after its initial gap (2 a0) at V_in; the leading bond fails
+    # after a slip of delta_m = 2 G / sigma_c at V_in; then buckling
+    contact = 2.0 * p["length"] / (int(p["particles"]) - 1) / p["yankee_speed"]
     plateau = 2.0 * p["mode_II_energy"] / strength / p["yankee_speed"]
     return scene_from_dict({
         "web": {k: p[k] for k in ("thickness", "density", "youngs_modulus", "viscosity",
                                   "length")},
-        "adhesive": {"mode_I_energy": p["mode_II_energy"], "mode_II_energy": p["mode_II_energy"]},
+        "adhesive": {"mode_I_energy": p["mode_II_energy"], "mode_II_energy": p["mode_II_energy"],
+                     "strength": strength},
         "blade": {"angle": f"{p['angle']} deg"},
         "process": {"yankee_speed": p["yankee_speed"]},
-        "numerics": {"particles": int(p["particles"]), "duration": 1.6 * plateau + 5e-6,
+        "numerics": {"particles": int(p["particles"]), "duration": contact + 1.6 * plateau + 5e-6,
                      "record_interval": 0.1e-6, "snapshot_interval": 2e-6},
     }, source="max-force")
 

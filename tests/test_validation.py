@@ -43,16 +43,38 @@ def test_buckle_delamination_appendix_a_within_5_percent():
     assert report.passed, report.as_dict()
 
 
+def least_squares_alpha(reports) -> float:
+    """alpha of eq. 2.23 over a set of points: sum(a_i * I_i) / sum(I_i^2)."""
+    inertia = np.array([r.details["inertia_term"] for r in reports])
+    excess = np.array([r.measured - r.details["adhesion_term"] for r in reports])
+    return float(inertia @ excess / (inertia @ inertia))
+
+
 @pytest.mark.xfail(strict=True, reason=(
     "coupling coefficient alpha of eq. 2.23: the thesis fits 0.7 (Fig. 2.9); this model "
-    "measures about 0.14 at 20-25 m/s (docs/validation.md)"))
+    "measures about 0.14 at 20-25 m/s with the thesis's sigma_c = 0.01 E (docs/validation.md)"))
 def test_alpha_in_thesis_range(fig_2_9_reports):
-    # least-squares alpha over the Fig. 2.9 points: sum(a_i * I_i) / sum(I_i^2)
-    inertia = np.array([r.details["inertia_term"] for r in fig_2_9_reports.values()])
-    excess = np.array([r.measured - r.details["adhesion_term"]
-                       for r in fig_2_9_reports.values()])
-    alpha = float(inertia @ excess / (inertia @ inertia))
+    alpha = least_squares_alpha(fig_2_9_reports.values())
     assert 0.6 <= alpha <= 0.8, alpha
+
+
+def test_a_short_process_zone_gives_the_thesis_alpha():
+    # alpha measures how much of the impact stress h V sqrt(rho E) survives into the first
+    # stage. With sigma_c = 0.1 E (delta_m 10x shorter than at 0.01 E) the bond fails within
+    # about one wave transit of the cohesive zone, and F_m rises linearly with V_in as in
+    # Fig. 2.9. Measured alpha per point: 0.635 (5 m/s, 100 MPa), 0.639 (25, 100), 1.11
+    # (5, 600: an excess of 44 N/m over eq. 2.23, 1.2% of F_m), 0.622 (25, 600), 0.643 (15,
+    # 350); 0.63 at 10 and 20 m/s too. With 0.01 E: 0.13 (the xfail above)
+    reports = {(speed, modulus): run_validation(
+        "max-force", {"yankee_speed": speed, "youngs_modulus": modulus, "particles": 401,
+                      "length": 8e-3, "strength_ratio": 0.1})
+        for speed, modulus in FIG_2_9}
+    for report in reports.values():
+        assert report.passed, report.as_dict()
+    assert 0.6 <= least_squares_alpha(reports.values()) <= 0.8
+    # F_m linear in V_in: the same alpha at 5 and 25 m/s
+    slow, fast = (reports[(v, 100e6)].details["alpha_fitted"] for v in (5.0, 25.0))
+    assert abs(slow - fast) < 0.05
 
 
 @pytest.fixture(scope="module")

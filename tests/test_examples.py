@@ -23,3 +23,22 @@ def test_example_sweep_loads(path):
     from crepe_model.sweep import load_sweep
 
     assert len(load_sweep(path).points()) >= 2
+
+
+def test_work_precision_study_plots_a_sweep(tmp_path):
+    import csv
+    import subprocess
+    import sys
+
+    columns = ["point", "numerics.particles", "wall_time", "creping_force_mean",
+               "first_stage_force_max", "wavelength", "amplitude"]
+    rows = [["a", 201, 0.5, 700.0, 1030.0, "", ""], ["b", 401, 2.0, 760.0, 1031.0, 7e-4, 1e-4],
+            ["c", 801, 9.0, 770.0, 1031.0, 8e-4, 1.1e-4]]
+    with (tmp_path / "points.csv").open("w", newline="") as f:
+        csv.writer(f).writerows([columns, *rows])
+    script = Path(__file__).parents[1] / "examples" / "studies" / "work_precision.py"
+    done = subprocess.run([sys.executable, str(script), str(tmp_path)], capture_output=True,
+                          text=True)
+    assert done.returncode == 0, done.stderr
+    assert "| 401 | 2.0 | 760 |" in done.stdout
+    assert (tmp_path / "work_precision.png").stat().st_size > 0

@@ -167,6 +167,22 @@ def first_order_lag(x: float, target: float, dt: float, tau: float) -> float:
     return target + (x - target) * math.exp(-dt / tau)
 
 
+class PlantModel:
+    """Base of the example plant models: every FMI variable in ``values``, which is also the
+    whole state for FMI get/set state (models with more state extend state/restore)."""
+
+    values: dict[str, float]
+
+    def state(self) -> dict:
+        """A copy of the model's state."""
+        return {"values": dict(self.values)}
+
+    def restore(self, state: dict) -> None:
+        """Return to a state from :meth:`state`."""
+        self.values.clear()
+        self.values.update(state["values"])
+
+
 class PlantSlave:
     """FMI behaviour shared by the example plant units (mixed into a pythonfmu Fmi2Slave):
     a model object with ``values``, ``settle()``, ``step(dt) -> warnings``, ``state()`` and

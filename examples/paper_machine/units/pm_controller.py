@@ -19,7 +19,7 @@ no algebraic loop. At initialisation the integral is 0 and the output is the bas
 
 from pythonfmu import Fmi2Slave
 
-from crepe_model.fmi import PlantSlave, Variable, clamped_inputs, start_values
+from crepe_model.fmi import PlantModel, PlantSlave, Variable, clamped_inputs, start_values
 
 VARIABLES: tuple[Variable, ...] = (
     Variable("stretch", "input", "measured stretch of the creped sheet", "1", "%",
@@ -58,7 +58,7 @@ def pi_step(integral: float, error: float, base: float, dt: float, kp: float, ki
     return integral, min(max(base + kp * error + integral, lo), hi)
 
 
-class ControllerModel:
+class ControllerModel(PlantModel):
     """The controller's values (every FMI variable, by name); the state is ``integral``."""
 
     def __init__(self) -> None:
@@ -85,13 +85,6 @@ class ControllerModel:
             float(v["ratio_max"]))
         v["stretch_error"] = error
         return warnings
-
-    def state(self) -> dict:
-        return {"values": dict(self.values)}
-
-    def restore(self, state: dict) -> None:
-        self.values.clear()
-        self.values.update(state["values"])
 
 
 class StretchController(PlantSlave, Fmi2Slave):

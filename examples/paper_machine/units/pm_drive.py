@@ -22,7 +22,14 @@ import math
 
 from pythonfmu import Fmi2Slave
 
-from crepe_model.fmi import PlantSlave, Variable, clamped_inputs, first_order_lag, start_values
+from crepe_model.fmi import (
+    PlantModel,
+    PlantSlave,
+    Variable,
+    clamped_inputs,
+    first_order_lag,
+    start_values,
+)
 
 MIN_PER_S = 60.0
 
@@ -78,7 +85,7 @@ def drive_step(reference: float, speed: float, ratio: float, speed_setpoint: flo
     return reference, speed, first_order_lag(ratio, ratio_setpoint, dt, tau_draw)
 
 
-class DriveModel:
+class DriveModel(PlantModel):
     """The drive's values (every FMI variable, by name) and its state."""
 
     def __init__(self) -> None:
@@ -114,11 +121,10 @@ class DriveModel:
         return warnings
 
     def state(self) -> dict:
-        return {"values": dict(self.values), "ratio": self.ratio}
+        return {**super().state(), "ratio": self.ratio}
 
     def restore(self, state: dict) -> None:
-        self.values.clear()
-        self.values.update(state["values"])
+        super().restore(state)
         self.ratio = state["ratio"]
 
 

@@ -17,7 +17,14 @@ already follows the input.
 
 from pythonfmu import Fmi2Slave
 
-from crepe_model.fmi import PlantSlave, Variable, clamped_inputs, first_order_lag, start_values
+from crepe_model.fmi import (
+    PlantModel,
+    PlantSlave,
+    Variable,
+    clamped_inputs,
+    first_order_lag,
+    start_values,
+)
 
 VARIABLES: tuple[Variable, ...] = (
     Variable("spray_rate", "input", "adhesive add-on sprayed per Yankee area", "kg/m2",
@@ -36,7 +43,7 @@ VARIABLES: tuple[Variable, ...] = (
 )
 
 
-class SprayModel:
+class SprayModel(PlantModel):
     """The spray boom's values (every FMI variable, by name); the state is
     ``adhesion_energy``."""
 
@@ -64,13 +71,6 @@ class SprayModel:
         self.values["adhesion_energy"] = first_order_lag(
             float(self.values["adhesion_energy"]), target, dt, float(self.values["time_constant"]))
         return warnings
-
-    def state(self) -> dict:
-        return {"values": dict(self.values)}
-
-    def restore(self, state: dict) -> None:
-        self.values.clear()
-        self.values.update(state["values"])
 
 
 class SprayBoom(PlantSlave, Fmi2Slave):

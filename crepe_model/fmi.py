@@ -185,19 +185,22 @@ class PlantModel:
 
 class PlantSlave:
     """FMI behaviour shared by the example plant units (mixed into a pythonfmu Fmi2Slave):
-    a model object with ``values``, ``settle()``, ``step(dt) -> warnings``, ``state()`` and
-    ``restore(state)``. Parameters outside their range are logged at
-    exitInitializationMode and refuse every step (Discard) until reset; an exception in a
-    step is logged with its traceback and discards the step; during initialisation the
-    outputs follow the inputs (``settle``)."""
+    each instance makes its ``model_class`` model (a :class:`PlantModel` with ``values``,
+    ``settle()``, ``step(dt) -> warnings``, ``state()`` and ``restore(state)``). Parameters
+    outside their range are logged at exitInitializationMode and refuse every step (Discard)
+    until reset; an exception in a step is logged with its traceback and discards the step;
+    during initialisation the outputs follow the inputs (``settle``)."""
 
+    author = "crepe_model developers"
     variables: tuple[Variable, ...] = ()
+    model_class: type[PlantModel]  # the unit's model, instantiated per FMU instance
 
-    def attach(self, model) -> None:
-        self.model = model
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.model = self.model_class()
         self.initializing = True
         self.problem = ""
-        register(self, self.variables, model.values, on_set=self.changed)
+        register(self, self.variables, self.model.values, on_set=self.changed)
 
     def parameter_problems(self) -> list[str]:
         return range_problems(self.variables, self.model.values)

@@ -601,6 +601,14 @@ def plot(result: Result, path_setpoints: Path, path_outputs: Path) -> tuple[Path
         ax.legend(fontsize=7, loc="best")
         ax.grid(alpha=0.3)
 
+    def finish(fig, axes, xlabel, title, path):
+        for ax in axes[-1]:
+            ax.set_xlabel(xlabel)
+        fig.suptitle(title)
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+
     fig, axes = plt.subplots(3, 2, figsize=(12, 9), sharex=True)
     panel(axes[0, 0], [("drive.yankee_speed_setpoint", "k--"),
                        ("drive.yankee_speed_reference", "C1-"), ("drive.yankee_speed", "C0-"),
@@ -614,12 +622,8 @@ def plot(result: Result, path_setpoints: Path, path_outputs: Path) -> tuple[Path
     panel(axes[2, 0], [("creping.creping_angle", "C0-")], "deg", "blade (creping) angle")
     panel(axes[2, 1], [("controller.stretch_target", "k--"), ("creping.stretch", "C0-")],
           "%", "stretch and its target")
-    for ax in axes[-1]:
-        ax.set_xlabel(xlabel)
-    fig.suptitle(f"paper machine grade change ({result.master} master): setpoints and plant")
-    fig.tight_layout()
-    fig.savefig(path_setpoints, dpi=110)
-    plt.close(fig)
+    finish(fig, axes, xlabel, f"paper machine grade change ({result.master} master): "
+           "setpoints and plant", path_setpoints)
 
     fig, axes = plt.subplots(3, 2, figsize=(12, 9), sharex=True)
     panel(axes[0, 0], [("creping.creping_force", "C0-"), ("creping.creping_force_peak", "C1-")],
@@ -634,12 +638,8 @@ def plot(result: Result, path_setpoints: Path, path_outputs: Path) -> tuple[Path
     ax.set_yticks([0, 1, 2, 3], ["computed", "interpolated", "clamped", "no crepe"])
     ax.set_title("model_status", fontsize=9)
     ax.grid(alpha=0.3)
-    for ax in axes[-1]:
-        ax.set_xlabel(xlabel)
-    fig.suptitle(f"paper machine grade change ({result.master} master): CrepingUnit outputs")
-    fig.tight_layout()
-    fig.savefig(path_outputs, dpi=110)
-    plt.close(fig)
+    finish(fig, axes, xlabel, f"paper machine grade change ({result.master} master): "
+           "CrepingUnit outputs", path_outputs)
     return Path(path_setpoints), Path(path_outputs)
 
 

@@ -90,15 +90,12 @@ class ControllerModel(PlantModel):
 class StretchController(PlantSlave, Fmi2Slave):
     """PI stretch controller trimming the creping-ratio setpoint (anti-windup)."""
 
-    author = "crepe_model developers"
     description = ("PI controller with anti-windup trimming the creping-ratio setpoint to "
                    "hold a target stretch of the creped sheet")
 
     variables = VARIABLES
+    model_class = ControllerModel
 
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.attach(ControllerModel())
 
     def parameter_problems(self) -> list[str]:
         values = self.model.values

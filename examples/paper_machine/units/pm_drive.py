@@ -131,13 +131,10 @@ class DriveModel(PlantModel):
 class YankeeReelDrive(PlantSlave, Fmi2Slave):
     """Yankee and reel drives: ramp-limited, lagged Yankee speed; reel in draw control."""
 
-    author = "crepe_model developers"
     description = ("Yankee and reel drives: Yankee speed setpoint through a ramp-rate limit "
                    "and a first-order lag; reel speed in draw control from the creping-ratio "
                    "setpoint (first-order lag); creping ratio (V_yankee - V_reel)/V_yankee")
 
     variables = VARIABLES
+    model_class = DriveModel
 
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.attach(DriveModel())

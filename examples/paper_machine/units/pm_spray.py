@@ -76,13 +76,10 @@ class SprayModel(PlantModel):
 class SprayBoom(PlantSlave, Fmi2Slave):
     """Adhesive spray boom: spray rate to coating fracture energy, with a lag."""
 
-    author = "crepe_model developers"
     description = ("Adhesive spray boom: spray rate (adhesive add-on, kg/m2) to the mode-I "
                    "fracture energy of the Yankee coating (N/m) through a gain and a "
                    "first-order lag")
 
     variables = VARIABLES
+    model_class = SprayModel
 
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.attach(SprayModel())

@@ -42,3 +42,18 @@ def test_work_precision_study_plots_a_sweep(tmp_path):
     assert done.returncode == 0, done.stderr
     assert "| 401 | 2.0 | 760 |" in done.stdout
     assert (tmp_path / "work_precision.png").stat().st_size > 0
+
+
+def test_region_forces_average_each_basis_weight_region():
+    import importlib.util
+
+    import numpy as np
+
+    script = Path(__file__).parents[1] / "examples" / "studies" / "region_forces.py"
+    spec = importlib.util.spec_from_file_location("region_forces", script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    s = np.array([-1.0, 0.5, 1.5, 2.5, 3.5, 9.0])
+    force = np.array([9.0, 1.0, 2.0, 3.0, 4.0, 9.0])
+    rows = module.region_means(s, force, length=2.0, offset=0.0, web_length=4.0)
+    assert rows == [(0, "low", 1.5, 2), (1, "high", 3.5, 2)]

@@ -19,25 +19,47 @@ import numpy as np
 
 from . import ledger
 from .angles import fast_atan2
-from .compiled import inline_kernel, kernel
+from .compiled import inline_kernel, kernel, vector_kernel
 
 BendingTriples = namedtuple(
-    "BendingTriples", "left centre right moment_stiffness rotation_damping rest_angle"
+    "BendingTriples",
+    "left centre right moment_stiffness rotation_damping rest_angle runs "
+    "arm_x arm_y arm_inverse arm_spin left_x left_y right_x right_y",
 )
-BendingTriples.__doc__ = """Triples: k_b/a0 (N m), c_a h^2/(12 a0) (N s) and the rest
-turning angle (rad)."""
+BendingTriples.__doc__ = """Triples (i-1, i, i+1): k_b/a0 (N m), c_a h^2/(12 a0) (N s) and the rest
+turning angle (rad). runs (R, 3): [first triple, stop, first particle] of each stretch of
+consecutive triples along a chain; the rest is scratch the kernel fills every step: per arm
+(the R + len(centre) links of the runs, run r's arms from index start + r) its vector,
+1/length and angular velocity; per triple the forces on its outer particles (x, y)."""
+
+
+def consecutive_runs(left: np.ndarray) -> np.ndarray:
+    """[first triple, stop, first particle] of each run of triples whose left particles
+    follow one another."""
+    breaks = np.flatnonzero(np.diff(left) != 1) + 1
+    starts = np.concatenate([[0], breaks]).astype(np.int64)
+    stops = np.concatenate([breaks, [left.size]]).astype(np.int64)
+    return np.column_stack([starts, stops, left[starts] if left.size else starts])
 
 
 def make_bending_triples(
     left: np.ndarray, centre: np.ndarray, right: np.ndarray,
     moment_stiffness: np.ndarray, rotation_damping: np.ndarray, rest_angle: np.ndarray,
 ) -> BendingTriples:
-    """Pack triple arrays (contiguous, typed) for the kernels."""
+    """Pack triple arrays (contiguous, typed) for the kernels, with their scratch. The
+    triples must be chain triples (i-1, i, i+1)."""
     as_int = lambda a: np.ascontiguousarray(a, dtype=np.int64)  # noqa: E731
     as_float = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
+    left, centre, right = as_int(left), as_int(centre), as_int(right)
+    if np.any(centre != left + 1) or np.any(right != left + 2):
+        raise ValueError("bending triples must be consecutive particles (i-1, i, i+1)")
+    runs = consecutive_runs(left)
+    arms = left.size + runs.shape[0]
     return BendingTriples(
-        as_int(left), as_int(centre), as_int(right),
+        left, centre, right,
         as_float(moment_stiffness), as_float(rotation_damping), as_float(rest_angle),
+        runs, np.zeros(arms), np.zeros(arms), np.zeros(arms), np.zeros(arms),
+        *(np.zeros(left.size) for _ in range(4)),
     )
 
 
@@ -51,14 +73,11 @@ def turning_angle(ax, ay, bx, by, cx, cy):
     return fast_atan2(d1x * d2y - d1y * d2x, d1x * d2x + d1y * d2y)
 
 
-@kernel
+@inline_kernel
 def wrapped(angle):
-    """Angle mapped to (-pi, pi]."""
-    if angle > np.pi:
-        return angle - 2.0 * np.pi
-    if angle <= -np.pi:
-        return angle + 2.0 * np.pi
-    return angle
+    """Angle mapped to (-pi, pi] (from (-2 pi, 2 pi])."""
+    angle = angle - 2.0 * np.pi if angle > np.pi else angle
+    return angle + 2.0 * np.pi if angle <= -np.pi else angle
 
 
 @kernel
@@ -86,6 +105,67 @@ def add_arm_forces(force, a, b, c, scale_a, scale_c, d1x, d1y, d2x, d2y):
     force[b, 1] -= fay + fcy
 
 
+@vector_kernel
+def measure_arms(pos, vel, arm_x, arm_y, arm_inverse, arm_spin):
+    """Vector, 1/length and angular velocity of the arms 0 -> 1, 1 -> 2, ... of a run of
+    particles (slices: indices from 0 need no wrap-around checks)."""
+    for m in range(arm_x.size):
+        dx = pos[m + 1, 0] - pos[m, 0]
+        dy = pos[m + 1, 1] - pos[m, 1]
+        inverse = 1.0 / np.sqrt(dx * dx + dy * dy)
+        arm_x[m] = dx
+        arm_y[m] = dy
+        arm_inverse[m] = inverse
+        arm_spin[m] = (
+            dx * (vel[m + 1, 1] - vel[m, 1]) - dy * (vel[m + 1, 0] - vel[m, 0])
+        ) * inverse * inverse
+
+
+@vector_kernel
+def arm_forces(
+    moment_stiffness, rotation_damping, rest_angle, arm_x, arm_y, arm_inverse, arm_spin,
+    left_x, left_y, right_x, right_y,
+):
+    """Eqs. 2.3-2.5 on a run of consecutive triples, triple k having arms k and k + 1:
+    stores the forces on their outer particles; returns their viscous dissipation rate (W).
+    (Called on slices: indices from 0 let the loop vectorise.)"""
+    dissipated = 0.0
+    for k in range(moment_stiffness.size):
+        d1x = arm_x[k]
+        d1y = arm_y[k]
+        d2x = arm_x[k + 1]
+        d2y = arm_y[k + 1]
+        inverse1 = arm_inverse[k]
+        inverse2 = arm_inverse[k + 1]
+        omega1 = arm_spin[k]
+        omega2 = arm_spin[k + 1]
+        theta = fast_atan2(d1x * d2y - d1y * d2x, d1x * d2x + d1y * d2y)
+        moment = moment_stiffness[k] * wrapped(theta - rest_angle[k])
+        coefficient = rotation_damping[k]
+        # arm b->a is -d1: its rate about b equals that of link a->b
+        scale_a = (moment * inverse1 - coefficient * omega1) * inverse1
+        scale_c = (moment * inverse2 + coefficient * omega2) * inverse2
+        left_x[k] = scale_a * d1y
+        left_y[k] = -scale_a * d1x
+        right_x[k] = scale_c * d2y
+        right_y[k] = -scale_c * d2x
+        dissipated += coefficient * (omega1 * omega1 / inverse1 + omega2 * omega2 / inverse2)
+    return dissipated
+
+
+@vector_kernel
+def add_run_forces(force, left_x, left_y, right_x, right_y):
+    """Add each triple's forces to its particles k, k + 2 and minus their sum to k + 1 (eq.
+    2.4), on a run of particles (slices)."""
+    for k in range(left_x.size):
+        force[k, 0] += left_x[k]
+        force[k, 1] += left_y[k]
+        force[k + 2, 0] += right_x[k]
+        force[k + 2, 1] += right_y[k]
+        force[k + 1, 0] -= left_x[k] + right_x[k]
+        force[k + 1, 1] -= left_y[k] + right_y[k]
+
+
 @kernel
 def apply_bending(triples, pos, vel, force, ledger_acc, dt):
     """Add elastic (2.3, 2.4) and viscous (2.5) bending forces; book the dissipation.
@@ -93,39 +173,26 @@ def apply_bending(triples, pos, vel, force, ledger_acc, dt):
     With arms d1 = r_b - r_a and d2 = r_c - r_b, the elastic moment M acts on a as
     (M/|d1|^2) (d1y, -d1x) and on c as (M/|d2|^2) (d2y, -d2x) (F = -M dtheta/dr); each arm's
     angular velocity omega about b is resisted by c_a h^2/(12 a0) omega normal to the arm.
-    Along a chain the right arm of one triple is the left arm of the next: its length and
-    rotation rate are carried over instead of computed twice."""
+    Per run of consecutive triples: every arm is measured once, then every triple's forces
+    (both loops vectorise), then they are added to the particles, b taking minus the sum."""
     dissipated = 0.0
-    previous_right = -1
-    l2_sq = 1.0
-    l2 = 1.0
-    omega2 = 0.0
-    for k in range(triples.centre.size):
-        a = triples.left[k]
-        b = triples.centre[k]
-        c = triples.right[k]
-        d1x = pos[b, 0] - pos[a, 0]
-        d1y = pos[b, 1] - pos[a, 1]
-        d2x = pos[c, 0] - pos[b, 0]
-        d2y = pos[c, 1] - pos[b, 1]
-        if previous_right == b and triples.centre[k - 1] == a:
-            l1_sq, l1, omega1 = l2_sq, l2, omega2
-        else:
-            l1_sq = d1x * d1x + d1y * d1y
-            l1 = np.sqrt(l1_sq)
-            omega1 = arm_rate(pos, vel, a, b, l1_sq)
-        l2_sq = d2x * d2x + d2y * d2y
-        l2 = np.sqrt(l2_sq)
-        omega2 = arm_rate(pos, vel, b, c, l2_sq)
-        previous_right = c
-        theta = fast_atan2(d1x * d2y - d1y * d2x, d1x * d2x + d1y * d2y)
-        moment = triples.moment_stiffness[k] * wrapped(theta - triples.rest_angle[k])
-        coefficient = triples.rotation_damping[k]
-        # arm b->a is -d1: its rate about b equals that of link a->b
-        scale_a = moment / l1_sq - coefficient * omega1 / l1
-        scale_c = moment / l2_sq + coefficient * omega2 / l2
-        dissipated += coefficient * (omega1 * omega1 * l1 + omega2 * omega2 * l2)
-        add_arm_forces(force, a, b, c, scale_a, scale_c, d1x, d1y, d2x, d2y)
+    for r in range(triples.runs.shape[0]):
+        start = triples.runs[r, 0]
+        stop = triples.runs[r, 1]
+        first = triples.runs[r, 2]
+        particles = slice(first, first + stop - start + 2)
+        arms = slice(start + r, start + r + stop - start + 1)
+        run = slice(start, stop)
+        measure_arms(pos[particles], vel[particles], triples.arm_x[arms], triples.arm_y[arms],
+                     triples.arm_inverse[arms], triples.arm_spin[arms])
+        dissipated += arm_forces(
+            triples.moment_stiffness[run], triples.rotation_damping[run],
+            triples.rest_angle[run], triples.arm_x[arms], triples.arm_y[arms],
+            triples.arm_inverse[arms], triples.arm_spin[arms], triples.left_x[run],
+            triples.left_y[run], triples.right_x[run], triples.right_y[run],
+        )
+        add_run_forces(force[particles], triples.left_x[run], triples.left_y[run],
+                       triples.right_x[run], triples.right_y[run])
     ledger_acc[ledger.DISSIPATED_BENDING] += dissipated * dt
 
 

@@ -74,3 +74,7 @@ kernel = njit(cache=True, fastmath=set(FASTMATH), error_model="numpy")
 # for small helpers taking a namedtuple of arrays, called per particle or per pair: inlined
 # at the numba level, so no reference counting of the tuple's arrays happens per call
 inline_kernel = njit(cache=True, fastmath=set(FASTMATH), error_model="numpy", inline="always")
+
+# for loops meant to vectorise: floating-point reassociation lets a reduction or a sum be
+# reordered across SIMD lanes (results change in the last bits, not beyond)
+vector_kernel = njit(cache=True, fastmath=set(FASTMATH | {"reassoc"}), error_model="numpy")

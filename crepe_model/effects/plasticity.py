@@ -29,7 +29,7 @@ from . import ledger
 from .angles import fast_atan2
 from .axial import COLLAPSE, add_tension, link_geometry
 from .bending import add_arm_forces, arm_rate, wrapped
-from .compiled import inline_kernel, kernel
+from .compiled import inline_kernel, kernel, vector_kernel
 
 Plasticity = namedtuple(
     "Plasticity",
@@ -126,28 +126,39 @@ def apply_plastic_axial(links, plastic, pos, vel, force, ledger_acc, dt):
     return collapsed
 
 
-@inline_kernel
-def sublayer_moment(plastic, k, mean_increment, curvature_increment):
-    """Update the sublayer stresses of triple k (eq. 3.2); return the moment (eq. 3.5)."""
-    moment = plastic.triple_self_moment[k] * plastic.triple_curvature[k]
-    for j in range(plastic.sublayer_z.shape[1]):
-        z = plastic.sublayer_z[k, j]
-        stress, back = kinematic_update(
-            plastic.sublayer_stress[k, j], plastic.sublayer_back[k, j],
-            mean_increment - z * curvature_increment, plastic.triple_modulus[k],
-            plastic.triple_hardening[k], plastic.triple_yield[k],
-        )
-        plastic.sublayer_stress[k, j] = stress
-        plastic.sublayer_back[k, j] = back
-        moment -= stress * z * plastic.sublayer_area[k]
-    return moment
+@vector_kernel
+def update_sublayers(stress, back, z, k, mean_increment, curvature_increment, modulus,
+                     hardening, yield_stress):
+    """The return mapping of :func:`kinematic_update` on the sublayers of triple k (row k of
+    the (T, n) state; eq. 3.2 strains), branch-free so that it vectorises (the row is indexed,
+    not sliced: a slice per triple would cost a reference count). Returns sum sigma_j z_j."""
+    yielding = hardening < np.inf  # H = inf (E2 = E1) never yields
+    stress_share = modulus / (modulus + hardening) if yielding else 0.0
+    back_share = hardening / (modulus + hardening) if yielding else 0.0
+    first_moment = 0.0
+    for j in range(z.shape[1]):
+        trial = stress[k, j] + modulus * (mean_increment - z[k, j] * curvature_increment)
+        relative = trial - back[k, j]
+        excess = max(abs(relative) - yield_stress, 0.0)
+        direction = 1.0 if relative > 0.0 else -1.0
+        stress[k, j] = trial - stress_share * excess * direction
+        back[k, j] += back_share * excess * direction
+        first_moment += stress[k, j] * z[k, j]
+    return first_moment
 
 
 @kernel
 def apply_plastic_bending(triples, plastic, pos, vel, force, ledger_acc, dt):
-    """Elasto-plastic bending (eqs. 3.2-3.6) with viscous bending (2.5); book the work."""
+    """Elasto-plastic bending (eqs. 3.2-3.6) with viscous bending (2.5); book the work.
+
+    The moment (eq. 3.5) is the sublayers' own bending plus -sum sigma_j z_j w h/n."""
     dissipated = 0.0
     work = 0.0
+    # the state arrays, taken out of the tuple once: a field read per call costs a reference
+    # count on each array
+    sublayer_stress = plastic.sublayer_stress
+    sublayer_back = plastic.sublayer_back
+    sublayer_z = plastic.sublayer_z
     for k in range(triples.centre.size):
         a = triples.left[k]
         b = triples.centre[k]
@@ -171,7 +182,12 @@ def apply_plastic_bending(triples, plastic, pos, vel, force, ledger_acc, dt):
         mean_increment = mean_strain - plastic.triple_strain[k]
         plastic.triple_curvature[k] = curvature
         plastic.triple_strain[k] = mean_strain
-        moment = sublayer_moment(plastic, k, mean_increment, curvature_increment)
+        first_moment = update_sublayers(
+            sublayer_stress, sublayer_back, sublayer_z, k, mean_increment, curvature_increment,
+            plastic.triple_modulus[k], plastic.triple_hardening[k], plastic.triple_yield[k],
+        )
+        moment = (plastic.triple_self_moment[k] * curvature
+                  - first_moment * plastic.sublayer_area[k])
         work += 0.5 * (plastic.triple_moment[k] + moment) * curvature_increment * rest
         plastic.triple_moment[k] = moment
         coefficient = triples.rotation_damping[k]

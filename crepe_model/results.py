@@ -11,6 +11,8 @@ Layout of ``run.h5`` (SI units throughout)::
                                                 delamination_length, energy_<column>
     /analysis               datasets profile_s, profile_z, wavenumber, spectrum; scalar attrs
     /scene                  attr json (resolved scene); /final/{position,velocity,bonded}
+    /final/plastic/<name>   [web.plasticity]: the plastic state at the end of creping (per
+                            link, per triple, per triple and sublayer), attr unit
     /blade                  attrs tip, direction, normal, edge_length
     /run                    attrs effects, time_step, steps, wall_time, ... (run metadata)
 """
@@ -33,6 +35,7 @@ import numpy as np
 
 import crepe_model
 
+from .effects.plasticity import STATE_UNITS
 from .energy import (
     DISSIPATED_TERMS,
     STORED_TERMS,
@@ -124,6 +127,7 @@ class RunData:
     blade: dict[str, Any]  # tip, direction, normal (arrays), edge_length (float)
     run: dict[str, Any] = field(default_factory=dict)  # run metadata, effects as list[str]
     tensile: dict[str, Any] = field(default_factory=dict)  # [tensile_test]: curve, shapes
+    final_plastic: dict[str, np.ndarray] = field(default_factory=dict)  # [web.plasticity]
     path: Path | None = None
 
 
@@ -272,6 +276,11 @@ def save_run(result: RunResult, analysis: object | None, directory: Path) -> Pat
         final.create_dataset("position", data=np.asarray(result.final_position, dtype=float))
         final.create_dataset("velocity", data=np.asarray(result.final_velocity, dtype=float))
         final.create_dataset("bonded", data=np.asarray(result.final_bonded).astype(np.uint8))
+        if result.final_plastic is not None:
+            plastic = final.create_group("plastic")
+            for name, value in result.final_plastic.items():
+                plastic.create_dataset(name, data=np.asarray(value, dtype=float))
+                plastic[name].attrs["unit"] = STATE_UNITS[name]
 
         blade = f.create_group("blade")
         blade.attrs["tip"] = np.asarray(result.blade_tip, dtype=float)
@@ -329,6 +338,8 @@ def load_run(path: Path) -> RunData:
         if "tensile" in f:
             tensile = {k: _plain(v) for k, v in f["tensile"].attrs.items()}
             tensile.update({name: ds[()] for name, ds in f["tensile"].items()})
+        plastic = f.get("final/plastic")
+        final_plastic = {name: ds[()] for name, ds in plastic.items()} if plastic else {}
         return RunData(
             snapshot_time=snapshot_time,
             snapshot_position=snapshot_position,
@@ -344,6 +355,7 @@ def load_run(path: Path) -> RunData:
             blade=blade,
             run=run,
             tensile=tensile,
+            final_plastic=final_plastic,
             path=path,
         )
 

@@ -11,7 +11,7 @@ from . import integrator
 from .effects.axial import COLLAPSE, apply_axial
 from .effects.bending import apply_bending
 from .effects.interlayer import broken_fraction
-from .effects.plasticity import apply_plastic_axial, apply_plastic_bending
+from .effects.plasticity import apply_plastic_axial, apply_plastic_bending, state_arrays
 from .effects.self_contact import apply_self_contact, grown
 from .energy import energy_balance_error
 from .errors import InstabilityError, SimulationError
@@ -56,6 +56,7 @@ class RunResult:
     neighbour_rebuilds: int
     time_step_restarts: int = 0  # automatic-step runs restarted at half the step
     interlayer_broken_fraction: float | None = None  # [layers]: share of failed bonds (3.7)
+    final_plastic: dict[str, np.ndarray] | None = None  # [web.plasticity]: state at the end
     tensile: object | None = None  # crepe_model.tensile.TensileResult when [tensile_test]
     extras: dict = field(default_factory=dict)
 
@@ -225,6 +226,7 @@ def run_system(
         neighbour_rebuilds=int(contact.counts[2]) if contact is not None else 0,
         interlayer_broken_fraction=(broken_fraction(system.bonds)
                                     if system.bonds is not None else None),
+        final_plastic=state_arrays(system.plastic) if system.plastic is not None else None,
     )
 
 

@@ -45,6 +45,27 @@ def test_summary_and_results_carry_the_test(tested, tmp_path):
     assert data.tensile["stretch"] == pytest.approx(tested.tensile.stretch)
 
 
+def test_results_keep_the_plastic_state(tested, tmp_path):
+    # issue 3: the stress state per link and per sublayer is saved with the results
+    save_run(tested, None, tmp_path)
+    state = load_run(tmp_path).final_plastic
+    n = tested.particles
+    sublayers = tested.scene.web.plasticity.sublayers
+    assert state["link_stress"].shape == (n - 1,)
+    assert state["sublayer_stress"].shape == state["sublayer_back"].shape == (n - 2, sublayers)
+    for name, value in tested.final_plastic.items():
+        np.testing.assert_array_equal(state[name], value)
+    # the creped web yielded: plastic strain where the back stress moved, none where it did not
+    yielded = np.abs(state["link_back"]) > 0.0
+    assert yielded.any() and not yielded.all()
+    assert np.abs(state["link_plastic_strain"][yielded]).max() > 1e-3
+    np.testing.assert_allclose(state["link_plastic_strain"][~yielded], 0.0, atol=1e-12)
+    # kinematic hardening: |sigma - alpha| never exceeds sigma_y
+    yield_stress = tested.scene.web.plasticity.yield_stress
+    assert np.abs(state["sublayer_stress"] - state["sublayer_back"]).max() <= yield_stress * (
+        1.0 + 1e-9)
+
+
 def test_the_cut_sheet_keeps_its_plastic_history():
     scene = load_scene(SCENE, {"numerics.duration": "30 us"})
     system = build_creping_system(scene)

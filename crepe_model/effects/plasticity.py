@@ -45,6 +45,25 @@ bending stiffness, a0, k_b/a0, and the state (sigma_j, alpha_j (T, n), mean stra
 curvature, moment)."""
 
 
+STATE_UNITS = {
+    "link_stress": "Pa", "link_back": "Pa", "link_strain": "1", "link_plastic_strain": "1",
+    "sublayer_z": "m", "sublayer_stress": "Pa", "sublayer_back": "Pa", "triple_strain": "1",
+    "triple_curvature": "1/m", "triple_moment": "N m",
+}
+"""The plastic state a run keeps (per link (L,), per triple (T,), per triple and sublayer (T, n))
+with its units: stress sigma and back stress alpha, strain, the plastic strain eps - sigma/E1
+of each link, and each triple's sublayer positions, stresses, mean strain, curvature, moment."""
+
+
+def state_arrays(plastic: Plasticity) -> dict[str, np.ndarray]:
+    """Copies of the state of :data:`STATE_UNITS` (the history a creped sheet carries)."""
+    arrays = {name: np.array(getattr(plastic, name)) for name in STATE_UNITS
+              if name != "link_plastic_strain"}
+    arrays["link_plastic_strain"] = plastic.link_strain - plastic.link_stress / (
+        plastic.link_modulus)
+    return arrays
+
+
 def hardening_modulus(youngs: np.ndarray, plastic: np.ndarray) -> np.ndarray:
     """H = E1 E2 / (E1 - E2); infinite (elastic) where E2 = E1."""
     youngs = np.asarray(youngs, dtype=float)

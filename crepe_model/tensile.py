@@ -71,7 +71,9 @@ def slice_plasticity(plastic: Plasticity, start: int, stop: int) -> Plasticity:
     fields = {}
     for name, value in plastic._asdict().items():
         part = links if name.startswith("link_") else triples
-        fields[name] = np.ascontiguousarray(value[part]).copy()
+        # the sublayer arrays are (n, T): the triples along their second axis
+        cut = value[:, part] if value.ndim == 2 else value[part]
+        fields[name] = np.ascontiguousarray(cut).copy()
     return Plasticity(**fields)
 
 

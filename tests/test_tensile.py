@@ -79,5 +79,5 @@ def test_the_cut_sheet_keeps_its_plastic_history():
     assert np.abs(system.plastic.link_back[start:stop - 1]).max() > 0.0  # it did yield
     np.testing.assert_array_equal(sheet.plastic.link_back, system.plastic.link_back[start:stop - 1])
     np.testing.assert_array_equal(sheet.plastic.sublayer_stress,
-                                  system.plastic.sublayer_stress[start:stop - 2])
+                                  system.plastic.sublayer_stress[:, start:stop - 2])
     np.testing.assert_array_equal(sheet.particles.pos, system.particles.pos[start:stop])

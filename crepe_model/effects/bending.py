@@ -80,31 +80,6 @@ def wrapped(angle):
     return angle + 2.0 * np.pi if angle <= -np.pi else angle
 
 
-@kernel
-def arm_rate(pos, vel, tail, head, l_sq):
-    """Angular velocity (1/s) of the arm tail -> head."""
-    return (
-        (pos[head, 0] - pos[tail, 0]) * (vel[head, 1] - vel[tail, 1])
-        - (pos[head, 1] - pos[tail, 1]) * (vel[head, 0] - vel[tail, 0])
-    ) / l_sq
-
-
-@inline_kernel
-def add_arm_forces(force, a, b, c, scale_a, scale_c, d1x, d1y, d2x, d2y):
-    """Forces scale_a (d1y, -d1x) on a and scale_c (d2y, -d2x) on c, their negative sum on b
-    (eq. 2.4): the moment's forces normal to the arms d1 = r_b - r_a, d2 = r_c - r_b."""
-    fax = scale_a * d1y
-    fay = -scale_a * d1x
-    fcx = scale_c * d2y
-    fcy = -scale_c * d2x
-    force[a, 0] += fax
-    force[a, 1] += fay
-    force[c, 0] += fcx
-    force[c, 1] += fcy
-    force[b, 0] -= fax + fcx
-    force[b, 1] -= fay + fcy
-
-
 @vector_kernel
 def measure_arms(pos, vel, arm_x, arm_y, arm_inverse, arm_spin):
     """Vector, 1/length and angular velocity of the arms 0 -> 1, 1 -> 2, ... of a run of
@@ -121,6 +96,39 @@ def measure_arms(pos, vel, arm_x, arm_y, arm_inverse, arm_spin):
         ) * inverse * inverse
 
 
+@inline_kernel
+def arm_turning_angle(k, arm_x, arm_y):
+    """Signed angle (rad) from arm k to arm k + 1 of a run (triple k)."""
+    d1x = arm_x[k]
+    d1y = arm_y[k]
+    d2x = arm_x[k + 1]
+    d2y = arm_y[k + 1]
+    return fast_atan2(d1x * d2y - d1y * d2x, d1x * d2x + d1y * d2y)
+
+
+@inline_kernel
+def set_arm_forces(k, moment, coefficient, arm_x, arm_y, arm_inverse, arm_spin, left_x, left_y,
+                   right_x, right_y):
+    """The forces of moment M on the outer particles of triple k (arms k, k + 1; eq. 2.4) and
+    the viscous bending c omega of each arm (eq. 2.5); returns their dissipation rate (W).
+    Arm b->a is -d1: its rate about b equals that of link a->b."""
+    d1x = arm_x[k]
+    d1y = arm_y[k]
+    d2x = arm_x[k + 1]
+    d2y = arm_y[k + 1]
+    inverse1 = arm_inverse[k]
+    inverse2 = arm_inverse[k + 1]
+    omega1 = arm_spin[k]
+    omega2 = arm_spin[k + 1]
+    scale_a = (moment * inverse1 - coefficient * omega1) * inverse1
+    scale_c = (moment * inverse2 + coefficient * omega2) * inverse2
+    left_x[k] = scale_a * d1y
+    left_y[k] = -scale_a * d1x
+    right_x[k] = scale_c * d2y
+    right_y[k] = -scale_c * d2x
+    return coefficient * (omega1 * omega1 / inverse1 + omega2 * omega2 / inverse2)
+
+
 @vector_kernel
 def arm_forces(
     moment_stiffness, rotation_damping, rest_angle, arm_x, arm_y, arm_inverse, arm_spin,
@@ -131,26 +139,21 @@ def arm_forces(
     (Called on slices: indices from 0 let the loop vectorise.)"""
     dissipated = 0.0
     for k in range(moment_stiffness.size):
-        d1x = arm_x[k]
-        d1y = arm_y[k]
-        d2x = arm_x[k + 1]
-        d2y = arm_y[k + 1]
-        inverse1 = arm_inverse[k]
-        inverse2 = arm_inverse[k + 1]
-        omega1 = arm_spin[k]
-        omega2 = arm_spin[k + 1]
-        theta = fast_atan2(d1x * d2y - d1y * d2x, d1x * d2x + d1y * d2y)
+        theta = arm_turning_angle(k, arm_x, arm_y)
         moment = moment_stiffness[k] * wrapped(theta - rest_angle[k])
-        coefficient = rotation_damping[k]
-        # arm b->a is -d1: its rate about b equals that of link a->b
-        scale_a = (moment * inverse1 - coefficient * omega1) * inverse1
-        scale_c = (moment * inverse2 + coefficient * omega2) * inverse2
-        left_x[k] = scale_a * d1y
-        left_y[k] = -scale_a * d1x
-        right_x[k] = scale_c * d2y
-        right_y[k] = -scale_c * d2x
-        dissipated += coefficient * (omega1 * omega1 / inverse1 + omega2 * omega2 / inverse2)
+        dissipated += set_arm_forces(k, moment, rotation_damping[k], arm_x, arm_y, arm_inverse,
+                                     arm_spin, left_x, left_y, right_x, right_y)
     return dissipated
+
+
+@inline_kernel
+def run_slices(runs, r):
+    """Slices of run r of consecutive triples: its particles, its arms and its triples."""
+    start = runs[r, 0]
+    stop = runs[r, 1]
+    first = runs[r, 2]
+    return (slice(first, first + stop - start + 2), slice(start + r, stop + r + 1),
+            slice(start, stop))
 
 
 @vector_kernel
@@ -177,12 +180,7 @@ def apply_bending(triples, pos, vel, force, ledger_acc, dt):
     (both loops vectorise), then they are added to the particles, b taking minus the sum."""
     dissipated = 0.0
     for r in range(triples.runs.shape[0]):
-        start = triples.runs[r, 0]
-        stop = triples.runs[r, 1]
-        first = triples.runs[r, 2]
-        particles = slice(first, first + stop - start + 2)
-        arms = slice(start + r, start + r + stop - start + 1)
-        run = slice(start, stop)
+        particles, arms, run = run_slices(triples.runs, r)
         measure_arms(pos[particles], vel[particles], triples.arm_x[arms], triples.arm_y[arms],
                      triples.arm_inverse[arms], triples.arm_spin[arms])
         dissipated += arm_forces(

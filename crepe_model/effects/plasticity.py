@@ -26,9 +26,15 @@ from collections import namedtuple
 import numpy as np
 
 from . import ledger
-from .angles import fast_atan2
 from .axial import COLLAPSE, add_tension, link_geometry
-from .bending import add_arm_forces, arm_rate, wrapped
+from .bending import (
+    add_run_forces,
+    arm_turning_angle,
+    measure_arms,
+    run_slices,
+    set_arm_forces,
+    wrapped,
+)
 from .compiled import inline_kernel, kernel, vector_kernel
 
 Plasticity = namedtuple(
@@ -37,12 +43,15 @@ Plasticity = namedtuple(
     "link_stress link_back link_strain "
     "sublayer_z sublayer_area triple_modulus triple_hardening triple_yield triple_self_moment "
     "triple_rest triple_moment_stiffness sublayer_stress sublayer_back triple_strain "
-    "triple_curvature triple_moment",
+    "triple_curvature triple_moment triple_mean_increment triple_curvature_increment "
+    "triple_first_moment",
 )
 Plasticity.__doc__ = """Per link: E1, H, sigma_y, w h, w h a0 and the state (sigma, alpha, strain);
 per triple: the sublayer positions z_j and areas w h/n, E1, H, sigma_y, the sublayers' own
-bending stiffness, a0, k_b/a0, and the state (sigma_j, alpha_j (T, n), mean strain,
-curvature, moment)."""
+bending stiffness, a0, k_b/a0, and the state (sigma_j, alpha_j, mean strain, curvature,
+moment); the sublayer arrays are (n, T), sublayer-major, so that one sublayer of every
+triple is updated in one vectorised loop; scratch per triple: the step's strain and
+curvature increments and sum_j sigma_j z_j."""
 
 
 STATE_UNITS = {
@@ -59,6 +68,8 @@ def state_arrays(plastic: Plasticity) -> dict[str, np.ndarray]:
     """Copies of the state of :data:`STATE_UNITS` (the history a creped sheet carries)."""
     arrays = {name: np.array(getattr(plastic, name)) for name in STATE_UNITS
               if name != "link_plastic_strain"}
+    for name in ("sublayer_z", "sublayer_stress", "sublayer_back"):
+        arrays[name] = np.ascontiguousarray(arrays[name].T)  # (T, n): one row per triple
     arrays["link_plastic_strain"] = plastic.link_strain - plastic.link_stress / (
         plastic.link_modulus)
     return arrays
@@ -88,15 +99,15 @@ def make_plasticity(
         f64(link_modulus), hardening_modulus(link_modulus, link_plastic), f64(link_yield),
         f64(width * link_thickness), f64(width * link_thickness * spacing),
         np.zeros(links), np.zeros(links), np.zeros(links),
-        # z_j and areas per triple (thickness may vary along the web): (T, n)
-        np.ascontiguousarray(h[:, None] * fraction[None, :]),
+        # z_j and areas per triple (thickness may vary along the web): (n, T)
+        np.ascontiguousarray(fraction[:, None] * h[None, :]),
         f64(width * h / sublayers),
         f64(triple_modulus), hardening_modulus(triple_modulus, triple_plastic), f64(triple_yield),
         f64(triple_modulus * width * h**3 / (12.0 * sublayers**2)),
         np.full(triples, float(spacing)),
         f64(triple_modulus * width * h**3 / (12.0 * spacing)),
-        np.zeros((triples, sublayers)), np.zeros((triples, sublayers)),
-        np.zeros(triples), np.zeros(triples), np.zeros(triples),
+        np.zeros((sublayers, triples)), np.zeros((sublayers, triples)),
+        *(np.zeros(triples) for _ in range(6)),
     )
 
 
@@ -146,76 +157,112 @@ def apply_plastic_axial(links, plastic, pos, vel, force, ledger_acc, dt):
 
 
 @vector_kernel
-def update_sublayers(stress, back, z, k, mean_increment, curvature_increment, modulus,
-                     hardening, yield_stress):
-    """The return mapping of :func:`kinematic_update` on the sublayers of triple k (row k of
-    the (T, n) state; eq. 3.2 strains), branch-free so that it vectorises (the row is indexed,
-    not sliced: a slice per triple would cost a reference count). Returns sum sigma_j z_j."""
-    yielding = hardening < np.inf  # H = inf (E2 = E1) never yields
-    stress_share = modulus / (modulus + hardening) if yielding else 0.0
-    back_share = hardening / (modulus + hardening) if yielding else 0.0
-    first_moment = 0.0
-    for j in range(z.shape[1]):
-        trial = stress[k, j] + modulus * (mean_increment - z[k, j] * curvature_increment)
-        relative = trial - back[k, j]
-        excess = max(abs(relative) - yield_stress, 0.0)
+def bending_increments(arm_x, arm_y, arm_inverse, rest_angle, triple_rest, curvature,
+                       strain, curvature_increment, mean_increment):
+    """Eqs. 3.2-3.4 on a run of triples (triple k has arms k, k + 1): the curvature
+    kappa = (theta - theta0)/a0 and the mean strain of the two arms, and their increments
+    over the step. The turning angle is followed through its increments, so that a plastic
+    hinge folding past 180 deg does not jump from +pi to -pi."""
+    for k in range(rest_angle.size):
+        theta = arm_turning_angle(k, arm_x, arm_y)
+        rest = triple_rest[k]
+        previous = rest_angle[k] + curvature[k] * rest
+        increment = wrapped(theta - previous) / rest
+        mean_strain = 0.5 * (1.0 / arm_inverse[k] + 1.0 / arm_inverse[k + 1]) / rest - 1.0
+        curvature_increment[k] = increment
+        mean_increment[k] = mean_strain - strain[k]
+        curvature[k] += increment
+        strain[k] = mean_strain
+
+
+@vector_kernel
+def update_sublayers(stress, back, z, run, mean_increment, curvature_increment, modulus,
+                     hardening, yield_stress, first_moment):
+    """The return mapping of :func:`kinematic_update` for every sublayer of a run of triples
+    (the columns ``run`` of the (n, T) state; eq. 3.2 strains eps_mean - z kappa), branch-free so
+    that the loop over the triples vectorises; first_moment gets sum_j sigma_j z_j."""
+    first_moment[:] = 0.0
+    for j in range(z.shape[0]):
+        update_sublayer(stress[j, run], back[j, run], z[j, run],
+                        mean_increment, curvature_increment, modulus, hardening, yield_stress,
+                        first_moment)
+
+
+@vector_kernel
+def update_sublayer(stress, back, z, mean_increment, curvature_increment, modulus, hardening,
+                    yield_stress, first_moment):
+    """One sublayer of a run of triples (see :func:`update_sublayers`)."""
+    for k in range(modulus.size):
+        elastic = hardening[k] == np.inf  # E2 = E1 never yields
+        total = modulus[k] + hardening[k]
+        stress_share = 0.0 if elastic else modulus[k] / total
+        back_share = 0.0 if elastic else hardening[k] / total
+        trial = stress[k] + modulus[k] * (mean_increment[k] - z[k] * curvature_increment[k])
+        relative = trial - back[k]
+        excess = max(abs(relative) - yield_stress[k], 0.0)
         direction = 1.0 if relative > 0.0 else -1.0
-        stress[k, j] = trial - stress_share * excess * direction
-        back[k, j] += back_share * excess * direction
-        first_moment += stress[k, j] * z[k, j]
-    return first_moment
+        stress[k] = trial - stress_share * excess * direction
+        back[k] += back_share * excess * direction
+        first_moment[k] += stress[k] * z[k]
+
+
+@vector_kernel
+def plastic_arm_forces(self_moment, area, first_moment, curvature, curvature_increment,
+                       triple_rest, moment, rotation_damping, arm_x, arm_y, arm_inverse,
+                       arm_spin, left_x, left_y, right_x, right_y):
+    """The moment of eq. 3.5 (the sublayers' own bending plus -sum sigma_j z_j w h/n) and its
+    forces on the outer particles (eq. 3.6) with viscous bending (2.5), on a run of triples.
+    Returns (plastic work of the moments (J), viscous dissipation rate (W))."""
+    work = 0.0
+    dissipated = 0.0
+    for k in range(moment.size):
+        new = self_moment[k] * curvature[k] - first_moment[k] * area[k]
+        work += 0.5 * (moment[k] + new) * curvature_increment[k] * triple_rest[k]
+        moment[k] = new
+        dissipated += set_arm_forces(k, new, rotation_damping[k], arm_x, arm_y, arm_inverse,
+                                     arm_spin, left_x, left_y, right_x, right_y)
+    return work, dissipated
 
 
 @kernel
 def apply_plastic_bending(triples, plastic, pos, vel, force, ledger_acc, dt):
     """Elasto-plastic bending (eqs. 3.2-3.6) with viscous bending (2.5); book the work.
 
-    The moment (eq. 3.5) is the sublayers' own bending plus -sum sigma_j z_j w h/n."""
-    dissipated = 0.0
+    Per run of consecutive triples, as :func:`bending.apply_bending`: the arms, then the
+    curvature and strain increments, the sublayers (one vectorised loop per sublayer), the
+    moments and their forces, and the forces added to the particles."""
     work = 0.0
-    # the state arrays, taken out of the tuple once: a field read per call costs a reference
-    # count on each array
-    sublayer_stress = plastic.sublayer_stress
-    sublayer_back = plastic.sublayer_back
-    sublayer_z = plastic.sublayer_z
-    for k in range(triples.centre.size):
-        a = triples.left[k]
-        b = triples.centre[k]
-        c = triples.right[k]
-        d1x = pos[b, 0] - pos[a, 0]
-        d1y = pos[b, 1] - pos[a, 1]
-        d2x = pos[c, 0] - pos[b, 0]
-        d2y = pos[c, 1] - pos[b, 1]
-        l1_sq = d1x * d1x + d1y * d1y
-        l2_sq = d2x * d2x + d2y * d2y
-        l1 = np.sqrt(l1_sq)
-        l2 = np.sqrt(l2_sq)
-        rest = plastic.triple_rest[k]
-        theta = fast_atan2(d1x * d2y - d1y * d2x, d1x * d2x + d1y * d2y)
-        # the turning angle is followed through its increments, so that a plastic hinge
-        # folding past 180 deg does not jump from +pi to -pi
-        previous = triples.rest_angle[k] + plastic.triple_curvature[k] * rest
-        curvature = plastic.triple_curvature[k] + wrapped(theta - previous) / rest
-        mean_strain = 0.5 * (l1 + l2) / rest - 1.0
-        curvature_increment = curvature - plastic.triple_curvature[k]
-        mean_increment = mean_strain - plastic.triple_strain[k]
-        plastic.triple_curvature[k] = curvature
-        plastic.triple_strain[k] = mean_strain
-        first_moment = update_sublayers(
-            sublayer_stress, sublayer_back, sublayer_z, k, mean_increment, curvature_increment,
-            plastic.triple_modulus[k], plastic.triple_hardening[k], plastic.triple_yield[k],
+    dissipated = 0.0
+    for r in range(triples.runs.shape[0]):
+        particles, arms, run = run_slices(triples.runs, r)
+        measure_arms(pos[particles], vel[particles], triples.arm_x[arms], triples.arm_y[arms],
+                     triples.arm_inverse[arms], triples.arm_spin[arms])
+        bending_increments(
+            triples.arm_x[arms], triples.arm_y[arms], triples.arm_inverse[arms],
+            triples.rest_angle[run], plastic.triple_rest[run], plastic.triple_curvature[run],
+            plastic.triple_strain[run], plastic.triple_curvature_increment[run],
+            plastic.triple_mean_increment[run],
         )
-        moment = (plastic.triple_self_moment[k] * curvature
-                  - first_moment * plastic.sublayer_area[k])
-        work += 0.5 * (plastic.triple_moment[k] + moment) * curvature_increment * rest
-        plastic.triple_moment[k] = moment
-        coefficient = triples.rotation_damping[k]
-        omega1 = arm_rate(pos, vel, a, b, l1_sq)
-        omega2 = arm_rate(pos, vel, b, c, l2_sq)
-        scale_a = moment / l1_sq - coefficient * omega1 / l1
-        scale_c = moment / l2_sq + coefficient * omega2 / l2
-        dissipated += coefficient * (omega1 * omega1 * l1 + omega2 * omega2 * l2)
-        add_arm_forces(force, a, b, c, scale_a, scale_c, d1x, d1y, d2x, d2y)
+        update_sublayers(
+            plastic.sublayer_stress, plastic.sublayer_back, plastic.sublayer_z, run,
+            plastic.triple_mean_increment[run],
+            plastic.triple_curvature_increment[run], plastic.triple_modulus[run],
+            plastic.triple_hardening[run], plastic.triple_yield[run],
+            plastic.triple_first_moment[run],
+        )
+        run_work, run_dissipated = plastic_arm_forces(
+            plastic.triple_self_moment[run], plastic.sublayer_area[run],
+            plastic.triple_first_moment[run], plastic.triple_curvature[run],
+            plastic.triple_curvature_increment[run], plastic.triple_rest[run],
+            plastic.triple_moment[run], triples.rotation_damping[run], triples.arm_x[arms],
+            triples.arm_y[arms], triples.arm_inverse[arms], triples.arm_spin[arms],
+            triples.left_x[run], triples.left_y[run], triples.right_x[run],
+            triples.right_y[run],
+        )
+        work += run_work
+        dissipated += run_dissipated
+        add_run_forces(force[particles], triples.left_x[run], triples.left_y[run],
+                       triples.right_x[run], triples.right_y[run])
     ledger_acc[ledger.DISSIPATED_BENDING] += dissipated * dt
     ledger_acc[ledger.WORK_PLASTIC] += work
 

@@ -10,7 +10,10 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from .errors import CrepeError
+from .errors import CrepeError, SimulationError
+
+FAILED_DIR = "failed"
+"""Where ``crepe run`` keeps the records of a run that failed, inside its output folder."""
 
 
 def progress_bar(scene, label: str):
@@ -49,6 +52,10 @@ def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
     bar, update = progress_bar(scene, scene_path.stem)
     try:
         result = run_scene(scene, progress=update)
+    except SimulationError as error:
+        if error.partial is None:
+            raise
+        raise SimulationError(f"{error}\n{save_failed_run(error, out_dir)}") from None
     finally:
         bar.close()
     analysis = analyse(result)
@@ -61,6 +68,19 @@ def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
 
         plot_all(load_run(h5), out_dir)
     return digest
+
+
+def save_failed_run(error, out_dir: Path) -> str:
+    """Write what a failed run computed to ``out_dir/failed`` (a good ``run.h5`` already in
+    ``out_dir`` is left alone), its summary with the error; say where it is."""
+    from .results import save_run, summary, write_summary
+
+    failed = out_dir / FAILED_DIR
+    failed.mkdir(parents=True, exist_ok=True)
+    h5 = save_run(error.partial, None, failed)
+    write_summary(summary(error.partial, None) | {"error": str(error)}, failed / "summary.json")
+    return (f"what was computed up to the failure (t = {error.partial.time[-1]:.6g} s) is in "
+            f"{h5}; 'crepe plot {failed}' draws it")
 
 
 def print_summary(digest: dict, out_dir: Path) -> None:

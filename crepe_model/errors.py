@@ -14,7 +14,10 @@ class SceneError(CrepeError):
 
 
 class SimulationError(CrepeError):
-    """The simulation failed numerically (blow-up, unstable time step, ...)."""
+    """The simulation failed numerically (blow-up, unstable time step, ...). ``partial`` is
+    the ``RunResult`` of what was computed up to the failure, where there was a run."""
+
+    partial = None
 
 
 class InstabilityError(SimulationError):

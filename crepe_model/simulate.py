@@ -160,7 +160,8 @@ def run_system(
     progress: Callable[[int, int], None] | None = None, until_debonded: bool = False,
 ) -> RunResult:
     """Advance ``system`` for ``duration`` (or, with ``until_debonded``, until the whole web
-    has left the Yankee) and collect the records."""
+    has left the Yankee) and collect the records. A run that fails raises SimulationError
+    with the records up to the failure as its ``partial``."""
     n_steps = max(int(round(duration / dt)), 1)
     record_every = max(int(round(record_interval / dt)), 1)
     snapshot_every = max(int(round(snapshot_interval / dt)), 1)
@@ -180,22 +181,35 @@ def run_system(
     integrator.snapshot(recorder, clock, system.particles, system.cohesive)
     chunk = max(n_steps // CHUNKS, 1)
     started = wallclock.perf_counter()
-    while clock.step[0] < n_steps:
-        todo = min(chunk, n_steps - int(clock.step[0]))
-        status = advance(todo, clock, *system.effect_args(), recorder, acc)
-        if status == integrator.NEIGHBOUR_OVERFLOW:
-            system.self_contact = grown(system.self_contact)
-            continue
-        if status == integrator.BLOWN_UP:
-            raise InstabilityError(blow_up_message(system, clock, dt, limit))
-        if status == integrator.LINK_COLLAPSED:
-            raise SimulationError(collapse_message(system, clock, dt))
-        check_energy(recorder, system, clock, dt)
-        if progress is not None:
-            progress(int(clock.step[0]), n_steps)
-        if until_debonded and system.cohesive is not None and system.cohesive.broken.all():
-            break
-    wall_time = wallclock.perf_counter() - started
+    try:
+        while clock.step[0] < n_steps:
+            todo = min(chunk, n_steps - int(clock.step[0]))
+            status = advance(todo, clock, *system.effect_args(), recorder, acc)
+            if status == integrator.NEIGHBOUR_OVERFLOW:
+                system.self_contact = grown(system.self_contact)
+                continue
+            if status == integrator.BLOWN_UP:
+                raise InstabilityError(blow_up_message(system, clock, dt, limit))
+            if status == integrator.LINK_COLLAPSED:
+                raise SimulationError(collapse_message(system, clock, dt))
+            check_energy(recorder, system, clock, dt)
+            if progress is not None:
+                progress(int(clock.step[0]), n_steps)
+            if until_debonded and system.cohesive is not None and system.cohesive.broken.all():
+                break
+    except SimulationError as error:
+        # what was recorded up to the failure is kept, for the user to look at
+        error.partial = collect_result(system, scene, recorder, clock, dt, limit,
+                                       wallclock.perf_counter() - started, compile_time)
+        raise
+    return collect_result(system, scene, recorder, clock, dt, limit,
+                          wallclock.perf_counter() - started, compile_time)
+
+
+def collect_result(system: ParticleSystem, scene: Scene, recorder, clock: Clock, dt: float,
+                   limit: StepLimit, wall_time: float, compile_time: float) -> RunResult:
+    """The records of a run (up to its present step) and the system's final state."""
+    n = system.particles.mass.size
     rows = int(recorder.count[0])
     shots = int(recorder.snapshot_count[0])
     contact = system.self_contact
@@ -256,6 +270,8 @@ def run_scene(scene: Scene, progress: Callable[[int, int], None] | None = None) 
             break
         except InstabilityError as error:
             if numerics.time_step is not None or restart == AUTO_RESTARTS:
+                if error.partial is not None:
+                    error.partial.time_step_restarts = restart
                 raise
             warnings.warn(f"{error}; restarting with time_step = {0.5 * scale * dt:.4g} s "
                           "(automatic step halved)", RuntimeWarning, stacklevel=2)
@@ -264,5 +280,9 @@ def run_scene(scene: Scene, progress: Callable[[int, int], None] | None = None) 
     if testing:
         from .tensile import tensile_test
 
-        result.tensile = tensile_test(system, scene)
+        try:
+            result.tensile = tensile_test(system, scene)
+        except SimulationError as error:
+            error.partial = result  # the creped sheet, without its tensile test
+            raise
     return result

@@ -1,5 +1,8 @@
 """Shared scenes for the tests."""
 
+import json
+import math
+
 import pytest
 
 from crepe_model.scene import scene_from_dict
@@ -72,3 +75,35 @@ def pytest_unconfigure(config):
 
 def pytest_sessionfinish(session, exitstatus):
     session.config.crepe_exit_status = int(exitstatus)
+
+
+def _toml_value(value: object) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(item) for item in value) + "]"
+    if isinstance(value, float) and math.isnan(value):
+        return "nan"
+    return repr(value)
+
+
+def to_toml(data: dict) -> str:
+    """Minimal TOML writer for tables of scalars (one level of sub-tables)."""
+    lines: list[str] = []
+    for name, table in data.items():
+        if not isinstance(table, dict):
+            lines.insert(0, f"{name} = {_toml_value(table)}")
+            continue
+        lines.append(f"[{name}]")
+        subtables = {}
+        for key, value in table.items():
+            if isinstance(value, dict):
+                subtables[key] = value
+            else:
+                lines.append(f"{key} = {_toml_value(value)}")
+        for key, sub in subtables.items():
+            lines.append(f"[{name}.{key}]")
+            lines.extend(f"{k} = {_toml_value(v)}" for k, v in sub.items())
+    return "\n".join(lines) + "\n"

@@ -5,7 +5,7 @@ import subprocess
 import sys
 
 import pytest
-from conftest import small_scene_toml
+from conftest import creping_dict, small_scene_toml, to_toml
 
 BAD_SCENES = {
     "thickness = \"50 kg\"": ("thickness", "length"),
@@ -90,3 +90,31 @@ def test_unit_eval_bad_setting_exits_2_with_one_line(setting, words):
                           setting], capture_output=True, text=True)
     assert out.returncode == 2 and "Traceback" not in out.stderr
     assert all(w in out.stderr for w in words), out.stderr
+
+
+def test_a_failed_run_keeps_what_it_computed(tmp_path):
+    # the plastic scene of test_plasticity that goes unstable once yielded links shorten
+    from crepe_model.scene import scene_from_dict
+    from crepe_model.system import build_creping_system
+    from crepe_model.timestep import stability_limit
+
+    data = creping_dict(duration="20 us")
+    data["web"]["plasticity"] = {"plastic_modulus": "20 MPa", "yield_stress": "5 MPa"}
+    limit = stability_limit(build_creping_system(scene_from_dict(data))).limit
+    data["numerics"]["time_step"] = 0.95 * limit
+    path = tmp_path / "soft.toml"
+    path.write_text(to_toml(data))
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "run.h5").write_bytes(b"an earlier good run")
+    done = crepe("run", str(path), "-o", str(out))
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert "energy balance broken" in done.stderr
+    assert str(out / "failed" / "run.h5") in done.stderr
+    assert (out / "run.h5").read_bytes() == b"an earlier good run"
+    failed = json.loads((out / "failed" / "summary.json").read_text())
+    assert "energy balance broken" in failed["error"]
+    assert 0 < failed["steps"] < round(20e-6 / (0.95 * limit))
+    plotted = crepe("plot", str(out / "failed"))
+    assert plotted.returncode == 0, plotted.stderr
+    assert (out / "failed" / "snapshots.png").stat().st_size > 0

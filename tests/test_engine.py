@@ -79,5 +79,10 @@ def test_blow_up_stops_and_says_where():
     limit = stability_limit(system)
     from crepe_model.simulate import run_system
 
-    with pytest.raises(SimulationError, match=r"blow-up at step \d+ .*particle \d+"):
+    with pytest.raises(SimulationError, match=r"blow-up at step \d+ .*particle \d+") as caught:
         run_system(system, scene, 2e-6, 3.0 * limit.limit, limit, 1e-7, 1e-6)
+    # the records up to the blow-up are kept, finite, and end before the duration
+    partial = caught.value.partial
+    assert 0 < partial.steps < round(2e-6 / (3.0 * limit.limit))
+    assert partial.time[-1] < 2e-6 and np.isfinite(partial.creping_force).all()
+    assert np.isfinite(partial.snapshot_position).all()

@@ -9,6 +9,7 @@ import math
 from pathlib import Path
 
 import pytest
+from conftest import to_toml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -76,38 +77,6 @@ MINIMAL = {
     "blade": {"angle": "85 deg"},
     "process": {"yankee_speed": 20.0},
 }
-
-
-def _toml_value(value: object) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return json.dumps(value, ensure_ascii=False)
-    if isinstance(value, list):
-        return "[" + ", ".join(_toml_value(item) for item in value) + "]"
-    if isinstance(value, float) and math.isnan(value):
-        return "nan"
-    return repr(value)
-
-
-def to_toml(data: dict) -> str:
-    """Minimal TOML writer for tables of scalars (one level of sub-tables)."""
-    lines: list[str] = []
-    for name, table in data.items():
-        if not isinstance(table, dict):
-            lines.insert(0, f"{name} = {_toml_value(table)}")
-            continue
-        lines.append(f"[{name}]")
-        subtables = {}
-        for key, value in table.items():
-            if isinstance(value, dict):
-                subtables[key] = value
-            else:
-                lines.append(f"{key} = {_toml_value(value)}")
-        for key, sub in subtables.items():
-            lines.append(f"[{name}.{key}]")
-            lines.extend(f"{k} = {_toml_value(v)}" for k, v in sub.items())
-    return "\n".join(lines) + "\n"
 
 
 def write(tmp_path: Path, data: dict | str, name: str = "scene.toml") -> Path:

@@ -39,19 +39,20 @@ from .compiled import inline_kernel, kernel, vector_kernel
 
 Plasticity = namedtuple(
     "Plasticity",
-    "link_modulus link_hardening link_yield link_section link_volume "
+    "link_modulus link_stress_share link_back_share link_yield link_section link_volume "
     "link_stress link_back link_strain "
-    "sublayer_z sublayer_area triple_modulus triple_hardening triple_yield triple_self_moment "
+    "sublayer_z sublayer_area triple_modulus triple_stress_share triple_back_share triple_yield "
+    "triple_self_moment "
     "triple_rest triple_moment_stiffness sublayer_stress sublayer_back triple_strain "
     "triple_curvature triple_moment triple_mean_increment triple_curvature_increment "
     "triple_first_moment",
 )
-Plasticity.__doc__ = """Per link: E1, H, sigma_y, w h, w h a0 and the state (sigma, alpha, strain);
-per triple: the sublayer positions z_j and areas w h/n, E1, H, sigma_y, the sublayers' own
-bending stiffness, a0, k_b/a0, and the state (sigma_j, alpha_j, mean strain, curvature,
-moment); the sublayer arrays are (n, T), sublayer-major, so that one sublayer of every
-triple is updated in one vectorised loop; scratch per triple: the step's strain and
-curvature increments and sum_j sigma_j z_j."""
+Plasticity.__doc__ = """Per link: E1, the return shares (:func:`return_shares`), sigma_y, w h,
+w h a0 and the state (sigma, alpha, strain); per triple: the sublayer positions z_j and areas
+w h/n, E1, the return shares, sigma_y, the sublayers' own bending stiffness, a0, k_b/a0, and
+the state (sigma_j, alpha_j, mean strain, curvature, moment); the sublayer arrays are (n, T),
+sublayer-major, so that one sublayer of every triple is updated in one vectorised loop;
+scratch per triple: the step's strain and curvature increments and sum_j sigma_j z_j."""
 
 
 STATE_UNITS = {
@@ -75,12 +76,15 @@ def state_arrays(plastic: Plasticity) -> dict[str, np.ndarray]:
     return arrays
 
 
-def hardening_modulus(youngs: np.ndarray, plastic: np.ndarray) -> np.ndarray:
-    """H = E1 E2 / (E1 - E2); infinite (elastic) where E2 = E1."""
+def return_shares(youngs: np.ndarray, plastic: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """How a yield excess is shared by the return mapping (Fig. 3.1): E1/(E1 + H) = 1 - E2/E1
+    comes off the stress and H/(E1 + H) = E2/E1 goes to the back stress, with the hardening
+    modulus H = E1 E2/(E1 - E2); both 0 where E2 = E1 (elastic, never yields)."""
     youngs = np.asarray(youngs, dtype=float)
     plastic = np.asarray(plastic, dtype=float)
-    gap = youngs - plastic
-    return np.where(gap > 0.0, youngs * plastic / np.where(gap > 0.0, gap, 1.0), np.inf)
+    yields = plastic < youngs
+    return (np.where(yields, 1.0 - plastic / youngs, 0.0),
+            np.where(yields, plastic / youngs, 0.0))
 
 
 def make_plasticity(
@@ -96,13 +100,14 @@ def make_plasticity(
     fraction = (np.arange(1, sublayers + 1) - (1 + sublayers) / 2.0) / sublayers
     h = f64(triple_thickness)
     return Plasticity(
-        f64(link_modulus), hardening_modulus(link_modulus, link_plastic), f64(link_yield),
+        f64(link_modulus), *return_shares(link_modulus, link_plastic), f64(link_yield),
         f64(width * link_thickness), f64(width * link_thickness * spacing),
         np.zeros(links), np.zeros(links), np.zeros(links),
         # z_j and areas per triple (thickness may vary along the web): (n, T)
         np.ascontiguousarray(fraction[:, None] * h[None, :]),
         f64(width * h / sublayers),
-        f64(triple_modulus), hardening_modulus(triple_modulus, triple_plastic), f64(triple_yield),
+        f64(triple_modulus), *return_shares(triple_modulus, triple_plastic),
+        f64(triple_yield),
         f64(triple_modulus * width * h**3 / (12.0 * sublayers**2)),
         np.full(triples, float(spacing)),
         f64(triple_modulus * width * h**3 / (12.0 * spacing)),
@@ -112,15 +117,16 @@ def make_plasticity(
 
 
 @inline_kernel
-def kinematic_update(stress, back, increment, modulus, hardening, yield_stress):
-    """Return mapping of the bilinear law with kinematic hardening: (sigma, alpha)."""
+def kinematic_update(stress, back, increment, modulus, stress_share, back_share, yield_stress):
+    """Return mapping of the bilinear law with kinematic hardening (Fig. 3.1, eq. 3.1):
+    (sigma, alpha) after a strain increment, the excess over sigma_y shared as
+    :func:`return_shares` says. Branch-free, so that loops calling it vectorise."""
     trial = stress + modulus * increment
-    excess = abs(trial - back) - yield_stress
-    if excess <= 0.0 or hardening == np.inf:
-        return trial, back
-    direction = 1.0 if trial > back else -1.0
-    slip = excess / (modulus + hardening)
-    return trial - modulus * slip * direction, back + hardening * slip * direction
+    relative = trial - back
+    excess = max(abs(relative) - yield_stress, 0.0)
+    direction = 1.0 if relative > 0.0 else -1.0
+    return (trial - stress_share * excess * direction,
+            back + back_share * excess * direction)
 
 
 @kernel
@@ -142,7 +148,7 @@ def apply_plastic_axial(links, plastic, pos, vel, force, ledger_acc, dt):
         old = plastic.link_stress[k]
         stress, back = kinematic_update(
             old, plastic.link_back[k], increment, plastic.link_modulus[k],
-            plastic.link_hardening[k], plastic.link_yield[k],
+            plastic.link_stress_share[k], plastic.link_back_share[k], plastic.link_yield[k],
         )
         plastic.link_stress[k] = stress
         plastic.link_back[k] = back
@@ -177,32 +183,26 @@ def bending_increments(arm_x, arm_y, arm_inverse, rest_angle, triple_rest, curva
 
 @vector_kernel
 def update_sublayers(stress, back, z, run, mean_increment, curvature_increment, modulus,
-                     hardening, yield_stress, first_moment):
+                     stress_share, back_share, yield_stress, first_moment):
     """The return mapping of :func:`kinematic_update` for every sublayer of a run of triples
     (the columns ``run`` of the (n, T) state; eq. 3.2 strains eps_mean - z kappa), branch-free so
     that the loop over the triples vectorises; first_moment gets sum_j sigma_j z_j."""
     first_moment[:] = 0.0
     for j in range(z.shape[0]):
         update_sublayer(stress[j, run], back[j, run], z[j, run],
-                        mean_increment, curvature_increment, modulus, hardening, yield_stress,
-                        first_moment)
+                        mean_increment, curvature_increment, modulus, stress_share, back_share,
+                        yield_stress, first_moment)
 
 
 @vector_kernel
-def update_sublayer(stress, back, z, mean_increment, curvature_increment, modulus, hardening,
-                    yield_stress, first_moment):
+def update_sublayer(stress, back, z, mean_increment, curvature_increment, modulus,
+                    stress_share, back_share, yield_stress, first_moment):
     """One sublayer of a run of triples (see :func:`update_sublayers`)."""
     for k in range(modulus.size):
-        elastic = hardening[k] == np.inf  # E2 = E1 never yields
-        total = modulus[k] + hardening[k]
-        stress_share = 0.0 if elastic else modulus[k] / total
-        back_share = 0.0 if elastic else hardening[k] / total
-        trial = stress[k] + modulus[k] * (mean_increment[k] - z[k] * curvature_increment[k])
-        relative = trial - back[k]
-        excess = max(abs(relative) - yield_stress[k], 0.0)
-        direction = 1.0 if relative > 0.0 else -1.0
-        stress[k] = trial - stress_share * excess * direction
-        back[k] += back_share * excess * direction
+        stress[k], back[k] = kinematic_update(
+            stress[k], back[k], mean_increment[k] - z[k] * curvature_increment[k], modulus[k],
+            stress_share[k], back_share[k], yield_stress[k],
+        )
         first_moment[k] += stress[k] * z[k]
 
 
@@ -247,7 +247,8 @@ def apply_plastic_bending(triples, plastic, pos, vel, force, ledger_acc, dt):
             plastic.sublayer_stress, plastic.sublayer_back, plastic.sublayer_z, run,
             plastic.triple_mean_increment[run],
             plastic.triple_curvature_increment[run], plastic.triple_modulus[run],
-            plastic.triple_hardening[run], plastic.triple_yield[run],
+            plastic.triple_stress_share[run], plastic.triple_back_share[run],
+            plastic.triple_yield[run],
             plastic.triple_first_moment[run],
         )
         run_work, run_dissipated = plastic_arm_forces(

@@ -35,6 +35,17 @@ def test_tensile_curve_reaches_the_stop_stress(tested):
     assert last_slope > test.initial_modulus
 
 
+def test_the_default_pulling_speed_is_quasi_static():
+    # issue 3: halving the pulling speed changes the stretch and the initial modulus by less
+    # than 2% (measured from the default 0.5 m/s to 0.25 m/s: 0.02% and 0.3%)
+    scene = load_scene(SCENE)
+    half = scene.tensile_test.pulling_speed / 2
+    default = run_scene(scene).tensile
+    slower = run_scene(load_scene(SCENE, {"tensile_test.pulling_speed": half})).tensile
+    assert slower.stretch == pytest.approx(default.stretch, rel=0.02)
+    assert slower.initial_modulus == pytest.approx(default.initial_modulus, rel=0.02)
+
+
 def test_summary_and_results_carry_the_test(tested, tmp_path):
     digest = summary(tested, analyse(tested))
     for key in ("stretch", "initial_modulus", "amplitude_to_wavelength"):

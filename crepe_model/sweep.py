@@ -31,6 +31,7 @@ import itertools
 import json
 import math
 import os
+import statistics
 import tempfile
 import tomllib
 from collections.abc import Callable
@@ -227,9 +228,10 @@ def parameter_value(sweep: Sweep, point: dict, key: str) -> float:
     return float(node) if isinstance(node, int | float) else math.nan
 
 
-def impact_factors(sweep: Sweep, rows: list[dict]) -> dict[str, dict[str, float]]:
-    """Table 2.1 impact factors: d(output)/output over d(param)/param, min to max."""
-    table: dict[str, dict[str, float]] = {}
+def impact_pairs(sweep: Sweep, rows: list[dict]) -> dict[str, dict[str, list[float]]]:
+    """Per varied key and output, the impact of every pair of points that differ only in
+    that key: d(output)/output over d(param)/param, min to max (Table 2.1)."""
+    table: dict[str, dict[str, list[float]]] = {}
     overrides = list(sweep.points()[0])
     for key in sweep.vary:
         values = {row["point"]: parameter_value(sweep, {k: row[k] for k in overrides}, key)
@@ -254,8 +256,37 @@ def impact_factors(sweep: Sweep, rows: list[dict]) -> dict[str, dict[str, float]
                 if a is not None and b is not None and a != 0:
                     ratios.append(((b - a) / a) / ((high - low) / low))
             if ratios:
-                table[key][output] = sum(ratios) / len(ratios)
+                table[key][output] = ratios
     return table
+
+
+def impact_factors(sweep: Sweep, rows: list[dict]) -> dict[str, dict[str, float]]:
+    """Table 2.1 impact factors: the mean of :func:`impact_pairs` over the pairs."""
+    return {key: {output: sum(ratios) / len(ratios) for output, ratios in outputs.items()}
+            for key, outputs in impact_pairs(sweep, rows).items()}
+
+
+def impact_markdown(sweep: Sweep, pairs: dict[str, dict[str, list[float]]]) -> str:
+    """impact.md: the mean over the pairs (the thesis's number), then the median and how
+    many pairs are positive (how settled its sign is)."""
+    outputs = [o for o in OUTPUTS if any(o in v for v in pairs.values())]
+    header = ["| parameter | " + " | ".join(outputs) + " |", "|---|" + "---|" * len(outputs)]
+
+    def table(cell) -> list[str]:
+        return header + [
+            f"| {sweep.label(key)} | "
+            + " | ".join(cell(row[o]) if o in row else "-" for o in outputs) + " |"
+            for key, row in pairs.items()
+        ]
+
+    mean = table(lambda r: f"{100 * sum(r) / len(r):.1f}%")
+    median = table(lambda r: f"{100 * statistics.median(r):.1f}% "
+                             f"({sum(1 for x in r if x > 0)}/{len(r)})")
+    return ("Impact factors (relative change of the output over relative change of the "
+            "parameter, minimum to maximum; Table 2.1), mean over the pairs of points that "
+            "differ only in the parameter\n\n" + "\n".join(mean)
+            + "\n\nMedian over the pairs (positive pairs / pairs)\n\n" + "\n".join(median)
+            + "\n")
 
 
 def write_tables(sweep: Sweep, outcome: SweepOutcome, out_dir: Path) -> list[Path]:
@@ -277,18 +308,10 @@ def write_tables(sweep: Sweep, outcome: SweepOutcome, out_dir: Path) -> list[Pat
     parquet_path = out_dir / "points.parquet"
     pq.write_table(pa.table({c: [str(r.get(c)) if isinstance(r.get(c), str) or c in overrides
                                  else r.get(c) for r in flat] for c in columns}), parquet_path)
-    impacts = impact_factors(sweep, outcome.rows)
-    outputs = [o for o in OUTPUTS if any(o in v for v in impacts.values())]
-    lines = ["| parameter | " + " | ".join(outputs) + " |",
-             "|---|" + "---|" * len(outputs)]
-    for key, row in impacts.items():
-        cells = [f"{100 * row[o]:.1f}%" if o in row and math.isfinite(row[o]) else "-"
-                 for o in outputs]
-        lines.append(f"| {sweep.label(key)} | " + " | ".join(cells) + " |")
+    pairs = impact_pairs(sweep, outcome.rows)
     md_path = out_dir / "impact.md"
-    md_path.write_text("Impact factors (relative change of the output over relative change "
-                       "of the parameter, minimum to maximum; Table 2.1)\n\n"
-                       + "\n".join(lines) + "\n")
+    md_path.write_text(impact_markdown(sweep, pairs))
     from .plots import plot_impact
 
-    return [csv_path, parquet_path, md_path, plot_impact(impacts, out_dir / "impact.png")]
+    return [csv_path, parquet_path, md_path,
+            plot_impact(impact_factors(sweep, outcome.rows), out_dir / "impact.png")]

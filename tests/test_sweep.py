@@ -202,6 +202,33 @@ def test_impact_factors_follow_the_leading_key(tmp_path):
     assert "adhesive.mode_II_energy" in header
 
 
+def test_impact_table_gives_mean_median_and_positive_pairs(tmp_path):
+    from crepe_model.scene import load_scene, scene_hash
+    from crepe_model.sweep import SweepOutcome, impact_pairs, load_sweep, write_tables
+
+    make_sweep(tmp_path)
+    path = tmp_path / "tied.toml"
+    path.write_text(TIED)
+    sweep = load_sweep(path)
+    # amplitude by (E1, angle): E1 doubles it at 80 deg and halves it at 90 deg
+    amplitude = {("100 MPa", "80 deg"): 1.0, ("1 GPa", "80 deg"): 2.0,
+                 ("100 MPa", "90 deg"): 4.0, ("1 GPa", "90 deg"): 2.0}
+    rows = [{"point": scene_hash(load_scene(sweep.base, point)), **point,
+             "amplitude": amplitude[point["web.youngs_modulus"], point["blade.angle"]]}
+            for point in sweep.points()]
+    # E1 +900%: the pairs give +100%/900% and -50%/900%
+    assert sorted(impact_pairs(sweep, rows)["web.youngs_modulus"]["amplitude"]) == \
+        pytest.approx([-0.5 / 9, 1.0 / 9])
+    (tmp_path / "out").mkdir()
+    write_tables(sweep, SweepOutcome(rows, 0, 4), tmp_path / "out")
+    mean, median = (tmp_path / "out" / "impact.md").read_text().split("Median over the pairs")
+    e1 = "| web.youngs_modulus (with adhesive.mode_I_energy, adhesive.mode_II_energy) | "
+    assert e1 + "2.8% |" in mean
+    assert e1 + "2.8% (1/2) |" in median
+    # angle 80 -> 90 deg (+12.5%): x4 at 100 MPa, x1 at 1 GPa
+    assert "| blade.angle | 1200.0% (1/2) |" in median
+
+
 @pytest.mark.parametrize("tie, message", [
     ('[tie."blade.length"]\n"adhesive.mode_I_energy" = [1, 2]', "not a key of [vary]"),
     ('[tie."blade.angle"]\n"adhesive.mode_I_energy" = [1, 2, 3]', "a list of 2 values"),

@@ -179,7 +179,9 @@ def command_sweep(args: argparse.Namespace) -> int:
     for path in write_tables(sweep, outcome, out):
         print(path)
     for point, message in outcome.failed:
-        print(f"error: point {json.dumps(point)} failed: {message}", file=sys.stderr)
+        sets = " ".join(f'--set "{key}={value}"' for key, value in point.items())
+        print(f"error: point {json.dumps(point)} failed: {message}\n  to look at it alone: "
+              f"crepe run {sweep.base} {sets} -o {out / 'failed_point'}", file=sys.stderr)
     failed = f", failed {len(outcome.failed)}" if outcome.failed else ""
     print(f"points: total {outcome.total}, computed {outcome.computed}, "
           f"cached {outcome.cached}{failed}")

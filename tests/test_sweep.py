@@ -2,6 +2,7 @@
 
 import json
 import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -79,6 +80,12 @@ def test_a_failing_point_does_not_stop_the_others(tmp_path):
     assert last_line(first) == "points: total 4, computed 2, cached 0, failed 2"
     assert first.stderr.count("failed: [numerics] time_step") == 2
     assert "Traceback" not in first.stderr
+    # each failure says how to run that point alone; the command given reproduces it
+    rerun = next(line for line in first.stderr.splitlines() if "to look at it alone" in line)
+    command = shlex.split(rerun.split(": ", 1)[1])
+    assert command[:2] == ["crepe", "run"]
+    done = crepe(*command[1:])
+    assert done.returncode == 2 and "[numerics] time_step" in done.stderr
     assert len((out / "points.csv").read_text().splitlines()) == 3
     again = crepe("sweep", str(sweep), "-o", str(out), "--workers", "2")
     assert last_line(again) == "points: total 4, computed 0, cached 2, failed 2"

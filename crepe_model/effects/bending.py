@@ -19,6 +19,7 @@ import numpy as np
 
 from . import ledger
 from .angles import fast_atan2
+from .axial import consecutive_runs
 from .compiled import inline_kernel, kernel, vector_kernel
 
 BendingTriples = namedtuple(
@@ -31,15 +32,6 @@ turning angle (rad). runs (R, 3): [first triple, stop, first particle] of each s
 consecutive triples along a chain; the rest is scratch the kernel fills every step: per arm
 (the R + len(centre) links of the runs, run r's arms from index start + r) its vector,
 1/length and angular velocity; per triple the forces on its outer particles (x, y)."""
-
-
-def consecutive_runs(left: np.ndarray) -> np.ndarray:
-    """[first triple, stop, first particle] of each run of triples whose left particles
-    follow one another."""
-    breaks = np.flatnonzero(np.diff(left) != 1) + 1
-    starts = np.concatenate([[0], breaks]).astype(np.int64)
-    stops = np.concatenate([breaks, [left.size]]).astype(np.int64)
-    return np.column_stack([starts, stops, left[starts] if left.size else starts])
 
 
 def make_bending_triples(

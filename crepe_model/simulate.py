@@ -18,7 +18,7 @@ from .errors import InstabilityError, SimulationError
 from .integrator import ENERGY_COLUMNS, Clock, advance, make_recorder
 from .scene import Scene
 from .system import ParticleSystem, build_creping_system
-from .timestep import StepLimit, choose_time_step
+from .timestep import StepLimit, choose_time_step, stability_limit
 
 CHUNKS = 200  # progress updates per run; each chunk runs thousands of steps in compiled code
 
@@ -133,8 +133,9 @@ an explicit step that has become unstable somewhere can create energy without an
 reaching the blow-up speed."""
 
 
-def check_energy(recorder, system: ParticleSystem, clock: Clock, dt: float) -> None:
-    """Stop the run when its energy balance has broken down."""
+def check_energy(recorder, system: ParticleSystem, clock: Clock, dt: float,
+                 limit: StepLimit) -> None:
+    """Stop the run when its energy balance has broken down, saying where and why."""
     rows = int(recorder.count[0])
     if rows < 2:
         return
@@ -143,14 +144,22 @@ def check_energy(recorder, system: ParticleSystem, clock: Clock, dt: float) -> N
     if error <= ENERGY_GUARD:
         return
     pos = system.particles.pos
-    lengths = np.hypot(*(pos[system.axial.second] - pos[system.axial.first]).T)
-    shortest = int(np.argmin(lengths / system.axial.rest_length))
+    ratios = np.hypot(*(pos[system.axial.second] - pos[system.axial.first]).T) / (
+        system.axial.rest_length)
+    shortest = int(np.argmin(ratios))
+    ratio = float(ratios[shortest])
+    lowered = ""
+    if ratio < 1.0:
+        compressed = stability_limit(system, ratio).limit
+        lowered = (f"; links that short would bring the limit down to {compressed:.4g} s (the "
+                   "bending stiffness grows as (a0/l)^3 and its dashpots as a0/l)")
     raise InstabilityError(
         f"energy balance broken by t = {clock.time[0]:.6g} s: the residual is {error:.0%} of "
-        f"the work done, so the explicit step (time_step = {dt:.4g} s) has become unstable "
-        f"somewhere; the shortest link, {shortest}, is at "
-        f"{lengths[shortest] / system.axial.rest_length[shortest]:.0%} of its rest length. "
-        "Reduce time_step"
+        f"the work done, so the explicit step (time_step = {dt:.4g} s, {dt / limit.limit:.0%} "
+        f"of the stability limit {limit.limit:.4g} s of the undeformed web) has become "
+        f"unstable somewhere; the shortest link, {shortest}, is at {ratio:.0%} of its rest "
+        f"length{lowered}. Reduce time_step (time_step = \"auto\" restarts at half the step "
+        f"when this happens, up to {AUTO_RESTARTS} times)"
     )
 
 
@@ -192,7 +201,7 @@ def run_system(
                 raise InstabilityError(blow_up_message(system, clock, dt, limit))
             if status == integrator.LINK_COLLAPSED:
                 raise SimulationError(collapse_message(system, clock, dt))
-            check_energy(recorder, system, clock, dt)
+            check_energy(recorder, system, clock, dt, limit)
             if progress is not None:
                 progress(int(clock.step[0]), n_steps)
             if until_debonded and system.cohesive is not None and system.cohesive.broken.all():

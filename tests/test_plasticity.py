@@ -1,6 +1,8 @@
 """Elasto-plastic web (Sec. 3.2): the bilinear kinematic-hardening law, and E2 = E1 is the
 elastic engine."""
 
+import re
+
 import numpy as np
 import pytest
 from conftest import creping_dict
@@ -126,8 +128,13 @@ def test_unstable_plastic_step_is_stopped_by_the_energy_guard():
     limit = stability_limit(build_creping_system(scene_from_dict(data))).limit
     # below the limit of the rest geometry, but unstable once yielded links have shortened
     data["numerics"]["time_step"] = 0.95 * limit
-    with pytest.raises(SimulationError, match="energy balance broken .* shortest link"):
+    with pytest.raises(SimulationError, match="energy balance broken .* shortest link") as info:
         run_scene(scene_from_dict(data))
+    # the message says why: the step against the rest limit, and the limit of links that short
+    message = str(info.value)
+    assert f"95% of the stability limit {limit:.4g} s of the undeformed web" in message
+    lowered = float(re.search(r"bring the limit down to (\S+) s", message).group(1))
+    assert lowered < 0.95 * limit
 
 
 def test_plastic_creping_conserves_energy():

@@ -164,11 +164,12 @@ def command_sweep(args: argparse.Namespace) -> int:
     reported and not stored (a rerun retries it); the others go on. Status 2 if any failed."""
     from .sweep import load_sweep, run_sweep, write_tables
 
-    sweep = load_sweep(args.sweep)
+    sweep = load_sweep(args.sweep, design=args.design)
     out = Path(args.output) if args.output else Path("runs") / Path(args.sweep).stem
     bar = tqdm(total=len(sweep.points()), unit="point", desc=Path(args.sweep).stem)
 
     def update(done: int, total: int) -> None:
+        bar.total = total  # distinct scenes: two points may resolve to one
         bar.update(done - bar.n)
 
     try:
@@ -338,6 +339,9 @@ def parser() -> argparse.ArgumentParser:
     sweep.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                        help="local worker processes (default: one per core)")
     sweep.add_argument("--scheduler", help="a Dask scheduler address, e.g. tcp://host:8786")
+    sweep.add_argument("--design", help="override the sweep file's design: product (the "
+                                        "Cartesian product) or one_at_a_time (each key alone "
+                                        "from the base scene)")
     sweep.set_defaults(func=command_sweep)
     bench = sub.add_parser("bench", help="benchmark the engine on the Fig. 2.10 scene")
     bench.add_argument("--duration", default="200 us", help='simulated time (default "200 us")')

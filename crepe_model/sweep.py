@@ -19,11 +19,16 @@ G_IC = G_IIC)::
 
 Tied keys add no points; their impact is reported under the key they follow.
 
+``design = "one_at_a_time"`` runs each varied key over its values with every other key at the
+base scene's value (2 points per key for min/max pairs, instead of 2^keys): the thesis's own
+way, by its worked example (E alone moving lambda 0.512 -> 1.1 mm), and a cheap screening
+before a full product. ``design = "product"`` (the default) is the Cartesian product.
+
 Each point's summary is stored as ``points/<scene hash>.json``, written atomically; a
 restarted sweep loads finished points instead of running them again. The impact factor of a
 parameter on an output is (relative change of the output) / (relative change of the
 parameter) from its minimum to its maximum (Table 2.1), averaged over the combinations of the
-other parameters.
+other parameters (one pair per key in the one-at-a-time design).
 """
 
 import csv
@@ -41,32 +46,46 @@ from pathlib import Path
 from .errors import CrepeError
 from .scene import load_scene, resolved_dict, scene_hash
 
+DESIGNS = ("product", "one_at_a_time")
+"""How the points are laid out: the Cartesian product, or one key at a time from the base."""
+
 OUTPUTS = ("wavelength", "amplitude", "creping_force_mean", "stretch", "initial_modulus")
 """Summary keys whose impact factors are tabulated (those a run produced)."""
 
 
 @dataclass(frozen=True)
 class Sweep:
-    """A resolved sweep: the base scene file, the values of each varied key, and the keys
-    tied to a varied key (one value per value of that key)."""
+    """A resolved sweep: the base scene file, the values of each varied key, the keys
+    tied to a varied key (one value per value of that key) and the design (DESIGNS)."""
 
     base: Path
     vary: dict[str, list]
     source: Path
     tie: dict[str, dict[str, list]] = field(default_factory=dict)
+    design: str = "product"
 
     def points(self) -> list[dict]:
-        """Every combination of the varied values, with the tied keys, as scene overrides."""
+        """The points as scene overrides, with the tied keys: every combination of the varied
+        values (product), or each key's values alone (one_at_a_time)."""
         keys = list(self.vary)
+        if self.design == "one_at_a_time":
+            return [self.setting(key, i) for key in keys for i in range(len(self.vary[key]))]
         points = []
         for indices in itertools.product(*(range(len(self.vary[k])) for k in keys)):
             point = {}
             for key, i in zip(keys, indices, strict=True):
-                point[key] = self.vary[key][i]
-                for tied, values in self.tie.get(key, {}).items():
-                    point[tied] = values[i]
+                point |= self.setting(key, i)
             points.append(point)
         return points
+
+    def setting(self, key: str, i: int) -> dict:
+        """The overrides of value i of a varied key: the key and the keys tied to it."""
+        return {key: self.vary[key][i]} | {
+            tied: values[i] for tied, values in self.tie.get(key, {}).items()}
+
+    def override_keys(self) -> list[str]:
+        """Every scene key a point may override, varied and tied, in the file's order."""
+        return list(dict.fromkeys(k for key in self.vary for k in self.setting(key, 0)))
 
     def label(self, key: str) -> str:
         """A varied key as the impact table names it, with the keys tied to it."""
@@ -74,8 +93,9 @@ class Sweep:
         return f"{key} (with {', '.join(tied)})" if tied else key
 
 
-def load_sweep(path: str | Path) -> Sweep:
-    """Read and check a sweep file; every point's scene is validated before anything runs."""
+def load_sweep(path: str | Path, design: str | None = None) -> Sweep:
+    """Read and check a sweep file; every point's scene is validated before anything runs.
+    ``design``, if given, replaces the file's."""
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text())
@@ -83,10 +103,14 @@ def load_sweep(path: str | Path) -> Sweep:
         raise CrepeError(f"{path}: sweep file not found") from None
     except tomllib.TOMLDecodeError as exc:
         raise CrepeError(f"{path}: invalid TOML: {exc}") from None
-    unknown = sorted(set(data) - {"base", "vary", "tie"})
+    unknown = sorted(set(data) - {"base", "vary", "tie", "design"})
     if unknown:
-        raise CrepeError(f"{path}: unknown key(s) {unknown}; a sweep has base, [vary] and "
-                         "optionally [tie.KEY] tables")
+        raise CrepeError(f"{path}: unknown key(s) {unknown}; a sweep has base, [vary], "
+                         "optionally [tie.KEY] tables and design")
+    design = design or data.get("design", "product")
+    if design not in DESIGNS:
+        raise CrepeError(f"{path}: design = {design!r} (in the file or --design): expected one of "
+                         f"{', '.join(repr(d) for d in DESIGNS)}")
     if not isinstance(data.get("base"), str):
         raise CrepeError(f'{path}: base = "scene.toml" (a path) is required')
     base = Path(data["base"])
@@ -98,7 +122,7 @@ def load_sweep(path: str | Path) -> Sweep:
         if not isinstance(values, list) or not values:
             raise CrepeError(f'{path}: [vary] "{key}" = {values!r}: expected a non-empty list')
     tie = check_ties(path, vary, data.get("tie", {}))
-    sweep = Sweep(base, vary, path, tie)
+    sweep = Sweep(base, vary, path, tie, design)
     for point in sweep.points():
         load_scene(base, point)  # a bad key or value is refused here, before any run
     return sweep
@@ -160,8 +184,8 @@ class SweepOutcome:
 
     @property
     def total(self) -> int:
-        """Points in the sweep."""
-        return len(self.rows) + len(self.failed)
+        """Distinct scenes in the sweep (two points may resolve to one scene)."""
+        return self.computed + self.cached + len(self.failed)
 
 
 def submitter(workers: int, scheduler: str | None):
@@ -187,7 +211,7 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, scheduler: str | No
         stored = points_dir / f"{key}.json"
         if stored.exists():
             done[key] = json.loads(stored.read_text())
-        else:
+        elif all(key != k for k, _ in todo):  # two points may resolve to one scene
             todo.append((key, point))
     cached = len(done)
     total = cached + len(todo)
@@ -232,9 +256,10 @@ def impact_pairs(sweep: Sweep, rows: list[dict]) -> dict[str, dict[str, list[flo
     """Per varied key and output, the impact of every pair of points that differ only in
     that key: d(output)/output over d(param)/param, min to max (Table 2.1)."""
     table: dict[str, dict[str, list[float]]] = {}
-    overrides = list(sweep.points()[0])
+    overrides = sweep.override_keys()
     for key in sweep.vary:
-        values = {row["point"]: parameter_value(sweep, {k: row[k] for k in overrides}, key)
+        values = {row["point"]: parameter_value(
+                      sweep, {k: row[k] for k in overrides if k in row}, key)
                   for row in rows}
         low, high = min(values.values()), max(values.values())
         if not (math.isfinite(low) and math.isfinite(high)) or high == low or low == 0.0:
@@ -242,7 +267,8 @@ def impact_pairs(sweep: Sweep, rows: list[dict]) -> dict[str, dict[str, list[flo
         others = [k for k in sweep.vary if k != key]
         groups: dict[tuple, dict[str, dict]] = {}
         for row in rows:
-            group = groups.setdefault(tuple(json.dumps(row[k]) for k in others), {})
+            # a key a point leaves at the base scene's value counts as one more value
+            group = groups.setdefault(tuple(json.dumps(row.get(k)) for k in others), {})
             if values[row["point"]] == low:
                 group["low"] = row
             elif values[row["point"]] == high:
@@ -282,7 +308,11 @@ def impact_markdown(sweep: Sweep, pairs: dict[str, dict[str, list[float]]]) -> s
     mean = table(lambda r: f"{100 * sum(r) / len(r):.1f}%")
     median = table(lambda r: f"{100 * statistics.median(r):.1f}% "
                              f"({sum(1 for x in r if x > 0)}/{len(r)})")
-    return ("Impact factors (relative change of the output over relative change of the "
+    design = ("each parameter alone, the others at the base scene's values"
+              if sweep.design == "one_at_a_time"
+              else "the Cartesian product of the parameters' values")
+    return (f"Design: {design}.\n\n"
+            "Impact factors (relative change of the output over relative change of the "
             "parameter, minimum to maximum; Table 2.1), mean over the pairs of points that "
             "differ only in the parameter\n\n" + "\n".join(mean)
             + "\n\nMedian over the pairs (positive pairs / pairs)\n\n" + "\n".join(median)
@@ -292,7 +322,7 @@ def impact_markdown(sweep: Sweep, pairs: dict[str, dict[str, list[float]]]) -> s
 def write_tables(sweep: Sweep, outcome: SweepOutcome, out_dir: Path) -> list[Path]:
     """points.csv, points.parquet, impact.md and impact.png in ``out_dir``."""
     out_dir = Path(out_dir)
-    overrides = list(sweep.points()[0])
+    overrides = sweep.override_keys()
     columns = sorted({k for row in outcome.rows for k in row},
                      key=lambda k: (k not in ("point", *overrides), k))
     flat = [{k: (json.dumps(v) if isinstance(v, list | dict) else v) for k, v in row.items()}
@@ -306,7 +336,7 @@ def write_tables(sweep: Sweep, outcome: SweepOutcome, out_dir: Path) -> list[Pat
     import pyarrow.parquet as pq
 
     parquet_path = out_dir / "points.parquet"
-    pq.write_table(pa.table({c: [str(r.get(c)) if isinstance(r.get(c), str) or c in overrides
+    pq.write_table(pa.table({c: [str(r[c]) if c in r and (isinstance(r[c], str) or c in overrides)
                                  else r.get(c) for r in flat] for c in columns}), parquet_path)
     pairs = impact_pairs(sweep, outcome.rows)
     md_path = out_dir / "impact.md"

@@ -250,3 +250,68 @@ def test_bad_ties_are_refused(tmp_path, tie, message):
     path.write_text(TIED.split("[tie.")[0] + tie + "\n")
     with pytest.raises(CrepeError, match=message.replace("[", r"\[")):
         load_sweep(path)
+
+
+ONE_AT_A_TIME = """
+base = "base.toml"
+design = "one_at_a_time"
+[vary]
+"blade.angle" = ["80 deg", "90 deg"]
+"adhesive.mode_II_energy" = [50, 100]
+"""
+
+
+def test_one_at_a_time_varies_each_key_alone_from_the_base(tmp_path):
+    from crepe_model.scene import load_scene, resolved_dict, scene_hash
+    from crepe_model.sweep import impact_pairs, load_sweep
+
+    make_sweep(tmp_path)
+    path = tmp_path / "oat.toml"
+    path.write_text(ONE_AT_A_TIME)
+    sweep = load_sweep(path)
+    points = sweep.points()
+    assert points == [{"blade.angle": "80 deg"}, {"blade.angle": "90 deg"},
+                      {"adhesive.mode_II_energy": 50}, {"adhesive.mode_II_energy": 100}]
+    rows = []
+    for point in points:
+        resolved = resolved_dict(load_scene(sweep.base, point))
+        assert resolved["blade"]["angle"] == pytest.approx(
+            {"80 deg": 80, "90 deg": 90}.get(point.get("blade.angle"), 85) * 3.141592653589793
+            / 180)  # the base scene's 85 deg where the point leaves the angle alone
+        # an output equal to G_IIC x angle: each key alone has impact exactly 1
+        rows.append({"point": scene_hash(load_scene(sweep.base, point)), **point,
+                     "wavelength": resolved["adhesive"]["mode_II_energy"]
+                     * resolved["blade"]["angle"]})
+    pairs = impact_pairs(sweep, rows)
+    assert pairs["blade.angle"]["wavelength"] == pytest.approx([1.0])
+    assert pairs["adhesive.mode_II_energy"]["wavelength"] == pytest.approx([1.0])
+
+
+def test_one_at_a_time_sweep_runs_a_shared_scene_once(tmp_path):
+    make_sweep(tmp_path)
+    path = tmp_path / "oat.toml"
+    # 85 deg and 100 N/m are the base scene's values: those two points are one scene; the
+    # file asks for the product, the command line for one at a time
+    path.write_text(SWEEP.replace('"90 deg"', '"85 deg"'))
+    out = tmp_path / "out"
+    done = crepe("sweep", str(path), "-o", str(out), "--workers", "2",
+                 "--design", "one_at_a_time")
+    assert done.returncode == 0, done.stderr
+    assert last_line(done) == "points: total 3, computed 3, cached 0"
+    assert len(list((out / "points").glob("*.json"))) == 3
+    assert len((out / "points.csv").read_text().splitlines()) == 1 + 4
+    impact = (out / "impact.md").read_text()
+    assert impact.startswith("Design: each parameter alone, the others at the base scene's")
+    assert "| blade.angle |" in impact and "| adhesive.mode_II_energy |" in impact
+    again = crepe("sweep", str(path), "-o", str(out), "--design", "one_at_a_time")
+    assert last_line(again) == "points: total 3, computed 0, cached 3"
+
+
+def test_an_unknown_design_is_refused(tmp_path):
+    make_sweep(tmp_path)
+    path = tmp_path / "oat.toml"
+    path.write_text(ONE_AT_A_TIME.replace('"one_at_a_time"', '"latin_hypercube"'))
+    done = crepe("sweep", str(path), "-o", str(tmp_path / "out"))
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert ("design = 'latin_hypercube' (in the file or --design): expected one of 'product', "
+            "'one_at_a_time'") in done.stderr

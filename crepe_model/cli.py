@@ -189,41 +189,24 @@ def command_sweep(args: argparse.Namespace) -> int:
     return 2 if outcome.failed else 0
 
 
-FIG_3_7 = {"web.thickness": "30 um", "web.density": "500 kg/m^3", "web.youngs_modulus": "1 GPa",
-           "web.length": "4 mm", "web.plasticity.plastic_modulus": "100 MPa",
-           "web.plasticity.yield_stress": "30 MPa", "web.plasticity.sublayers": 20,
-           "adhesive.mode_I_energy": "25 N/m", "adhesive.mode_II_energy": "25 N/m",
-           "process.reel_speed": "16 m/s", "numerics.particles": 201}
-"""The bench's elasto-plastic case: the creping stage of the Fig. 3.7 scene
-(``examples/scenes/fig3_7_creping_ratio.toml``, 20% creping ratio, 80 deg, n = 20 sublayers;
-issue 3's 100 ns target) written over the packaged Fig. 2.10 scene."""
-
-
 def command_bench(args: argparse.Namespace) -> None:
     """Fig. 2.10 scene with and without self-contact, and elasto-plastic: ns per
     particle-step (the best of --repeat runs, as the machine's other load only ever slows a
-    run down), compile time."""
-    from dataclasses import replace
+    run down), compile time, and where a step goes."""
+    from .bench import bench_scenes, run_case
 
-    from .scene import load_scene
-    from .simulate import run_scene
-
-    duration = {"numerics.duration": args.duration}
-    with resources.as_file(resources.files("crepe_model") / "data" / "demo.toml") as path:
-        scene = load_scene(path, duration)
-        plastic = load_scene(path, FIG_3_7 | duration)
     rows = {}
-    for label, case in (("with self-contact", scene),
-                        ("without self-contact", replace(scene, self_contact=None)),
-                        ("elasto-plastic, n = 20", plastic)):
-        runs = [run_scene(case) for _ in range(args.repeat)]
-        result = min(runs, key=lambda run: run.wall_time)
-        rows[label] = 1e9 / result.particle_steps_per_second
-        print(f"{label:22s} {rows[label]:6.1f} ns/particle-step  ({result.steps} steps x "
-              f"{result.particles} particles in {result.wall_time:.2f} s; compile/load "
-              f"{runs[0].compile_time:.2f} s)")
+    for label, scene in bench_scenes(args.duration).items():
+        case = run_case(label, scene, args.repeat)
+        rows[label] = case.ns_per_particle_step
+        print(f"{label:22s} {case.ns_per_particle_step:6.1f} ns/particle-step  ({case.steps} "
+              f"steps x {case.particles} particles in {case.wall_time:.2f} s; compile/load "
+              f"{case.compile_time:.2f} s)")
+        print("    " + ", ".join(f"{name} {cost:.1f}" for name, cost in case.effects.items()))
     ratio = rows["with self-contact"] / rows["without self-contact"]
     print(f"self-contact costs {ratio:.2f}x per particle-step")
+    print("(indented: each force effect timed alone on the state the best run left, and the "
+          "rest of the step: particle update with the walls, reel and records)")
 
 
 UNIT_DIMENSIONS = {"m/s": "[length]/[time]", "1": "", "rad": "angle", "N/m": "[mass]/[time]**2",

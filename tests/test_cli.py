@@ -118,3 +118,24 @@ def test_a_failed_run_keeps_what_it_computed(tmp_path):
     plotted = crepe("plot", str(out / "failed"))
     assert plotted.returncode == 0, plotted.stderr
     assert (out / "failed" / "snapshots.png").stat().st_size > 0
+
+
+def test_bench_says_where_a_step_goes_for_the_effects_each_case_runs():
+    done = crepe("bench", "--duration", "4 us", "--repeat", "1")
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    breakdown = {}
+    for label in ("with self-contact", "without self-contact", "elasto-plastic, n = 20"):
+        row = next(i for i, line in enumerate(lines) if line.startswith(label))
+        assert "ns/particle-step" in lines[row]
+        breakdown[label] = dict(item.rsplit(" ", 1) for item in lines[row + 1].strip().split(", "))
+    assert list(breakdown["with self-contact"]) == [
+        "axial links", "bending", "cohesive zone", "self-contact", "rest of the step"]
+    # a scene that does not enable self-contact does not run (or time) it
+    assert list(breakdown["without self-contact"]) == [
+        "axial links", "bending", "cohesive zone", "rest of the step"]
+    assert list(breakdown["elasto-plastic, n = 20"])[:2] == [
+        "elasto-plastic axial links", "elasto-plastic bending"]
+    for costs in breakdown.values():
+        assert all(float(cost) > 0 for name, cost in costs.items() if name != "rest of the step")
+    assert lines[-2].startswith("self-contact costs ")

@@ -1,4 +1,5 @@
-"""Command line: ``crepe run | plot | validate | demo``. A thin layer over the library."""
+"""Command line: ``crepe run | plot | validate | demo | compare | sweep | bench | unit``. A thin
+layer over the library."""
 
 import argparse
 import json
@@ -159,6 +160,36 @@ def command_validate(args: argparse.Namespace) -> None:
         print(plot_cantilever(report.details, report.reference, Path(args.plot)))
 
 
+def command_compare(args: argparse.Namespace) -> None:
+    """A run's virtual tensile test against a laboratory curve: the same figures for both."""
+    from .compare import as_json, compare
+    from .results import load_run
+
+    directory = Path(args.run)
+    if not (directory / "run.h5").exists() and not directory.is_file():
+        raise CrepeError(f"{directory}: no run.h5 here (make one with 'crepe run SCENE -o DIR')")
+    run = load_run(directory)
+    result = compare(run.tensile, run.scene, args.lab)
+    scale, unit = (1e-6, "MPa") if result["load"] == "stress" else (1.0, "N/m")
+    shown = {"initial_modulus": (scale, unit), "stretch": (100.0, "%"),
+             "end_strain": (100.0, "%"), "peak_load": (scale, unit)}
+    print(f"{'':16s} {'simulation':>11s} {'laboratory':>11s} {'difference':>11s}")
+    for name, row in result["figures"].items():
+        factor, shown_unit = shown[name]
+        print(f"{name:16s} {row['simulation'] * factor:11.4g} {row['laboratory'] * factor:11.4g} "
+              f"{row['relative_difference']:+11.1%}  {shown_unit}")
+    print(f"stop load {result['stop_load'] * scale:.4g} {unit} (stop_stress_ratio x yield_stress"
+          f"{'' if result['load'] == 'stress' else ' x thickness'}): the stretch of both curves "
+          "is their strain at that load; end_strain is the strain at the highest load")
+    if args.json:
+        Path(args.json).write_text(json.dumps(as_json(result), indent=2))
+        print(args.json)
+    if args.plot:
+        from .plots import plot_comparison
+
+        print(plot_comparison(result, Path(args.plot)))
+
+
 def command_sweep(args: argparse.Namespace) -> int:
     """Run a parametric study; the last line counts the points. A point that fails is
     reported and not stored (a rerun retries it); the others go on. Status 2 if any failed."""
@@ -316,6 +347,12 @@ def parser() -> argparse.ArgumentParser:
     val.add_argument("--json", help="write the report as JSON")
     val.add_argument("--plot", help="write the load-deflection curve (cantilever) as PNG")
     val.set_defaults(func=command_validate)
+    compare = sub.add_parser("compare", help="a run's tensile test against a laboratory curve")
+    compare.add_argument("run", help="results directory of a run with [tensile_test]")
+    compare.add_argument("lab", help="CSV: 'strain [%%]' and 'stress [MPa]' or 'tension [N/m]'")
+    compare.add_argument("--json", help="write the figures as JSON")
+    compare.add_argument("--plot", help="write both curves as PNG")
+    compare.set_defaults(func=command_compare)
     sweep = sub.add_parser("sweep", help="run a parametric study (resumable)")
     sweep.add_argument("sweep", help="sweep file: base scene and [vary] lists")
     sweep.add_argument("-o", "--output", help="results directory (default runs/<sweep name>)")

@@ -392,6 +392,34 @@ def plot_cantilever(details: dict, reference_stiffness: float, path: Path) -> Pa
     return _save(fig, Path(path))
 
 
+def plot_comparison(comparison: dict, path: Path) -> Path:
+    """The simulated and the laboratory tensile curve (Fig. 5.4), with each one's stretch at
+    the stop load and initial modulus."""
+    stress = comparison["load"] == "stress"
+    scale, unit = (1e-6, "MPa") if stress else (1.0, "N/m")
+    fig = _figure(6.0, 4.2)
+    ax = fig.add_subplot(1, 1, 1)
+    figures = comparison["figures"]
+    for key, colour, label in (("simulated", "tab:blue", "simulation"),
+                               ("laboratory", "tab:orange", "laboratory")):
+        curve = comparison[key]
+        ax.plot(curve.strain * 100.0, curve.load * scale, "-", color=colour, lw=1.2,
+                label=f"{label}: initial modulus "
+                      f"{figures['initial_modulus'][label] * scale:.3g} {unit}")
+        stretch = figures["stretch"][label]
+        if math.isfinite(stretch):
+            ax.axvline(stretch * 100.0, color=colour, lw=0.7, ls=":")
+    ax.axhline(comparison["stop_load"] * scale, color="0.5", lw=0.7, ls="--",
+               label="stop load: each curve's stretch is read where it crosses it")
+    ax.set_xlabel("strain (%)")
+    ax.set_ylabel(f"{'stress' if stress else 'tension'} ({unit})")
+    ax.set_xlim(left=0.0)
+    ax.set_ylim(bottom=0.0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    return _save(fig, Path(path))
+
+
 def plot_impact(impacts: dict[str, dict[str, float]], path: Path) -> Path:
     """Grouped bars of the impact factors (Tables 2.1 and 3.1)."""
     keys = list(impacts)

@@ -1,5 +1,6 @@
 """Relaxation and the virtual tensile test of the creped sheet (Secs. 3.4-3.5)."""
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -92,3 +93,110 @@ def test_the_cut_sheet_keeps_its_plastic_history():
     np.testing.assert_array_equal(sheet.plastic.sublayer_stress,
                                   system.plastic.sublayer_stress[:, start:stop - 2])
     np.testing.assert_array_equal(sheet.particles.pos, system.particles.pos[start:stop])
+
+
+# --------------------------------------------------------------------- against a lab curve
+
+
+def write_curve(path: Path, header: str, rows) -> Path:
+    text = "\n".join(",".join(repr(float(x)) for x in row) for row in rows)
+    path.write_text(header + "\n" + text + "\n")
+    return path
+
+
+def test_compare_finds_its_own_curve_identical(tested, tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    save_run(tested, analyse(tested), tmp_path / "run")
+    test = tested.tensile
+    rows = [(100 * e, s / 1e6, 1) for e, s in zip(test.strain, test.stress, strict=True)]
+    lab = write_curve(tmp_path / "lab.csv", "strain [%],stress [MPa],specimen", rows)
+    done = subprocess.run([sys.executable, "-m", "crepe_model.cli", "compare",
+                           str(tmp_path / "run"), str(lab), "--json", str(tmp_path / "c.json"),
+                           "--plot", str(tmp_path / "c.png")], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    figures = json.loads((tmp_path / "c.json").read_text())["figures"]
+    assert set(figures) == {"initial_modulus", "stretch", "end_strain", "peak_load"}
+    for row in figures.values():
+        assert abs(row["relative_difference"]) < 1e-9
+    assert figures["stretch"]["simulation"] == pytest.approx(test.stretch)
+    assert figures["initial_modulus"]["simulation"] == pytest.approx(test.initial_modulus)
+    assert (tmp_path / "c.png").stat().st_size > 0
+
+
+def test_compare_reads_a_tension_per_width_and_stops_at_the_break(tested, tmp_path):
+    from crepe_model.compare import compare
+
+    save_run(tested, None, tmp_path)
+    data = load_run(tmp_path)
+    h = tested.scene.web.thickness
+    test = tested.tensile
+    # the lab pulls twice as hard at every strain, in N/m, and breaks after its last sample
+    rows = [(e, 2.0 * s * h) for e, s in zip(test.strain, test.stress, strict=True)]
+    rows += [(test.strain[-1] + 0.01, 0.1 * rows[-1][1]), (test.strain[-1] + 0.02, 0.0)]
+    lab = write_curve(tmp_path / "lab.csv", "Strain (-),Tension (N/m)", rows)
+    result = compare(data.tensile, data.scene, lab)
+    assert result["load"] == "tension"
+    figures = result["figures"]
+    stop = 0.3 * tested.scene.web.plasticity.yield_stress * h
+    assert result["stop_load"] == pytest.approx(stop)
+    assert figures["peak_load"]["laboratory"] == pytest.approx(2.0 * test.stress[-1] * h)
+    assert figures["end_strain"]["laboratory"] == pytest.approx(test.strain[-1])
+    # twice the load: the stop load is reached where the simulation carries half of it
+    first = np.nonzero(2.0 * test.stress * h >= stop)[0][0]
+    expected = np.interp(stop / 2, test.stress[first - 1 : first + 1] * h,
+                         test.strain[first - 1 : first + 1])
+    assert figures["stretch"]["laboratory"] == pytest.approx(expected)
+    assert figures["stretch"]["simulation"] == pytest.approx(test.stretch)
+    assert figures["peak_load"]["relative_difference"] == pytest.approx(-0.5)
+
+
+def test_compare_averages_a_noisy_lab_curve():
+    from crepe_model.compare import Curve, binned, figures
+
+    # a linear 20 MPa sheet sampled 3000 times with noise of 0.5% of its peak stress
+    strain = np.linspace(0.0, 0.5, 3000)
+    stress = 20e6 * strain
+    noisy = stress + 0.005 * stress.max() * np.random.default_rng(3).standard_normal(strain.size)
+    averaged = binned(Curve(strain, noisy, "stress"))
+    assert averaged.strain.size == 100
+    found = figures(averaged, stop=9e6)
+    assert found.initial_modulus == pytest.approx(20e6, rel=0.03)
+    assert found.stretch == pytest.approx(9e6 / 20e6, rel=0.01)
+
+
+@pytest.mark.parametrize("header, rows, message", [
+    ("strain,stress [MPa]", [(0.1 * k, k) for k in range(10)], "name its unit in brackets"),
+    ("strain [mm],stress [MPa]", [(0.1 * k, k) for k in range(10)], "dimensionless"),
+    ("strain [%],stress [mm]", [(0.1 * k, k) for k in range(10)],
+     "neither a stress (e.g. MPa) nor a tension per width"),
+    ("strain [%],stress [MPa]", [(0.1 * k, k) for k in range(9)] + [("x", 1)], "row 11"),
+    ("strain [%],stress [MPa]", [(0.1 * k, k) for k in range(5)], "at least 9"),
+])
+def test_compare_refuses_a_bad_lab_file(tmp_path, header, rows, message):
+    from crepe_model.compare import read_lab_curve
+    from crepe_model.errors import CrepeError
+
+    lab = tmp_path / "lab.csv"
+    lab.write_text(header + "\n" + "\n".join(",".join(map(str, row)) for row in rows) + "\n")
+    with pytest.raises(CrepeError, match=re.escape(message)):
+        read_lab_curve(lab)
+
+
+def test_compare_needs_a_run_with_a_tensile_test(tmp_path):
+    import subprocess
+    import sys
+
+    from crepe_model.compare import compare
+    from crepe_model.errors import CrepeError
+
+    lab = write_curve(tmp_path / "lab.csv", "strain [%],stress [MPa]",
+                      [(k, k) for k in range(10)])
+    done = subprocess.run([sys.executable, "-m", "crepe_model.cli", "compare", str(tmp_path),
+                           str(lab)], capture_output=True, text=True)
+    assert done.returncode == 2 and "no run.h5 here" in done.stderr
+    assert "Traceback" not in done.stderr
+    with pytest.raises(CrepeError, match=re.escape("add [tensile_test] to its scene")):
+        compare({}, {}, lab)

@@ -1,0 +1,177 @@
+"""A virtual tensile test next to a laboratory one (Sec. 5.2, Table 5.1, Fig. 5.4).
+
+The laboratory curve is a CSV file: a header row, then one row per sample. The first two
+columns are the strain and the load, each header naming its unit in brackets or parentheses:
+``strain [%]`` (or ``[1]``, ``(mm/mm)``) and either a stress, ``stress [MPa]``, or a tension
+per width, ``tension [N/m]``, the unit tissue tests report (ISO 12625). Against a tension the
+simulated stress F/(w h) is compared as the tension F/w = stress x h. Further columns are
+ignored. Rows after the highest load (the break) are left out.
+
+Both curves go through the same definitions (:mod:`crepe_model.tensile`): the initial modulus
+over the samples until the load has risen by 10% of the simulation's stop load, and the strain
+at which the stop load (stop_stress_ratio x sigma_y, the thesis's stretch) is reached; then
+the strain at the highest load (the laboratory's break) and that load. A laboratory curve of
+more than LAB_BINS samples is first averaged into LAB_BINS strain bins. The inflection is not
+compared: on a measured curve, sample noise of half a percent of the peak load already makes
+maxima of the tangent modulus of its own (a noise-aware definition is open).
+"""
+
+import csv
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import CrepeError, SceneError
+from .tensile import initial_modulus
+from .units import DIMENSIONLESS, to_si
+
+STRESS = "[mass]/[length]/[time]**2"
+TENSION = "[mass]/[time]**2"
+LAB_BINS = 100
+"""Strain bins the laboratory curve is averaged into before its slopes are taken."""
+
+_HEADER = re.compile(r"^\s*(.*?)\s*[\[(]\s*(.*?)\s*[\])]\s*$")
+
+
+@dataclass
+class Curve:
+    """A tensile curve: strain (1) and load, in Pa (stress) or N/m (tension per width)."""
+
+    strain: np.ndarray
+    load: np.ndarray
+    dimension: str  # STRESS or TENSION
+
+
+@dataclass
+class CurveFigures:
+    """What a tensile curve tells, by the definitions of :mod:`crepe_model.tensile`."""
+
+    initial_modulus: float  # Pa, or N/m for a tension
+    stretch: float  # strain at the stop load (nan if the curve never reaches it)
+    end_strain: float  # the curve's last strain (the lab's break)
+    peak_load: float  # highest load (Pa or N/m)
+
+
+def column_unit(path: Path, header: str, dimensions: tuple[str, ...]) -> tuple[float, str]:
+    """(factor to SI, dimension) of a header cell ``name [unit]`` whose unit has one of
+    ``dimensions``."""
+    match = _HEADER.match(header)
+    if match is None:
+        raise CrepeError(f"{path}: column {header!r}: name its unit in brackets, e.g. "
+                         "'strain [%]' or 'stress [MPa]'")
+    unit = match.group(2)
+    unit = "1" if unit in ("", "-") else unit  # "[-]": dimensionless, as lab software writes
+    problems = []
+    for dimension in dimensions:
+        try:
+            return to_si(f"1 {unit}", dimension, f"column {header!r}", str(path)), dimension
+        except SceneError as error:
+            problems.append(str(error))
+    raise CrepeError(problems[0] if len(dimensions) == 1 else (
+        f"{path}: column {header!r}: the unit {unit!r} is neither a stress (e.g. MPa) nor a "
+        "tension per width (e.g. N/m)"))
+
+
+def read_lab_curve(path: str | Path) -> Curve:
+    """The laboratory curve of a CSV file (module docstring), in SI, up to its highest load."""
+    path = Path(path)
+    try:
+        rows = list(csv.reader(path.read_text().splitlines()))
+    except FileNotFoundError:
+        raise CrepeError(f"{path}: laboratory curve not found") from None
+    rows = [row for row in rows if any(cell.strip() for cell in row)]
+    if len(rows) < 2 or len(rows[0]) < 2:
+        raise CrepeError(f"{path}: expected a header row 'strain [unit], stress [unit]' and "
+                         "rows of numbers")
+    strain_factor, _ = column_unit(path, rows[0][0], (DIMENSIONLESS,))
+    load_factor, dimension = column_unit(path, rows[0][1], (STRESS, TENSION))
+    values = []
+    for number, row in enumerate(rows[1:], start=2):
+        try:
+            strain, load = float(row[0]), float(row[1])
+        except (ValueError, IndexError):
+            raise CrepeError(f"{path}: row {number}: {row[:2]!r} is not two numbers") from None
+        if not (math.isfinite(strain) and math.isfinite(load)):
+            raise CrepeError(f"{path}: row {number}: {row[:2]!r} is not finite")
+        values.append((strain * strain_factor, load * load_factor))
+    data = np.array(values)
+    if data.shape[0] < 9:
+        raise CrepeError(f"{path}: {data.shape[0]} samples; a curve needs at least 9")
+    peak = int(np.argmax(data[:, 1]))
+    data = data[: peak + 1]
+    if np.any(np.diff(data[:, 0]) < 0.0):
+        raise CrepeError(f"{path}: the strain must not decrease up to the highest load")
+    return Curve(data[:, 0], data[:, 1], dimension)
+
+
+def binned(curve: Curve, bins: int = LAB_BINS) -> Curve:
+    """The curve averaged into ``bins`` equal strain bins (empty bins dropped); as it is if
+    it has no more samples than that."""
+    if curve.strain.size <= bins:
+        return curve
+    edges = np.linspace(curve.strain[0], curve.strain[-1], bins + 1)
+    index = np.clip(np.searchsorted(edges, curve.strain, side="right") - 1, 0, bins - 1)
+    count = np.bincount(index, minlength=bins)
+    keep = count > 0
+    strain = np.bincount(index, curve.strain, bins)[keep] / count[keep]
+    load = np.bincount(index, curve.load, bins)[keep] / count[keep]
+    return Curve(strain, load, curve.dimension)
+
+
+def simulated_curve(tensile: dict, scene: dict, dimension: str) -> Curve:
+    """The virtual test of a saved run as a stress, or as a tension F/w = stress x h."""
+    if not tensile:
+        raise CrepeError("the run has no tensile test: add [tensile_test] to its scene")
+    strain = np.asarray(tensile["strain"], dtype=float)
+    stress = np.asarray(tensile["stress"], dtype=float)
+    scale = 1.0 if dimension == STRESS else float(scene["web"]["thickness"])
+    return Curve(strain, stress * scale, dimension)
+
+
+def stop_load(scene: dict, dimension: str) -> float:
+    """The simulation's stop load: stop_stress_ratio x sigma_y (x h for a tension)."""
+    stress = scene["tensile_test"]["stop_stress_ratio"] * (
+        scene["web"]["plasticity"]["yield_stress"])
+    return stress if dimension == STRESS else stress * float(scene["web"]["thickness"])
+
+
+def figures(curve: Curve, stop: float) -> CurveFigures:
+    """The definitions of :mod:`crepe_model.tensile` applied to a curve."""
+    reached = np.nonzero(curve.load >= stop)[0]
+    if reached.size and reached[0] > 0:
+        k = reached[0]
+        stretch = float(np.interp(stop, curve.load[k - 1 : k + 1], curve.strain[k - 1 : k + 1]))
+    else:
+        stretch = float(curve.strain[0]) if reached.size else float("nan")
+    return CurveFigures(
+        initial_modulus=initial_modulus(curve.strain, curve.load, stop),
+        stretch=stretch,
+        end_strain=float(curve.strain[-1]),
+        peak_load=float(curve.load.max()),
+    )
+
+
+def compare(tensile: dict, scene: dict, lab_path: str | Path) -> dict:
+    """Simulated and laboratory curves and their figures, with relative differences."""
+    lab = read_lab_curve(lab_path)
+    simulated = simulated_curve(tensile, scene, lab.dimension)
+    stop = stop_load(scene, lab.dimension)
+    sim_figures = figures(simulated, stop)
+    lab_figures = figures(binned(lab), stop)
+    rows = {}
+    for name in CurveFigures.__dataclass_fields__:
+        a, b = getattr(sim_figures, name), getattr(lab_figures, name)
+        difference = (a - b) / b if math.isfinite(a) and math.isfinite(b) and b != 0 else math.nan
+        rows[name] = {"simulation": a, "laboratory": b, "relative_difference": difference}
+    return {"load": "stress" if lab.dimension == STRESS else "tension", "stop_load": stop,
+            "figures": rows, "simulated": simulated, "laboratory": lab}
+
+
+def as_json(result: dict) -> dict:
+    """The figures of :func:`compare` for a JSON file (null where a figure does not exist)."""
+    figures = {name: {k: v if math.isfinite(v) else None for k, v in row.items()}
+               for name, row in result["figures"].items()}
+    return {"load": result["load"], "stop_load": result["stop_load"], "figures": figures}

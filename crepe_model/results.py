@@ -412,6 +412,8 @@ def summary(result: RunResult, analysis: object | None) -> dict[str, Any]:
             inflection_strain=float(result.tensile.inflection_strain),
             relaxation_residual_kinetic=float(result.tensile.residual_kinetic_fraction),
             tensile_wall_time=float(result.tensile.wall_time),
+            pulling_speed=float(result.tensile.pulling_speed),
+            quasi_static_change=float(result.tensile.quasi_static_change),
         )
     return _json_safe(values)
 

@@ -182,7 +182,8 @@ class TensileTestSpec:
     """Relaxation and virtual tensile test of the creped sheet (Secs. 3.4-3.5)."""
 
     stop_stress_ratio: float = 0.3  # stop at this fraction of sigma_y
-    pulling_speed: float = 0.5  # m/s, end displacement rate
+    pulling_speed: float | None = None  # m/s, end displacement rate; None = automatic
+    quasi_static_tolerance: float = 0.02  # the automatic speed: largest change on halving
     relaxation_time: float = 100e-6  # s, chunk of damped relaxation (repeated until at rest)
     points: int = 200  # samples of the stress-strain curve
 
@@ -352,7 +353,8 @@ SCHEMA: dict[str, Table] = {
     "tensile_test": Table(
         fields={
             "stop_stress_ratio": Field(DIMENSIONLESS, 0.3, _positive),
-            "pulling_speed": Field(SPEED, 0.5, _positive),
+            "pulling_speed": Field(SPEED, None, _positive, auto=True),
+            "quasi_static_tolerance": Field(DIMENSIONLESS, 0.02, _positive),
             "relaxation_time": Field(TIME, 100e-6, _non_negative),
             "points": Field(INTEGER, 200, _at_least(10)),
         },

@@ -11,8 +11,15 @@ rotation), with the viscous web and self-contact
 still active and no background damping. The load that holds the pulled end gives the
 nominal stress F/(w h); the engineering strain is the change of the end-to-end distance over
 its relaxed value. The test stops at stop_stress_ratio x sigma_y (0.3 in the thesis).
+
+Quasi-static is shown, not assumed: with ``pulling_speed = "auto"`` (the default) the relaxed
+sheet is pulled at AUTO_START_SPEED and at half that speed, and the speed is halved again
+until one halving changes the stretch and the initial modulus by less than
+``quasi_static_tolerance`` (2%); the slower pull of that pair is the result, and the change it
+showed is reported (``quasi_static_change``). A given speed is used as it is, unchecked.
 """
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,7 +50,9 @@ class TensileResult:
     stretched_position: np.ndarray  # (M, 2) at the end of the test
     residual_kinetic_fraction: float  # kinetic energy left after relaxation / its peak
     relaxation_time: float  # s of damped relaxation it took
-    wall_time: float  # s
+    wall_time: float  # s, every pull included
+    pulling_speed: float  # m/s, of the pull this curve comes from
+    quasi_static_change: float  # largest change of stretch and modulus on halving (nan: given)
 
 
 def creped_range(system: ParticleSystem) -> tuple[int, int]:
@@ -176,29 +185,41 @@ def relax(sheet: ParticleSystem, scene: Scene, chunk: float, dt, limit) -> tuple
     return kinetic / max(peak, 1e-300), elapsed
 
 
-def tensile_test(system: ParticleSystem, scene: Scene) -> TensileResult:
-    """Cut out the creped sheet, relax it, and pull it to stop_stress_ratio x sigma_y."""
+AUTO_START_SPEED = 2.0
+"""m/s: the first pulling speed of ``pulling_speed = "auto"``."""
+AUTO_SLOWEST_SPEED = 2.0 / 64
+"""m/s: the automatic speed is not halved below this (six halvings from the start)."""
+
+
+@dataclass
+class Pull:
+    """One displacement-controlled pull of the relaxed sheet."""
+
+    speed: float  # m/s
+    strain: np.ndarray
+    stress: np.ndarray  # Pa
+    stretch: float
+    initial_modulus: float  # Pa
+    stretched_position: np.ndarray
+    wall_time: float  # s
+
+
+def pull(sheet: ParticleSystem, scene: Scene, speed: float, stop_stress: float, dt,
+         limit) -> Pull:
+    """Pull the relaxed sheet (ends on the x axis, both held) at ``speed`` until the nominal
+    stress reaches ``stop_stress``; the sheet is changed in place."""
     spec = scene.tensile_test
-    start, stop = creped_range(system)
-    sheet = cut_sheet(system, start, stop, scene.blade.friction)
-    # a quasi-static test of its own: the automatic step, not the creping one
-    dt, limit = choose_time_step(sheet, None)
-    residual, relaxation = relax(sheet, scene, spec.relaxation_time, dt, limit)
-    sheet.particles.pos[:] = turn_onto_x(sheet.particles.pos)
-    sheet.particles.vel[:] = 0.0
     relaxed = sheet.particles.pos.copy()
     length0 = relaxed[-1, 0] - relaxed[0, 0]
-    sheet.particles.free[[0, -1]] = 0
-    stop_stress = spec.stop_stress_ratio * scene.web.plasticity.yield_stress
     section = scene.web.width * scene.web.thickness
     # the longest test: the sheet pulled straight (its rest length) and strained to sigma_y/E2
     rest = float(sheet.axial.rest_length.sum())
     longest = (rest - length0) + rest * 0.5
-    interval = longest / spec.pulling_speed / spec.points
+    interval = longest / speed / spec.points
     strains, stresses, wall = [0.0], [pull_force(sheet) / section], 0.0
     ramp = max(spec.points // 10, 1)  # the grip accelerates smoothly: no start-up jerk
     while stresses[-1] < stop_stress:
-        sheet.particles.vel[-1, 0] = spec.pulling_speed * min(1.0, len(strains) / ramp)
+        sheet.particles.vel[-1, 0] = speed * min(1.0, len(strains) / ramp)
         if len(strains) > 4 * spec.points:
             raise SimulationError(
                 f"tensile test: the stop stress {stop_stress:.4g} Pa was not reached after a "
@@ -210,10 +231,65 @@ def tensile_test(system: ParticleSystem, scene: Scene) -> TensileResult:
     strain, stress = np.array(strains), np.array(stresses)
     # the strain at which the stop stress is reached, between the last two samples
     stretch = float(np.interp(stop_stress, stress[-2:], strain[-2:]))
+    return Pull(speed, strain, stress, stretch, initial_modulus(strain, stress, stop_stress),
+                sheet.particles.pos.copy(), wall)
+
+
+def quasi_static_change(fast: Pull, slow: Pull) -> float:
+    """Largest relative change of the stretch and the initial modulus from ``fast`` to
+    ``slow``."""
+    return max(abs(slow.stretch - fast.stretch) / abs(slow.stretch),
+               abs(slow.initial_modulus - fast.initial_modulus) / abs(slow.initial_modulus))
+
+
+def quasi_static_pull(sheet: ParticleSystem, scene: Scene, stop_stress: float, dt,
+                      limit) -> tuple[Pull, float, float]:
+    """Halve the pulling speed from AUTO_START_SPEED until a halving changes the stretch and
+    the modulus by less than the tolerance: (the slower pull, that change, wall time of all
+    the pulls). Each pull starts from a copy of the relaxed sheet."""
+    tolerance = scene.tensile_test.quasi_static_tolerance
+    fast = pull(copy.deepcopy(sheet), scene, AUTO_START_SPEED, stop_stress, dt, limit)
+    wall = fast.wall_time
+    while True:
+        slow = pull(copy.deepcopy(sheet), scene, 0.5 * fast.speed, stop_stress, dt, limit)
+        wall += slow.wall_time
+        change = quasi_static_change(fast, slow)
+        if change < tolerance:
+            return slow, change, wall
+        if 0.5 * slow.speed < AUTO_SLOWEST_SPEED * (1.0 - 1e-9):
+            raise SimulationError(
+                f"tensile test: not quasi-static down to {slow.speed:.3g} m/s: halving the "
+                f"pulling speed from {fast.speed:.3g} m/s still changed the stretch or the "
+                f"initial modulus by {change:.1%} ([tensile_test] quasi_static_tolerance = "
+                f"{tolerance:.3g}); set a pulling_speed, or a larger tolerance"
+            )
+        fast = slow
+
+
+def tensile_test(system: ParticleSystem, scene: Scene) -> TensileResult:
+    """Cut out the creped sheet, relax it, and pull it to stop_stress_ratio x sigma_y (at a
+    speed shown to be quasi-static, unless the scene gives one)."""
+    spec = scene.tensile_test
+    start, stop = creped_range(system)
+    sheet = cut_sheet(system, start, stop, scene.blade.friction)
+    # a quasi-static test of its own: the automatic step, not the creping one
+    dt, limit = choose_time_step(sheet, None)
+    residual, relaxation = relax(sheet, scene, spec.relaxation_time, dt, limit)
+    sheet.particles.pos[:] = turn_onto_x(sheet.particles.pos)
+    sheet.particles.vel[:] = 0.0
+    relaxed = sheet.particles.pos.copy()
+    sheet.particles.free[[0, -1]] = 0
+    stop_stress = spec.stop_stress_ratio * scene.web.plasticity.yield_stress
+    if spec.pulling_speed is None:
+        result, change, wall = quasi_static_pull(sheet, scene, stop_stress, dt, limit)
+    else:
+        result = pull(sheet, scene, spec.pulling_speed, stop_stress, dt, limit)
+        change, wall = float("nan"), result.wall_time
     return TensileResult(
-        strain=strain, stress=stress, stretch=stretch,
-        initial_modulus=initial_modulus(strain, stress, stop_stress),
-        inflection_strain=inflection_strain(strain, stress),
-        relaxed_position=relaxed, stretched_position=sheet.particles.pos.copy(),
+        strain=result.strain, stress=result.stress, stretch=result.stretch,
+        initial_modulus=result.initial_modulus,
+        inflection_strain=inflection_strain(result.strain, result.stress),
+        relaxed_position=relaxed, stretched_position=result.stretched_position,
         residual_kinetic_fraction=residual, relaxation_time=relaxation, wall_time=wall,
+        pulling_speed=result.speed, quasi_static_change=change,
     )

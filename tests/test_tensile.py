@@ -36,21 +36,44 @@ def test_tensile_curve_reaches_the_stop_stress(tested):
     assert last_slope > test.initial_modulus
 
 
-def test_the_default_pulling_speed_is_quasi_static():
+def test_the_automatic_pulling_speed_is_quasi_static():
     # issue 3: halving the pulling speed changes the stretch and the initial modulus by less
-    # than 2% (measured from the default 0.5 m/s to 0.25 m/s: 0.02% and 0.3%)
-    scene = load_scene(SCENE)
-    half = scene.tensile_test.pulling_speed / 2
-    default = run_scene(scene).tensile
+    # than 2%. The default speed is automatic: it halves from 2 m/s until one halving changes
+    # both by less than 2% and keeps the slower pull. Checked here one halving further, at
+    # half the speed it chose (measured: 1 m/s chosen, 0.45% change; 0.5 m/s differs by 0.05%
+    # and 0.6%).
+    automatic = run_scene(load_scene(SCENE)).tensile
+    assert automatic.quasi_static_change < 0.02
+    assert automatic.pulling_speed <= 1.0
+    half = automatic.pulling_speed / 2
     slower = run_scene(load_scene(SCENE, {"tensile_test.pulling_speed": half})).tensile
-    assert slower.stretch == pytest.approx(default.stretch, rel=0.02)
-    assert slower.initial_modulus == pytest.approx(default.initial_modulus, rel=0.02)
+    assert slower.stretch == pytest.approx(automatic.stretch, rel=0.02)
+    assert slower.initial_modulus == pytest.approx(automatic.initial_modulus, rel=0.02)
+
+
+def test_a_given_pulling_speed_is_used_unchecked(tested):
+    assert tested.tensile.pulling_speed == 2.0
+    assert np.isnan(tested.tensile.quasi_static_change)
+
+
+def test_an_automatic_speed_that_never_settles_stops_and_says_so(monkeypatch):
+    from crepe_model import tensile
+    from crepe_model.errors import SimulationError
+
+    monkeypatch.setattr(tensile, "AUTO_SLOWEST_SPEED", 1.0)  # one halving only: 2 -> 1 m/s
+    scene = load_scene(SCENE, {"tensile_test.quasi_static_tolerance": 1e-9})
+    with pytest.raises(SimulationError, match=re.escape(
+            "not quasi-static down to 1 m/s: halving the pulling speed from 2 m/s")) as info:
+        run_scene(scene)
+    assert "quasi_static_tolerance = 1e-09" in str(info.value)
+    assert info.value.partial is not None  # the creping run is kept
 
 
 def test_summary_and_results_carry_the_test(tested, tmp_path):
     digest = summary(tested, analyse(tested))
     for key in ("stretch", "initial_modulus", "amplitude_to_wavelength"):
         assert digest[key] is not None and digest[key] > 0.0
+    assert digest["pulling_speed"] == 2.0 and digest["quasi_static_change"] is None
     save_run(tested, analyse(tested), tmp_path)
     data = load_run(tmp_path)
     np.testing.assert_allclose(data.tensile["stress"], tested.tensile.stress)

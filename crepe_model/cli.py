@@ -52,7 +52,8 @@ def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
     scene = load_scene(scene_path, parse_override_args(overrides))
     bar, update = progress_bar(scene, scene_path.stem)
     try:
-        result = run_scene(scene, progress=update)
+        result = run_scene(scene, progress=update,
+                           report=lambda line: tqdm.write(line, file=sys.stderr))
     except SimulationError as error:
         if error.partial is None:
             raise

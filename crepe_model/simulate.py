@@ -257,7 +257,8 @@ AUTO_RESTARTS = 3
 """How often a ``time_step = "auto"`` run that went unstable is restarted at half the step."""
 
 
-def run_scene(scene: Scene, progress: Callable[[int, int], None] | None = None) -> RunResult:
+def run_scene(scene: Scene, progress: Callable[[int, int], None] | None = None,
+              report: Callable[[str], None] | None = None) -> RunResult:
     """Run a creping scene as its file describes; with [tensile_test], creping ends when the
     whole web has debonded (or at the duration) and the creped sheet is then tested.
 
@@ -290,7 +291,7 @@ def run_scene(scene: Scene, progress: Callable[[int, int], None] | None = None) 
         from .tensile import tensile_test
 
         try:
-            result.tensile = tensile_test(system, scene)
+            result.tensile = tensile_test(system, scene, report)
         except SimulationError as error:
             error.partial = result  # the creped sheet, without its tensile test
             raise

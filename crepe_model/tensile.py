@@ -20,6 +20,7 @@ showed is reported (``quasi_static_change``). A given speed is used as it is, un
 """
 
 import copy
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -242,11 +243,12 @@ def quasi_static_change(fast: Pull, slow: Pull) -> float:
                abs(slow.initial_modulus - fast.initial_modulus) / abs(slow.initial_modulus))
 
 
-def quasi_static_pull(sheet: ParticleSystem, scene: Scene, stop_stress: float, dt,
-                      limit) -> tuple[Pull, float, float]:
+def quasi_static_pull(sheet: ParticleSystem, scene: Scene, stop_stress: float, dt, limit,
+                      report: Callable[[str], None] | None = None) -> tuple[Pull, float, float]:
     """Halve the pulling speed from AUTO_START_SPEED until a halving changes the stretch and
     the modulus by less than the tolerance: (the slower pull, that change, wall time of all
-    the pulls). Each pull starts from a copy of the relaxed sheet."""
+    the pulls). Each pull starts from a copy of the relaxed sheet; ``report`` gets a line per
+    halving (each one costs twice the one before)."""
     tolerance = scene.tensile_test.quasi_static_tolerance
     fast = pull(copy.deepcopy(sheet), scene, AUTO_START_SPEED, stop_stress, dt, limit)
     wall = fast.wall_time
@@ -254,6 +256,10 @@ def quasi_static_pull(sheet: ParticleSystem, scene: Scene, stop_stress: float, d
         slow = pull(copy.deepcopy(sheet), scene, 0.5 * fast.speed, stop_stress, dt, limit)
         wall += slow.wall_time
         change = quasi_static_change(fast, slow)
+        if report is not None:
+            report(f"tensile test: {fast.speed:.3g} -> {slow.speed:.3g} m/s changes the stretch "
+                   f"or the initial modulus by {change:.2%} (tolerance {tolerance:.3g}); "
+                   f"{slow.wall_time:.1f} s for the slower pull")
         if change < tolerance:
             return slow, change, wall
         if 0.5 * slow.speed < AUTO_SLOWEST_SPEED * (1.0 - 1e-9):
@@ -266,9 +272,11 @@ def quasi_static_pull(sheet: ParticleSystem, scene: Scene, stop_stress: float, d
         fast = slow
 
 
-def tensile_test(system: ParticleSystem, scene: Scene) -> TensileResult:
+def tensile_test(system: ParticleSystem, scene: Scene,
+                 report: Callable[[str], None] | None = None) -> TensileResult:
     """Cut out the creped sheet, relax it, and pull it to stop_stress_ratio x sigma_y (at a
-    speed shown to be quasi-static, unless the scene gives one)."""
+    speed shown to be quasi-static, unless the scene gives one; ``report`` follows the
+    halvings)."""
     spec = scene.tensile_test
     start, stop = creped_range(system)
     sheet = cut_sheet(system, start, stop, scene.blade.friction)
@@ -281,7 +289,7 @@ def tensile_test(system: ParticleSystem, scene: Scene) -> TensileResult:
     sheet.particles.free[[0, -1]] = 0
     stop_stress = spec.stop_stress_ratio * scene.web.plasticity.yield_stress
     if spec.pulling_speed is None:
-        result, change, wall = quasi_static_pull(sheet, scene, stop_stress, dt, limit)
+        result, change, wall = quasi_static_pull(sheet, scene, stop_stress, dt, limit, report)
     else:
         result = pull(sheet, scene, spec.pulling_speed, stop_stress, dt, limit)
         change, wall = float("nan"), result.wall_time

@@ -62,10 +62,13 @@ def test_an_automatic_speed_that_never_settles_stops_and_says_so(monkeypatch):
 
     monkeypatch.setattr(tensile, "AUTO_SLOWEST_SPEED", 1.0)  # one halving only: 2 -> 1 m/s
     scene = load_scene(SCENE, {"tensile_test.quasi_static_tolerance": 1e-9})
+    lines = []
     with pytest.raises(SimulationError, match=re.escape(
             "not quasi-static down to 1 m/s: halving the pulling speed from 2 m/s")) as info:
-        run_scene(scene)
+        run_scene(scene, report=lines.append)
     assert "quasi_static_tolerance = 1e-09" in str(info.value)
+    # the run says what each halving showed, as it goes
+    assert len(lines) == 1 and lines[0].startswith("tensile test: 2 -> 1 m/s changes")
     assert info.value.partial is not None  # the creping run is kept
 
 

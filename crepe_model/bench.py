@@ -90,12 +90,9 @@ def repeat_effect(which, repeats, particles, axial, bending, cohesive, contact, 
             apply_self_contact(contact, pos, vel, particles.mass, force, acc, dt)
 
 
-def present_effects(system: ParticleSystem) -> list[int]:
-    """The force effects the system's step runs."""
-    present = {AXIAL: True, BENDING: system.bending is not None,
-               COHESIVE: system.cohesive is not None, INTERLAYER: system.bonds is not None,
-               SELF_CONTACT: system.self_contact is not None}
-    return [which for which, on in present.items() if on]
+TIMED = {"axial": AXIAL, "bending": BENDING, "cohesive_zone": COHESIVE,
+         "self_contact": SELF_CONTACT, "interlayer_bonds": INTERLAYER}
+"""The force effects of :attr:`ParticleSystem.effects` that are timed alone."""
 
 
 def effect_costs(system: ParticleSystem, dt: float, time: float, step_cost: float,
@@ -104,7 +101,7 @@ def effect_costs(system: ParticleSystem, dt: float, time: float, step_cost: floa
     state, and the rest of ``step_cost`` (ns per particle-step of the whole step)."""
     n = system.particles.mass.size
     costs = {}
-    for which in present_effects(system):
+    for which in (TIMED[name] for name in system.effects if name in TIMED):
         state = copy.deepcopy(system)
         acc = np.zeros(len(ENERGY_COLUMNS) - len(STORED_COLUMNS))
         args = (state.particles, state.axial, state.bending, state.cohesive, state.self_contact,

@@ -176,7 +176,8 @@ def command_compare(args: argparse.Namespace) -> None:
     result = compare(run.tensile, run.scene, args.lab)
     scale, unit = (1e-6, "MPa") if result["load"] == "stress" else (1.0, "N/m")
     shown = {"initial_modulus": (scale, unit), "stretch": (100.0, "%"),
-             "end_strain": (100.0, "%"), "peak_load": (scale, unit)}
+             "end_strain": (100.0, "%"), "peak_load": (scale, unit),
+             "inflection_strain": (100.0, "%")}
     print(f"{'':16s} {'simulation':>11s} {'laboratory':>11s} {'difference':>11s}")
     for name, row in result["figures"].items():
         factor, shown_unit = shown[name]

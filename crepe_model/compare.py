@@ -10,10 +10,10 @@ ignored. Rows after the highest load (the break) are left out.
 Both curves go through the same definitions (:mod:`crepe_model.tensile`): the initial modulus
 over the samples until the load has risen by 10% of the simulation's stop load, and the strain
 at which the stop load (stop_stress_ratio x sigma_y, the thesis's stretch) is reached; then
-the strain at the highest load (the laboratory's break) and that load. A laboratory curve of
-more than LAB_BINS samples is first averaged into LAB_BINS strain bins. The inflection is not
-compared: on a measured curve, sample noise of half a percent of the peak load already makes
-maxima of the tangent modulus of its own (a noise-aware definition is open).
+the strain at the highest load (the laboratory's break) and that load, and the strain of the
+inflection (Fig. 5.4), by the noise-aware rule of :func:`crepe_model.tensile.inflection_strain`
+(the run's own, found after its grip's start-up). A laboratory curve of more than LAB_BINS
+samples is first averaged into LAB_BINS strain bins.
 """
 
 import csv
@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import CrepeError, SceneError
-from .tensile import initial_modulus
+from .tensile import inflection_strain, initial_modulus
 from .units import DIMENSIONLESS, to_si
 
 STRESS = "[mass]/[length]/[time]**2"
@@ -53,6 +53,7 @@ class CurveFigures:
     stretch: float  # strain at the stop load (nan if the curve never reaches it)
     end_strain: float  # the curve's last strain (the lab's break)
     peak_load: float  # highest load (Pa or N/m)
+    inflection_strain: float  # nan if the curve has none
 
 
 def column_unit(path: Path, header: str, dimensions: tuple[str, ...]) -> tuple[float, str]:
@@ -138,8 +139,9 @@ def stop_load(scene: dict, dimension: str) -> float:
     return stress if dimension == STRESS else stress * float(scene["web"]["thickness"])
 
 
-def figures(curve: Curve, stop: float) -> CurveFigures:
-    """The definitions of :mod:`crepe_model.tensile` applied to a curve."""
+def figures(curve: Curve, stop: float, inflection: float | None = None) -> CurveFigures:
+    """The definitions of :mod:`crepe_model.tensile` applied to a curve (``inflection``: one
+    already found, as a run's own)."""
     reached = np.nonzero(curve.load >= stop)[0]
     if reached.size and reached[0] > 0:
         k = reached[0]
@@ -151,6 +153,8 @@ def figures(curve: Curve, stop: float) -> CurveFigures:
         stretch=stretch,
         end_strain=float(curve.strain[-1]),
         peak_load=float(curve.load.max()),
+        inflection_strain=(inflection_strain(curve.strain, curve.load) if inflection is None
+                           else float(inflection)),
     )
 
 
@@ -159,7 +163,7 @@ def compare(tensile: dict, scene: dict, lab_path: str | Path) -> dict:
     lab = read_lab_curve(lab_path)
     simulated = simulated_curve(tensile, scene, lab.dimension)
     stop = stop_load(scene, lab.dimension)
-    sim_figures = figures(simulated, stop)
+    sim_figures = figures(simulated, stop, tensile.get("inflection_strain", math.nan))
     lab_figures = figures(binned(lab), stop)
     rows = {}
     for name in CurveFigures.__dataclass_fields__:

@@ -413,6 +413,7 @@ def summary(result: RunResult, analysis: object | None) -> dict[str, Any]:
             relaxation_residual_kinetic=float(result.tensile.residual_kinetic_fraction),
             tensile_wall_time=float(result.tensile.wall_time),
             pulling_speed=float(result.tensile.pulling_speed),
+            rate_extrapolated=bool(result.tensile.rate_extrapolated),
             quasi_static_change=float(result.tensile.quasi_static_change),
         )
     return _json_safe(values)

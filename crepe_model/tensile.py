@@ -12,11 +12,16 @@ still active and no background damping. The load that holds the pulled end gives
 nominal stress F/(w h); the engineering strain is the change of the end-to-end distance over
 its relaxed value. The test stops at stop_stress_ratio x sigma_y (0.3 in the thesis).
 
-Quasi-static is shown, not assumed: with ``pulling_speed = "auto"`` (the default) the relaxed
-sheet is pulled at AUTO_START_SPEED and at half that speed, and the speed is halved again
-until one halving changes the stretch and the initial modulus by less than
-``quasi_static_tolerance`` (2%); the slower pull of that pair is the result, and the change it
-showed is reported (``quasi_static_change``). A given speed is used as it is, unchecked.
+Quasi-static is shown, not assumed. A pull at speed V carries a rate-dependent excess stress
+(the inertia of the opening folds and the web's dashpots, eqs. 2.2 and 2.5), which on the
+creped sheets measured is close to linear in V at the speeds that can be afforded. With
+``pulling_speed = "auto"`` (the default) the relaxed sheet is therefore pulled at
+AUTO_START_SPEED and at half that, and the curve is extrapolated to zero speed, sample by
+sample, as 2 s(V/2) - s(V) (:func:`zero_speed_curve`). The speed is halved again until the
+extrapolation from one pair changes the stretch and the initial modulus by less than
+``quasi_static_tolerance`` (2%) against the pair before; that extrapolated curve is the
+result, and the change it showed is reported (``quasi_static_change``). A given speed is used
+as it is, unextrapolated and unchecked.
 """
 
 import copy
@@ -46,13 +51,14 @@ class TensileResult:
     stress: np.ndarray  # nominal stress F / (w h), Pa
     stretch: float  # strain when the stop stress is reached
     initial_modulus: float  # Pa, slope of the first part of the curve
-    inflection_strain: float  # strain at the first maximum of the slope (nan if none)
+    inflection_strain: float  # after the grip's start-up (nan if none)
     relaxed_position: np.ndarray  # (M, 2) the sheet after relaxation, turned onto x
     stretched_position: np.ndarray  # (M, 2) at the end of the test
     residual_kinetic_fraction: float  # kinetic energy left after relaxation / its peak
     relaxation_time: float  # s of damped relaxation it took
     wall_time: float  # s, every pull included
-    pulling_speed: float  # m/s, of the pull this curve comes from
+    pulling_speed: float  # m/s, of the (slower) pull this curve comes from
+    rate_extrapolated: bool  # extrapolated to zero speed from pulling_speed and twice it
     quasi_static_change: float  # largest change of stretch and modulus on halving (nan: given)
 
 
@@ -141,15 +147,60 @@ def initial_modulus(strain: np.ndarray, stress: np.ndarray, stop_stress: float) 
     return float(np.polyfit(strain[first], stress[first], 1)[0])
 
 
-def inflection_strain(strain: np.ndarray, stress: np.ndarray) -> float:
-    """Strain of the first interior maximum of the (smoothed) tangent modulus, or nan."""
+INFLECTION_WINDOW = 1.0 / 16.0
+"""Half-width of the window a tangent modulus is fitted over, as a share of the curve's strain
+range (and at least 2.5 sample spacings)."""
+INFLECTION_SIGMAS = 5.0
+"""A maximum of the tangent modulus is an inflection when the modulus falls after it by more
+than this many standard errors of the two fitted slopes."""
+
+
+def windowed_slopes(strain: np.ndarray, stress: np.ndarray,
+                    half: float) -> tuple[np.ndarray, np.ndarray]:
+    """Tangent modulus at each sample whose window |e - e_i| <= half lies inside the curve: the
+    slope of a straight line fitted over the window (nan elsewhere), and its standard error,
+    with the noise taken as the rms residual of quadratic fits over the same windows."""
+    slope, leverage = np.full(strain.size, np.nan), np.full(strain.size, np.nan)
+    squares, freedom = 0.0, 0
+    for i, centre in enumerate(strain):
+        inside = np.abs(strain - centre) <= half
+        if centre - half < strain[0] or centre + half > strain[-1] or inside.sum() < 5:
+            continue
+        x, y = strain[inside] - centre, stress[inside]
+        squares += float(np.sum((y - np.polyval(np.polyfit(x, y, 2), x)) ** 2))
+        freedom += x.size - 3
+        slope[i] = np.polyfit(x, y, 1)[0]
+        leverage[i] = 1.0 / np.sqrt(np.sum((x - x.mean()) ** 2))
+    noise = np.sqrt(squares / freedom) if freedom else 0.0
+    return slope, leverage * noise
+
+
+def inflection_strain(strain: np.ndarray, stress: np.ndarray, start: int = 0) -> float:
+    """Strain of the inflection (Sec. 3.5, Fig. 3.6; Fig. 5.4: "a mild inflection point where
+    the strain is around 7%"): the first maximum of the tangent modulus after sample
+    ``start`` after which the modulus falls by more than INFLECTION_SIGMAS standard errors
+    before it rises above the maximum again; nan if there is none. The modulus is fitted over
+    windows of INFLECTION_WINDOW of the strain range, so that sample noise (a laboratory
+    curve's, or the dynamics of a pull) makes no maxima of its own."""
+    strain = np.asarray(strain[start:], dtype=float)
+    stress = np.asarray(stress[start:], dtype=float)
     if strain.size < 9:
         return float("nan")
-    kernel = np.ones(5) / 5.0
-    slope = np.convolve(np.gradient(stress, strain), kernel, mode="same")
-    inner = slope[2:-2]
-    peaks = np.nonzero((inner[1:-1] > inner[:-2]) & (inner[1:-1] >= inner[2:]))[0]
-    return float(strain[2:-2][peaks[0] + 1]) if peaks.size else float("nan")
+    half = max(INFLECTION_WINDOW * (strain[-1] - strain[0]),
+               2.5 * float(np.median(np.diff(strain))))
+    slope, error = windowed_slopes(strain, stress, half)
+    fitted = np.nonzero(np.isfinite(slope))[0]
+    for j in range(1, fitted.size - 1):
+        peak = fitted[j]
+        if not slope[fitted[j - 1]] < slope[peak] >= slope[fitted[j + 1]]:
+            continue
+        after = fitted[j + 1:]
+        higher = np.nonzero(slope[after] > slope[peak])[0]
+        after = after[: higher[0]] if higher.size else after
+        dip = after[np.argmin(slope[after])]
+        if slope[peak] - slope[dip] > INFLECTION_SIGMAS * np.hypot(error[peak], error[dip]):
+            return float(strain[peak])
+    return float("nan")
 
 
 RELAXED = 1e-4  # relaxation ends when the kinetic energy is below this fraction of its peak
@@ -193,83 +244,134 @@ AUTO_SLOWEST_SPEED = 2.0 / 64
 
 
 @dataclass
-class Pull:
-    """One displacement-controlled pull of the relaxed sheet."""
+class Curve:
+    """A stress-strain curve up to its stop stress, and its two figures."""
 
-    speed: float  # m/s
     strain: np.ndarray
     stress: np.ndarray  # Pa
-    stretch: float
+    stretch: float  # strain at the stop stress, between the samples around it
     initial_modulus: float  # Pa
-    stretched_position: np.ndarray
-    wall_time: float  # s
 
 
-def pull(sheet: ParticleSystem, scene: Scene, speed: float, stop_stress: float, dt,
-         limit) -> Pull:
-    """Pull the relaxed sheet (ends on the x axis, both held) at ``speed`` until the nominal
-    stress reaches ``stop_stress``; the sheet is changed in place."""
-    spec = scene.tensile_test
-    relaxed = sheet.particles.pos.copy()
-    length0 = relaxed[-1, 0] - relaxed[0, 0]
-    section = scene.web.width * scene.web.thickness
-    # the longest test: the sheet pulled straight (its rest length) and strained to sigma_y/E2
-    rest = float(sheet.axial.rest_length.sum())
-    longest = (rest - length0) + rest * 0.5
-    interval = longest / speed / spec.points
-    strains, stresses, wall = [0.0], [pull_force(sheet) / section], 0.0
-    ramp = max(spec.points // 10, 1)  # the grip accelerates smoothly: no start-up jerk
-    while stresses[-1] < stop_stress:
-        sheet.particles.vel[-1, 0] = speed * min(1.0, len(strains) / ramp)
-        if len(strains) > 4 * spec.points:
-            raise SimulationError(
-                f"tensile test: the stop stress {stop_stress:.4g} Pa was not reached after a "
-                f"strain of {strains[-1]:.3g}"
-            )
-        wall += run_system(sheet, scene, interval, dt, limit, interval, interval).wall_time
-        strains.append((sheet.particles.pos[-1, 0] - relaxed[0, 0] - length0) / length0)
-        stresses.append(pull_force(sheet) / section)
-    strain, stress = np.array(strains), np.array(stresses)
-    # the strain at which the stop stress is reached, between the last two samples
-    stretch = float(np.interp(stop_stress, stress[-2:], strain[-2:]))
-    return Pull(speed, strain, stress, stretch, initial_modulus(strain, stress, stop_stress),
-                sheet.particles.pos.copy(), wall)
+def stop_curve(strain: np.ndarray, stress: np.ndarray, stop_stress: float) -> Curve | None:
+    """The curve up to the first sample at or above ``stop_stress`` (None if none is)."""
+    above = np.nonzero(stress >= stop_stress)[0]
+    if above.size == 0 or above[0] == 0:
+        return None
+    k = above[0]
+    stretch = float(np.interp(stop_stress, stress[k - 1:k + 1], strain[k - 1:k + 1]))
+    strain, stress = strain[:k + 1].copy(), stress[:k + 1].copy()
+    return Curve(strain, stress, stretch, initial_modulus(strain, stress, stop_stress))
 
 
-def quasi_static_change(fast: Pull, slow: Pull) -> float:
-    """Largest relative change of the stretch and the initial modulus from ``fast`` to
-    ``slow``."""
-    return max(abs(slow.stretch - fast.stretch) / abs(slow.stretch),
-               abs(slow.initial_modulus - fast.initial_modulus) / abs(slow.initial_modulus))
+class Pull:
+    """A displacement-controlled pull of the relaxed sheet (ends on the x axis, both held) at
+    ``speed``, sampled ``points`` times over the longest test (the sheet pulled straight and
+    strained to sigma_y/E2). The sample strains do not depend on the speed, so pulls at two
+    speeds can be combined sample by sample. The sheet is changed in place."""
+
+    def __init__(self, sheet: ParticleSystem, scene: Scene, speed: float, stop_stress: float,
+                 dt, limit):
+        self.sheet, self.scene, self.speed, self.dt, self.limit = sheet, scene, speed, dt, limit
+        self.stop_stress = stop_stress
+        spec = scene.tensile_test
+        self.origin = float(sheet.particles.pos[0, 0])
+        self.length0 = float(sheet.particles.pos[-1, 0]) - self.origin
+        self.section = scene.web.width * scene.web.thickness
+        rest = float(sheet.axial.rest_length.sum())
+        longest = (rest - self.length0) + rest * 0.5
+        self.interval = longest / speed / spec.points
+        self.ramp = max(spec.points // 10, 1)  # the grip accelerates smoothly: no jerk
+        self.most = 4 * spec.points
+        self.strains, self.stresses, self.wall_time = [0.0], [self.load()], 0.0
+
+    def load(self) -> float:
+        """The nominal stress F / (w h) that holds the pulled end."""
+        return pull_force(self.sheet) / self.section
+
+    def carry_on(self, samples: int) -> None:
+        """Pull on until there are ``samples`` samples."""
+        particles = self.sheet.particles
+        while len(self.strains) < samples:
+            if len(self.strains) > self.most:
+                raise SimulationError(
+                    f"tensile test: the stop stress {self.stop_stress:.4g} Pa was not reached "
+                    f"after a strain of {self.strains[-1]:.3g}"
+                )
+            particles.vel[-1, 0] = self.speed * min(1.0, len(self.strains) / self.ramp)
+            self.wall_time += run_system(self.sheet, self.scene, self.interval, self.dt,
+                                         self.limit, self.interval, self.interval).wall_time
+            self.strains.append((particles.pos[-1, 0] - self.origin - self.length0)
+                                / self.length0)
+            self.stresses.append(self.load())
+
+    def curve(self) -> Curve:
+        """This pull's own curve, pulled on until it reaches the stop stress."""
+        while self.stresses[-1] < self.stop_stress or len(self.strains) < 2:
+            self.carry_on(len(self.strains) + 1)
+        return stop_curve(np.array(self.strains), np.array(self.stresses), self.stop_stress)
+
+
+def zero_speed_curve(fast: Pull, slow: Pull) -> Curve:
+    """The curve extrapolated to zero pulling speed from pulls at V and V/2, sample by sample:
+    a stress s(V) = s0 + c V gives s0 = 2 s(V/2) - s(V) (Richardson extrapolation in the
+    speed). Both pulls are carried on until the extrapolated stress reaches the stop."""
+    samples = max(2, min(len(fast.strains), len(slow.strains)))
+    while True:
+        fast.carry_on(samples)
+        slow.carry_on(samples)
+        strain = np.array(slow.strains[:samples])
+        fast_stress = np.interp(strain, fast.strains, fast.stresses)
+        stress = 2.0 * np.array(slow.stresses[:samples]) - fast_stress
+        curve = stop_curve(strain, stress, slow.stop_stress)
+        if curve is not None:
+            return curve
+        samples += 1
+
+
+def quasi_static_change(previous: Curve, current: Curve) -> float:
+    """Largest relative change of the stretch and the initial modulus."""
+    return max(abs(current.stretch - previous.stretch) / abs(current.stretch),
+               abs(current.initial_modulus - previous.initial_modulus)
+               / abs(current.initial_modulus))
 
 
 def quasi_static_pull(sheet: ParticleSystem, scene: Scene, stop_stress: float, dt, limit,
-                      report: Callable[[str], None] | None = None) -> tuple[Pull, float, float]:
-    """Halve the pulling speed from AUTO_START_SPEED until a halving changes the stretch and
-    the modulus by less than the tolerance: (the slower pull, that change, wall time of all
-    the pulls). Each pull starts from a copy of the relaxed sheet; ``report`` gets a line per
-    halving (each one costs twice the one before)."""
+                      report: Callable[[str], None] | None = None
+                      ) -> tuple[Curve, Pull, float, float]:
+    """Pull copies of the relaxed sheet at AUTO_START_SPEED and at half that, extrapolate to
+    zero speed, and halve on until the extrapolation from a pair changes the stretch and the
+    modulus by less than the tolerance against the pair before: (that extrapolated curve, the
+    slower pull of its pair, the change, wall time of all the pulls). ``report`` gets a line
+    per halving (each one costs twice the one before)."""
     tolerance = scene.tensile_test.quasi_static_tolerance
-    fast = pull(copy.deepcopy(sheet), scene, AUTO_START_SPEED, stop_stress, dt, limit)
-    wall = fast.wall_time
+    def pulled_at(speed: float) -> Pull:
+        return Pull(copy.deepcopy(sheet), scene, speed, stop_stress, dt, limit)
+
+    pulls = [pulled_at(AUTO_START_SPEED), pulled_at(0.5 * AUTO_START_SPEED)]
+    previous = zero_speed_curve(*pulls)
     while True:
-        slow = pull(copy.deepcopy(sheet), scene, 0.5 * fast.speed, stop_stress, dt, limit)
-        wall += slow.wall_time
-        change = quasi_static_change(fast, slow)
+        pulls.append(pulled_at(0.5 * pulls[-1].speed))
+        current = zero_speed_curve(pulls[-2], pulls[-1])
+        change = quasi_static_change(previous, current)
+        fast, slow = (f"{p.speed:.3g}" for p in pulls[-2:])
+        before = f"{pulls[-3].speed:.3g} and {fast}"
         if report is not None:
-            report(f"tensile test: {fast.speed:.3g} -> {slow.speed:.3g} m/s changes the stretch "
-                   f"or the initial modulus by {change:.2%} (tolerance {tolerance:.3g}); "
-                   f"{slow.wall_time:.1f} s for the slower pull")
+            report(f"tensile test: extrapolated to zero speed from {fast} and {slow} m/s, the "
+                   f"stretch or the initial modulus changes by {change:.2%} against {before} "
+                   f"m/s (tolerance {tolerance:.3g}); {pulls[-1].wall_time:.1f} s for the "
+                   f"{slow} m/s pull")
         if change < tolerance:
-            return slow, change, wall
-        if 0.5 * slow.speed < AUTO_SLOWEST_SPEED * (1.0 - 1e-9):
+            return current, pulls[-1], change, sum(p.wall_time for p in pulls)
+        if 0.5 * pulls[-1].speed < AUTO_SLOWEST_SPEED * (1.0 - 1e-9):
             raise SimulationError(
-                f"tensile test: not quasi-static down to {slow.speed:.3g} m/s: halving the "
-                f"pulling speed from {fast.speed:.3g} m/s still changed the stretch or the "
-                f"initial modulus by {change:.1%} ([tensile_test] quasi_static_tolerance = "
-                f"{tolerance:.3g}); set a pulling_speed, or a larger tolerance"
+                f"tensile test: not quasi-static down to {slow} m/s: extrapolated to zero speed "
+                f"from {fast} and {slow} m/s, the stretch or the initial modulus still changed "
+                f"by {change:.1%} against {before} m/s ([tensile_test] "
+                f"quasi_static_tolerance = {tolerance:.3g}); set a pulling_speed, or a larger "
+                "tolerance"
             )
-        fast = slow
+        previous = current
 
 
 def tensile_test(system: ParticleSystem, scene: Scene,
@@ -289,15 +391,18 @@ def tensile_test(system: ParticleSystem, scene: Scene,
     sheet.particles.free[[0, -1]] = 0
     stop_stress = spec.stop_stress_ratio * scene.web.plasticity.yield_stress
     if spec.pulling_speed is None:
-        result, change, wall = quasi_static_pull(sheet, scene, stop_stress, dt, limit, report)
+        curve, last, change, wall = quasi_static_pull(sheet, scene, stop_stress, dt, limit,
+                                                      report)
     else:
-        result = pull(sheet, scene, spec.pulling_speed, stop_stress, dt, limit)
-        change, wall = float("nan"), result.wall_time
+        last = Pull(sheet, scene, spec.pulling_speed, stop_stress, dt, limit)
+        curve = last.curve()
+        change, wall = float("nan"), last.wall_time
     return TensileResult(
-        strain=result.strain, stress=result.stress, stretch=result.stretch,
-        initial_modulus=result.initial_modulus,
-        inflection_strain=inflection_strain(result.strain, result.stress),
-        relaxed_position=relaxed, stretched_position=result.stretched_position,
+        strain=curve.strain, stress=curve.stress, stretch=curve.stretch,
+        initial_modulus=curve.initial_modulus,
+        inflection_strain=inflection_strain(curve.strain, curve.stress, last.ramp),
+        relaxed_position=relaxed, stretched_position=last.sheet.particles.pos.copy(),
         residual_kinetic_fraction=residual, relaxation_time=relaxation, wall_time=wall,
-        pulling_speed=result.speed, quasi_static_change=change,
+        pulling_speed=last.speed, rate_extrapolated=spec.pulling_speed is None,
+        quasi_static_change=change,
     )

@@ -11,7 +11,7 @@ from crepe_model.results import load_run, save_run, summary
 from crepe_model.scene import load_scene
 from crepe_model.simulate import run_scene
 from crepe_model.system import build_creping_system
-from crepe_model.tensile import creped_range, cut_sheet
+from crepe_model.tensile import creped_range, cut_sheet, stop_curve, zero_speed_curve
 
 SCENE = Path(__file__).parents[1] / "examples" / "scenes" / "fig3_7_creping_ratio.toml"
 
@@ -36,23 +36,56 @@ def test_tensile_curve_reaches_the_stop_stress(tested):
     assert last_slope > test.initial_modulus
 
 
-def test_the_automatic_pulling_speed_is_quasi_static():
+class SyntheticPull:
+    """A pull whose stress is s0(strain) + c V g(strain): rate-dependent, linear in V."""
+
+    def __init__(self, speed, stop_stress=1.0):
+        self.speed, self.stop_stress = speed, stop_stress
+        self.strains, self.stresses = [0.0], [self.stress(0.0)]
+
+    def stress(self, strain):
+        return 4.0 * strain**2 + 0.3 * self.speed * np.sqrt(strain) * (1.0 - strain)
+
+    def carry_on(self, samples):
+        while len(self.strains) < samples:
+            self.strains.append(len(self.strains) * 0.01)
+            self.stresses.append(self.stress(self.strains[-1]))
+
+
+def test_the_zero_speed_extrapolation_removes_a_linear_rate_effect():
+    fast, slow = SyntheticPull(2.0), SyntheticPull(1.0)
+    curve = zero_speed_curve(fast, slow)
+    np.testing.assert_allclose(curve.stress, 4.0 * curve.strain**2, atol=1e-12)
+    assert curve.stretch == pytest.approx(0.5, rel=1e-9)  # where 4 e^2 reaches the stop, 1
+    start = np.arange(16) * 0.01  # the samples until the stress has risen by 0.1 x the stop
+    assert curve.initial_modulus == pytest.approx(np.polyfit(start, 4.0 * start**2, 1)[0])
+    # both pulls were carried on past their own stops, the slower one's at e = 0.472
+    own = stop_curve(np.array(slow.strains), np.array(slow.stresses), 1.0)
+    assert own.stretch == pytest.approx(0.472, abs=1e-3)
+    assert len(fast.strains) == len(slow.strains) == curve.strain.size
+
+
+def test_the_automatic_curve_is_quasi_static():
     # issue 3: halving the pulling speed changes the stretch and the initial modulus by less
-    # than 2%. The default speed is automatic: it halves from 2 m/s until one halving changes
-    # both by less than 2% and keeps the slower pull. Checked here one halving further, at
-    # half the speed it chose (measured: 1 m/s chosen, 0.45% change; 0.5 m/s differs by 0.05%
-    # and 0.6%).
+    # than 2%. The default speed is automatic: pulls at 2 m/s and at 1 m/s are extrapolated to
+    # zero speed, and the speed is halved until the extrapolation from one pair changes both
+    # by less than 2% against the pair before. Checked against a plain pull at a quarter of
+    # the slowest speed it used (measured: 2, 1 and 0.5 m/s pulled, 0.78% change, modulus
+    # 14.49 MPa; plain pulls give 14.58 MPa at 0.5 m/s and 14.53 at 0.25 m/s).
     automatic = run_scene(load_scene(SCENE)).tensile
+    assert automatic.rate_extrapolated
     assert automatic.quasi_static_change < 0.02
-    assert automatic.pulling_speed <= 1.0
-    half = automatic.pulling_speed / 2
-    slower = run_scene(load_scene(SCENE, {"tensile_test.pulling_speed": half})).tensile
+    assert automatic.pulling_speed <= 0.5
+    slower = run_scene(load_scene(
+        SCENE, {"tensile_test.pulling_speed": automatic.pulling_speed / 4})).tensile
+    assert not slower.rate_extrapolated
     assert slower.stretch == pytest.approx(automatic.stretch, rel=0.02)
     assert slower.initial_modulus == pytest.approx(automatic.initial_modulus, rel=0.02)
 
 
 def test_a_given_pulling_speed_is_used_unchecked(tested):
     assert tested.tensile.pulling_speed == 2.0
+    assert not tested.tensile.rate_extrapolated
     assert np.isnan(tested.tensile.quasi_static_change)
 
 
@@ -60,15 +93,18 @@ def test_an_automatic_speed_that_never_settles_stops_and_says_so(monkeypatch):
     from crepe_model import tensile
     from crepe_model.errors import SimulationError
 
-    monkeypatch.setattr(tensile, "AUTO_SLOWEST_SPEED", 1.0)  # one halving only: 2 -> 1 m/s
+    monkeypatch.setattr(tensile, "AUTO_SLOWEST_SPEED", 0.5)  # pulls at 2, 1 and 0.5 m/s only
     scene = load_scene(SCENE, {"tensile_test.quasi_static_tolerance": 1e-9})
     lines = []
     with pytest.raises(SimulationError, match=re.escape(
-            "not quasi-static down to 1 m/s: halving the pulling speed from 2 m/s")) as info:
+            "not quasi-static down to 0.5 m/s: extrapolated to zero speed from 1 and 0.5 m/s"
+    )) as info:
         run_scene(scene, report=lines.append)
+    assert "against 2 and 1 m/s" in str(info.value)
     assert "quasi_static_tolerance = 1e-09" in str(info.value)
     # the run says what each halving showed, as it goes
-    assert len(lines) == 1 and lines[0].startswith("tensile test: 2 -> 1 m/s changes")
+    assert len(lines) == 1
+    assert lines[0].startswith("tensile test: extrapolated to zero speed from 1 and 0.5 m/s")
     assert info.value.partial is not None  # the creping run is kept
 
 
@@ -77,6 +113,7 @@ def test_summary_and_results_carry_the_test(tested, tmp_path):
     for key in ("stretch", "initial_modulus", "amplitude_to_wavelength"):
         assert digest[key] is not None and digest[key] > 0.0
     assert digest["pulling_speed"] == 2.0 and digest["quasi_static_change"] is None
+    assert digest["rate_extrapolated"] is False
     save_run(tested, analyse(tested), tmp_path)
     data = load_run(tmp_path)
     np.testing.assert_allclose(data.tensile["stress"], tested.tensile.stress)
@@ -144,9 +181,13 @@ def test_compare_finds_its_own_curve_identical(tested, tmp_path):
                            "--plot", str(tmp_path / "c.png")], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     figures = json.loads((tmp_path / "c.json").read_text())["figures"]
-    assert set(figures) == {"initial_modulus", "stretch", "end_strain", "peak_load"}
+    assert set(figures) == {"initial_modulus", "stretch", "end_strain", "peak_load",
+                            "inflection_strain"}
+    inflection = figures.pop("inflection_strain")
     for row in figures.values():
         assert abs(row["relative_difference"]) < 1e-9
+    # the run's own inflection (found after the grip's start-up) is the lab's, or neither has
+    assert inflection["simulation"] == inflection["laboratory"]
     assert figures["stretch"]["simulation"] == pytest.approx(test.stretch)
     assert figures["initial_modulus"]["simulation"] == pytest.approx(test.initial_modulus)
     assert (tmp_path / "c.png").stat().st_size > 0
@@ -191,6 +232,50 @@ def test_compare_averages_a_noisy_lab_curve():
     found = figures(averaged, stop=9e6)
     assert found.initial_modulus == pytest.approx(20e6, rel=0.03)
     assert found.stretch == pytest.approx(9e6 / 20e6, rel=0.01)
+
+
+def noisy_lab_curve(slope, noise: float, seed: int):
+    """A curve of 3000 samples over 20% strain with the tangent modulus ``slope(strain)``
+    and noise of ``noise`` x its peak stress, averaged into 100 strain bins."""
+    from crepe_model.compare import Curve, binned
+
+    strain = np.linspace(0.0, 0.2, 3000)
+    tangent = slope(strain)
+    stress = np.concatenate([[0.0], np.cumsum(0.5 * (tangent[1:] + tangent[:-1])
+                                              * np.diff(strain))])
+    stress += noise * stress.max() * np.random.default_rng(seed).standard_normal(strain.size)
+    return binned(Curve(strain, stress, "stress"))
+
+
+def bump(strain):
+    """A stiffening curve with a mild inflection: a maximum of the modulus at 7.14% strain."""
+    return 10e6 + 100e6 * strain + 8e6 * np.exp(-(((strain - 0.07) / 0.015) ** 2))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_inflection_is_found_through_noise_and_noise_makes_none(seed):
+    from crepe_model.tensile import inflection_strain
+
+    # Fig. 5.4: "a mild inflection point where the strain is around 7%"; 1% noise of the peak
+    found = noisy_lab_curve(bump, 0.01, seed)
+    assert inflection_strain(found.strain, found.load) == pytest.approx(0.0714, abs=0.006)
+    # no inflection in a straight or a convex curve, noisy as it is (the rule before session 7,
+    # the first maximum of the 5-sample smoothed slope, found one at 0.7-1.5% strain in
+    # straight curves with this noise)
+    for slope in (lambda e: np.full_like(e, 20e6), lambda e: 5e6 + 400e6 * e + 3e9 * e**2):
+        for noise in (0.005, 0.02):
+            flat = noisy_lab_curve(slope, noise, seed)
+            assert np.isnan(inflection_strain(flat.strain, flat.load))
+
+
+def test_the_inflection_is_the_first_maximum_of_the_modulus_of_a_clean_curve():
+    from crepe_model.tensile import inflection_strain
+
+    clean = noisy_lab_curve(bump, 0.0, 0)
+    assert inflection_strain(clean.strain, clean.load) == pytest.approx(0.0714, abs=0.003)
+    # samples before ``start`` are passed over: a pull's start-up
+    start = int(np.searchsorted(clean.strain, 0.09))
+    assert np.isnan(inflection_strain(clean.strain, clean.load, start))
 
 
 @pytest.mark.parametrize("header, rows, message", [

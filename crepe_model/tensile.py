@@ -343,13 +343,18 @@ def quasi_static_pull(sheet: ParticleSystem, scene: Scene, stop_stress: float, d
     zero speed, and halve on until the extrapolation from a pair changes the stretch and the
     modulus by less than the tolerance against the pair before: (that extrapolated curve, the
     slower pull of its pair, the change, wall time of all the pulls). ``report`` gets a line
-    per halving (each one costs twice the one before)."""
+    for the first pair and one per halving (each costs twice the one before)."""
     tolerance = scene.tensile_test.quasi_static_tolerance
     def pulled_at(speed: float) -> Pull:
         return Pull(copy.deepcopy(sheet), scene, speed, stop_stress, dt, limit)
 
     pulls = [pulled_at(AUTO_START_SPEED), pulled_at(0.5 * AUTO_START_SPEED)]
     previous = zero_speed_curve(*pulls)
+    if report is not None:
+        report(f"tensile test: extrapolated to zero speed from {pulls[0].speed:.3g} and "
+               f"{pulls[1].speed:.3g} m/s: stretch {previous.stretch:.4g}, initial modulus "
+               f"{previous.initial_modulus / 1e6:.4g} MPa ({pulls[0].wall_time:.1f} and "
+               f"{pulls[1].wall_time:.1f} s); halving the speed until it settles")
     while True:
         pulls.append(pulled_at(0.5 * pulls[-1].speed))
         current = zero_speed_curve(pulls[-2], pulls[-1])
@@ -357,10 +362,11 @@ def quasi_static_pull(sheet: ParticleSystem, scene: Scene, stop_stress: float, d
         fast, slow = (f"{p.speed:.3g}" for p in pulls[-2:])
         before = f"{pulls[-3].speed:.3g} and {fast}"
         if report is not None:
-            report(f"tensile test: extrapolated to zero speed from {fast} and {slow} m/s, the "
-                   f"stretch or the initial modulus changes by {change:.2%} against {before} "
-                   f"m/s (tolerance {tolerance:.3g}); {pulls[-1].wall_time:.1f} s for the "
-                   f"{slow} m/s pull")
+            report(f"tensile test: extrapolated to zero speed from {fast} and {slow} m/s: "
+                   f"stretch {current.stretch:.4g}, initial modulus "
+                   f"{current.initial_modulus / 1e6:.4g} MPa, a change of {change:.2%} against "
+                   f"{before} m/s (tolerance {tolerance:.3g}); {pulls[-1].wall_time:.1f} s for "
+                   f"the {slow} m/s pull")
         if change < tolerance:
             return current, pulls[-1], change, sum(p.wall_time for p in pulls)
         if 0.5 * pulls[-1].speed < AUTO_SLOWEST_SPEED * (1.0 - 1e-9):

@@ -168,7 +168,8 @@ def command_validate(args: argparse.Namespace) -> None:
 
 
 def command_compare(args: argparse.Namespace) -> None:
-    """A run's virtual tensile test against a laboratory curve: the same figures for both."""
+    """A run's virtual tensile test against laboratory curves (one file per specimen): the
+    same figures for both, the laboratory's as the mean over its specimens."""
     from .compare import as_json, compare
     from .results import load_run
 
@@ -178,11 +179,15 @@ def command_compare(args: argparse.Namespace) -> None:
     shown = {"initial_modulus": (scale, unit), "stretch": (100.0, "%"),
              "end_strain": (100.0, "%"), "peak_load": (scale, unit),
              "inflection_strain": (100.0, "%")}
-    print(f"{'':16s} {'simulation':>11s} {'laboratory':>11s} {'difference':>11s}")
+    count = len(result["specimens"])
+    over = f"the mean of {count} specimens" if count > 1 else "one specimen"
+    print(f"{'':17s} {'simulation':>11s} {'laboratory':>11s} {'lab std':>9s} {'n':>3s} "
+          f"{'difference':>10s}  (laboratory: {over})")
     for name, row in result["figures"].items():
         factor, shown_unit = shown[name]
-        print(f"{name:16s} {row['simulation'] * factor:11.4g} {row['laboratory'] * factor:11.4g} "
-              f"{row['relative_difference']:+11.1%}  {shown_unit}")
+        print(f"{name:17s} {row['simulation'] * factor:11.4g} {row['laboratory'] * factor:11.4g} "
+              f"{row['laboratory_std'] * factor:9.3g} {row['specimens']:3d} "
+              f"{row['relative_difference']:+10.1%}  {shown_unit}")
     print(f"stop load {result['stop_load'] * scale:.4g} {unit} (stop_stress_ratio x yield_stress"
           f"{'' if result['load'] == 'stress' else ' x thickness'}): the stretch of both curves "
           "is their strain at that load; end_strain is the strain at the highest load")
@@ -354,7 +359,8 @@ def parser() -> argparse.ArgumentParser:
     val.set_defaults(func=command_validate)
     compare = sub.add_parser("compare", help="a run's tensile test against a laboratory curve")
     compare.add_argument("run", help="results directory of a run with [tensile_test]")
-    compare.add_argument("lab", help="CSV: 'strain [%%]' and 'stress [MPa]' or 'tension [N/m]'")
+    compare.add_argument("lab", nargs="+", help="CSV, one per specimen: 'strain [%%]' and "
+                         "'stress [MPa]' or 'tension [N/m]'")
     compare.add_argument("--json", help="write the figures as JSON")
     compare.add_argument("--plot", help="write both curves as PNG")
     compare.set_defaults(func=command_compare)

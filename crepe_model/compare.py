@@ -14,11 +14,17 @@ the strain at the highest load (the laboratory's break) and that load, and the s
 inflection (Fig. 5.4), by the noise-aware rule of :func:`crepe_model.tensile.inflection_strain`
 (the run's own, found after its grip's start-up). A laboratory curve of more than LAB_BINS
 samples is first averaged into LAB_BINS strain bins.
+
+A grade is usually tested on several specimens (ISO 12625-4; the thesis's Fig. 5.4 repeats
+each test ten times): given several files, each figure of the simulation is set against the
+mean over the specimens, with their sample standard deviation.
 """
 
 import csv
 import math
 import re
+import statistics
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -158,24 +164,59 @@ def figures(curve: Curve, stop: float, inflection: float | None = None) -> Curve
     )
 
 
-def compare(tensile: dict, scene: dict, lab_path: str | Path) -> dict:
-    """Simulated and laboratory curves and their figures, with relative differences."""
-    lab = read_lab_curve(lab_path)
-    simulated = simulated_curve(tensile, scene, lab.dimension)
-    stop = stop_load(scene, lab.dimension)
+def read_specimens(paths: Sequence[str | Path]) -> list[Curve]:
+    """The laboratory curves of one grade's specimens, all in one kind of load."""
+    curves = [read_lab_curve(path) for path in paths]
+    for path, curve in zip(paths, curves, strict=True):
+        if curve.dimension != curves[0].dimension:
+            kinds = {STRESS: "a stress", TENSION: "a tension per width"}
+            raise CrepeError(f"{path}: its load is {kinds[curve.dimension]}, that of "
+                             f"{paths[0]} {kinds[curves[0].dimension]}: give every specimen "
+                             "in one kind of load")
+    return curves
+
+
+def figure_row(simulation: float, values: list[float]) -> dict:
+    """One figure of the simulation against the specimens' mean, with their sample standard
+    deviation and how many specimens have the figure."""
+    finite = [v for v in values if math.isfinite(v)]
+    mean = statistics.fmean(finite) if finite else math.nan
+    spread = statistics.stdev(finite) if len(finite) > 1 else math.nan
+    difference = ((simulation - mean) / mean
+                  if math.isfinite(simulation) and math.isfinite(mean) and mean != 0 else math.nan)
+    return {"simulation": simulation, "laboratory": mean, "laboratory_std": spread,
+            "specimens": len(finite), "laboratory_values": values,
+            "relative_difference": difference}
+
+
+def compare(tensile: dict, scene: dict, lab_paths: str | Path | Sequence[str | Path]) -> dict:
+    """Simulated and laboratory curves and their figures: each figure of the simulation
+    against the mean over the laboratory's specimens (one CSV file each; the thesis's
+    Fig. 5.4 repeats each test ten times), with their spread and the relative difference."""
+    paths = [lab_paths] if isinstance(lab_paths, str | Path) else list(lab_paths)
+    labs = read_specimens(paths)
+    dimension = labs[0].dimension
+    simulated = simulated_curve(tensile, scene, dimension)
+    stop = stop_load(scene, dimension)
     sim_figures = figures(simulated, stop, tensile.get("inflection_strain", math.nan))
-    lab_figures = figures(binned(lab), stop)
-    rows = {}
-    for name in CurveFigures.__dataclass_fields__:
-        a, b = getattr(sim_figures, name), getattr(lab_figures, name)
-        difference = (a - b) / b if math.isfinite(a) and math.isfinite(b) and b != 0 else math.nan
-        rows[name] = {"simulation": a, "laboratory": b, "relative_difference": difference}
-    return {"load": "stress" if lab.dimension == STRESS else "tension", "stop_load": stop,
-            "figures": rows, "simulated": simulated, "laboratory": lab}
+    lab_figures = [figures(binned(lab), stop) for lab in labs]
+    rows = {name: figure_row(getattr(sim_figures, name),
+                             [getattr(found, name) for found in lab_figures])
+            for name in CurveFigures.__dataclass_fields__}
+    return {"load": "stress" if dimension == STRESS else "tension", "stop_load": stop,
+            "figures": rows, "simulated": simulated, "laboratory": labs,
+            "specimens": [str(path) for path in paths]}
+
+
+def _finite_or_none(value):
+    if isinstance(value, list):
+        return [_finite_or_none(v) for v in value]
+    return value if not isinstance(value, float) or math.isfinite(value) else None
 
 
 def as_json(result: dict) -> dict:
     """The figures of :func:`compare` for a JSON file (null where a figure does not exist)."""
-    figures = {name: {k: v if math.isfinite(v) else None for k, v in row.items()}
+    figures = {name: {k: _finite_or_none(v) for k, v in row.items()}
                for name, row in result["figures"].items()}
-    return {"load": result["load"], "stop_load": result["stop_load"], "figures": figures}
+    return {"load": result["load"], "stop_load": result["stop_load"],
+            "specimens": result["specimens"], "figures": figures}

@@ -393,19 +393,24 @@ def plot_cantilever(details: dict, reference_stiffness: float, path: Path) -> Pa
 
 
 def plot_comparison(comparison: dict, path: Path) -> Path:
-    """The simulated and the laboratory tensile curve (Fig. 5.4), with each one's stretch at
-    the stop load and initial modulus."""
+    """The simulated and the laboratory tensile curves (Fig. 5.4; every specimen), with the
+    stretch at the stop load and the initial modulus (the laboratory's mean)."""
     stress = comparison["load"] == "stress"
     scale, unit = (1e-6, "MPa") if stress else (1.0, "N/m")
     fig = _figure(6.0, 4.2)
     ax = fig.add_subplot(1, 1, 1)
     figures = comparison["figures"]
-    for key, colour, label in (("simulated", "tab:blue", "simulation"),
-                               ("laboratory", "tab:orange", "laboratory")):
-        curve = comparison[key]
-        ax.plot(curve.strain * 100.0, curve.load * scale, "-", color=colour, lw=1.2,
-                label=f"{label}: initial modulus "
-                      f"{figures['initial_modulus'][label] * scale:.3g} {unit}")
+    labs = comparison["laboratory"]
+    curves = [("simulation", "tab:blue", comparison["simulated"], 1.4)]
+    curves += [("laboratory", "tab:orange", lab, 0.9) for lab in labs]
+    mean = f", mean of {len(labs)} specimens" if len(labs) > 1 else ""
+    for k, (label, colour, curve, width) in enumerate(curves):
+        ax.plot(curve.strain * 100.0, curve.load * scale, "-", color=colour, lw=width,
+                alpha=1.0 if k < 2 else 0.6,
+                label=None if k > 1 else f"{label}: initial modulus "
+                f"{figures['initial_modulus'][label] * scale:.3g} {unit}"
+                f"{mean if label == 'laboratory' else ''}")
+    for label, colour in (("simulation", "tab:blue"), ("laboratory", "tab:orange")):
         stretch = figures["stretch"][label]
         if math.isfinite(stretch):
             ax.axvline(stretch * 100.0, color=colour, lw=0.7, ls=":")

@@ -223,6 +223,54 @@ def test_compare_reads_a_tension_per_width_and_stops_at_the_break(tested, tmp_pa
     assert figures["peak_load"]["relative_difference"] == pytest.approx(-0.5)
 
 
+def test_compare_takes_the_mean_over_specimens(tested, tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    save_run(tested, analyse(tested), tmp_path / "run")
+    test = tested.tensile
+    # three specimens pulling 0.9, 1.0 and 1.1 times as hard as the simulation, the second
+    # breaking later: the mean peak is the simulation's, their spread 0.1 of it
+    labs = []
+    for k, factor in enumerate((0.9, 1.0, 1.1)):
+        rows = [(100 * e, factor * s / 1e6) for e, s in zip(test.strain, test.stress,
+                                                              strict=True)]
+        if k == 1:
+            rows.append((100 * test.strain[-1] + 3.0, 1.2 * rows[-1][1]))
+        labs.append(write_curve(tmp_path / f"specimen{k}.csv", "strain [%],stress [MPa]", rows))
+    done = subprocess.run([sys.executable, "-m", "crepe_model.cli", "compare",
+                           str(tmp_path / "run"), *map(str, labs), "--json",
+                           str(tmp_path / "c.json"), "--plot", str(tmp_path / "c.png")],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert "laboratory: the mean of 3 specimens" in done.stdout
+    result = json.loads((tmp_path / "c.json").read_text())
+    assert result["specimens"] == [str(lab) for lab in labs]
+    end = result["figures"]["end_strain"]
+    assert end["specimens"] == 3 and len(end["laboratory_values"]) == 3
+    assert end["laboratory"] == pytest.approx(test.strain[-1] + 0.01)
+    assert end["laboratory_std"] == pytest.approx(0.03 / np.sqrt(3.0))
+    peak = result["figures"]["peak_load"]
+    peaks = np.array([0.9, 1.2, 1.1]) * test.stress[-1]
+    assert peak["laboratory"] == pytest.approx(peaks.mean())
+    assert peak["laboratory_std"] == pytest.approx(peaks.std(ddof=1))
+    assert peak["relative_difference"] == pytest.approx(test.stress[-1] / peaks.mean() - 1)
+    assert (tmp_path / "c.png").stat().st_size > 0
+
+
+def test_compare_refuses_specimens_in_two_kinds_of_load(tmp_path):
+    from crepe_model.compare import read_specimens
+    from crepe_model.errors import CrepeError
+
+    rows = [(k, k) for k in range(10)]
+    stress = write_curve(tmp_path / "a.csv", "strain [%],stress [MPa]", rows)
+    tension = write_curve(tmp_path / "b.csv", "strain [%],tension [N/m]", rows)
+    with pytest.raises(CrepeError, match=re.escape(
+            "b.csv: its load is a tension per width, that of")):
+        read_specimens([stress, tension])
+
+
 def test_compare_averages_a_noisy_lab_curve():
     from crepe_model.compare import Curve, binned, figures
 

@@ -20,6 +20,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
 from .results import DISSIPATED_TERMS, STORED_TERMS, WORK_TERMS, RunData, energy_balance
+from .tensile import initial_fit
 
 __all__ = [
     "animate",
@@ -347,14 +348,19 @@ def plot_tensile(data: RunData, out_dir: Path) -> list[Path]:
     fig = _figure(6.0, 7.0)
     top = fig.add_subplot(2, 1, 1)
     top.plot(strain * 100.0, stress / 1e6, "-", color="tab:blue", lw=1.2)
-    top.plot(strain * 100.0, test["initial_modulus"] * strain / 1e6, "k--", lw=0.7,
-             label=f"initial modulus {test['initial_modulus'] / 1e6:.3g} MPa")
+    # the line the initial modulus was fitted as, over the samples it was fitted to
+    stop = data.scene["tensile_test"]["stop_stress_ratio"] * (
+        data.scene["web"]["plasticity"]["yield_stress"])
+    _, intercept, count = initial_fit(strain, stress, stop)
+    fitted = strain[:count]
+    top.plot(fitted * 100.0, (intercept + test["initial_modulus"] * fitted) / 1e6, "k--",
+             lw=0.9, label=f"initial modulus {test['initial_modulus'] / 1e6:.3g} MPa (fit)")
     if np.isfinite(test["inflection_strain"]):
         top.axvline(test["inflection_strain"] * 100.0, color="0.6", ls=":", lw=0.8,
                     label="inflection")
     top.axvline(test["stretch"] * 100.0, color="tab:red", lw=0.8,
                 label=f"stretch {test['stretch'] * 100:.3g}%")
-    top.set_ylim(0.0, 1.1 * stress.max())
+    top.set_ylim(0.0, 1.1 * stress.max() / 1e6)
     top.set_xlabel("strain (%)")
     top.set_ylabel("stress (MPa)")
     top.legend(fontsize=8)

@@ -134,9 +134,11 @@ def turn_onto_x(pos: np.ndarray) -> np.ndarray:
     return pos[0] + rel @ np.array([[c, s], [-s, c]])
 
 
-def initial_modulus(strain: np.ndarray, stress: np.ndarray, stop_stress: float) -> float:
-    """Slope of a straight line fitted to the start of the curve: the samples until the stress
-    has risen by 10% of the stop stress above its starting value (at least four).
+def initial_fit(strain: np.ndarray, stress: np.ndarray,
+                stop_stress: float) -> tuple[float, float, int]:
+    """The straight line fitted to the start of the curve, over the samples until the stress
+    has risen by 10% of the stop stress above its starting value (at least four): (slope,
+    intercept, samples).
 
     The held relaxation leaves the sheet with a small residual stress at zero strain, hence the
     free intercept. (A fit over a fixed strain window is dominated by the start-up of the
@@ -144,7 +146,13 @@ def initial_modulus(strain: np.ndarray, stress: np.ndarray, stop_stress: float) 
     first = stress - stress[0] <= 0.1 * stop_stress
     first[: min(4, stress.size)] = True
     first &= np.cumsum(~first) == 0  # only the leading run of samples
-    return float(np.polyfit(strain[first], stress[first], 1)[0])
+    slope, intercept = np.polyfit(strain[first], stress[first], 1)
+    return float(slope), float(intercept), int(first.sum())
+
+
+def initial_modulus(strain: np.ndarray, stress: np.ndarray, stop_stress: float) -> float:
+    """The initial modulus: the slope of :func:`initial_fit`."""
+    return initial_fit(strain, stress, stop_stress)[0]
 
 
 INFLECTION_WINDOW = 1.0 / 16.0

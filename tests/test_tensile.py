@@ -123,6 +123,19 @@ def test_summary_and_results_carry_the_test(tested, tmp_path):
     assert data.tensile["stretch"] == pytest.approx(tested.tensile.stretch)
 
 
+def test_the_tensile_plot_shows_the_curve(tested, tmp_path, monkeypatch):
+    from crepe_model import plots
+
+    saved = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path, dpi=plots.DPI: saved.append(fig))
+    save_run(tested, None, tmp_path)
+    plots.plot_tensile(load_run(tmp_path), tmp_path)
+    top = saved[0].axes[0]
+    peak = tested.tensile.stress.max() / 1e6  # MPa, as the axis is labelled
+    low, high = top.get_ylim()
+    assert low == 0.0 and peak < high < 1.2 * peak  # the curve fills the axes
+
+
 def test_results_keep_the_plastic_state(tested, tmp_path):
     # issue 3: the stress state per link and per sublayer is saved with the results
     save_run(tested, None, tmp_path)

@@ -11,8 +11,9 @@ Both curves go through the same definitions (:mod:`crepe_model.tensile`): the in
 over the samples until the load has risen by 10% of the simulation's stop load, and the strain
 at which the stop load (stop_stress_ratio x sigma_y, the thesis's stretch) is reached; then
 the strain at the highest load (the laboratory's break) and that load, and the strain of the
-inflection (Fig. 5.4), by the noise-aware rule of :func:`crepe_model.tensile.inflection_strain`
-(the run's own, found after its grip's start-up). A laboratory curve of more than LAB_BINS
+inflection (Fig. 5.4: the lowest tangent modulus), by the noise-aware rule of
+:func:`crepe_model.tensile.inflection_strain` (the run's own, found after its grip's
+start-up). A laboratory curve of more than LAB_BINS
 samples is first averaged into LAB_BINS strain bins.
 
 A grade is usually tested on several specimens (ISO 12625-4; the thesis's Fig. 5.4 repeats

@@ -51,7 +51,7 @@ class TensileResult:
     stress: np.ndarray  # nominal stress F / (w h), Pa
     stretch: float  # strain when the stop stress is reached
     initial_modulus: float  # Pa, slope of the first part of the curve
-    inflection_strain: float  # after the grip's start-up (nan if none)
+    inflection_strain: float  # minimum of the tangent modulus, after the grip's start-up
     relaxed_position: np.ndarray  # (M, 2) the sheet after relaxation, turned onto x
     stretched_position: np.ndarray  # (M, 2) at the end of the test
     residual_kinetic_fraction: float  # kinetic energy left after relaxation / its peak
@@ -159,8 +159,12 @@ INFLECTION_WINDOW = 1.0 / 16.0
 """Half-width of the window a tangent modulus is fitted over, as a share of the curve's strain
 range (and at least 2.5 sample spacings)."""
 INFLECTION_SIGMAS = 5.0
-"""A maximum of the tangent modulus is an inflection when the modulus falls after it by more
-than this many standard errors of the two fitted slopes."""
+"""A minimum of the tangent modulus is the inflection when the modulus falls to it and rises
+after it by more than this many standard errors of the fitted slopes, and by more than
+INFLECTION_DEPTH of its value."""
+INFLECTION_DEPTH = 0.01
+"""The least fall and rise of the modulus around the inflection, as a share of its value (a
+noise-free curve has no standard error to go by)."""
 
 
 def windowed_slopes(strain: np.ndarray, stress: np.ndarray,
@@ -184,12 +188,14 @@ def windowed_slopes(strain: np.ndarray, stress: np.ndarray,
 
 
 def inflection_strain(strain: np.ndarray, stress: np.ndarray, start: int = 0) -> float:
-    """Strain of the inflection (Sec. 3.5, Fig. 3.6; Fig. 5.4: "a mild inflection point where
-    the strain is around 7%"): the first maximum of the tangent modulus after sample
-    ``start`` after which the modulus falls by more than INFLECTION_SIGMAS standard errors
-    before it rises above the maximum again; nan if there is none. The modulus is fitted over
-    windows of INFLECTION_WINDOW of the strain range, so that sample noise (a laboratory
-    curve's, or the dynamics of a pull) makes no maxima of its own."""
+    """Strain of the inflection as the thesis describes it: "the stiffness first decreases and
+    then increases until the paper breaks" (Ch. 6), "a mild inflection point where the strain is
+    around 7%, and the slope keeps increasing until the sample breaks" (Fig. 5.4). That is the
+    first minimum of the tangent modulus after sample ``start`` which the modulus falls to and
+    then rises from by more than INFLECTION_SIGMAS standard errors each (and more than
+    INFLECTION_DEPTH of its value); nan if there is none.
+    The modulus is fitted over windows of INFLECTION_WINDOW of the strain range, so that sample
+    noise (a laboratory curve's, or the dynamics of a pull) makes no minima of its own."""
     strain = np.asarray(strain[start:], dtype=float)
     stress = np.asarray(stress[start:], dtype=float)
     if strain.size < 9:
@@ -199,15 +205,23 @@ def inflection_strain(strain: np.ndarray, stress: np.ndarray, start: int = 0) ->
     slope, error = windowed_slopes(strain, stress, half)
     fitted = np.nonzero(np.isfinite(slope))[0]
     for j in range(1, fitted.size - 1):
-        peak = fitted[j]
-        if not slope[fitted[j - 1]] < slope[peak] >= slope[fitted[j + 1]]:
+        low = fitted[j]
+        if not slope[fitted[j - 1]] > slope[low] <= slope[fitted[j + 1]]:
             continue
-        after = fitted[j + 1:]
-        higher = np.nonzero(slope[after] > slope[peak])[0]
-        after = after[: higher[0]] if higher.size else after
-        dip = after[np.argmin(slope[after])]
-        if slope[peak] - slope[dip] > INFLECTION_SIGMAS * np.hypot(error[peak], error[dip]):
-            return float(strain[peak])
+        # the highest modulus on either side before it comes down below this minimum again
+        before, after = fitted[:j], fitted[j + 1:]
+        lower = np.nonzero(slope[before] < slope[low])[0]
+        before = before[lower[-1] + 1:] if lower.size else before
+        lower = np.nonzero(slope[after] < slope[low])[0]
+        after = after[: lower[0]] if lower.size else after
+        if before.size == 0 or after.size == 0:
+            continue
+        rises = [slope[side] - slope[low] - max(INFLECTION_SIGMAS * np.hypot(error[side],
+                                                                              error[low]),
+                                                  INFLECTION_DEPTH * abs(slope[low]))
+                 for side in (before[np.argmax(slope[before])], after[np.argmax(slope[after])])]
+        if min(rises) > 0.0:
+            return float(strain[low])
     return float("nan")
 
 

@@ -311,8 +311,14 @@ def noisy_lab_curve(slope, noise: float, seed: int):
     return binned(Curve(strain, stress, "stress"))
 
 
+def softening_then_stiffening(strain):
+    """Ch. 6: "the stiffness first decreases and then increases": the modulus is lowest at
+    6.67% strain."""
+    return 15e6 - 200e6 * strain + 1500e6 * strain**2
+
+
 def bump(strain):
-    """A stiffening curve with a mild inflection: a maximum of the modulus at 7.14% strain."""
+    """A stiffening curve whose modulus has a maximum at 7.14% and a minimum at 9.55%."""
     return 10e6 + 100e6 * strain + 8e6 * np.exp(-(((strain - 0.07) / 0.015) ** 2))
 
 
@@ -320,25 +326,27 @@ def bump(strain):
 def test_the_inflection_is_found_through_noise_and_noise_makes_none(seed):
     from crepe_model.tensile import inflection_strain
 
-    # Fig. 5.4: "a mild inflection point where the strain is around 7%"; 1% noise of the peak
-    found = noisy_lab_curve(bump, 0.01, seed)
-    assert inflection_strain(found.strain, found.load) == pytest.approx(0.0714, abs=0.006)
+    # Fig. 5.4: "a mild inflection point where the strain is around 7%, and the slope keeps
+    # increasing": here at 6.67%, with noise of 1% of the peak load (40 draws: 5.1-7.9%)
+    found = noisy_lab_curve(softening_then_stiffening, 0.01, seed)
+    assert inflection_strain(found.strain, found.load) == pytest.approx(0.0667, abs=0.02)
     # no inflection in a straight or a convex curve, noisy as it is (the rule before session 7,
     # the first maximum of the 5-sample smoothed slope, found one at 0.7-1.5% strain in
     # straight curves with this noise)
     for slope in (lambda e: np.full_like(e, 20e6), lambda e: 5e6 + 400e6 * e + 3e9 * e**2):
-        for noise in (0.005, 0.02):
+        for noise in (0.0, 0.005, 0.02):
             flat = noisy_lab_curve(slope, noise, seed)
             assert np.isnan(inflection_strain(flat.strain, flat.load))
 
 
-def test_the_inflection_is_the_first_maximum_of_the_modulus_of_a_clean_curve():
+def test_the_inflection_is_the_first_minimum_of_the_modulus_of_a_clean_curve():
     from crepe_model.tensile import inflection_strain
 
     clean = noisy_lab_curve(bump, 0.0, 0)
-    assert inflection_strain(clean.strain, clean.load) == pytest.approx(0.0714, abs=0.003)
+    # the minimum after the bump, not its maximum (0.0714); 0.0955 less the window's smoothing
+    assert inflection_strain(clean.strain, clean.load) == pytest.approx(0.0955, abs=0.003)
     # samples before ``start`` are passed over: a pull's start-up
-    start = int(np.searchsorted(clean.strain, 0.09))
+    start = int(np.searchsorted(clean.strain, 0.1))
     assert np.isnan(inflection_strain(clean.strain, clean.load, start))
 
 

@@ -357,7 +357,7 @@ def plot_tensile(data: RunData, out_dir: Path) -> list[Path]:
              lw=0.9, label=f"initial modulus {test['initial_modulus'] / 1e6:.3g} MPa (fit)")
     if np.isfinite(test["inflection_strain"]):
         top.axvline(test["inflection_strain"] * 100.0, color="0.6", ls=":", lw=0.8,
-                    label="inflection")
+                    label="inflection (lowest tangent modulus)")
     top.axvline(test["stretch"] * 100.0, color="tab:red", lw=0.8,
                 label=f"stretch {test['stretch'] * 100:.3g}%")
     top.set_ylim(0.0, 1.1 * stress.max() / 1e6)

@@ -257,17 +257,16 @@ AUTO_RESTARTS = 3
 """How often a ``time_step = "auto"`` run that went unstable is restarted at half the step."""
 
 
-def run_scene(scene: Scene, progress: Callable[[int, int], None] | None = None,
-              report: Callable[[str], None] | None = None) -> RunResult:
-    """Run a creping scene as its file describes; with [tensile_test], creping ends when the
-    whole web has debonded (or at the duration) and the creped sheet is then tested.
+def run_creping(scene: Scene, progress: Callable[[int, int], None] | None = None
+                ) -> tuple[ParticleSystem, RunResult]:
+    """The creping stage of a scene: (the system as creping left it, its records). With
+    [tensile_test], creping ends when the whole web has debonded (or at the duration).
 
     The automatic step is SAFETY x the limit of the initial state, but the self-contact
     barrier (2.12) stiffens as e^(d_c/d_s)/d_s^2 when folds are pressed together: a run that
     goes unstable on the automatic step is restarted at half the step (up to AUTO_RESTARTS
     times; ``time_step_restarts`` in the summary). A given step is never changed."""
     numerics = scene.numerics
-    testing = scene.tensile_test is not None
     scale = 1.0
     for restart in range(AUTO_RESTARTS + 1):
         system = build_creping_system(scene)
@@ -275,7 +274,8 @@ def run_scene(scene: Scene, progress: Callable[[int, int], None] | None = None,
         try:
             result = run_system(
                 system, scene, numerics.duration, dt * scale, limit, numerics.record_interval,
-                numerics.snapshot_interval, progress, until_debonded=testing,
+                numerics.snapshot_interval, progress,
+                until_debonded=scene.tensile_test is not None,
             )
             break
         except InstabilityError as error:
@@ -287,7 +287,15 @@ def run_scene(scene: Scene, progress: Callable[[int, int], None] | None = None,
                           "(automatic step halved)", RuntimeWarning, stacklevel=2)
             scale *= 0.5
     result.time_step_restarts = restart
-    if testing:
+    return system, result
+
+
+def run_scene(scene: Scene, progress: Callable[[int, int], None] | None = None,
+              report: Callable[[str], None] | None = None) -> RunResult:
+    """Run a creping scene as its file describes (:func:`run_creping`); with [tensile_test]
+    the creped sheet is then tested (``report`` follows the automatic pulling speed)."""
+    system, result = run_creping(scene, progress)
+    if scene.tensile_test is not None:
         from .tensile import tensile_test
 
         try:

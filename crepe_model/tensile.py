@@ -40,7 +40,7 @@ from .integrator import Particles
 from .scene import Scene
 from .simulate import internal_forces, run_system
 from .system import ParticleSystem
-from .timestep import choose_time_step
+from .timestep import StepLimit, choose_time_step
 
 
 @dataclass
@@ -402,27 +402,46 @@ def quasi_static_pull(sheet: ParticleSystem, scene: Scene, stop_stress: float, d
         previous = current
 
 
+@dataclass
+class RelaxedSheet:
+    """The creped sheet cut out, relaxed, turned onto the x axis and gripped at both ends."""
+
+    sheet: ParticleSystem
+    dt: float  # s, the sheet's own automatic step
+    limit: StepLimit  # what sets it
+    stop_stress: float  # Pa, stop_stress_ratio x sigma_y
+    residual_kinetic_fraction: float
+    relaxation_time: float  # s
+
+
+def relaxed_sheet(system: ParticleSystem, scene: Scene) -> RelaxedSheet:
+    """Cut the creped sheet out of a creping run and relax it, ready to be pulled."""
+    start, stop = creped_range(system)
+    sheet = cut_sheet(system, start, stop, scene.blade.friction)
+    # a quasi-static test of its own: the automatic step, not the creping one
+    dt, limit = choose_time_step(sheet, None)
+    residual, relaxation = relax(sheet, scene, scene.tensile_test.relaxation_time, dt, limit)
+    sheet.particles.pos[:] = turn_onto_x(sheet.particles.pos)
+    sheet.particles.vel[:] = 0.0
+    sheet.particles.free[[0, -1]] = 0
+    stop_stress = scene.tensile_test.stop_stress_ratio * scene.web.plasticity.yield_stress
+    return RelaxedSheet(sheet, dt, limit, stop_stress, residual, relaxation)
+
+
 def tensile_test(system: ParticleSystem, scene: Scene,
                  report: Callable[[str], None] | None = None) -> TensileResult:
     """Cut out the creped sheet, relax it, and pull it to stop_stress_ratio x sigma_y (at a
     speed shown to be quasi-static, unless the scene gives one; ``report`` follows the
     halvings)."""
     spec = scene.tensile_test
-    start, stop = creped_range(system)
-    sheet = cut_sheet(system, start, stop, scene.blade.friction)
-    # a quasi-static test of its own: the automatic step, not the creping one
-    dt, limit = choose_time_step(sheet, None)
-    residual, relaxation = relax(sheet, scene, spec.relaxation_time, dt, limit)
-    sheet.particles.pos[:] = turn_onto_x(sheet.particles.pos)
-    sheet.particles.vel[:] = 0.0
-    relaxed = sheet.particles.pos.copy()
-    sheet.particles.free[[0, -1]] = 0
-    stop_stress = spec.stop_stress_ratio * scene.web.plasticity.yield_stress
+    ready = relaxed_sheet(system, scene)
+    relaxed = ready.sheet.particles.pos.copy()
     if spec.pulling_speed is None:
-        curve, last, change, wall = quasi_static_pull(sheet, scene, stop_stress, dt, limit,
-                                                      report)
+        curve, last, change, wall = quasi_static_pull(ready.sheet, scene, ready.stop_stress,
+                                                      ready.dt, ready.limit, report)
     else:
-        last = Pull(sheet, scene, spec.pulling_speed, stop_stress, dt, limit)
+        last = Pull(ready.sheet, scene, spec.pulling_speed, ready.stop_stress, ready.dt,
+                    ready.limit)
         curve = last.curve()
         change, wall = float("nan"), last.wall_time
     return TensileResult(
@@ -430,7 +449,7 @@ def tensile_test(system: ParticleSystem, scene: Scene,
         initial_modulus=curve.initial_modulus,
         inflection_strain=inflection_strain(curve.strain, curve.stress, last.ramp),
         relaxed_position=relaxed, stretched_position=last.sheet.particles.pos.copy(),
-        residual_kinetic_fraction=residual, relaxation_time=relaxation, wall_time=wall,
-        pulling_speed=last.speed, rate_extrapolated=spec.pulling_speed is None,
-        quasi_static_change=change,
+        residual_kinetic_fraction=ready.residual_kinetic_fraction,
+        relaxation_time=ready.relaxation_time, wall_time=wall, pulling_speed=last.speed,
+        rate_extrapolated=spec.pulling_speed is None, quasi_static_change=change,
     )

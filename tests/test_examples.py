@@ -57,3 +57,25 @@ def test_region_forces_average_each_basis_weight_region():
     force = np.array([9.0, 1.0, 2.0, 3.0, 4.0, 9.0])
     rows = module.region_means(s, force, length=2.0, offset=0.0, web_length=4.0)
     assert rows == [(0, "low", 1.5, 2), (1, "high", 3.5, 2)]
+
+
+def test_pulling_speeds_study_extrapolates_each_pair():
+    import subprocess
+    import sys
+
+    root = Path(__file__).parents[1]
+    script = root / "examples" / "studies" / "pulling_speeds.py"
+    # the Table 3.1 base on a 2 mm web of 51 particles, pulled at 4 and 2 m/s: seconds
+    done = subprocess.run(
+        [sys.executable, str(script), str(root / "examples" / "scenes" / "table3_1_base.toml"),
+         "--speeds", "4,2", "--set", "web.length=2 mm", "--set", "numerics.particles=51",
+         "--set", "numerics.duration=150 us", "--set", "numerics.time_step=auto"],
+        capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    plain = [line.split() for line in lines[1:3]]
+    assert [float(row[0]) for row in plain] == [4.0, 2.0]
+    extrapolated = lines[4].replace(",", " ").split()
+    assert [float(v) for v in extrapolated[:2]] == [4.0, 2.0]
+    # the stretch of the zero-speed curve stays near the plain pulls' (it hardly moves with V)
+    assert float(extrapolated[2]) == pytest.approx(float(plain[1][1]), rel=0.05)

@@ -298,52 +298,43 @@ def test_compare_averages_a_noisy_lab_curve():
     assert found.stretch == pytest.approx(9e6 / 20e6, rel=0.01)
 
 
-def noisy_lab_curve(slope, noise: float, seed: int):
-    """A curve of 3000 samples over 20% strain with the tangent modulus ``slope(strain)``
-    and noise of ``noise`` x its peak stress, averaged into 100 strain bins."""
-    from crepe_model.compare import Curve, binned
+def inflection_study():
+    """examples/studies/inflection_noise.py: the synthetic curves of the docs' table."""
+    import importlib.util
 
-    strain = np.linspace(0.0, 0.2, 3000)
-    tangent = slope(strain)
-    stress = np.concatenate([[0.0], np.cumsum(0.5 * (tangent[1:] + tangent[:-1])
-                                              * np.diff(strain))])
-    stress += noise * stress.max() * np.random.default_rng(seed).standard_normal(strain.size)
-    return binned(Curve(strain, stress, "stress"))
-
-
-def softening_then_stiffening(strain):
-    """Ch. 6: "the stiffness first decreases and then increases": the modulus is lowest at
-    6.67% strain."""
-    return 15e6 - 200e6 * strain + 1500e6 * strain**2
-
-
-def bump(strain):
-    """A stiffening curve whose modulus has a maximum at 7.14% and a minimum at 9.55%."""
-    return 10e6 + 100e6 * strain + 8e6 * np.exp(-(((strain - 0.07) / 0.015) ** 2))
+    script = Path(__file__).parents[1] / "examples" / "studies" / "inflection_noise.py"
+    spec = importlib.util.spec_from_file_location("inflection_noise", script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 @pytest.mark.parametrize("seed", range(4))
 def test_the_inflection_is_found_through_noise_and_noise_makes_none(seed):
     from crepe_model.tensile import inflection_strain
 
+    study = inflection_study()
+    straight, convex, softening, _ = study.MODULI.values()
     # Fig. 5.4: "a mild inflection point where the strain is around 7%, and the slope keeps
-    # increasing": here at 6.67%, with noise of 1% of the peak load (40 draws: 5.1-7.9%)
-    found = noisy_lab_curve(softening_then_stiffening, 0.01, seed)
+    # increasing": here at 6.67%, with noise of 1% of the peak load (40 draws: 5.3-8.1%)
+    found = study.noisy_lab_curve(softening, 0.01, seed)
     assert inflection_strain(found.strain, found.load) == pytest.approx(0.0667, abs=0.02)
     # no inflection in a straight or a convex curve, noisy as it is (the rule before session 7,
     # the first maximum of the 5-sample smoothed slope, found one at 0.7-1.5% strain in
     # straight curves with this noise)
-    for slope in (lambda e: np.full_like(e, 20e6), lambda e: 5e6 + 400e6 * e + 3e9 * e**2):
+    for modulus in (straight, convex):
         for noise in (0.0, 0.005, 0.02):
-            flat = noisy_lab_curve(slope, noise, seed)
+            flat = study.noisy_lab_curve(modulus, noise, seed)
             assert np.isnan(inflection_strain(flat.strain, flat.load))
 
 
 def test_the_inflection_is_the_first_minimum_of_the_modulus_of_a_clean_curve():
     from crepe_model.tensile import inflection_strain
 
-    clean = noisy_lab_curve(bump, 0.0, 0)
-    # the minimum after the bump, not its maximum (0.0714); 0.0955 less the window's smoothing
+    study = inflection_study()
+    bump = list(study.MODULI.values())[3]  # highest at 7.14%, lowest at 9.55%
+    clean = study.noisy_lab_curve(bump, 0.0, 0)
+    # the minimum after the bump, not its maximum; 0.0955 less the window's smoothing
     assert inflection_strain(clean.strain, clean.load) == pytest.approx(0.0955, abs=0.003)
     # samples before ``start`` are passed over: a pull's start-up
     start = int(np.searchsorted(clean.strain, 0.1))

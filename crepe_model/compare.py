@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import CrepeError, SceneError
-from .tensile import inflection_strain, initial_modulus
+from .tensile import inflection_strain, initial_modulus, stop_strain
 from .units import DIMENSIONLESS, to_si
 
 STRESS = "[mass]/[length]/[time]**2"
@@ -149,15 +149,9 @@ def stop_load(scene: dict, dimension: str) -> float:
 def figures(curve: Curve, stop: float, inflection: float | None = None) -> CurveFigures:
     """The definitions of :mod:`crepe_model.tensile` applied to a curve (``inflection``: one
     already found, as a run's own)."""
-    reached = np.nonzero(curve.load >= stop)[0]
-    if reached.size and reached[0] > 0:
-        k = reached[0]
-        stretch = float(np.interp(stop, curve.load[k - 1 : k + 1], curve.strain[k - 1 : k + 1]))
-    else:
-        stretch = float(curve.strain[0]) if reached.size else float("nan")
     return CurveFigures(
         initial_modulus=initial_modulus(curve.strain, curve.load, stop),
-        stretch=stretch,
+        stretch=stop_strain(curve.strain, curve.load, stop),
         end_strain=float(curve.strain[-1]),
         peak_load=float(curve.load.max()),
         inflection_strain=(inflection_strain(curve.strain, curve.load) if inflection is None

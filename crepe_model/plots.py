@@ -19,6 +19,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
+from .compare import STRESS, stop_load
 from .results import DISSIPATED_TERMS, STORED_TERMS, WORK_TERMS, RunData, energy_balance
 from .tensile import initial_fit
 
@@ -349,9 +350,7 @@ def plot_tensile(data: RunData, out_dir: Path) -> list[Path]:
     top = fig.add_subplot(2, 1, 1)
     top.plot(strain * 100.0, stress / 1e6, "-", color="tab:blue", lw=1.2)
     # the line the initial modulus was fitted as, over the samples it was fitted to
-    stop = data.scene["tensile_test"]["stop_stress_ratio"] * (
-        data.scene["web"]["plasticity"]["yield_stress"])
-    _, intercept, count = initial_fit(strain, stress, stop)
+    _, intercept, count = initial_fit(strain, stress, stop_load(data.scene, STRESS))
     fitted = strain[:count]
     top.plot(fitted * 100.0, (intercept + test["initial_modulus"] * fitted) / 1e6, "k--",
              lw=0.9, label=f"initial modulus {test['initial_modulus'] / 1e6:.3g} MPa (fit)")

@@ -275,15 +275,28 @@ class Curve:
     initial_modulus: float  # Pa
 
 
+def stop_strain(strain: np.ndarray, stress: np.ndarray, stop_stress: float) -> float:
+    """The strain at which the stress first reaches ``stop_stress``, between the samples around
+    it (the thesis's stretch); the first strain if the curve starts above it, nan if never."""
+    above = np.nonzero(stress >= stop_stress)[0]
+    if above.size == 0:
+        return float("nan")
+    k = above[0]
+    if k == 0:
+        return float(strain[0])
+    return float(np.interp(stop_stress, stress[k - 1:k + 1], strain[k - 1:k + 1]))
+
+
 def stop_curve(strain: np.ndarray, stress: np.ndarray, stop_stress: float) -> Curve | None:
-    """The curve up to the first sample at or above ``stop_stress`` (None if none is)."""
+    """The curve up to the first sample at or above ``stop_stress`` (None if none is, or if it
+    starts there)."""
     above = np.nonzero(stress >= stop_stress)[0]
     if above.size == 0 or above[0] == 0:
         return None
     k = above[0]
-    stretch = float(np.interp(stop_stress, stress[k - 1:k + 1], strain[k - 1:k + 1]))
     strain, stress = strain[:k + 1].copy(), stress[:k + 1].copy()
-    return Curve(strain, stress, stretch, initial_modulus(strain, stress, stop_stress))
+    return Curve(strain, stress, stop_strain(strain, stress, stop_stress),
+                 initial_modulus(strain, stress, stop_stress))
 
 
 class Pull:

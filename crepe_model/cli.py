@@ -45,11 +45,14 @@ def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
                  overrides: list[str], plots: bool) -> dict:
     """Load, run, analyse, save (HDF5 + summary JSON), optionally plot; return the summary."""
     from .analysis import analyse
-    from .results import load_run, save_run, summary, write_summary
+    from .results import load_run, save_run, summary, writable_directory, write_summary
     from .scene import load_scene, parse_override_args
     from .simulate import run_scene
 
     scene = load_scene(scene_path, parse_override_args(overrides))
+    writable_directory(out_dir)  # before the run, not after it
+    if summary_path is not None:
+        writable_directory(summary_path.parent)
     bar, update = progress_bar(scene, scene_path.stem)
     try:
         result = run_scene(scene, progress=update,
@@ -61,7 +64,6 @@ def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
     finally:
         bar.close()
     analysis = analyse(result)
-    out_dir.mkdir(parents=True, exist_ok=True)
     h5 = save_run(result, analysis, out_dir)
     digest = summary(result, analysis)
     write_summary(digest, summary_path or out_dir / "summary.json")
@@ -131,6 +133,15 @@ def command_plot(args: argparse.Namespace) -> None:
         print(path)
 
 
+def writable_outputs(*files: str | None) -> None:
+    """Check, before anything is computed, that the given output files can be written."""
+    from .results import writable_directory
+
+    for name in files:
+        if name:
+            writable_directory(Path(name).parent)
+
+
 def parse_params(items: list[str]) -> dict[str, float]:
     """KEY=VALUE pairs with numeric values."""
     params = {}
@@ -148,7 +159,9 @@ def parse_params(items: list[str]) -> dict[str, float]:
 def command_validate(args: argparse.Namespace) -> None:
     from .validation import run_validation
 
-    report = run_validation(args.case, parse_params(args.param))
+    params = parse_params(args.param)
+    writable_outputs(args.json, args.plot)
+    report = run_validation(args.case, params)
     data = report.as_dict()
     print(f"{report.case}: measured {report.measured:.5g}, reference {report.reference:.5g}, "
           f"relative error {report.relative_error:.2%} (tolerance {report.tolerance:.0%}): "
@@ -174,6 +187,7 @@ def command_compare(args: argparse.Namespace) -> None:
     from .results import load_run
 
     run = load_run(saved_run(args.run))
+    writable_outputs(args.json, args.plot)
     result = compare(run.tensile, run.scene, args.lab)
     scale, unit = (1e-6, "MPa") if result["load"] == "stress" else (1.0, "N/m")
     shown = {"initial_modulus": (scale, unit), "stretch": (100.0, "%"),
@@ -314,9 +328,9 @@ def command_unit_accuracy(args: argparse.Namespace) -> None:
     from .response_table import accuracy_markdown, accuracy_study
 
     command = f"crepe unit accuracy --workers {args.workers} -o {args.output}"
-    rows = accuracy_study(workers=args.workers)
     output = Path(args.output)
-    output.parent.mkdir(parents=True, exist_ok=True)
+    writable_outputs(args.output)
+    rows = accuracy_study(workers=args.workers)
     output.with_suffix(".json").write_text(json.dumps(rows, indent=1))  # every run, in full
     text = accuracy_markdown(rows, command)
     output.write_text(text)
@@ -414,6 +428,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args) or 0
     except CrepeError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:  # a file the user named that cannot be read or written
         print(f"error: {error}", file=sys.stderr)
         return 2
 

@@ -148,14 +148,16 @@ def build_table(out: Path, work_dir: Path, grid: dict[str, list[float]] | None =
                 progress: Callable[[int, int], None] | None = None) -> dict:
     """Evaluate every grid node (resumable under ``work_dir/points``) and write the table."""
     from .effects.compiled import source_tree_hash
-    from .sweep import submitter, write_atomically
+    from .results import writable_directory, write_atomically
+    from .sweep import submitter
     from .unit import default_material
 
     grid = grid or DEFAULT_GRID
     check_grid(grid)
     material = material or default_material()
     points = grid_points(grid)
-    stored = Path(work_dir) / "points"
+    stored = writable_directory(Path(work_dir) / "points")
+    writable_directory(Path(out).parent)
     tag = f"f{fidelity}-{source_tree_hash()}"
     results: dict[int, dict] = {}
     todo = []

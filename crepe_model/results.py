@@ -44,6 +44,7 @@ from .energy import (
     energy_balance_error,
     energy_balance_scale,
 )
+from .errors import CrepeError
 from .scene import resolved_dict, scene_hash
 from .simulate import RunResult
 
@@ -62,6 +63,8 @@ __all__ = [
     "load_run",
     "save_run",
     "summary",
+    "writable_directory",
+    "write_atomically",
     "write_summary",
 ]
 
@@ -134,8 +137,24 @@ class RunData:
 # --------------------------------------------------------------------------- helpers
 
 
+def writable_directory(path: Path) -> Path:
+    """Create ``path`` (and its parents) and check that files can be written in it, before
+    anything is computed for it; a CrepeError naming the directory and the reason if not."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise CrepeError(f"{path}: is a file, not a directory for results; choose another")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as error:
+        raise CrepeError(f"{path}: cannot write results here ({error.strerror or error}); "
+                         "choose another directory") from None
+    return path
+
+
 @contextlib.contextmanager
-def _atomic_path(path: Path) -> Iterator[Path]:
+def atomic_path(path: Path) -> Iterator[Path]:
     """Yield a temporary path next to ``path``; move it onto ``path`` if the block succeeds."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -231,7 +250,7 @@ def save_run(result: RunResult, analysis: object | None, directory: Path) -> Pat
     """
     path = Path(directory) / RUN_FILE
     dt = float(result.time_step)
-    with _atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
         f.attrs["creator"] = "crepe_model"
         f.attrs["version"] = _version()
 
@@ -419,11 +438,15 @@ def summary(result: RunResult, analysis: object | None) -> dict[str, Any]:
     return _json_safe(values)
 
 
+def write_atomically(path: Path, text: str) -> None:
+    """Write a text file so that it either exists whole or not at all."""
+    with atomic_path(Path(path)) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+
+
 def write_summary(summary: Mapping[str, Any], path: Path) -> Path:
     """Write ``summary`` as JSON (NaN/inf as null) atomically; return the path."""
     path = Path(path)
-    text = json.dumps(_json_safe(summary), indent=2, allow_nan=False) + "\n"
-    with _atomic_path(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
+    write_atomically(path, json.dumps(_json_safe(summary), indent=2, allow_nan=False) + "\n")
     return path
 

@@ -35,15 +35,14 @@ import csv
 import itertools
 import json
 import math
-import os
 import statistics
-import tempfile
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import CrepeError
+from .results import writable_directory, write_atomically
 from .scene import load_scene, resolved_dict, scene_hash
 
 DESIGNS = ("product", "one_at_a_time")
@@ -159,19 +158,6 @@ def run_point(base: str, overrides: dict) -> dict:
     return summary(result, analyse(result))
 
 
-def write_atomically(path: Path, text: str) -> None:
-    """Write a file so that it either exists whole or not at all."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 @dataclass
 class SweepOutcome:
     """Every finished point's overrides and summary, how many were computed or cached, and
@@ -203,8 +189,9 @@ def submitter(workers: int, scheduler: str | None):
 
 def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, scheduler: str | None = None,
               progress: Callable[[int, int], None] | None = None) -> SweepOutcome:
-    """Run every point not stored yet; store each as it finishes."""
-    points_dir = Path(out_dir) / "points"
+    """Run every point not stored yet; store each as it finishes (the output directory is
+    checked to be writable first: no point is computed for nothing)."""
+    points_dir = writable_directory(Path(out_dir) / "points")
     todo, done, failed = [], {}, []
     for point in sweep.points():
         key = scene_hash(load_scene(sweep.base, point))

@@ -64,6 +64,34 @@ def test_run_writes_results_and_summary(tmp_path):
     assert (out / "crepe.gif").stat().st_size > 0
 
 
+@pytest.mark.parametrize("where", ["a file", "under a file"])
+def test_an_output_directory_that_cannot_be_written_is_refused_before_the_run(tmp_path, where):
+    path = tmp_path / "good.toml"
+    path.write_text(small_scene_toml("creping_ratio = 0.3"))
+    blocker = tmp_path / "taken"
+    blocker.write_text("a user's file")
+    out = blocker if where == "a file" else blocker / "out"
+    done = crepe("run", str(path), "-o", str(out))
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert str(out) in done.stderr and "choose another" in done.stderr
+    assert "particle-steps" not in done.stderr  # refused before the run, not after it
+    assert blocker.read_text() == "a user's file"
+
+
+def test_an_unwritable_summary_or_json_file_is_refused_before_computing(tmp_path):
+    path = tmp_path / "good.toml"
+    path.write_text(small_scene_toml("creping_ratio = 0.3"))
+    blocker = tmp_path / "taken"
+    blocker.write_text("")
+    done = crepe("run", str(path), "-o", str(tmp_path / "out"), "--summary",
+                 str(blocker / "s.json"))
+    assert done.returncode == 2 and str(blocker) in done.stderr
+    assert not (tmp_path / "out" / "run.h5").exists()
+    done = crepe("validate", "max-force", "--json", str(blocker / "v.json"))
+    assert done.returncode == 2 and str(blocker) in done.stderr
+    assert "measured" not in done.stdout
+
+
 def test_unknown_validation_case_exits_2():
     done = crepe("validate", "no-such-case")
     assert done.returncode == 2 and "max-force" in done.stderr

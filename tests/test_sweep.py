@@ -69,6 +69,15 @@ def test_bad_sweep_key_is_refused_before_running(tmp_path):
     assert not (tmp_path / "out" / "points").exists()
 
 
+def test_an_unwritable_output_directory_is_refused_before_any_point_runs(tmp_path):
+    sweep = make_sweep(tmp_path)
+    (tmp_path / "taken").write_text("")
+    done = crepe("sweep", str(sweep), "-o", str(tmp_path / "taken" / "out"))
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert str(tmp_path / "taken") in done.stderr and "choose another" in done.stderr
+    assert "points: total" not in done.stdout
+
+
 def test_a_failing_point_does_not_stop_the_others(tmp_path):
     sweep = make_sweep(tmp_path)
     # 1 us is far above this scene's stability limit: that point is refused, not run

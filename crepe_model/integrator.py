@@ -80,12 +80,20 @@ NEIGHBOUR_OVERFLOW = 3
 LINK_COLLAPSED = 4
 
 
+RECORDED_SERIES = 4 + len(ENERGY_COLUMNS)
+"""Time series of a record row: time, creping force and its peak, delamination, energies."""
+
+
+def recorder_sizes(n_steps: int, record_every: int, snapshot_every: int) -> tuple[int, int]:
+    """Rows and snapshots a run of n_steps records (the first state included)."""
+    return n_steps // record_every + 2, n_steps // snapshot_every + 2
+
+
 def make_recorder(
     n_particles: int, n_steps: int, record_every: int, snapshot_every: int
 ) -> Recorder:
     """Preallocated recorder for a run of n_steps."""
-    n_records = n_steps // record_every + 2
-    n_snapshots = n_steps // snapshot_every + 2
+    n_records, n_snapshots = recorder_sizes(n_steps, record_every, snapshot_every)
     return Recorder(
         int(record_every), int(snapshot_every),
         np.zeros(n_records), np.zeros(n_records), np.zeros(n_records), np.zeros(n_records),

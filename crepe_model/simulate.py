@@ -15,7 +15,8 @@ from .effects.plasticity import apply_plastic_axial, apply_plastic_bending, stat
 from .effects.self_contact import apply_self_contact, grown
 from .energy import energy_balance_error
 from .errors import InstabilityError, SimulationError
-from .integrator import ENERGY_COLUMNS, Clock, advance, make_recorder
+from .integrator import ENERGY_COLUMNS, Clock, advance, make_recorder, recorder_sizes
+from .memory import check_records_fit, check_system_fits
 from .scene import Scene
 from .system import ParticleSystem, build_creping_system
 from .timestep import StepLimit, choose_time_step, stability_limit
@@ -175,6 +176,8 @@ def run_system(
     record_every = max(int(round(record_interval / dt)), 1)
     snapshot_every = max(int(round(snapshot_interval / dt)), 1)
     n = system.particles.mass.size
+    check_records_fit(n, *recorder_sizes(n_steps, record_every, snapshot_every),
+                      integrator.RECORDED_SERIES, duration, record_interval, snapshot_interval)
     recorder = make_recorder(n, n_steps, record_every, snapshot_every)
     clock = Clock(
         dt, np.zeros(1), np.zeros(1, dtype=np.int64), np.zeros(2, dtype=np.int64),
@@ -268,6 +271,7 @@ def run_creping(scene: Scene, progress: Callable[[int, int], None] | None = None
     times; ``time_step_restarts`` in the summary). A given step is never changed."""
     numerics = scene.numerics
     scale = 1.0
+    check_system_fits(scene)
     for restart in range(AUTO_RESTARTS + 1):
         system = build_creping_system(scene)
         dt, limit = choose_time_step(system, numerics.time_step)

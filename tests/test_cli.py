@@ -92,6 +92,22 @@ def test_an_unwritable_summary_or_json_file_is_refused_before_computing(tmp_path
     assert "measured" not in done.stdout
 
 
+@pytest.mark.parametrize("overrides, words", [
+    (["numerics.particles=1000000000"], ["particles = 1000000000", "GiB"]),
+    (["numerics.duration=1000 s", "numerics.snapshot_interval=1 ns"],
+     ["snapshot_interval", "snapshots of 51 particles", "GiB"]),
+])
+def test_a_run_too_big_for_the_memory_is_refused_before_it_allocates(tmp_path, overrides,
+                                                                      words):
+    path = tmp_path / "big.toml"
+    path.write_text(small_scene_toml())
+    sets = [arg for item in overrides for arg in ("--set", item)]
+    done = crepe("run", str(path), "-o", str(tmp_path / "out"), *sets)
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    for word in words:
+        assert word in done.stderr
+
+
 def test_unknown_validation_case_exits_2():
     done = crepe("validate", "no-such-case")
     assert done.returncode == 2 and "max-force" in done.stderr

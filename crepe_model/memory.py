@@ -1,0 +1,62 @@
+"""Does a run fit in memory? Checked before anything is allocated, so that a scene asking for
+far more than the machine has (a stray zero in ``particles``, snapshots every step of a long
+run) is refused with the keys to change, not killed by the operating system."""
+
+import os
+
+from .errors import SceneError
+from .scene import Scene
+
+PARTICLE_BYTES = 1600
+"""Bytes of system state per particle, an upper estimate: 907 measured for the elastic web with
+self-contact, 1540 per particle for the three-layer web with its bonds."""
+SUBLAYER_BYTES = 32
+"""Bytes of plastic state per particle and sublayer (4 doubles; 1571 measured in all with 20
+sublayers)."""
+MEMORY_SHARE = 0.8
+"""A run may take at most this share of the memory available when it starts."""
+
+
+def available_memory() -> float:
+    """Bytes of memory available to a new allocation (MemAvailable of /proc/meminfo; else the
+    free physical pages)."""
+    try:
+        with open("/proc/meminfo") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024.0
+    except OSError:
+        pass
+    return float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+
+
+def refuse_unless_it_fits(needed: float, what: str) -> None:
+    """A SceneError if ``needed`` bytes exceed MEMORY_SHARE of the available memory."""
+    free = available_memory()
+    if needed > MEMORY_SHARE * free:
+        raise SceneError(f"{what} need {needed / 2**30:.3g} GiB of memory, more than the "
+                         f"{MEMORY_SHARE * free / 2**30:.3g} GiB a run may take here "
+                         f"({MEMORY_SHARE:.0%} of the {free / 2**30:.3g} GiB available)")
+
+
+def check_system_fits(scene: Scene) -> None:
+    """The particle system of a creping scene, before it is built."""
+    layers = scene.layers.count if scene.layers is not None else 1
+    particles = scene.numerics.particles * layers
+    sublayers = scene.web.plasticity.sublayers if scene.web.plasticity is not None else 0
+    needed = particles * (PARTICLE_BYTES + SUBLAYER_BYTES * sublayers)
+    layered = f" x {layers} layers" if layers > 1 else ""
+    refuse_unless_it_fits(needed, f"[numerics] particles = {scene.numerics.particles}{layered}: "
+                                  "the particle system would")
+
+
+def check_records_fit(particles: int, records: int, snapshots: int, columns: int,
+                      duration: float, record_interval: float, snapshot_interval: float) -> None:
+    """The records of a run (integrator.make_recorder): ``records`` rows of ``columns`` time
+    series and ``snapshots`` snapshots of the positions and bonded flags of every particle."""
+    needed = 8.0 * records * columns + snapshots * (8.0 + 17.0 * particles)
+    refuse_unless_it_fits(
+        needed, f"the records of a {duration:.4g} s run ({snapshots} snapshots of {particles} "
+                f"particles, one every {snapshot_interval:.4g} s, and {records} rows, one every "
+                f"{record_interval:.4g} s; [numerics] snapshot_interval, record_interval and "
+                "duration set them)")

@@ -79,3 +79,31 @@ def test_pulling_speeds_study_extrapolates_each_pair():
     assert [float(v) for v in extrapolated[:2]] == [4.0, 2.0]
     # the stretch of the zero-speed curve stays near the plain pulls' (it hardly moves with V)
     assert float(extrapolated[2]) == pytest.approx(float(plain[1][1]), rel=0.05)
+
+
+def test_table5_1_study_sets_the_model_against_the_grades(tmp_path):
+    import csv
+    import importlib.util
+    import subprocess
+    import sys
+
+    script = Path(__file__).parents[1] / "examples" / "studies" / "table5_1_grades.py"
+    spec = importlib.util.spec_from_file_location("table5_1_grades", script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module.ranks([3.0, 1.0, 3.0, 2.0]) == [3.5, 1.0, 3.5, 2.0]
+    assert module.spearman([1.0, 2.0, 3.0, 4.0], [10.0, 20.0, 25.0, 40.0]) == pytest.approx(1.0)
+    assert module.spearman([1.0, 2.0, 3.0, 4.0], [4.0, 3.0, 2.0, 1.0]) == pytest.approx(-1.0)
+    # a "model" that returns the laboratory's means (in SI) ranks the grades as they are
+    columns = ["point", "web.basis_weight", "stretch", "initial_modulus", "wavelength"]
+    rows = [[name, f"{lab['basis_weight']} g/m^2", lab["stretch"][0] / 100.0,
+             lab["initial_modulus"][0] * 1e6, lab["wavelength"][0] * 1e-6]
+            for name, lab in module.LABORATORY.items()]
+    with (tmp_path / "points.csv").open("w", newline="") as f:
+        csv.writer(f).writerows([columns, *rows])
+    done = subprocess.run([sys.executable, str(script), str(tmp_path)], capture_output=True,
+                          text=True)
+    assert done.returncode == 0, done.stderr
+    assert "| model against laboratory | +1.00 | +1.00 | +1.00 |" in done.stdout
+    assert "| grade 1 | 14.3 | 18.32 +- 2.02 | 18.32 |" in done.stdout
+    assert (tmp_path / "grades.md").read_text() == done.stdout

@@ -19,7 +19,7 @@ MEMORY_SHARE = 0.8
 
 def available_memory() -> float:
     """Bytes of memory available to a new allocation (MemAvailable of /proc/meminfo; else the
-    free physical pages)."""
+    free physical pages; inf where the system tells neither: then nothing is refused)."""
     try:
         with open("/proc/meminfo") as meminfo:
             for line in meminfo:
@@ -27,7 +27,10 @@ def available_memory() -> float:
                     return float(line.split()[1]) * 1024.0
     except OSError:
         pass
-    return float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    try:
+        return float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):  # not on macOS or Windows
+        return float("inf")
 
 
 def refuse_unless_it_fits(needed: float, what: str) -> None:

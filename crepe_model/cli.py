@@ -108,6 +108,15 @@ def command_run(args: argparse.Namespace) -> None:
     print_summary(digest, out)
 
 
+def command_check(args: argparse.Namespace) -> None:
+    """What a scene will run and cost, before running it."""
+    from .check import check_scene, format_check
+    from .scene import load_scene, parse_override_args
+
+    scene = load_scene(args.scene, parse_override_args(args.set))
+    print(format_check(scene, check_scene(scene, args.calibration_steps)))
+
+
 def command_demo(args: argparse.Namespace) -> None:
     out = Path(args.output)
     with resources.as_file(resources.files("crepe_model") / "data" / "demo.toml") as scene:
@@ -359,6 +368,13 @@ def parser() -> argparse.ArgumentParser:
                      help='override a scene value, e.g. --set "blade.angle=90 deg"')
     run.add_argument("--plots", action="store_true", help="write the plots too")
     run.set_defaults(func=command_run)
+    check = sub.add_parser("check", help="what a scene will run and cost, before running it")
+    check.add_argument("scene")
+    check.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                       help='override a scene value, e.g. --set "blade.angle=90 deg"')
+    check.add_argument("--calibration-steps", type=int, default=2000,
+                       help="steps timed to estimate the cost (default 2000)")
+    check.set_defaults(func=command_check)
     demo = sub.add_parser("demo", help="run the built-in example (Fig. 2.10) and plot it")
     demo.add_argument("-o", "--output", default="runs/demo")
     demo.set_defaults(func=command_demo)

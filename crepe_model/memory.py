@@ -42,24 +42,34 @@ def refuse_unless_it_fits(needed: float, what: str) -> None:
                          f"({MEMORY_SHARE:.0%} of the {free / 2**30:.3g} GiB available)")
 
 
+def system_bytes(scene: Scene) -> float:
+    """An upper estimate of the particle system's memory (bytes)."""
+    layers = scene.layers.count if scene.layers is not None else 1
+    sublayers = scene.web.plasticity.sublayers if scene.web.plasticity is not None else 0
+    return scene.numerics.particles * layers * (PARTICLE_BYTES + SUBLAYER_BYTES * sublayers)
+
+
+def record_bytes(particles: int, records: int, snapshots: int, columns: int) -> float:
+    """The records of a run (integrator.make_recorder): ``records`` rows of ``columns`` time
+    series and ``snapshots`` snapshots of the positions and bonded flags of every particle."""
+    return 8.0 * records * columns + snapshots * (8.0 + 17.0 * particles)
+
+
 def check_system_fits(scene: Scene) -> None:
     """The particle system of a creping scene, before it is built."""
     layers = scene.layers.count if scene.layers is not None else 1
-    particles = scene.numerics.particles * layers
-    sublayers = scene.web.plasticity.sublayers if scene.web.plasticity is not None else 0
-    needed = particles * (PARTICLE_BYTES + SUBLAYER_BYTES * sublayers)
     layered = f" x {layers} layers" if layers > 1 else ""
-    refuse_unless_it_fits(needed, f"[numerics] particles = {scene.numerics.particles}{layered}: "
-                                  "the particle system would")
+    refuse_unless_it_fits(system_bytes(scene),
+                          f"[numerics] particles = {scene.numerics.particles}{layered}: "
+                          "the particle system would")
 
 
 def check_records_fit(particles: int, records: int, snapshots: int, columns: int,
                       duration: float, record_interval: float, snapshot_interval: float) -> None:
-    """The records of a run (integrator.make_recorder): ``records`` rows of ``columns`` time
-    series and ``snapshots`` snapshots of the positions and bonded flags of every particle."""
-    needed = 8.0 * records * columns + snapshots * (8.0 + 17.0 * particles)
+    """The records of a run, before they are allocated (:func:`record_bytes`)."""
     refuse_unless_it_fits(
-        needed, f"the records of a {duration:.4g} s run ({snapshots} snapshots of {particles} "
-                f"particles, one every {snapshot_interval:.4g} s, and {records} rows, one every "
-                f"{record_interval:.4g} s; [numerics] snapshot_interval, record_interval and "
-                "duration set them)")
+        record_bytes(particles, records, snapshots, columns),
+        f"the records of a {duration:.4g} s run ({snapshots} snapshots of {particles} "
+        f"particles, one every {snapshot_interval:.4g} s, and {records} rows, one every "
+        f"{record_interval:.4g} s; [numerics] snapshot_interval, record_interval and "
+        "duration set them)")

@@ -1,0 +1,121 @@
+"""What a scene will run and what it will cost, before it runs (``crepe check``): the resolved
+scene with every default filled in and its units, the effects the step is assembled from, the
+time step and what sets its stability limit (Sec. 2.3.3), the memory of the system and of the
+records, and the creping stage's wall time extrapolated from a short calibration run."""
+
+from dataclasses import dataclass
+
+from .integrator import RECORDED_SERIES, recorder_sizes
+from .memory import MEMORY_SHARE, available_memory, record_bytes, system_bytes
+from .scene import INTEGER, SCHEMA, Scene, resolved_dict
+from .simulate import run_system
+from .system import build_creping_system
+from .timestep import SAFETY, StepLimit, choose_time_step
+from .units import format_si
+
+CALIBRATION_STEPS = 2000
+"""Steps of the calibration run that measures the cost of a particle-step."""
+
+
+@dataclass
+class SceneCheck:
+    """The figures ``crepe check`` prints."""
+
+    effects: list[str]
+    particles: int  # all layers
+    spacing: float  # m, a0
+    time_step: float  # s, the step the run will take
+    time_step_given: bool
+    automatic_step: float  # s, what time_step = "auto" would take
+    limit: StepLimit
+    steps: int
+    system_bytes: float
+    record_bytes: float
+    available_bytes: float
+    calibration_steps: int
+    particle_step_cost: float  # s, measured on the calibration run
+    compile_time: float  # s, of the calibration run (0 with a warm cache)
+
+    @property
+    def creping_wall_time(self) -> float:
+        """s: the creping stage at the calibrated cost (at most: with [tensile_test] it ends
+        when the whole web has debonded)."""
+        return self.particle_step_cost * self.particles * self.steps
+
+
+def check_scene(scene: Scene, calibration_steps: int = CALIBRATION_STEPS) -> SceneCheck:
+    """Build the scene's system, choose its step, and time ``calibration_steps`` of it."""
+    numerics = scene.numerics
+    system = build_creping_system(scene)
+    dt, limit = choose_time_step(system, numerics.time_step)
+    automatic, _ = choose_time_step(system, None)
+    steps = max(int(round(numerics.duration / dt)), 1)
+    records, snapshots = recorder_sizes(steps, max(int(round(numerics.record_interval / dt)), 1),
+                                        max(int(round(numerics.snapshot_interval / dt)), 1))
+    n = system.particles.mass.size
+    calibration = min(calibration_steps, steps)
+    run = run_system(system, scene, calibration * dt, dt, limit, calibration * dt,
+                     calibration * dt)
+    return SceneCheck(
+        effects=system.effects, particles=n, spacing=scene.web.length / (numerics.particles - 1),
+        time_step=dt, time_step_given=numerics.time_step is not None, automatic_step=automatic,
+        limit=limit, steps=steps, system_bytes=system_bytes(scene),
+        record_bytes=record_bytes(n, records, snapshots, RECORDED_SERIES),
+        available_bytes=available_memory(), calibration_steps=run.steps,
+        particle_step_cost=run.wall_time / max(run.steps * n, 1), compile_time=run.compile_time,
+    )
+
+
+def resolved_lines(scene: Scene) -> list[str]:
+    """The resolved scene as TOML-like lines, SI values with their units."""
+    lines = []
+    for table, values in resolved_dict(scene).items():
+        nested = {k: v for k, v in values.items() if isinstance(v, dict)}
+        for name, content in [(table, values), *((f"{table}.{k}", v) for k, v in nested.items())]:
+            lines.append(f"[{name}]")
+            fields = SCHEMA[name].fields
+            for key, value in content.items():
+                if isinstance(value, dict):
+                    continue
+                dimension = fields[key].dimension
+                shown = value if dimension in (INTEGER, "") else format_si(value, dimension)
+                lines.append(f"  {key} = {shown}")
+    if scene.numerics.time_step is None:
+        lines.append('  time_step = "auto"')
+    return lines
+
+
+def mebibytes(size: float) -> str:
+    """A size in MiB or GiB."""
+    return f"{size / 2**30:.3g} GiB" if size >= 2**30 else f"{size / 2**20:.3g} MiB"
+
+
+def format_check(scene: Scene, check: SceneCheck) -> str:
+    """The report ``crepe check`` prints."""
+    h = scene.web.thickness
+    given = "given" if check.time_step_given else f'"auto", {SAFETY} x the limit'
+    needed = check.system_bytes + check.record_bytes
+    fits = needed <= MEMORY_SHARE * check.available_bytes
+    tensile = (" and the tensile test comes on top (with pulling_speed \"auto\" three or more "
+               "pulls: 20 s for the Fig. 3.7 sheet, 2-4 min for the Chapter 4 sheets)"
+               if scene.tensile_test is not None else "")
+    ends = ", at most: it ends when the whole web has debonded" if scene.tensile_test else ""
+    lines = [
+        f"effects: {', '.join(check.effects)}",
+        f"particles: {check.particles} (a0 = {check.spacing * 1e6:.4g} um, h/a0 = "
+        f"{h / check.spacing:.3g})",
+        f"time step: {check.time_step:.4g} s ({given}); stability limit "
+        f"{check.limit.limit:.4g} s, set {check.limit.direction} at particle "
+        f"{check.limit.particle}; \"auto\" would take {check.automatic_step:.4g} s",
+        f"steps: {check.steps} over {scene.numerics.duration:.4g} s, "
+        f"{check.steps * check.particles:.3g} particle-steps",
+        f"memory: {mebibytes(check.system_bytes)} for the system and "
+        f"{mebibytes(check.record_bytes)} for the records, of "
+        f"{mebibytes(check.available_bytes)} available ({'fits' if fits else 'does NOT fit'})",
+        f"cost: {check.particle_step_cost * 1e9:.3g} ns per particle-step over "
+        f"{check.calibration_steps} calibration steps (compile {check.compile_time:.1f} s): "
+        f"creping about {check.creping_wall_time:.3g} s{ends} (folds and self-contact make "
+        f"later steps dearer than the first ones){tensile}",
+        "the resolved scene (SI, every default filled in):",
+    ]
+    return "\n".join(lines + [f"  {line}" for line in resolved_lines(scene)])

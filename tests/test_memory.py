@@ -1,0 +1,80 @@
+"""The memory estimates that refuse a run too big for the machine, and ``crepe check``."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import creping_dict
+
+from crepe_model.check import check_scene, format_check
+from crepe_model.integrator import RECORDED_SERIES, make_recorder, recorder_sizes
+from crepe_model.memory import record_bytes, system_bytes
+from crepe_model.scene import load_scene, scene_from_dict
+from crepe_model.system import build_creping_system
+
+SCENES = Path(__file__).parents[1] / "examples" / "scenes"
+
+
+def array_bytes(obj, seen=None) -> int:
+    """Bytes of every numpy array reachable from ``obj`` (each counted once)."""
+    seen = set() if seen is None else seen
+    if id(obj) in seen:
+        return 0
+    seen.add(id(obj))
+    if isinstance(obj, np.ndarray):
+        return obj.nbytes
+    if isinstance(obj, list | tuple):
+        return sum(array_bytes(item, seen) for item in obj)
+    if hasattr(obj, "__dict__"):
+        return sum(array_bytes(item, seen) for item in vars(obj).values())
+    return 0
+
+
+@pytest.mark.parametrize("name", ["fig2_10_periodic_folding", "fig3_7_creping_ratio",
+                                  "fig3_10_three_layers"])
+def test_the_system_estimate_bounds_what_is_built(name):
+    scene = load_scene(SCENES / f"{name}.toml")
+    built = array_bytes(build_creping_system(scene))
+    estimate = system_bytes(scene)
+    assert built <= estimate <= 2.0 * built
+
+
+def test_the_record_estimate_is_what_the_recorder_allocates():
+    particles, steps, every, shot_every = 101, 10_000, 7, 300
+    recorder = make_recorder(particles, steps, every, shot_every)
+    rows, snapshots = recorder_sizes(steps, every, shot_every)
+    allocated = array_bytes(recorder)
+    estimate = record_bytes(particles, rows, snapshots, RECORDED_SERIES)
+    assert estimate == pytest.approx(allocated, rel=1e-3, abs=1024)
+
+
+def test_check_reports_the_step_the_effects_and_the_cost():
+    without = scene_from_dict({k: v for k, v in creping_dict().items() if k != "self_contact"})
+    check = check_scene(without, calibration_steps=500)
+    assert check.effects == ["axial", "bending", "cohesive_zone", "blade_contact",
+                             "creping_ratio"]
+    assert check.steps * check.time_step == pytest.approx(without.numerics.duration, rel=1e-3)
+    assert check.time_step == pytest.approx(check.automatic_step)  # "auto"
+    assert check.time_step < check.limit.limit
+    assert check.calibration_steps == 500
+    assert check.creping_wall_time == pytest.approx(
+        check.particle_step_cost * check.particles * check.steps)
+    report = format_check(without, check)
+    assert "self_contact" not in report.splitlines()[0]
+    assert "angle = 1.39626 rad (80 deg)" in report
+    assert 'time_step = "auto"' in report
+    assert "fits" in report
+
+
+def test_check_refuses_a_given_step_above_the_limit(tmp_path):
+    import subprocess
+    import sys
+
+    from conftest import small_scene_toml
+
+    path = tmp_path / "fast.toml"
+    path.write_text(small_scene_toml(numerics_extra='time_step = "1 us"'))
+    done = subprocess.run([sys.executable, "-m", "crepe_model.cli", "check", str(path)],
+                          capture_output=True, text=True)
+    assert done.returncode == 2 and "stability limit" in done.stderr
+    assert "Traceback" not in done.stderr

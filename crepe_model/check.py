@@ -96,8 +96,8 @@ def format_check(scene: Scene, check: SceneCheck) -> str:
     given = "given" if check.time_step_given else f'"auto", {SAFETY} x the limit'
     needed = check.system_bytes + check.record_bytes
     fits = needed <= MEMORY_SHARE * check.available_bytes
-    tensile = (" and the tensile test comes on top (with pulling_speed \"auto\" three or more "
-               "pulls: 20 s for the Fig. 3.7 sheet, 2-4 min for the Chapter 4 sheets)"
+    tensile = ("; the tensile test comes on top and is not estimated here (with pulling_speed "
+               "\"auto\" three or more pulls; docs/validation.md gives measured times)"
                if scene.tensile_test is not None else "")
     ends = ", at most: it ends when the whole web has debonded" if scene.tensile_test else ""
     lines = [
@@ -114,8 +114,8 @@ def format_check(scene: Scene, check: SceneCheck) -> str:
         f"{mebibytes(check.available_bytes)} available ({'fits' if fits else 'does NOT fit'})",
         f"cost: {check.particle_step_cost * 1e9:.3g} ns per particle-step over "
         f"{check.calibration_steps} calibration steps (compile {check.compile_time:.1f} s): "
-        f"creping about {check.creping_wall_time:.3g} s{ends} (folds and self-contact make "
-        f"later steps dearer than the first ones){tensile}",
+        f"creping about {check.creping_wall_time:.3g} s{ends} (the first steps' cost: folding "
+        f"and self-contact change it later){tensile}",
         "the resolved scene (SI, every default filled in):",
     ]
     return "\n".join(lines + [f"  {line}" for line in resolved_lines(scene)])

@@ -13,7 +13,7 @@ from .system import build_creping_system
 from .timestep import SAFETY, StepLimit, choose_time_step
 from .units import format_si
 
-CALIBRATION_STEPS = 2000
+CALIBRATION_STEPS = 10_000
 """Steps of the calibration run that measures the cost of a particle-step."""
 
 

@@ -372,8 +372,8 @@ def parser() -> argparse.ArgumentParser:
     check.add_argument("scene")
     check.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                        help='override a scene value, e.g. --set "blade.angle=90 deg"')
-    check.add_argument("--calibration-steps", type=int, default=2000,
-                       help="steps timed to estimate the cost (default 2000)")
+    check.add_argument("--calibration-steps", type=int, default=10_000,
+                       help="steps timed to estimate the cost (default 10000)")
     check.set_defaults(func=command_check)
     demo = sub.add_parser("demo", help="run the built-in example (Fig. 2.10) and plot it")
     demo.add_argument("-o", "--output", default="runs/demo")

@@ -20,7 +20,7 @@ from .effects import ledger
 from .effects.axial import apply_axial, axial_energy
 from .effects.bending import apply_bending, bending_energy
 from .effects.cohesive import apply_cohesive, cohesive_energy
-from .effects.compiled import kernel
+from .effects.compiled import kernel, loop_kernel
 from .effects.interlayer import apply_interlayer, interlayer_energy
 from .effects.plasticity import apply_plastic_axial, apply_plastic_bending, plastic_stored_energy
 from .effects.reel import apply_reel
@@ -225,7 +225,7 @@ def integrate_particles(particles, yankee, blade, recorder, acc, dt, speed_limit
     return -1
 
 
-@kernel
+@loop_kernel
 def advance(
     n_steps, clock, particles, axial, bending, cohesive, yankee, blade, contact, reel,
     background, plastic, bonds, recorder, acc,

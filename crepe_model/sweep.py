@@ -183,7 +183,10 @@ def submitter(workers: int, scheduler: str | None):
         return (lambda fn, *a: client.submit(fn, *a, pure=False)), as_completed, client.close
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    pool = ProcessPoolExecutor(max_workers=workers)
+    from .tensile import share_pull_threads
+
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=share_pull_threads,
+                               initargs=(workers,))
     return pool.submit, as_completed, pool.shutdown
 
 

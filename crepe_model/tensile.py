@@ -20,12 +20,17 @@ AUTO_START_SPEED and at half that, and the curve is extrapolated to zero speed, 
 sample, as 2 s(V/2) - s(V) (:func:`zero_speed_curve`). The speed is halved again until the
 extrapolation from one pair changes the stretch and the initial modulus by less than
 ``quasi_static_tolerance`` (2%) against the pair before; that extrapolated curve is the
-result, and the change it showed is reported (``quasi_static_change``). A given speed is used
-as it is, unextrapolated and unchecked.
+result, and the change it showed is reported (``quasi_static_change``). The three pulls every
+automatic test needs (2, 1 and 0.5 m/s) run in two threads (:func:`pull_threads`; the time-step
+loop releases the GIL), with the same curve as one after another. A given speed is used as it
+is, unextrapolated and unchecked.
 """
 
 import copy
+import os
+import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -259,6 +264,34 @@ def relax(sheet: ParticleSystem, scene: Scene, chunk: float, dt, limit) -> tuple
     return kinetic / max(peak, 1e-300), elapsed
 
 
+PULL_THREADS = "CREPE_MODEL_PULL_THREADS"
+"""Environment variable: how many threads the automatic test's first three pulls share
+(default: the cores this process may use, at most 2: the slowest pull on one, the other two
+on the other, is as fast as it gets; a local sweep gives each worker its share of the
+cores)."""
+
+
+def usable_cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on macOS or Windows
+        return os.cpu_count() or 1
+
+
+def pull_threads() -> int:
+    """Threads for the first three pulls of the automatic test (PULL_THREADS)."""
+    given = os.environ.get(PULL_THREADS, "").strip()
+    if given.isdigit() and int(given) > 0:
+        return int(given)
+    return max(1, min(2, usable_cores()))
+
+
+def share_pull_threads(workers: int) -> None:
+    """In a worker process of a local pool of ``workers``: its share of the cores."""
+    os.environ[PULL_THREADS] = str(max(1, usable_cores() // workers))
+
+
 AUTO_START_SPEED = 2.0
 """m/s: the first pulling speed of ``pulling_speed = "auto"``."""
 AUTO_SLOWEST_SPEED = 2.0 / 64
@@ -377,21 +410,26 @@ def quasi_static_pull(sheet: ParticleSystem, scene: Scene, stop_stress: float, d
     """Pull copies of the relaxed sheet at AUTO_START_SPEED and at half that, extrapolate to
     zero speed, and halve on until the extrapolation from a pair changes the stretch and the
     modulus by less than the tolerance against the pair before: (that extrapolated curve, the
-    slower pull of its pair, the change, wall time of all the pulls). ``report`` gets a line
+    slower pull of its pair, the change, the wall time of the pulls). ``report`` gets a line
     for the first pair and one per halving (each costs twice the one before)."""
+    started = time.perf_counter()
     tolerance = scene.tensile_test.quasi_static_tolerance
     def pulled_at(speed: float) -> Pull:
         return Pull(copy.deepcopy(sheet), scene, speed, stop_stress, dt, limit)
 
-    pulls = [pulled_at(AUTO_START_SPEED), pulled_at(0.5 * AUTO_START_SPEED)]
-    previous = zero_speed_curve(*pulls)
+    # the three pulls every automatic test needs, each to its own stop, in parallel threads
+    # (slowest first); the samples of a pull do not depend on when it runs
+    pulls = [pulled_at(AUTO_START_SPEED * 0.5**k) for k in range(3)]
+    with ThreadPoolExecutor(pull_threads()) as pool:
+        for _ in pool.map(Pull.curve, pulls[::-1]):
+            pass
+    previous = zero_speed_curve(pulls[0], pulls[1])
     if report is not None:
         report(f"tensile test: extrapolated to zero speed from {pulls[0].speed:.3g} and "
                f"{pulls[1].speed:.3g} m/s: stretch {previous.stretch:.4g}, initial modulus "
                f"{previous.initial_modulus / 1e6:.4g} MPa ({pulls[0].wall_time:.1f} and "
                f"{pulls[1].wall_time:.1f} s); halving the speed until it settles")
     while True:
-        pulls.append(pulled_at(0.5 * pulls[-1].speed))
         current = zero_speed_curve(pulls[-2], pulls[-1])
         change = quasi_static_change(previous, current)
         fast, slow = (f"{p.speed:.3g}" for p in pulls[-2:])
@@ -403,7 +441,7 @@ def quasi_static_pull(sheet: ParticleSystem, scene: Scene, stop_stress: float, d
                    f"{before} m/s (tolerance {tolerance:.3g}); {pulls[-1].wall_time:.1f} s for "
                    f"the {slow} m/s pull")
         if change < tolerance:
-            return current, pulls[-1], change, sum(p.wall_time for p in pulls)
+            return current, pulls[-1], change, time.perf_counter() - started
         if 0.5 * pulls[-1].speed < AUTO_SLOWEST_SPEED * (1.0 - 1e-9):
             raise SimulationError(
                 f"tensile test: not quasi-static down to {slow} m/s: extrapolated to zero speed "
@@ -413,6 +451,7 @@ def quasi_static_pull(sheet: ParticleSystem, scene: Scene, stop_stress: float, d
                 "tolerance"
             )
         previous = current
+        pulls.append(pulled_at(0.5 * pulls[-1].speed))
 
 
 @dataclass

@@ -83,6 +83,27 @@ def test_the_automatic_curve_is_quasi_static():
     assert slower.initial_modulus == pytest.approx(automatic.initial_modulus, rel=0.02)
 
 
+def test_the_pulls_in_parallel_threads_give_the_same_curve_as_one_after_another(monkeypatch):
+    from crepe_model import tensile
+    from crepe_model.simulate import run_creping
+
+    base = Path(__file__).parents[1] / "examples" / "scenes" / "table3_1_base.toml"
+    scene = load_scene(base, {"web.length": "2 mm", "numerics.particles": 51,
+                              "numerics.duration": "150 us", "numerics.time_step": "auto"})
+    system, _ = run_creping(scene)
+    ready = tensile.relaxed_sheet(system, scene)
+    curves = {}
+    for threads in ("1", "2"):
+        monkeypatch.setenv(tensile.PULL_THREADS, threads)
+        assert tensile.pull_threads() == int(threads)
+        curves[threads], last, change, _ = tensile.quasi_static_pull(
+            ready.sheet, scene, ready.stop_stress, ready.dt, ready.limit)
+        assert last.speed <= 0.5 and change < scene.tensile_test.quasi_static_tolerance
+    assert np.array_equal(curves["1"].strain, curves["2"].strain)
+    assert np.array_equal(curves["1"].stress, curves["2"].stress)
+    assert curves["1"].initial_modulus == curves["2"].initial_modulus
+
+
 def test_a_given_pulling_speed_is_used_unchecked(tested):
     assert tested.tensile.pulling_speed == 2.0
     assert not tested.tensile.rate_extrapolated

@@ -21,7 +21,7 @@ from numba.core.caching import CacheImpl, InTreeCacheLocator
 PACKAGE = Path(__file__).resolve().parents[1]
 
 
-KERNEL_DECORATOR = re.compile(rb"^@(inline_)?kernel\b", re.MULTILINE)
+KERNEL_DECORATOR = re.compile(rb"^@(inline_|vector_|loop_)?kernel\b", re.MULTILINE)
 
 
 def source_tree_hash(package: Path = PACKAGE) -> str:
@@ -70,6 +70,10 @@ if PackageCacheLocator not in CacheImpl._locator_classes:
 FASTMATH = frozenset({"contract", "arcp", "nsz"})
 
 kernel = njit(cache=True, fastmath=set(FASTMATH), error_model="numpy")
+
+# for the time-step loop: it releases the GIL, so runs of separate systems (the pulls of one
+# tensile test) go on in parallel threads
+loop_kernel = njit(cache=True, fastmath=set(FASTMATH), error_model="numpy", nogil=True)
 
 # for small helpers taking a namedtuple of arrays, called per particle or per pair: inlined
 # at the numba level, so no reference counting of the tuple's arrays happens per call

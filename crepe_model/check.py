@@ -5,7 +5,7 @@ records, and the creping stage's wall time extrapolated from a short calibration
 
 from dataclasses import dataclass
 
-from .integrator import RECORDED_SERIES, recorder_sizes
+from .integrator import RECORDED_SERIES, recorder_sizes, steps_per
 from .memory import MEMORY_SHARE, available_memory, record_bytes, system_bytes
 from .scene import INTEGER, SCHEMA, Scene, resolved_dict
 from .simulate import run_system
@@ -49,15 +49,15 @@ def check_scene(scene: Scene, calibration_steps: int = CALIBRATION_STEPS) -> Sce
     system = build_creping_system(scene)
     dt, limit = choose_time_step(system, numerics.time_step)
     automatic, _ = choose_time_step(system, None)
-    steps = max(int(round(numerics.duration / dt)), 1)
-    records, snapshots = recorder_sizes(steps, max(int(round(numerics.record_interval / dt)), 1),
-                                        max(int(round(numerics.snapshot_interval / dt)), 1))
+    steps = steps_per(numerics.duration, dt)
+    records, snapshots = recorder_sizes(steps, steps_per(numerics.record_interval, dt),
+                                        steps_per(numerics.snapshot_interval, dt))
     n = system.particles.mass.size
     calibration = min(calibration_steps, steps)
     run = run_system(system, scene, calibration * dt, dt, limit, calibration * dt,
                      calibration * dt)
     return SceneCheck(
-        effects=system.effects, particles=n, spacing=scene.web.length / (numerics.particles - 1),
+        effects=system.effects, particles=n, spacing=scene.rest_spacing,
         time_step=dt, time_step_given=numerics.time_step is not None, automatic_step=automatic,
         limit=limit, steps=steps, system_bytes=system_bytes(scene),
         record_bytes=record_bytes(n, records, snapshots, RECORDED_SERIES),

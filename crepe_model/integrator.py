@@ -84,6 +84,11 @@ RECORDED_SERIES = 4 + len(ENERGY_COLUMNS)
 """Time series of a record row: time, creping force and its peak, delamination, energies."""
 
 
+def steps_per(interval: float, dt: float) -> int:
+    """Steps of ``dt`` in ``interval``, at least one."""
+    return max(int(round(interval / dt)), 1)
+
+
 def recorder_sizes(n_steps: int, record_every: int, snapshot_every: int) -> tuple[int, int]:
     """Rows and snapshots a run of n_steps records (the first state included)."""
     return n_steps // record_every + 2, n_steps // snapshot_every + 2

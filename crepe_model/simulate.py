@@ -15,7 +15,14 @@ from .effects.plasticity import apply_plastic_axial, apply_plastic_bending, stat
 from .effects.self_contact import apply_self_contact, grown
 from .energy import energy_balance_error
 from .errors import InstabilityError, SimulationError
-from .integrator import ENERGY_COLUMNS, Clock, advance, make_recorder, recorder_sizes
+from .integrator import (
+    ENERGY_COLUMNS,
+    Clock,
+    advance,
+    make_recorder,
+    recorder_sizes,
+    steps_per,
+)
 from .memory import check_records_fit, check_system_fits
 from .scene import Scene
 from .system import ParticleSystem, build_creping_system
@@ -172,9 +179,9 @@ def run_system(
     """Advance ``system`` for ``duration`` (or, with ``until_debonded``, until the whole web
     has left the Yankee) and collect the records. A run that fails raises SimulationError
     with the records up to the failure as its ``partial``."""
-    n_steps = max(int(round(duration / dt)), 1)
-    record_every = max(int(round(record_interval / dt)), 1)
-    snapshot_every = max(int(round(snapshot_interval / dt)), 1)
+    n_steps = steps_per(duration, dt)
+    record_every = steps_per(record_interval, dt)
+    snapshot_every = steps_per(snapshot_interval, dt)
     n = system.particles.mass.size
     check_records_fit(n, *recorder_sizes(n_steps, record_every, snapshot_every),
                       integrator.RECORDED_SERIES, duration, record_interval, snapshot_interval)

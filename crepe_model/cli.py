@@ -223,6 +223,28 @@ def command_compare(args: argparse.Namespace) -> None:
         print(plot_comparison(result, Path(args.plot)))
 
 
+def dry_run(sweep, out: Path) -> int:
+    """What a sweep would run: each distinct scene, stored or to run, and the creping time of
+    those to run from a calibration run of each (``crepe check``); nothing is written."""
+    from .check import check_scene
+    from .scene import load_scene
+    from .sweep import planned_points
+
+    todo, done = planned_points(sweep, out / "points")
+    creping = 0.0
+    for key, point in todo:
+        check = check_scene(load_scene(sweep.base, point))
+        creping += check.creping_wall_time
+        print(f"to run  {key}  {json.dumps(point)}  creping about {check.creping_wall_time:.3g} s")
+    for key, record in done.items():
+        print(f"stored  {key}  {json.dumps(record['overrides'])}")
+    tensile = ("; the tensile tests are not estimated"
+               if load_scene(sweep.base).tensile_test is not None else "")
+    print(f"creping of the points to run: about {creping:.3g} s of one core{tensile}")
+    print(f"points: total {len(todo) + len(done)}, to compute {len(todo)}, cached {len(done)}")
+    return 0
+
+
 def command_sweep(args: argparse.Namespace) -> int:
     """Run a parametric study; the last line counts the points. A point that fails is
     reported and not stored (a rerun retries it); the others go on. Status 2 if any failed."""
@@ -230,6 +252,8 @@ def command_sweep(args: argparse.Namespace) -> int:
 
     sweep = load_sweep(args.sweep, design=args.design)
     out = Path(args.output) if args.output else Path("runs") / Path(args.sweep).stem
+    if args.dry_run:
+        return dry_run(sweep, out)
     bar = tqdm(total=len(sweep.points()), unit="point", desc=Path(args.sweep).stem)
 
     def update(done: int, total: int) -> None:
@@ -403,6 +427,9 @@ def parser() -> argparse.ArgumentParser:
     sweep.add_argument("--design", help="override the sweep file's design: product (the "
                                         "Cartesian product) or one_at_a_time (each key alone "
                                         "from the base scene)")
+    sweep.add_argument("--dry-run", action="store_true",
+                       help="list the points, stored or to run, with the creping time of "
+                            "those to run (calibrated as crepe check does); run nothing")
     sweep.set_defaults(func=command_sweep)
     bench = sub.add_parser("bench", help="benchmark the engine on the Fig. 2.10 scene")
     bench.add_argument("--duration", default="200 us", help='simulated time (default "200 us")')

@@ -190,12 +190,10 @@ def submitter(workers: int, scheduler: str | None):
     return pool.submit, as_completed, pool.shutdown
 
 
-def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, scheduler: str | None = None,
-              progress: Callable[[int, int], None] | None = None) -> SweepOutcome:
-    """Run every point not stored yet; store each as it finishes (the output directory is
-    checked to be writable first: no point is computed for nothing)."""
-    points_dir = writable_directory(Path(out_dir) / "points")
-    todo, done, failed = [], {}, []
+def planned_points(sweep: Sweep, points_dir: Path) -> tuple[list[tuple[str, dict]], dict]:
+    """(the distinct scenes still to run, as (scene hash, overrides); the stored results by
+    scene hash)."""
+    todo, done = [], {}
     for point in sweep.points():
         key = scene_hash(load_scene(sweep.base, point))
         stored = points_dir / f"{key}.json"
@@ -203,6 +201,16 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, scheduler: str | No
             done[key] = json.loads(stored.read_text())
         elif all(key != k for k, _ in todo):  # two points may resolve to one scene
             todo.append((key, point))
+    return todo, done
+
+
+def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, scheduler: str | None = None,
+              progress: Callable[[int, int], None] | None = None) -> SweepOutcome:
+    """Run every point not stored yet; store each as it finishes (the output directory is
+    checked to be writable first: no point is computed for nothing)."""
+    points_dir = writable_directory(Path(out_dir) / "points")
+    todo, done = planned_points(sweep, points_dir)
+    failed = []
     cached = len(done)
     total = cached + len(todo)
     if progress is not None:

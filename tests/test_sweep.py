@@ -61,6 +61,22 @@ def test_local_sweep_writes_tables_and_resumes(tmp_path):
     assert last_line(again) == "points: total 4, computed 0, cached 4"
 
 
+def test_a_dry_run_lists_the_points_and_runs_nothing(tmp_path):
+    sweep = make_sweep(tmp_path)
+    out = tmp_path / "out"
+    before = crepe("sweep", str(sweep), "-o", str(out), "--dry-run")
+    assert before.returncode == 0, before.stderr
+    assert last_line(before) == "points: total 4, to compute 4, cached 0"
+    to_run = [line for line in before.stdout.splitlines() if line.startswith("to run")]
+    assert len(to_run) == 4 and all("creping about" in line for line in to_run)
+    assert '"blade.angle": "90 deg"' in before.stdout
+    assert not out.exists()  # nothing written
+    crepe("sweep", str(sweep), "-o", str(out), "--workers", "2")
+    after = crepe("sweep", str(sweep), "-o", str(out), "--dry-run")
+    assert last_line(after) == "points: total 4, to compute 0, cached 4"
+    assert sum(line.startswith("stored") for line in after.stdout.splitlines()) == 4
+
+
 def test_bad_sweep_key_is_refused_before_running(tmp_path):
     sweep = make_sweep(tmp_path)
     sweep.write_text(SWEEP.replace("blade.angle", "blade.angel"))

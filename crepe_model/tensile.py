@@ -420,7 +420,12 @@ def quasi_static_pull(sheet: ParticleSystem, scene: Scene, stop_stress: float, d
     # the three pulls every automatic test needs, each to its own stop, in parallel threads
     # (slowest first); the samples of a pull do not depend on when it runs
     pulls = [pulled_at(AUTO_START_SPEED * 0.5**k) for k in range(3)]
-    with ThreadPoolExecutor(pull_threads()) as pool:
+    threads = pull_threads()
+    if report is not None:
+        report(f"tensile test: pulling the relaxed sheet at "
+               f"{', '.join(f'{p.speed:.3g}' for p in pulls)} m/s ({threads} "
+               f"thread{'s' if threads > 1 else ''})")
+    with ThreadPoolExecutor(threads) as pool:
         for _ in pool.map(Pull.curve, pulls[::-1]):
             pass
     previous = zero_speed_curve(pulls[0], pulls[1])

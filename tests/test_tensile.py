@@ -124,10 +124,11 @@ def test_an_automatic_speed_that_never_settles_stops_and_says_so(monkeypatch):
     assert "against 2 and 1 m/s" in str(info.value)
     assert "quasi_static_tolerance = 1e-09" in str(info.value)
     # the run says what each halving showed, as it goes
-    assert len(lines) == 2
-    assert lines[0].startswith("tensile test: extrapolated to zero speed from 2 and 1 m/s: "
+    assert len(lines) == 3
+    assert lines[0].startswith("tensile test: pulling the relaxed sheet at 2, 1, 0.5 m/s (")
+    assert lines[1].startswith("tensile test: extrapolated to zero speed from 2 and 1 m/s: "
                                "stretch ")
-    assert lines[1].startswith("tensile test: extrapolated to zero speed from 1 and 0.5 m/s: "
+    assert lines[2].startswith("tensile test: extrapolated to zero speed from 1 and 0.5 m/s: "
                                "stretch ")
     assert info.value.partial is not None  # the creping run is kept
 

@@ -447,3 +447,50 @@ def plot_impact(impacts: dict[str, dict[str, float]], path: Path) -> Path:
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3, axis="y")
     return _save(fig, Path(path))
+
+
+TREND_UNITS = {"wavelength": (1e3, "mm"), "amplitude": (1e6, "um"),
+               "creping_force_mean": (1.0, "N/m"), "stretch": (100.0, "%"),
+               "initial_modulus": (1e-6, "MPa")}
+"""Sweep outputs: factor from SI to the plotted unit, and the unit."""
+
+
+def key_unit(key: str) -> str:
+    """The SI unit of a dotted scene key ("" for a plain number)."""
+    from .scene import SCHEMA
+    from .units import si_unit
+
+    table, _, name = key.rpartition(".")
+    field = SCHEMA[table].fields[name] if table in SCHEMA else None
+    if field is None or field.dimension in ("integer", ""):
+        return "-"
+    return si_unit(field.dimension) or "-"
+
+
+def plot_trends(series: dict[str, dict[str, list[tuple[str, list[float], list[float]]]]],
+                path: Path) -> Path:
+    """Each output against each varied key, a line per combination of the other keys (the
+    sweep's trends, as Figs. 2.12-2.13 and 3.7-3.8 draw them); x in SI units (angles in
+    degrees)."""
+    keys = list(series)
+    outputs = [o for o in TREND_UNITS if any(o in series[k] for k in keys)]
+    fig = _figure(3.2 * max(len(keys), 1), 2.4 * max(len(outputs), 1))
+    for row, output in enumerate(outputs):
+        factor, unit = TREND_UNITS[output]
+        for column, key in enumerate(keys):
+            ax = fig.add_subplot(len(outputs), len(keys), row * len(keys) + column + 1)
+            x_unit = key_unit(key)
+            x_factor, x_unit = (np.degrees(1.0), "deg") if x_unit == "rad" else (1.0, x_unit)
+            for label, x, y in series[key].get(output, []):
+                ax.plot([x_factor * v for v in x], [factor * v for v in y], "o-", ms=3, lw=1,
+                        label=label)
+            if row == len(outputs) - 1:
+                ax.set_xlabel(f"{key} ({x_unit})", fontsize=7)
+            if column == 0:
+                ax.set_ylabel(f"{output} ({unit})", fontsize=7)
+            ax.tick_params(labelsize=6)
+            ax.grid(alpha=0.3)
+            if row == 0 and len(series[key].get(output, [])) > 1:
+                ax.legend(fontsize=5)
+    fig.tight_layout()
+    return _save(fig, Path(path))

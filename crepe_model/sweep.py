@@ -284,6 +284,34 @@ def impact_pairs(sweep: Sweep, rows: list[dict]) -> dict[str, dict[str, list[flo
     return table
 
 
+def trend_series(sweep: Sweep, rows: list[dict]
+                 ) -> dict[str, dict[str, list[tuple[str, list[float], list[float]]]]]:
+    """Per varied key and output, the output against the key's SI value: one series per
+    combination of the other keys (its label, x sorted, y), as Figs. 2.12-2.13 and 3.7-3.8
+    plot them. Points without the output (no crepe found) are left out."""
+    overrides = sweep.override_keys()
+    series: dict[str, dict[str, list[tuple[str, list[float], list[float]]]]] = {}
+    for key in sweep.vary:
+        others = [k for k in sweep.vary if k != key]
+        groups: dict[str, list[tuple[float, dict]]] = {}
+        for row in rows:
+            x = parameter_value(sweep, {k: row[k] for k in overrides if k in row}, key)
+            label = ", ".join(f"{k} = {row[k]}" for k in others if k in row) or "base"
+            groups.setdefault(label, []).append((x, row))
+        series[key] = {}
+        for output in OUTPUTS:
+            lines = []
+            for label, points in groups.items():
+                kept = sorted((x, row[output]) for x, row in points
+                              if isinstance(row.get(output), int | float)
+                              and math.isfinite(row[output]) and math.isfinite(x))
+                if kept:
+                    lines.append((label, [x for x, _ in kept], [y for _, y in kept]))
+            if lines:
+                series[key][output] = lines
+    return series
+
+
 def impact_factors(sweep: Sweep, rows: list[dict]) -> dict[str, dict[str, float]]:
     """Table 2.1 impact factors: the mean of :func:`impact_pairs` over the pairs."""
     return {key: {output: sum(ratios) / len(ratios) for output, ratios in outputs.items()}
@@ -318,7 +346,7 @@ def impact_markdown(sweep: Sweep, pairs: dict[str, dict[str, list[float]]]) -> s
 
 
 def write_tables(sweep: Sweep, outcome: SweepOutcome, out_dir: Path) -> list[Path]:
-    """points.csv, points.parquet, impact.md and impact.png in ``out_dir``."""
+    """points.csv, points.parquet, impact.md, impact.png and trends.png in ``out_dir``."""
     out_dir = Path(out_dir)
     overrides = sweep.override_keys()
     columns = sorted({k for row in outcome.rows for k in row},
@@ -339,7 +367,8 @@ def write_tables(sweep: Sweep, outcome: SweepOutcome, out_dir: Path) -> list[Pat
     pairs = impact_pairs(sweep, outcome.rows)
     md_path = out_dir / "impact.md"
     md_path.write_text(impact_markdown(sweep, pairs))
-    from .plots import plot_impact
+    from .plots import plot_impact, plot_trends
 
     return [csv_path, parquet_path, md_path,
-            plot_impact(impact_factors(sweep, outcome.rows), out_dir / "impact.png")]
+            plot_impact(impact_factors(sweep, outcome.rows), out_dir / "impact.png"),
+            plot_trends(trend_series(sweep, outcome.rows), out_dir / "trends.png")]

@@ -57,6 +57,20 @@ def test_local_sweep_writes_tables_and_resumes(tmp_path):
         by_energy.setdefault(row["adhesive.mode_II_energy"], []).append(
             float(row["creping_force_mean"]))
     assert sum(by_energy["100"]) > sum(by_energy["50"])
+    # trends.png: each output against each key, one line per value of the other key
+    from crepe_model.sweep import load_sweep, trend_series
+
+    assert (out / "trends.png").stat().st_size > 0
+    rows = [{**row, **{k: float(row[k]) for k in ("creping_force_mean",)},
+             "adhesive.mode_II_energy": int(row["adhesive.mode_II_energy"])} for row in table]
+    lines = trend_series(load_sweep(sweep), rows)["adhesive.mode_II_energy"]["creping_force_mean"]
+    assert sorted(label for label, _, _ in lines) == ["blade.angle = 80 deg",
+                                                      "blade.angle = 90 deg"]
+    for label, x, y in lines:
+        assert x == [50.0, 100.0]
+        force = {row["adhesive.mode_II_energy"]: float(row["creping_force_mean"])
+                 for row in table if row["blade.angle"] == label.split(" = ")[1]}
+        assert y == [force["50"], force["100"]]
     again = crepe("sweep", str(sweep), "-o", str(out), "--workers", "2")
     assert last_line(again) == "points: total 4, computed 0, cached 4"
 

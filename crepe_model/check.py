@@ -6,7 +6,7 @@ records, and the creping stage's wall time extrapolated from a short calibration
 from dataclasses import dataclass
 
 from .integrator import RECORDED_SERIES, recorder_sizes, steps_per
-from .memory import MEMORY_SHARE, available_memory, record_bytes, system_bytes
+from .memory import available_memory, fits, record_bytes, system_bytes
 from .scene import INTEGER, SCHEMA, Scene, resolved_dict
 from .simulate import run_system
 from .system import build_creping_system
@@ -80,8 +80,8 @@ def resolved_lines(scene: Scene) -> list[str]:
                 dimension = fields[key].dimension
                 shown = value if dimension in (INTEGER, "") else format_si(value, dimension)
                 lines.append(f"  {key} = {shown}")
-    if scene.numerics.time_step is None:
-        lines.append('  time_step = "auto"')
+            if name == "numerics" and scene.numerics.time_step is None:
+                lines.append('  time_step = "auto"')
     return lines
 
 
@@ -94,8 +94,7 @@ def format_check(scene: Scene, check: SceneCheck) -> str:
     """The report ``crepe check`` prints."""
     h = scene.web.thickness
     given = "given" if check.time_step_given else f'"auto", {SAFETY} x the limit'
-    needed = check.system_bytes + check.record_bytes
-    fits = needed <= MEMORY_SHARE * check.available_bytes
+    room = fits(check.system_bytes + check.record_bytes, check.available_bytes)
     tensile = ("; the tensile test comes on top and is not estimated here (with pulling_speed "
                "\"auto\" three or more pulls; docs/validation.md gives measured times)"
                if scene.tensile_test is not None else "")
@@ -111,7 +110,7 @@ def format_check(scene: Scene, check: SceneCheck) -> str:
         f"{check.steps * check.particles:.3g} particle-steps",
         f"memory: {mebibytes(check.system_bytes)} for the system and "
         f"{mebibytes(check.record_bytes)} for the records, of "
-        f"{mebibytes(check.available_bytes)} available ({'fits' if fits else 'does NOT fit'})",
+        f"{mebibytes(check.available_bytes)} available ({'fits' if room else 'does NOT fit'})",
         f"cost: {check.particle_step_cost * 1e9:.3g} ns per particle-step over "
         f"{check.calibration_steps} calibration steps (compile {check.compile_time:.1f} s): "
         f"creping about {check.creping_wall_time:.3g} s{ends} (the first steps' cost: folding "

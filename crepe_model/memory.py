@@ -33,10 +33,15 @@ def available_memory() -> float:
         return float("inf")
 
 
+def fits(needed: float, available: float) -> bool:
+    """Whether ``needed`` bytes are within MEMORY_SHARE of ``available``."""
+    return needed <= MEMORY_SHARE * available
+
+
 def refuse_unless_it_fits(needed: float, what: str) -> None:
     """A SceneError if ``needed`` bytes exceed MEMORY_SHARE of the available memory."""
     free = available_memory()
-    if needed > MEMORY_SHARE * free:
+    if not fits(needed, free):
         raise SceneError(f"{what} need {needed / 2**30:.3g} GiB of memory, more than the "
                          f"{MEMORY_SHARE * free / 2**30:.3g} GiB a run may take here "
                          f"({MEMORY_SHARE:.0%} of the {free / 2**30:.3g} GiB available)")

@@ -241,6 +241,11 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, scheduler: str | No
     return SweepOutcome(rows, len(todo) - len(failed), cached, failed)
 
 
+def row_overrides(sweep: Sweep, row: dict) -> dict:
+    """The scene overrides of a points-table row (its varied and tied keys)."""
+    return {k: row[k] for k in sweep.override_keys() if k in row}
+
+
 def parameter_value(sweep: Sweep, point: dict, key: str) -> float:
     """The SI value of a varied key at a point, read from the resolved scene (NaN where it is
     not a number, such as time_step = "auto")."""
@@ -254,10 +259,8 @@ def impact_pairs(sweep: Sweep, rows: list[dict]) -> dict[str, dict[str, list[flo
     """Per varied key and output, the impact of every pair of points that differ only in
     that key: d(output)/output over d(param)/param, min to max (Table 2.1)."""
     table: dict[str, dict[str, list[float]]] = {}
-    overrides = sweep.override_keys()
     for key in sweep.vary:
-        values = {row["point"]: parameter_value(
-                      sweep, {k: row[k] for k in overrides if k in row}, key)
+        values = {row["point"]: parameter_value(sweep, row_overrides(sweep, row), key)
                   for row in rows}
         low, high = min(values.values()), max(values.values())
         if not (math.isfinite(low) and math.isfinite(high)) or high == low or low == 0.0:
@@ -289,13 +292,12 @@ def trend_series(sweep: Sweep, rows: list[dict]
     """Per varied key and output, the output against the key's SI value: one series per
     combination of the other keys (its label, x sorted, y), as Figs. 2.12-2.13 and 3.7-3.8
     plot them. Points without the output (no crepe found) are left out."""
-    overrides = sweep.override_keys()
     series: dict[str, dict[str, list[tuple[str, list[float], list[float]]]]] = {}
     for key in sweep.vary:
         others = [k for k in sweep.vary if k != key]
         groups: dict[str, list[tuple[float, dict]]] = {}
         for row in rows:
-            x = parameter_value(sweep, {k: row[k] for k in overrides if k in row}, key)
+            x = parameter_value(sweep, row_overrides(sweep, row), key)
             label = ", ".join(f"{k} = {row[k]}" for k in others if k in row) or "base"
             groups.setdefault(label, []).append((x, row))
         series[key] = {}

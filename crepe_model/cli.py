@@ -11,10 +11,13 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from .errors import CrepeError, SimulationError
+from .errors import CrepeError, SimulationError, UserInterruptError
 
 FAILED_DIR = "failed"
-"""Where ``crepe run`` keeps the records of a run that failed, inside its output folder."""
+INTERRUPTED_DIR = "interrupted"
+"""Where ``crepe run`` keeps the records of a run that failed or was stopped (Ctrl-C),
+inside its output folder."""
+INTERRUPTED_STATUS = 130  # 128 + SIGINT, as shells report a command stopped with Ctrl-C
 
 
 def progress_bar(scene, label: str):
@@ -60,7 +63,7 @@ def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
     except SimulationError as error:
         if error.partial is None:
             raise
-        raise SimulationError(f"{error}\n{save_failed_run(error, out_dir)}") from None
+        raise type(error)(f"{error}\n{save_partial_run(error, out_dir)}") from None
     finally:
         bar.close()
     analysis = analyse(result)
@@ -74,17 +77,23 @@ def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
     return digest
 
 
-def save_failed_run(error, out_dir: Path) -> str:
-    """Write what a failed run computed to ``out_dir/failed`` (a good ``run.h5`` already in
-    ``out_dir`` is left alone), its summary with the error; say where it is."""
+def save_partial_run(error: SimulationError, out_dir: Path) -> str:
+    """Write what a failed or interrupted run computed to ``out_dir/failed`` or
+    ``out_dir/interrupted`` (a good ``run.h5`` already in ``out_dir`` is left alone), with
+    its summary and the message; say where it is. An interrupted run's records are sound, so
+    they are analysed (profile, wavelength) as far as they go; a failed run's are not."""
+    from .analysis import analyse
     from .results import save_run, summary, write_summary
 
-    failed = out_dir / FAILED_DIR
-    failed.mkdir(parents=True, exist_ok=True)
-    h5 = save_run(error.partial, None, failed)
-    write_summary(summary(error.partial, None) | {"error": str(error)}, failed / "summary.json")
-    return (f"what was computed up to the failure (t = {error.partial.time[-1]:.6g} s) is in "
-            f"{h5}; 'crepe plot {failed}' draws it")
+    stopped = isinstance(error, UserInterruptError)
+    where = out_dir / (INTERRUPTED_DIR if stopped else FAILED_DIR)
+    where.mkdir(parents=True, exist_ok=True)
+    analysis = analyse(error.partial) if stopped else None
+    h5 = save_run(error.partial, analysis, where)
+    note = {"interrupted": str(error)} if stopped else {"error": str(error)}
+    write_summary(summary(error.partial, analysis) | note, where / "summary.json")
+    return (f"what was computed up to the {'stop' if stopped else 'failure'} (t = "
+            f"{error.partial.time[-1]:.6g} s) is in {h5}; 'crepe plot {where}' draws it")
 
 
 def print_summary(digest: dict, out_dir: Path) -> None:
@@ -465,11 +474,17 @@ def one_line_warning(message, category, filename, lineno, line=None) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point; user errors print one line and exit with status 2."""
+    """Entry point; user errors print one line and exit with status 2, Ctrl-C with 130."""
     args = parser().parse_args(argv)
     warnings.formatwarning = one_line_warning
     try:
         return args.func(args) or 0
+    except UserInterruptError as error:
+        print(error, file=sys.stderr)  # its message says what was stopped and what is kept
+        return INTERRUPTED_STATUS
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return INTERRUPTED_STATUS
     except CrepeError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

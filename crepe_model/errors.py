@@ -22,3 +22,8 @@ class SimulationError(CrepeError):
 
 class InstabilityError(SimulationError):
     """The explicit step went unstable (non-finite state or broken energy balance)."""
+
+
+class UserInterruptError(SimulationError):
+    """The user stopped the work (Ctrl-C, SIGINT). ``partial`` holds what a run had computed;
+    a sweep's finished points are stored. The CLI exits with status 130."""

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
+from .errors import UserInterruptError
 from .unit import BY_NAME, FAST, FIDELITIES, INPUTS, RESPONSE, evaluate
 
 FORMAT = "crepe_model response table 1"
@@ -149,7 +150,7 @@ def build_table(out: Path, work_dir: Path, grid: dict[str, list[float]] | None =
     """Evaluate every grid node (resumable under ``work_dir/points``) and write the table."""
     from .effects.compiled import source_tree_hash
     from .results import writable_directory, write_atomically
-    from .sweep import submitter
+    from .sweep import worker_pool
     from .unit import default_material
 
     grid = grid or DEFAULT_GRID
@@ -171,18 +172,22 @@ def build_table(out: Path, work_dir: Path, grid: dict[str, list[float]] | None =
         todo.append(index)
     started = time.perf_counter()
     if todo:
-        submit, completed, close = submitter(workers, None)
         try:
-            futures = {submit(evaluate_point, points[i], material, fidelity): i for i in todo}
-            for future in completed(futures):
-                index = futures[future]
-                record = {**future.result(), "material": material}
-                write_atomically(stored / f"{tag}-{index:05d}.json", json.dumps(record))
-                results[index] = record
-                if progress is not None:
-                    progress(len(results), len(points))
-        finally:
-            close()
+            with worker_pool(workers, None) as (submit, completed):
+                futures = {submit(evaluate_point, points[i], material, fidelity): i
+                           for i in todo}
+                for future in completed(futures):
+                    index = futures[future]
+                    record = {**future.result(), "material": material}
+                    write_atomically(stored / f"{tag}-{index:05d}.json", json.dumps(record))
+                    results[index] = record
+                    if progress is not None:
+                        progress(len(results), len(points))
+        except KeyboardInterrupt:
+            raise UserInterruptError(
+                f"table build interrupted: {len(results)} of {len(points)} grid points are "
+                f"stored in {stored}; the same command resumes without computing them again"
+            ) from None
     records = [results[i] for i in range(len(points))]
     table = {
         "format": FORMAT,
@@ -223,7 +228,7 @@ COMPARED = ("creping_force", "crepe_wavelength", "stretch")
 def accuracy_study(workers: int = 1, points=OFF_GRID) -> list[dict]:
     """Each fidelity at each point: its outputs and wall time (the table's interpolation
     time for fidelity 0), for :func:`accuracy_markdown`."""
-    from .sweep import submitter
+    from .sweep import worker_pool
     from .unit import TABLE, default_material
 
     material = default_material()
@@ -234,16 +239,13 @@ def accuracy_study(workers: int = 1, points=OFF_GRID) -> list[dict]:
         response, formed = table.interpolate(inputs)
         rows.append({"point": k, "fidelity": TABLE, "response": response, "formed": formed,
                      "wall_time": time.perf_counter() - started, "inputs": inputs})
-    submit, completed, close = submitter(workers, None)
-    try:
+    with worker_pool(workers, None) as (submit, completed):
         futures = {submit(evaluate_point, inputs, material, fidelity): (k, fidelity)
                    for fidelity in sorted(FIDELITIES, reverse=True)
                    for k, inputs in enumerate(points)}
         for future in completed(futures):
             k, fidelity = futures[future]
             rows.append({"point": k, "fidelity": fidelity, **future.result()})
-    finally:
-        close()
     return sorted(rows, key=lambda r: (r["point"], r["fidelity"]))
 
 

@@ -14,7 +14,7 @@ from .effects.interlayer import broken_fraction
 from .effects.plasticity import apply_plastic_axial, apply_plastic_bending, state_arrays
 from .effects.self_contact import apply_self_contact, grown
 from .energy import energy_balance_error
-from .errors import InstabilityError, SimulationError
+from .errors import InstabilityError, SimulationError, UserInterruptError
 from .integrator import (
     ENERGY_COLUMNS,
     Clock,
@@ -29,6 +29,9 @@ from .system import ParticleSystem, build_creping_system
 from .timestep import StepLimit, choose_time_step, stability_limit
 
 CHUNKS = 200  # progress updates per run; each chunk runs thousands of steps in compiled code
+CHUNK_SECONDS = 0.5
+"""Longest wall time of a chunk (s): a long run's chunks are cut down to this, so Ctrl-C and
+the progress bar are heard from within about half a second. The records do not depend on it."""
 
 
 @dataclass
@@ -178,7 +181,8 @@ def run_system(
 ) -> RunResult:
     """Advance ``system`` for ``duration`` (or, with ``until_debonded``, until the whole web
     has left the Yankee) and collect the records. A run that fails raises SimulationError
-    with the records up to the failure as its ``partial``."""
+    with the records up to the failure as its ``partial``; one stopped with Ctrl-C (between
+    chunks of compiled steps) raises UserInterruptError, with the records up to the stop."""
     n_steps = steps_per(duration, dt)
     record_every = steps_per(record_interval, dt)
     snapshot_every = steps_per(snapshot_interval, dt)
@@ -203,7 +207,11 @@ def run_system(
     try:
         while clock.step[0] < n_steps:
             todo = min(chunk, n_steps - int(clock.step[0]))
+            begun = wallclock.perf_counter()
             status = advance(todo, clock, *system.effect_args(), recorder, acc)
+            spent = wallclock.perf_counter() - begun
+            if spent > CHUNK_SECONDS:
+                chunk = max(int(todo * CHUNK_SECONDS / spent), 1)
             if status == integrator.NEIGHBOUR_OVERFLOW:
                 system.self_contact = grown(system.self_contact)
                 continue
@@ -216,11 +224,14 @@ def run_system(
                 progress(int(clock.step[0]), n_steps)
             if until_debonded and system.cohesive is not None and system.cohesive.broken.all():
                 break
-    except SimulationError as error:
-        # what was recorded up to the failure is kept, for the user to look at
+    except (SimulationError, KeyboardInterrupt) as caught:
+        # what was recorded up to the failure or the stop is kept, for the user to look at
+        error = caught if isinstance(caught, SimulationError) else UserInterruptError(
+            f"interrupted at t = {clock.time[0]:.6g} s of {duration:.6g} s "
+            f"(step {int(clock.step[0])} of {n_steps})")
         error.partial = collect_result(system, scene, recorder, clock, dt, limit,
                                        wallclock.perf_counter() - started, compile_time)
-        raise
+        raise error from None
     return collect_result(system, scene, recorder, clock, dt, limit,
                           wallclock.perf_counter() - started, compile_time)
 
@@ -304,14 +315,20 @@ def run_creping(scene: Scene, progress: Callable[[int, int], None] | None = None
 def run_scene(scene: Scene, progress: Callable[[int, int], None] | None = None,
               report: Callable[[str], None] | None = None) -> RunResult:
     """Run a creping scene as its file describes (:func:`run_creping`); with [tensile_test]
-    the creped sheet is then tested (``report`` follows the automatic pulling speed)."""
+    the creped sheet is then tested (``report`` follows the automatic pulling speed). A
+    failure or a Ctrl-C (UserInterruptError) in the tensile test keeps the creping run as
+    ``partial``."""
     system, result = run_creping(scene, progress)
     if scene.tensile_test is not None:
         from .tensile import tensile_test
 
         try:
             result.tensile = tensile_test(system, scene, report)
-        except SimulationError as error:
+        except (SimulationError, KeyboardInterrupt) as caught:
+            error = UserInterruptError(
+                f"interrupted during the tensile test: the creping run is complete (t = "
+                f"{result.time[-1]:.6g} s), the tensile test is not"
+            ) if isinstance(caught, (KeyboardInterrupt, UserInterruptError)) else caught
             error.partial = result  # the creped sheet, without its tensile test
-            raise
+            raise error from None
     return result

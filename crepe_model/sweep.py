@@ -35,13 +35,15 @@ import csv
 import itertools
 import json
 import math
+import signal
 import statistics
 import tomllib
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import CrepeError
+from .errors import CrepeError, UserInterruptError
 from .results import writable_directory, write_atomically
 from .scene import load_scene, resolved_dict, scene_hash
 
@@ -174,20 +176,59 @@ class SweepOutcome:
         return self.computed + self.cached + len(self.failed)
 
 
-def submitter(workers: int, scheduler: str | None):
-    """(submit(fn, *args) -> future, as_completed, close) for local processes or Dask."""
+def start_worker(workers: int) -> None:
+    """A local worker process: its share of the cores for the tensile pulls; Ctrl-C is the
+    parent's to handle (it stops the workers), so a worker does not print a traceback."""
+    from .tensile import share_pull_threads
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    share_pull_threads(workers)
+
+
+def stop_local_workers(pool) -> None:
+    """Cancel what is queued and terminate the running workers at once (their points are not
+    stored: the parent stores a point only when it is finished)."""
+    running = list((getattr(pool, "_processes", None) or {}).values())  # gone after shutdown
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in running:
+        process.terminate()
+
+
+@contextmanager
+def worker_pool(workers: int, scheduler: str | None):
+    """(submit(fn, *args) -> future, as_completed) on local processes or a Dask cluster.
+    Leaving it on Ctrl-C cancels the queued points; local workers are terminated, while a
+    Dask worker finishes a point it has started (Dask does not interrupt a running task) and
+    its result is dropped."""
     if scheduler:
         from dask.distributed import Client, as_completed
 
         client = Client(scheduler, timeout="30s")
-        return (lambda fn, *a: client.submit(fn, *a, pure=False)), as_completed, client.close
+        submitted = []
+
+        def submit(fn, *args):
+            submitted.append(client.submit(fn, *args, pure=False))
+            return submitted[-1]
+
+        try:
+            yield submit, as_completed
+        except KeyboardInterrupt:
+            client.cancel(submitted)
+            raise
+        finally:
+            client.close()
+        return
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    from .tensile import share_pull_threads
-
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=share_pull_threads,
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=start_worker,
                                initargs=(workers,))
-    return pool.submit, as_completed, pool.shutdown
+    try:
+        yield pool.submit, as_completed
+    except KeyboardInterrupt:
+        stop_local_workers(pool)
+        raise
+    finally:
+        pool.shutdown()
 
 
 def planned_points(sweep: Sweep, points_dir: Path) -> tuple[list[tuple[str, dict]], dict]:
@@ -216,23 +257,25 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, scheduler: str | No
     if progress is not None:
         progress(cached, total)
     if todo:
-        submit, completed, close = submitter(workers, scheduler)
         try:
-            futures = {submit(run_point, str(sweep.base), point): (key, point)
-                       for key, point in todo}
-            for future in completed(futures):
-                key, point = futures[future]
-                try:
-                    record = {"overrides": point, "summary": future.result()}
-                except CrepeError as error:
-                    failed.append((point, str(error)))
-                    continue
-                write_atomically(points_dir / f"{key}.json", json.dumps(record, indent=1))
-                done[key] = record
-                if progress is not None:
-                    progress(len(done), total)
-        finally:
-            close()
+            with worker_pool(workers, scheduler) as (submit, completed):
+                futures = {submit(run_point, str(sweep.base), point): (key, point)
+                           for key, point in todo}
+                for future in completed(futures):
+                    key, point = futures[future]
+                    try:
+                        record = {"overrides": point, "summary": future.result()}
+                    except CrepeError as error:
+                        failed.append((point, str(error)))
+                        continue
+                    write_atomically(points_dir / f"{key}.json", json.dumps(record, indent=1))
+                    done[key] = record
+                    if progress is not None:
+                        progress(len(done), total)
+        except KeyboardInterrupt:
+            raise UserInterruptError(
+                f"sweep interrupted: {len(done)} of {total} points are stored in {points_dir}; "
+                "the same command resumes without computing them again") from None
     rows = []
     for point in sweep.points():
         key = scene_hash(load_scene(sweep.base, point))

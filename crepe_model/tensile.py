@@ -28,6 +28,7 @@ is, unextrapolated and unchecked.
 
 import copy
 import os
+import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -40,7 +41,7 @@ from .effects.bending import make_bending_triples
 from .effects.plasticity import Plasticity
 from .effects.relaxation import BackgroundDamping
 from .effects.self_contact import make_self_contact
-from .errors import SimulationError
+from .errors import SimulationError, UserInterruptError
 from .integrator import Particles
 from .scene import Scene
 from .simulate import internal_forces, run_system
@@ -352,6 +353,7 @@ class Pull:
         self.ramp = max(spec.points // 10, 1)  # the grip accelerates smoothly: no jerk
         self.most = 4 * spec.points
         self.strains, self.stresses, self.wall_time = [0.0], [self.load()], 0.0
+        self.stopped = threading.Event()  # set from another thread: stop at the next sample
 
     def load(self) -> float:
         """The nominal stress F / (w h) that holds the pulled end."""
@@ -361,6 +363,8 @@ class Pull:
         """Pull on until there are ``samples`` samples."""
         particles = self.sheet.particles
         while len(self.strains) < samples:
+            if self.stopped.is_set():
+                raise UserInterruptError(f"the pull at {self.speed:.3g} m/s was stopped")
             if len(self.strains) > self.most:
                 raise SimulationError(
                     f"tensile test: the stop stress {self.stop_stress:.4g} Pa was not reached "
@@ -426,8 +430,13 @@ def quasi_static_pull(sheet: ParticleSystem, scene: Scene, stop_stress: float, d
                f"{', '.join(f'{p.speed:.3g}' for p in pulls)} m/s ({threads} "
                f"thread{'s' if threads > 1 else ''})")
     with ThreadPoolExecutor(threads) as pool:
-        for _ in pool.map(Pull.curve, pulls[::-1]):
-            pass
+        try:
+            for _ in pool.map(Pull.curve, pulls[::-1]):
+                pass
+        except KeyboardInterrupt:  # only this thread hears Ctrl-C: stop the pulling ones
+            for pull in pulls:
+                pull.stopped.set()
+            raise
     previous = zero_speed_curve(pulls[0], pulls[1])
     if report is not None:
         report(f"tensile test: extrapolated to zero speed from {pulls[0].speed:.3g} and "

@@ -86,3 +86,20 @@ def test_blow_up_stops_and_says_where():
     assert 0 < partial.steps < round(2e-6 / (3.0 * limit.limit))
     assert partial.time[-1] < 2e-6 and np.isfinite(partial.creping_force).all()
     assert np.isfinite(partial.snapshot_position).all()
+
+
+def test_the_records_do_not_depend_on_how_the_loop_is_chunked(monkeypatch):
+    """A long run's chunks are cut to CHUNK_SECONDS of wall time; cut to a single step each,
+    the run gives the same records to the last bit."""
+    from crepe_model import simulate
+
+    scene = scene_from_dict(creping_dict(duration="10 us"))
+    whole = run_scene(scene)
+    monkeypatch.setattr(simulate, "CHUNK_SECONDS", 0.0)
+    stepwise = run_scene(scene)
+    assert stepwise.steps == whole.steps
+    assert np.array_equal(stepwise.final_position, whole.final_position)
+    assert np.array_equal(stepwise.creping_force, whole.creping_force)
+    assert np.array_equal(stepwise.snapshot_position, whole.snapshot_position)
+    for name, column in whole.energies.items():
+        assert np.array_equal(stepwise.energies[name], column), name

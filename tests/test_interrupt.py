@@ -1,0 +1,181 @@
+"""Ctrl-C (SIGINT): a run keeps what it computed, a sweep keeps its finished points, and the
+command says so and exits with status 130, without a traceback."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import creping_dict, small_scene_toml
+
+from crepe_model.errors import UserInterruptError
+from crepe_model.scene import load_scene, scene_from_dict
+from crepe_model.simulate import run_scene
+
+TABLE3_1_BASE = Path(__file__).parents[1] / "examples" / "scenes" / "table3_1_base.toml"
+
+
+def interrupt_at_chunk(chunk: int):
+    """A progress callback that acts as Ctrl-C once ``chunk`` chunks have run."""
+    calls = []
+
+    def progress(done: int, total: int) -> None:
+        calls.append(done)
+        if len(calls) == chunk:
+            raise KeyboardInterrupt
+
+    return progress, calls
+
+
+def test_an_interrupted_run_keeps_its_records_up_to_the_stop():
+    scene = scene_from_dict(creping_dict(duration="20 us"))
+    progress, calls = interrupt_at_chunk(5)
+    with pytest.raises(UserInterruptError, match=r"interrupted at t = .* s of 2e-05 s") as caught:
+        run_scene(scene, progress=progress)
+    partial = caught.value.partial
+    assert partial.steps == calls[-1]  # every step the loop ran before the stop is recorded
+    assert 0 < partial.time[-1] < 20e-6
+    assert partial.time.size > 1 and partial.snapshot_position.shape[0] >= 1
+    assert np.all(np.isfinite(partial.final_position))
+
+
+def small_tensile_scene():
+    return load_scene(TABLE3_1_BASE, {"web.length": "2 mm", "numerics.particles": 51,
+                                      "numerics.duration": "150 us",
+                                      "numerics.time_step": "auto"})
+
+
+def test_ctrl_c_in_the_threaded_pulls_stops_them_and_keeps_the_creping_run(monkeypatch):
+    """SIGINT while the automatic test's three pulls run in their threads: the main thread
+    hears it, the pulling threads stop at their next sample, the creping run is kept."""
+    from crepe_model import tensile
+
+    monkeypatch.setenv(tensile.PULL_THREADS, "2")
+    pulls, sent, sending = [], threading.Event(), threading.Lock()
+    init, carry_on = tensile.Pull.__init__, tensile.Pull.carry_on
+
+    def init_and_keep(self, *args):
+        init(self, *args)
+        pulls.append(self)
+
+    def carry_on_then_ctrl_c(self, samples):
+        with sending:  # one Ctrl-C, soon after the first pull has started
+            if threading.current_thread() is not threading.main_thread() and not sent.is_set():
+                sent.set()
+                threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT)).start()
+        carry_on(self, samples)
+
+    monkeypatch.setattr(tensile.Pull, "__init__", init_and_keep)
+    monkeypatch.setattr(tensile.Pull, "carry_on", carry_on_then_ctrl_c)
+    with pytest.raises(UserInterruptError, match="during the tensile test") as caught:
+        run_scene(small_tensile_scene())
+    partial = caught.value.partial
+    assert partial.tensile is None and partial.steps > 0
+    assert sent.is_set() and len(pulls) == 3
+    assert all(pull.stopped.is_set() for pull in pulls)
+    # none was pulled to its stop stress: they were stopped, not waited for
+    assert all(pull.stresses[-1] < pull.stop_stress for pull in pulls)
+    assert not [t for t in threading.enumerate() if t.name.startswith("ThreadPoolExecutor")]
+
+
+def test_a_stopped_pull_takes_no_further_sample():
+    from crepe_model import tensile
+    from crepe_model.simulate import run_creping
+
+    scene = small_tensile_scene()
+    system, _ = run_creping(scene)
+    ready = tensile.relaxed_sheet(system, scene)
+    pull = tensile.Pull(ready.sheet, scene, 2.0, ready.stop_stress, ready.dt, ready.limit)
+    pull.carry_on(3)
+    pull.stopped.set()
+    with pytest.raises(UserInterruptError, match="was stopped"):
+        pull.carry_on(10)
+    assert len(pull.strains) == 3
+
+
+def default_sigint():
+    """In the child: Ctrl-C as a terminal delivers it, even where this process ignores it."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def start(args, **kwargs) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "crepe_model.cli", *map(str, args)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=default_sigint, **kwargs)
+
+
+def wait_for(condition, what: str, seconds: float = 300.0) -> None:
+    deadline = time.time() + seconds
+    while not condition():
+        assert time.time() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.05)
+
+
+def test_crepe_run_interrupted_saves_what_it_computed(tmp_path):
+    scene = tmp_path / "long.toml"
+    scene.write_text(small_scene_toml(duration="20 ms"))
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "run.h5").write_bytes(b"an earlier good run")
+    proc = start(["run", scene, "-o", out])
+    progress = []  # the bar's output, read as it comes
+    reader = threading.Thread(target=lambda: progress.extend(iter(
+        lambda: proc.stderr.read(1), "")), daemon=True)
+    reader.start()
+    wait_for(lambda: "t=" in "".join(progress) and "t=0.0/" not in "".join(progress)[-80:],
+             "the run to make progress")
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=60)
+    reader.join(timeout=10)
+    stderr = "".join(progress)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr
+    assert "interrupted at t = " in stderr and str(out / "interrupted" / "run.h5") in stderr
+    assert (out / "run.h5").read_bytes() == b"an earlier good run"
+    stopped = json.loads((out / "interrupted" / "summary.json").read_text())
+    assert stopped["interrupted"].startswith("interrupted at t = ")
+    assert 0 < stopped["steps"] < round(20e-3 / stopped["time_step"])
+    plotted = subprocess.run([sys.executable, "-m", "crepe_model.cli", "plot",
+                              str(out / "interrupted")], capture_output=True, text=True)
+    assert plotted.returncode == 0, plotted.stderr
+
+
+def group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_an_interrupted_sweep_stops_its_workers_and_resumes(tmp_path):
+    (tmp_path / "base.toml").write_text(small_scene_toml("creping_ratio = 0.3"))
+    sweep = tmp_path / "sweep.toml"  # one short point, which finishes; three long ones
+    sweep.write_text('base = "base.toml"\n[vary]\n'
+                     '"numerics.duration" = ["8 us", "20 ms"]\n'
+                     '"adhesive.mode_II_energy" = [50, 100]\n')
+    out = tmp_path / "out"
+    points = out / "points"
+    proc = start(["sweep", sweep, "-o", out, "--workers", "2"], start_new_session=True)
+    wait_for(lambda: len(list(points.glob("*.json"))) >= 1, "the short points to be stored")
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    stored = len(list(points.glob("*.json")))
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr
+    assert f"sweep interrupted: {stored} of 4 points are stored in {points}" in stderr
+    assert not list(points.glob(".*.tmp"))
+    wait_for(lambda: not group_alive(proc.pid), "the workers to end", 10.0)  # none left over
+    sweep.write_text(sweep.read_text().replace('"20 ms"', '"10 us"'))  # the rest, short now
+    again = subprocess.run([sys.executable, "-m", "crepe_model.cli", "sweep", str(sweep),
+                            "-o", str(out), "--workers", "2"], capture_output=True, text=True)
+    assert again.returncode == 0, again.stderr
+    computed = 4 - stored
+    assert again.stdout.strip().splitlines()[-1] == (
+        f"points: total 4, computed {computed}, cached {stored}")

@@ -4,6 +4,7 @@ layer over the library."""
 import argparse
 import json
 import os
+import signal
 import sys
 import warnings
 from importlib import resources
@@ -17,7 +18,19 @@ FAILED_DIR = "failed"
 INTERRUPTED_DIR = "interrupted"
 """Where ``crepe run`` keeps the records of a run that failed or was stopped (Ctrl-C),
 inside its output folder."""
-INTERRUPTED_STATUS = 130  # 128 + SIGINT, as shells report a command stopped with Ctrl-C
+STOPPED_BY = [signal.SIGINT]  # the signal that stopped the command (SIGINT or SIGTERM)
+
+
+def stop_like_ctrl_c(signum: int, frame) -> None:
+    """SIGTERM (a batch scheduler's time limit, ``kill``) stops a command as Ctrl-C does,
+    keeping what was computed."""
+    STOPPED_BY[0] = signum
+    raise KeyboardInterrupt
+
+
+def stopped_status() -> int:
+    """128 + the signal, as shells report a command stopped by it (130 for Ctrl-C)."""
+    return 128 + int(STOPPED_BY[0])
 
 
 def progress_bar(scene, label: str):
@@ -474,23 +487,27 @@ def one_line_warning(message, category, filename, lineno, line=None) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point; user errors print one line and exit with status 2, Ctrl-C with 130."""
+    """Entry point; user errors print one line and exit with status 2; Ctrl-C (130) and
+    SIGTERM (143) stop it keeping what was computed."""
     args = parser().parse_args(argv)
     warnings.formatwarning = one_line_warning
+    previous = signal.signal(signal.SIGTERM, stop_like_ctrl_c)
     try:
         return args.func(args) or 0
     except UserInterruptError as error:
         print(error, file=sys.stderr)  # its message says what was stopped and what is kept
-        return INTERRUPTED_STATUS
+        return stopped_status()
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
-        return INTERRUPTED_STATUS
+        return stopped_status()
     except CrepeError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     except OSError as error:  # a file the user named that cannot be read or written
         print(f"error: {error}", file=sys.stderr)
         return 2
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

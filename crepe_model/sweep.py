@@ -178,10 +178,12 @@ class SweepOutcome:
 
 def start_worker(workers: int) -> None:
     """A local worker process: its share of the cores for the tensile pulls; Ctrl-C is the
-    parent's to handle (it stops the workers), so a worker does not print a traceback."""
+    parent's to handle (it stops the workers), so a worker does not print a traceback, and
+    SIGTERM ends a worker at once (the CLI's own handler is not inherited)."""
     from .tensile import share_pull_threads
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     share_pull_threads(workers)
 
 

@@ -117,7 +117,9 @@ def wait_for(condition, what: str, seconds: float = 300.0) -> None:
         time.sleep(0.05)
 
 
-def test_crepe_run_interrupted_saves_what_it_computed(tmp_path):
+@pytest.mark.parametrize("stop, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_crepe_run_interrupted_saves_what_it_computed(tmp_path, stop, status):
+    """Ctrl-C, or SIGTERM as a batch scheduler sends it at its time limit."""
     scene = tmp_path / "long.toml"
     scene.write_text(small_scene_toml(duration="20 ms"))
     out = tmp_path / "out"
@@ -130,11 +132,11 @@ def test_crepe_run_interrupted_saves_what_it_computed(tmp_path):
     reader.start()
     wait_for(lambda: "t=" in "".join(progress) and "t=0.0/" not in "".join(progress)[-80:],
              "the run to make progress")
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(stop)
     proc.wait(timeout=60)
     reader.join(timeout=10)
     stderr = "".join(progress)
-    assert proc.returncode == 130, stderr
+    assert proc.returncode == status, stderr
     assert "Traceback" not in stderr
     assert "interrupted at t = " in stderr and str(out / "interrupted" / "run.h5") in stderr
     assert (out / "run.h5").read_bytes() == b"an earlier good run"

@@ -10,7 +10,7 @@ from .memory import available_memory, fits, record_bytes, system_bytes
 from .scene import INTEGER, SCHEMA, Scene, resolved_dict
 from .simulate import run_system
 from .system import build_creping_system
-from .timestep import SAFETY, StepLimit, choose_time_step
+from .timestep import StepLimit, automatic_step, choose_time_step
 from .units import format_si
 
 CALIBRATION_STEPS = 10_000
@@ -27,6 +27,7 @@ class SceneCheck:
     time_step: float  # s, the step the run will take
     time_step_given: bool
     automatic_step: float  # s, what time_step = "auto" would take
+    automatic_reason: str  # what sets it
     limit: StepLimit
     steps: int
     system_bytes: float
@@ -48,7 +49,7 @@ def check_scene(scene: Scene, calibration_steps: int = CALIBRATION_STEPS) -> Sce
     numerics = scene.numerics
     system = build_creping_system(scene)
     dt, limit = choose_time_step(system, numerics.time_step)
-    automatic, _ = choose_time_step(system, None)
+    automatic, automatic_reason = automatic_step(system)
     steps = steps_per(numerics.duration, dt)
     records, snapshots = recorder_sizes(steps, steps_per(numerics.record_interval, dt),
                                         steps_per(numerics.snapshot_interval, dt))
@@ -59,6 +60,7 @@ def check_scene(scene: Scene, calibration_steps: int = CALIBRATION_STEPS) -> Sce
     return SceneCheck(
         effects=system.effects, particles=n, spacing=scene.rest_spacing,
         time_step=dt, time_step_given=numerics.time_step is not None, automatic_step=automatic,
+        automatic_reason=automatic_reason,
         limit=limit, steps=steps, system_bytes=system_bytes(scene),
         record_bytes=record_bytes(n, records, snapshots, RECORDED_SERIES),
         available_bytes=available_memory(), calibration_steps=run.steps,
@@ -93,7 +95,9 @@ def mebibytes(size: float) -> str:
 def format_check(scene: Scene, check: SceneCheck) -> str:
     """The report ``crepe check`` prints."""
     h = scene.web.thickness
-    given = "given" if check.time_step_given else f'"auto", {SAFETY} x the limit'
+    given = "given" if check.time_step_given else f'"auto": {check.automatic_reason}'
+    automatic = (f'; "auto" would take {check.automatic_step:.4g} s ({check.automatic_reason})'
+                 if check.time_step_given else "")
     room = fits(check.system_bytes + check.record_bytes, check.available_bytes)
     tensile = ("; the tensile test comes on top and is not estimated here (with pulling_speed "
                "\"auto\" three or more pulls; docs/validation.md gives measured times)"
@@ -105,7 +109,7 @@ def format_check(scene: Scene, check: SceneCheck) -> str:
         f"{h / check.spacing:.3g})",
         f"time step: {check.time_step:.4g} s ({given}); stability limit "
         f"{check.limit.limit:.4g} s, set {check.limit.direction} at particle "
-        f"{check.limit.particle}; \"auto\" would take {check.automatic_step:.4g} s",
+        f"{check.limit.particle}{automatic}",
         f"steps: {check.steps} over {scene.numerics.duration:.4g} s, "
         f"{check.steps * check.particles:.3g} particle-steps",
         f"memory: {mebibytes(check.system_bytes)} for the system and "

@@ -84,16 +84,26 @@ def stability_limit(system: ParticleSystem, compression: float = 1.0) -> StepLim
     return best
 
 
+def automatic_step(system: ParticleSystem) -> tuple[float, str]:
+    """The step of ``time_step = "auto"`` and what sets it."""
+    plastic = system.plastic is not None
+    dt = SAFETY * stability_limit(system, PLASTIC_COMPRESSION if plastic else 1.0).limit
+    reason = (f"{SAFETY} x the limit with links shortened to {PLASTIC_COMPRESSION} a0, as a "
+              "yielding web's can be" if plastic else f"{SAFETY} x the limit")
+    if system.self_contact is not None:
+        fastest = max(system.substrate_speed, 1e-12)
+        crossing = 0.25 * system.self_contact.critical_distance / fastest
+        if crossing < dt:
+            dt, reason = crossing, ("a quarter of the self-contact distance per step at the "
+                                    "web's speed")
+    return dt, reason
+
+
 def choose_time_step(system: ParticleSystem, requested: float | None) -> tuple[float, StepLimit]:
     """The step to run: SAFETY x limit for ``None`` ("auto"), else ``requested`` if stable."""
     limit = stability_limit(system)
     if requested is None:
-        compression = PLASTIC_COMPRESSION if system.plastic is not None else 1.0
-        dt = SAFETY * stability_limit(system, compression).limit
-        if system.self_contact is not None:
-            fastest = max(system.substrate_speed, 1e-12)
-            dt = min(dt, 0.25 * system.self_contact.critical_distance / fastest)
-        return dt, limit
+        return automatic_step(system)[0], limit
     if requested > limit.limit:
         raise SimulationError(
             f"[numerics] time_step = {requested:.4g} s is above the stability limit "

@@ -78,3 +78,21 @@ def test_check_refuses_a_given_step_above_the_limit(tmp_path):
                           capture_output=True, text=True)
     assert done.returncode == 2 and "stability limit" in done.stderr
     assert "Traceback" not in done.stderr
+
+
+def test_check_says_what_sets_the_automatic_step():
+    """A plastic web's automatic step allows for links shortened to half a0 (well below
+    SAFETY x the limit of the undeformed web); an elastic one's is SAFETY x the limit."""
+    from crepe_model.timestep import PLASTIC_COMPRESSION, SAFETY, choose_time_step
+
+    plastic = load_scene(SCENES / "table3_1_base.toml", {"numerics.time_step": "auto"})
+    check = check_scene(plastic, calibration_steps=10)
+    assert check.time_step == choose_time_step(build_creping_system(plastic), None)[0]
+    assert check.time_step < 0.9 * SAFETY * check.limit.limit
+    assert f"links shortened to {PLASTIC_COMPRESSION} a0" in format_check(plastic, check)
+    given = load_scene(SCENES / "table3_1_base.toml")  # its 1 ns
+    report = format_check(given, check_scene(given, calibration_steps=10))
+    assert f'"auto" would take {check.time_step:.4g} s' in report
+    elastic = scene_from_dict({k: v for k, v in creping_dict().items() if k != "self_contact"})
+    report = format_check(elastic, check_scene(elastic, calibration_steps=10))
+    assert f'("auto": {SAFETY} x the limit)' in report

@@ -336,10 +336,12 @@ def trend_series(sweep: Sweep, rows: list[dict]
                  ) -> dict[str, dict[str, list[tuple[str, list[float], list[float]]]]]:
     """Per varied key and output, the output against the key's SI value: one series per
     combination of the other keys (its label, x sorted, y), as Figs. 2.12-2.13 and 3.7-3.8
-    plot them. Points without the output (no crepe found) are left out."""
+    plot them. Points without the output (no crepe found) are left out, and so are keys given
+    a single value (settings of the whole sweep, not trends)."""
     series: dict[str, dict[str, list[tuple[str, list[float], list[float]]]]] = {}
-    for key in sweep.vary:
-        others = [k for k in sweep.vary if k != key]
+    trend_keys = [k for k, values in sweep.vary.items() if len(values) > 1]
+    for key in trend_keys:
+        others = [k for k in trend_keys if k != key]
         groups: dict[str, list[tuple[float, dict]]] = {}
         for row in rows:
             x = parameter_value(sweep, row_overrides(sweep, row), key)
@@ -416,6 +418,9 @@ def write_tables(sweep: Sweep, outcome: SweepOutcome, out_dir: Path) -> list[Pat
     md_path.write_text(impact_markdown(sweep, pairs))
     from .plots import plot_impact, plot_trends
 
-    return [csv_path, parquet_path, md_path,
-            plot_impact(impact_factors(sweep, outcome.rows), out_dir / "impact.png"),
-            plot_trends(trend_series(sweep, outcome.rows), out_dir / "trends.png")]
+    written = [csv_path, parquet_path, md_path,
+               plot_impact(impact_factors(sweep, outcome.rows), out_dir / "impact.png")]
+    series = trend_series(sweep, outcome.rows)
+    if series:  # some key takes more than one value
+        written.append(plot_trends(series, out_dir / "trends.png"))
+    return written

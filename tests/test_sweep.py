@@ -354,3 +354,20 @@ def test_an_unknown_design_is_refused(tmp_path):
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert ("design = 'latin_hypercube' (in the file or --design): expected one of 'product', "
             "'one_at_a_time'") in done.stderr
+
+
+def test_keys_given_one_value_are_settings_not_trends(tmp_path):
+    from crepe_model.sweep import load_sweep, trend_series
+
+    (tmp_path / "base.toml").write_text(small_scene_toml("creping_ratio = 0.3"))
+    path = tmp_path / "sweep.toml"
+    path.write_text('base = "base.toml"\n[vary]\n"numerics.time_step" = ["auto"]\n'
+                    '"blade.angle" = ["80 deg", "90 deg"]\n')
+    rows = [{"point": str(i), "numerics.time_step": "auto", "blade.angle": angle,
+             "creping_force_mean": force} for i, (angle, force) in
+            enumerate([("80 deg", 800.0), ("90 deg", 900.0)])]
+    series = trend_series(load_sweep(path), rows)
+    assert list(series) == ["blade.angle"]
+    (label, x, y), = series["blade.angle"]["creping_force_mean"]
+    assert label == "base" and y == [800.0, 900.0]
+    assert x == pytest.approx([1.3962634, 1.5707963])

@@ -4,6 +4,7 @@ layer over the library."""
 import argparse
 import json
 import os
+import shutil
 import signal
 import sys
 import warnings
@@ -58,9 +59,12 @@ def progress_bar(scene, label: str):
 
 
 def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
-                 overrides: list[str], plots: bool) -> dict:
-    """Load, run, analyse, save (HDF5 + summary JSON), optionally plot; return the summary."""
+                 overrides: list[str], plots: bool, resume: bool = False) -> dict:
+    """Load, run (or, with ``resume``, go on from the checkpoint of a stopped run in
+    ``out_dir/interrupted``), analyse, save (HDF5 + summary JSON), optionally plot; return the
+    summary."""
     from .analysis import analyse
+    from .checkpoint import CHECKPOINT, load_checkpoint
     from .results import load_run, save_run, summary, writable_directory, write_summary
     from .scene import load_scene, parse_override_args
     from .simulate import run_scene
@@ -69,10 +73,12 @@ def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
     writable_directory(out_dir)  # before the run, not after it
     if summary_path is not None:
         writable_directory(summary_path.parent)
+    stopped = out_dir / INTERRUPTED_DIR
+    state = load_checkpoint(stopped / CHECKPOINT, scene) if resume else None
     bar, update = progress_bar(scene, scene_path.stem)
     try:
         result = run_scene(scene, progress=update,
-                           report=lambda line: tqdm.write(line, file=sys.stderr))
+                           report=lambda line: tqdm.write(line, file=sys.stderr), resume=state)
     except SimulationError as error:
         if error.partial is None:
             raise
@@ -83,6 +89,8 @@ def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
     h5 = save_run(result, analysis, out_dir)
     digest = summary(result, analysis)
     write_summary(digest, summary_path or out_dir / "summary.json")
+    if resume:
+        shutil.rmtree(stopped)  # its records and checkpoint are superseded by the whole run
     if plots:
         from .plots import plot_all
 
@@ -105,8 +113,14 @@ def save_partial_run(error: SimulationError, out_dir: Path) -> str:
     h5 = save_run(error.partial, analysis, where)
     note = {"interrupted": str(error)} if stopped else {"error": str(error)}
     write_summary(summary(error.partial, analysis) | note, where / "summary.json")
-    return (f"what was computed up to the {'stop' if stopped else 'failure'} (t = "
+    told = (f"what was computed up to the {'stop' if stopped else 'failure'} (t = "
             f"{error.partial.time[-1]:.6g} s) is in {h5}; 'crepe plot {where}' draws it")
+    if stopped and error.state is not None:
+        from .checkpoint import CHECKPOINT, save_checkpoint
+
+        save_checkpoint(error.state, where / CHECKPOINT)
+        told += "; the same 'crepe run' command with --resume goes on from there"
+    return told
 
 
 def print_summary(digest: dict, out_dir: Path) -> None:
@@ -126,7 +140,7 @@ def print_summary(digest: dict, out_dir: Path) -> None:
 def command_run(args: argparse.Namespace) -> None:
     out = Path(args.output) if args.output else Path("runs") / Path(args.scene).stem
     digest = run_and_save(Path(args.scene), out, Path(args.summary) if args.summary else None,
-                          args.set, plots=args.plots)
+                          args.set, plots=args.plots, resume=args.resume)
     print_summary(digest, out)
 
 
@@ -413,6 +427,9 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help='override a scene value, e.g. --set "blade.angle=90 deg"')
     run.add_argument("--plots", action="store_true", help="write the plots too")
+    run.add_argument("--resume", action="store_true",
+                     help="go on from the checkpoint a stopped run (Ctrl-C, SIGTERM) left in "
+                          "DIR/interrupted, to the records of an unstopped run")
     run.set_defaults(func=command_run)
     check = sub.add_parser("check", help="what a scene will run and cost, before running it")
     check.add_argument("scene")

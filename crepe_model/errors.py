@@ -25,5 +25,8 @@ class InstabilityError(SimulationError):
 
 
 class UserInterruptError(SimulationError):
-    """The user stopped the work (Ctrl-C, SIGINT). ``partial`` holds what a run had computed;
-    a sweep's finished points are stored. The CLI exits with status 130."""
+    """The user stopped the work (Ctrl-C, SIGINT). ``partial`` holds what a run had computed,
+    and ``state`` the ``RunState`` to go on from (a checkpoint); a sweep's finished points are
+    stored. The CLI exits with status 130."""
+
+    state = None

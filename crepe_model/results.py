@@ -153,12 +153,17 @@ def writable_directory(path: Path) -> Path:
     return path
 
 
+UMASK = os.umask(0o022)
+os.umask(UMASK)  # read once at import: the process's file-creation mask, unchanged
+
+
 @contextlib.contextmanager
 def atomic_path(path: Path) -> Iterator[Path]:
     """Yield a temporary path next to ``path``; move it onto ``path`` if the block succeeds."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
+    os.chmod(name, 0o666 & ~UMASK)  # as open() would make it (mkstemp makes it private)
     tmp = Path(name)
     try:
         yield tmp

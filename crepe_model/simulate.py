@@ -174,15 +174,41 @@ def check_energy(recorder, system: ParticleSystem, clock: Clock, dt: float,
     )
 
 
-def run_system(
+@dataclass
+class RunState:
+    """A run in progress: the system, its records and clock, and what the loop needs to go
+    on. A run stopped with Ctrl-C can be pickled as it is (:mod:`crepe_model.checkpoint`) and
+    driven on later to the same records, to the last bit."""
+
+    system: ParticleSystem
+    scene: Scene
+    recorder: integrator.Recorder
+    clock: Clock
+    acc: np.ndarray  # the ledger's integrated energy columns
+    duration: float  # s
+    n_steps: int
+    limit: StepLimit
+    until_debonded: bool
+    chunk: int  # steps per call of the compiled loop
+    wall_time: float = 0.0  # s spent in the loop so far
+    compile_time: float = 0.0
+    restarts: int = 0  # automatic-step restarts at half the step before this run
+
+    @property
+    def finished(self) -> bool:
+        """The duration is reached or, with ``until_debonded``, the whole web has debonded."""
+        cohesive = self.system.cohesive
+        return self.clock.step[0] >= self.n_steps or (
+            self.until_debonded and cohesive is not None and bool(cohesive.broken.all()))
+
+
+def start_run(
     system: ParticleSystem, scene: Scene, duration: float, dt: float, limit: StepLimit,
-    record_interval: float, snapshot_interval: float,
-    progress: Callable[[int, int], None] | None = None, until_debonded: bool = False,
-) -> RunResult:
-    """Advance ``system`` for ``duration`` (or, with ``until_debonded``, until the whole web
-    has left the Yankee) and collect the records. A run that fails raises SimulationError
-    with the records up to the failure as its ``partial``; one stopped with Ctrl-C (between
-    chunks of compiled steps) raises UserInterruptError, with the records up to the stop."""
+    record_interval: float, snapshot_interval: float, until_debonded: bool = False,
+    restarts: int = 0,
+) -> RunState:
+    """Allocate the records (refused if they do not fit), compile the loop for the effects
+    present and record the initial state."""
     n_steps = steps_per(duration, dt)
     record_every = steps_per(record_interval, dt)
     snapshot_every = steps_per(snapshot_interval, dt)
@@ -202,51 +228,74 @@ def run_system(
                       system.cohesive, system.yankee, system.blade, system.self_contact,
                       system.plastic, system.bonds, acc)
     integrator.snapshot(recorder, clock, system.particles, system.cohesive)
-    chunk = max(n_steps // CHUNKS, 1)
+    return RunState(system, scene, recorder, clock, acc, duration, n_steps, limit,
+                    until_debonded, max(n_steps // CHUNKS, 1), compile_time=compile_time,
+                    restarts=restarts)
+
+
+def drive(state: RunState, progress: Callable[[int, int], None] | None = None) -> RunResult:
+    """Run the compiled loop until the run is finished; its records. A run that fails raises
+    SimulationError with the records up to the failure as its ``partial``; one stopped with
+    Ctrl-C (between chunks of compiled steps) raises UserInterruptError with the records up to
+    the stop and the ``state`` to go on from."""
+    system, clock, recorder, dt = state.system, state.clock, state.recorder, state.clock.dt
     started = wallclock.perf_counter()
     try:
-        while clock.step[0] < n_steps:
-            todo = min(chunk, n_steps - int(clock.step[0]))
+        while not state.finished:
+            todo = min(state.chunk, state.n_steps - int(clock.step[0]))
             begun = wallclock.perf_counter()
-            status = advance(todo, clock, *system.effect_args(), recorder, acc)
+            status = advance(todo, clock, *system.effect_args(), recorder, state.acc)
             spent = wallclock.perf_counter() - begun
             if spent > CHUNK_SECONDS:
-                chunk = max(int(todo * CHUNK_SECONDS / spent), 1)
+                state.chunk = max(int(todo * CHUNK_SECONDS / spent), 1)
             if status == integrator.NEIGHBOUR_OVERFLOW:
                 system.self_contact = grown(system.self_contact)
                 continue
             if status == integrator.BLOWN_UP:
-                raise InstabilityError(blow_up_message(system, clock, dt, limit))
+                raise InstabilityError(blow_up_message(system, clock, dt, state.limit))
             if status == integrator.LINK_COLLAPSED:
                 raise SimulationError(collapse_message(system, clock, dt))
-            check_energy(recorder, system, clock, dt, limit)
+            check_energy(recorder, system, clock, dt, state.limit)
             if progress is not None:
-                progress(int(clock.step[0]), n_steps)
-            if until_debonded and system.cohesive is not None and system.cohesive.broken.all():
-                break
+                progress(int(clock.step[0]), state.n_steps)
     except (SimulationError, KeyboardInterrupt) as caught:
         # what was recorded up to the failure or the stop is kept, for the user to look at
-        error = caught if isinstance(caught, SimulationError) else UserInterruptError(
-            f"interrupted at t = {clock.time[0]:.6g} s of {duration:.6g} s "
-            f"(step {int(clock.step[0])} of {n_steps})")
-        error.partial = collect_result(system, scene, recorder, clock, dt, limit,
-                                       wallclock.perf_counter() - started, compile_time)
+        state.wall_time += wallclock.perf_counter() - started
+        error = caught
+        if isinstance(caught, KeyboardInterrupt):
+            error = UserInterruptError(
+                f"interrupted at t = {clock.time[0]:.6g} s of {state.duration:.6g} s "
+                f"(step {int(clock.step[0])} of {state.n_steps})")
+            error.state = state
+        error.partial = collect_result(state)
         raise error from None
-    return collect_result(system, scene, recorder, clock, dt, limit,
-                          wallclock.perf_counter() - started, compile_time)
+    state.wall_time += wallclock.perf_counter() - started
+    return collect_result(state)
 
 
-def collect_result(system: ParticleSystem, scene: Scene, recorder, clock: Clock, dt: float,
-                   limit: StepLimit, wall_time: float, compile_time: float) -> RunResult:
+def run_system(
+    system: ParticleSystem, scene: Scene, duration: float, dt: float, limit: StepLimit,
+    record_interval: float, snapshot_interval: float,
+    progress: Callable[[int, int], None] | None = None, until_debonded: bool = False,
+) -> RunResult:
+    """Advance ``system`` for ``duration`` (or, with ``until_debonded``, until the whole web
+    has left the Yankee) and collect the records (:func:`start_run`, :func:`drive`)."""
+    return drive(start_run(system, scene, duration, dt, limit, record_interval,
+                           snapshot_interval, until_debonded), progress)
+
+
+def collect_result(state: RunState) -> RunResult:
     """The records of a run (up to its present step) and the system's final state."""
+    system, recorder, clock = state.system, state.recorder, state.clock
     n = system.particles.mass.size
     rows = int(recorder.count[0])
     shots = int(recorder.snapshot_count[0])
     contact = system.self_contact
     blade = system.blade
     return RunResult(
-        scene=scene, effects=system.effects, time_step=dt, stability_limit=limit.limit,
-        steps=int(clock.step[0]), particles=n, wall_time=wall_time, compile_time=compile_time,
+        scene=state.scene, effects=system.effects, time_step=clock.dt,
+        stability_limit=state.limit.limit, steps=int(clock.step[0]), particles=n,
+        wall_time=state.wall_time, compile_time=state.compile_time,
         time=recorder.time[:rows].copy(),
         creping_force=recorder.creping_force[:rows].copy(),
         creping_force_peak=recorder.creping_force_peak[:rows].copy(),
@@ -271,6 +320,7 @@ def collect_result(system: ParticleSystem, scene: Scene, recorder, clock: Clock,
         interlayer_broken_fraction=(broken_fraction(system.bonds)
                                     if system.bonds is not None else None),
         final_plastic=state_arrays(system.plastic) if system.plastic is not None else None,
+        time_step_restarts=state.restarts,
     )
 
 
@@ -278,57 +328,71 @@ AUTO_RESTARTS = 3
 """How often a ``time_step = "auto"`` run that went unstable is restarted at half the step."""
 
 
-def run_creping(scene: Scene, progress: Callable[[int, int], None] | None = None
-                ) -> tuple[ParticleSystem, RunResult]:
-    """The creping stage of a scene: (the system as creping left it, its records). With
-    [tensile_test], creping ends when the whole web has debonded (or at the duration).
+def creping_stage(scene: Scene, progress: Callable[[int, int], None] | None = None,
+                  resume: RunState | None = None) -> RunState:
+    """Run the creping stage of a scene, or drive on a stopped one (``resume``), to its end;
+    the state it ends in. With [tensile_test], creping ends when the whole web has debonded
+    (or at the duration).
 
     The automatic step is SAFETY x the limit of the initial state, but the self-contact
     barrier (2.12) stiffens as e^(d_c/d_s)/d_s^2 when folds are pressed together: a run that
-    goes unstable on the automatic step is restarted at half the step (up to AUTO_RESTARTS
-    times; ``time_step_restarts`` in the summary). A given step is never changed."""
+    goes unstable on the automatic step is restarted from the start at half the step (up to
+    AUTO_RESTARTS times; ``time_step_restarts`` in the summary). A given step is never
+    changed."""
     numerics = scene.numerics
-    scale = 1.0
-    check_system_fits(scene)
-    for restart in range(AUTO_RESTARTS + 1):
-        system = build_creping_system(scene)
-        dt, limit = choose_time_step(system, numerics.time_step)
+    state = resume
+    if state is None:
+        check_system_fits(scene)
+    restarts = 0 if state is None else state.restarts
+    while True:
+        if state is None:
+            system = build_creping_system(scene)
+            dt, limit = choose_time_step(system, numerics.time_step)
+            state = start_run(system, scene, numerics.duration, dt * 0.5**restarts, limit,
+                              numerics.record_interval, numerics.snapshot_interval,
+                              until_debonded=scene.tensile_test is not None,
+                              restarts=restarts)
         try:
-            result = run_system(
-                system, scene, numerics.duration, dt * scale, limit, numerics.record_interval,
-                numerics.snapshot_interval, progress,
-                until_debonded=scene.tensile_test is not None,
-            )
-            break
+            drive(state, progress)
+            return state
         except InstabilityError as error:
-            if numerics.time_step is not None or restart == AUTO_RESTARTS:
-                if error.partial is not None:
-                    error.partial.time_step_restarts = restart
+            if numerics.time_step is not None or state.restarts == AUTO_RESTARTS:
                 raise
-            warnings.warn(f"{error}; restarting with time_step = {0.5 * scale * dt:.4g} s "
-                          "(automatic step halved)", RuntimeWarning, stacklevel=2)
-            scale *= 0.5
-    result.time_step_restarts = restart
-    return system, result
+            warnings.warn(f"{error}; restarting with time_step = {0.5 * state.clock.dt:.4g} "
+                          "s (automatic step halved)", RuntimeWarning, stacklevel=2)
+            restarts, state = state.restarts + 1, None
+
+
+def run_creping(scene: Scene, progress: Callable[[int, int], None] | None = None
+                ) -> tuple[ParticleSystem, RunResult]:
+    """The creping stage of a scene (:func:`creping_stage`): (the system as creping left it,
+    its records)."""
+    state = creping_stage(scene, progress)
+    return state.system, collect_result(state)
 
 
 def run_scene(scene: Scene, progress: Callable[[int, int], None] | None = None,
-              report: Callable[[str], None] | None = None) -> RunResult:
-    """Run a creping scene as its file describes (:func:`run_creping`); with [tensile_test]
-    the creped sheet is then tested (``report`` follows the automatic pulling speed). A
-    failure or a Ctrl-C (UserInterruptError) in the tensile test keeps the creping run as
-    ``partial``."""
-    system, result = run_creping(scene, progress)
+              report: Callable[[str], None] | None = None,
+              resume: RunState | None = None) -> RunResult:
+    """Run a creping scene as its file describes (:func:`creping_stage`), or go on with one
+    stopped with Ctrl-C (``resume``, the ``state`` of its UserInterruptError); with
+    [tensile_test] the creped sheet is then tested (``report`` follows the automatic pulling
+    speed). A failure or a Ctrl-C in the tensile test keeps the creping run as ``partial``;
+    resumed, a run stopped in its tensile test tests the creped sheet again from the start."""
+    state = creping_stage(scene, progress, resume)
+    result = collect_result(state)
     if scene.tensile_test is not None:
         from .tensile import tensile_test
 
         try:
-            result.tensile = tensile_test(system, scene, report)
+            result.tensile = tensile_test(state.system, scene, report)
         except (SimulationError, KeyboardInterrupt) as caught:
-            error = UserInterruptError(
-                f"interrupted during the tensile test: the creping run is complete (t = "
-                f"{result.time[-1]:.6g} s), the tensile test is not"
-            ) if isinstance(caught, (KeyboardInterrupt, UserInterruptError)) else caught
+            error = caught
+            if isinstance(caught, (KeyboardInterrupt, UserInterruptError)):
+                error = UserInterruptError(
+                    f"interrupted during the tensile test: the creping run is complete (t = "
+                    f"{result.time[-1]:.6g} s), the tensile test is not")
+                error.state = state  # creping finished: a resumed run tests it again
             error.partial = result  # the creped sheet, without its tensile test
             raise error from None
     return result

@@ -181,3 +181,116 @@ def test_an_interrupted_sweep_stops_its_workers_and_resumes(tmp_path):
     computed = 4 - stored
     assert again.stdout.strip().splitlines()[-1] == (
         f"points: total 4, computed {computed}, cached {stored}")
+
+
+TIMINGS = {"wall_time", "compile_time", "particle_steps_per_second", "tensile_wall_time"}
+
+
+def assert_same_run(resumed, whole):
+    """Every record of the resumed run is the uninterrupted run's, to the last bit."""
+    assert resumed.steps == whole.steps
+    for name in ("time", "creping_force", "delamination_length", "snapshot_time",
+                 "snapshot_position", "final_position", "final_velocity"):
+        assert np.array_equal(getattr(resumed, name), getattr(whole, name)), name
+    for name, column in whole.energies.items():
+        assert np.array_equal(resumed.energies[name], column), name
+
+
+def test_a_run_resumed_from_its_checkpoint_gives_the_uninterrupted_records(tmp_path):
+    from crepe_model.checkpoint import load_checkpoint, save_checkpoint
+
+    scene = scene_from_dict(creping_dict(duration="20 us"))
+    whole = run_scene(scene)
+    progress, _ = interrupt_at_chunk(40)
+    with pytest.raises(UserInterruptError) as caught:
+        run_scene(scene, progress=progress)
+    path = save_checkpoint(caught.value.state, tmp_path / "checkpoint.pkl")
+    resumed = run_scene(scene, resume=load_checkpoint(path, scene))
+    assert_same_run(resumed, whole)
+
+
+@pytest.mark.parametrize("stage", ["creping", "tensile"])
+def test_a_run_stopped_in_either_stage_resumes_to_the_same_tensile_curve(monkeypatch, stage):
+    from crepe_model import tensile
+
+    scene = load_scene(TABLE3_1_BASE, {"web.length": "2 mm", "numerics.particles": 51,
+                                       "numerics.duration": "150 us",
+                                       "numerics.time_step": "auto",
+                                       "tensile_test.pulling_speed": "4 m/s"})
+    whole = run_scene(scene)
+    progress = None
+    if stage == "creping":
+        progress, _ = interrupt_at_chunk(30)
+    else:  # Ctrl-C at the pull's fifth sample (a given speed pulls in this thread)
+        carry_on = tensile.Pull.carry_on
+
+        def carry_on_until_ctrl_c(self, samples):
+            if len(self.strains) == 5 and not getattr(self, "interrupted", False):
+                self.interrupted = True
+                raise KeyboardInterrupt
+            carry_on(self, samples)
+
+        monkeypatch.setattr(tensile.Pull, "carry_on", carry_on_until_ctrl_c)
+    with pytest.raises(UserInterruptError) as caught:
+        run_scene(scene, progress=progress)
+    monkeypatch.undo()
+    assert (caught.value.partial.tensile is None) and caught.value.state is not None
+    resumed = run_scene(scene, resume=caught.value.state)
+    assert_same_run(resumed, whole)
+    assert np.array_equal(resumed.tensile.strain, whole.tensile.strain)
+    assert np.array_equal(resumed.tensile.stress, whole.tensile.stress)
+
+
+def test_a_checkpoint_is_refused_for_another_scene_other_code_or_a_bad_file(tmp_path,
+                                                                             monkeypatch):
+    from crepe_model import checkpoint
+    from crepe_model.errors import CrepeError
+
+    scene = scene_from_dict(creping_dict(duration="20 us"))
+    progress, _ = interrupt_at_chunk(3)
+    with pytest.raises(UserInterruptError) as caught:
+        run_scene(scene, progress=progress)
+    path = checkpoint.save_checkpoint(caught.value.state, tmp_path / "checkpoint.pkl")
+    other = scene_from_dict(creping_dict(duration="30 us"))
+    with pytest.raises(CrepeError, match="made for another scene"):
+        checkpoint.load_checkpoint(path, other)
+    with pytest.raises(CrepeError, match="no checkpoint here"):
+        checkpoint.load_checkpoint(tmp_path / "none.pkl", scene)
+    (tmp_path / "bad.pkl").write_bytes(b"not a pickle")
+    with pytest.raises(CrepeError, match="not a crepe_model checkpoint"):
+        checkpoint.load_checkpoint(tmp_path / "bad.pkl", scene)
+    monkeypatch.setattr(checkpoint, "source_tree_hash", lambda every_module: "0123456789abcdef")
+    with pytest.raises(CrepeError, match="made by other code"):
+        checkpoint.load_checkpoint(path, scene)
+
+
+def test_crepe_run_resume_goes_on_to_the_records_of_an_unstopped_run(tmp_path):
+    scene = tmp_path / "scene.toml"
+    scene.write_text(small_scene_toml(duration="2 ms"))
+    whole = subprocess.run([sys.executable, "-m", "crepe_model.cli", "run", str(scene), "-o",
+                            str(tmp_path / "whole")], capture_output=True, text=True)
+    assert whole.returncode == 0, whole.stderr
+    out = tmp_path / "out"
+    proc = start(["run", scene, "-o", out])
+    progress = []
+    reader = threading.Thread(target=lambda: progress.extend(iter(
+        lambda: proc.stderr.read(1), "")), daemon=True)
+    reader.start()
+    wait_for(lambda: "t=" in "".join(progress) and "t=0.0/" not in "".join(progress)[-80:],
+             "the run to make progress")
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=60)
+    reader.join(timeout=10)
+    assert proc.returncode == 130 and "with --resume goes on from there" in "".join(progress)
+    resumed = subprocess.run([sys.executable, "-m", "crepe_model.cli", "run", str(scene), "-o",
+                              str(out), "--resume"], capture_output=True, text=True)
+    assert resumed.returncode == 0, resumed.stderr
+    assert not (out / "interrupted").exists()  # superseded by the whole run
+    expected = json.loads((tmp_path / "whole" / "summary.json").read_text())
+    got = json.loads((out / "summary.json").read_text())
+    assert {k: v for k, v in got.items() if k not in TIMINGS} == {
+        k: v for k, v in expected.items() if k not in TIMINGS}
+    again = subprocess.run([sys.executable, "-m", "crepe_model.cli", "run", str(scene), "-o",
+                            str(out), "--resume"], capture_output=True, text=True)
+    assert again.returncode == 2 and "no checkpoint here" in again.stderr
+    assert "Traceback" not in again.stderr

@@ -166,6 +166,20 @@ def test_atomic_write_leaves_no_temp_files(tmp_path: Path) -> None:
     assert math.isnan(load_run(tmp_path).analysis["wavelength"])
 
 
+def test_results_are_written_with_the_usual_permissions(tmp_path: Path) -> None:
+    """An atomic write makes its file as open() would (0666 less the umask: 0644 under the
+    usual 022), not private as the temporary file it starts from (0600)."""
+    import stat
+
+    from crepe_model import results
+
+    save_run(make_result(), make_analysis(), tmp_path)
+    write_summary(summary(make_result(), make_analysis()), tmp_path / "summary.json")
+    for name in ("run.h5", "summary.json"):
+        mode = stat.S_IMODE((tmp_path / name).stat().st_mode)
+        assert mode == 0o666 & ~results.UMASK, oct(mode)
+
+
 def test_failed_write_keeps_old_file(tmp_path: Path) -> None:
     save_run(make_result(), make_analysis(), tmp_path)
     before = (tmp_path / RUN_FILE).read_bytes()

@@ -24,13 +24,14 @@ PACKAGE = Path(__file__).resolve().parents[1]
 KERNEL_DECORATOR = re.compile(rb"^@(inline_|vector_|loop_)?kernel\b", re.MULTILINE)
 
 
-def source_tree_hash(package: Path = PACKAGE) -> str:
+def source_tree_hash(package: Path = PACKAGE, every_module: bool = False) -> str:
     """SHA-256 over the relative paths and contents of the package's compiled code: this
-    file and every module defining a kernel (editing any other module keeps the cache)."""
+    file and every module defining a kernel (editing any other module keeps the cache); with
+    ``every_module``, over all of the package's modules."""
     digest = hashlib.sha256()
     for path in sorted(package.rglob("*.py")):
         text = path.read_bytes()
-        if path.name == "compiled.py" or KERNEL_DECORATOR.search(text):
+        if every_module or path.name == "compiled.py" or KERNEL_DECORATOR.search(text):
             digest.update(path.relative_to(package).as_posix().encode())
             digest.update(text)
     return digest.hexdigest()[:16]

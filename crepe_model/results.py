@@ -435,6 +435,8 @@ def summary(result: RunResult, analysis: object | None) -> dict[str, Any]:
             initial_modulus=float(result.tensile.initial_modulus),
             inflection_strain=float(result.tensile.inflection_strain),
             relaxation_residual_kinetic=float(result.tensile.residual_kinetic_fraction),
+            relaxation_time=float(result.tensile.relaxation_time),
+            relaxation_wall_time=float(result.tensile.relaxation_wall_time),
             tensile_wall_time=float(result.tensile.wall_time),
             pulling_speed=float(result.tensile.pulling_speed),
             rate_extrapolated=bool(result.tensile.rate_extrapolated),

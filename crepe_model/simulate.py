@@ -233,8 +233,8 @@ def start_run(
                     restarts=restarts)
 
 
-def drive(state: RunState, progress: Callable[[int, int], None] | None = None) -> RunResult:
-    """Run the compiled loop until the run is finished; its records. A run that fails raises
+def drive(state: RunState, progress: Callable[[int, int], None] | None = None) -> None:
+    """Run the compiled loop until the run is finished. A run that fails raises
     SimulationError with the records up to the failure as its ``partial``; one stopped with
     Ctrl-C (between chunks of compiled steps) raises UserInterruptError with the records up to
     the stop and the ``state`` to go on from."""
@@ -270,7 +270,6 @@ def drive(state: RunState, progress: Callable[[int, int], None] | None = None) -
         error.partial = collect_result(state)
         raise error from None
     state.wall_time += wallclock.perf_counter() - started
-    return collect_result(state)
 
 
 def run_system(
@@ -280,8 +279,10 @@ def run_system(
 ) -> RunResult:
     """Advance ``system`` for ``duration`` (or, with ``until_debonded``, until the whole web
     has left the Yankee) and collect the records (:func:`start_run`, :func:`drive`)."""
-    return drive(start_run(system, scene, duration, dt, limit, record_interval,
-                           snapshot_interval, until_debonded), progress)
+    state = start_run(system, scene, duration, dt, limit, record_interval, snapshot_interval,
+                      until_debonded)
+    drive(state, progress)
+    return collect_result(state)
 
 
 def collect_result(state: RunState) -> RunResult:

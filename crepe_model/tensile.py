@@ -62,6 +62,7 @@ class TensileResult:
     stretched_position: np.ndarray  # (M, 2) at the end of the test
     residual_kinetic_fraction: float  # kinetic energy left after relaxation / its peak
     relaxation_time: float  # s of damped relaxation it took
+    relaxation_wall_time: float  # s the cut and relaxation took to compute
     wall_time: float  # s, every pull included
     pulling_speed: float  # m/s, of the (slower) pull this curve comes from
     rate_extrapolated: bool  # extrapolated to zero speed from pulling_speed and twice it
@@ -478,10 +479,12 @@ class RelaxedSheet:
     stop_stress: float  # Pa, stop_stress_ratio x sigma_y
     residual_kinetic_fraction: float
     relaxation_time: float  # s
+    wall_time: float  # s to compute it
 
 
 def relaxed_sheet(system: ParticleSystem, scene: Scene) -> RelaxedSheet:
     """Cut the creped sheet out of a creping run and relax it, ready to be pulled."""
+    started = time.perf_counter()
     start, stop = creped_range(system)
     sheet = cut_sheet(system, start, stop, scene.blade.friction)
     # a quasi-static test of its own: the automatic step, not the creping one
@@ -491,7 +494,8 @@ def relaxed_sheet(system: ParticleSystem, scene: Scene) -> RelaxedSheet:
     sheet.particles.vel[:] = 0.0
     sheet.particles.free[[0, -1]] = 0
     stop_stress = scene.tensile_test.stop_stress_ratio * scene.web.plasticity.yield_stress
-    return RelaxedSheet(sheet, dt, limit, stop_stress, residual, relaxation)
+    return RelaxedSheet(sheet, dt, limit, stop_stress, residual, relaxation,
+                        time.perf_counter() - started)
 
 
 def tensile_test(system: ParticleSystem, scene: Scene,
@@ -516,6 +520,7 @@ def tensile_test(system: ParticleSystem, scene: Scene,
         inflection_strain=inflection_strain(curve.strain, curve.stress, last.ramp),
         relaxed_position=relaxed, stretched_position=last.sheet.particles.pos.copy(),
         residual_kinetic_fraction=ready.residual_kinetic_fraction,
-        relaxation_time=ready.relaxation_time, wall_time=wall, pulling_speed=last.speed,
+        relaxation_time=ready.relaxation_time, relaxation_wall_time=ready.wall_time,
+        wall_time=wall, pulling_speed=last.speed,
         rate_extrapolated=spec.pulling_speed is None, quasi_static_change=change,
     )

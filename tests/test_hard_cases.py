@@ -109,11 +109,11 @@ def test_a_given_time_step_is_never_changed(monkeypatch):
 
     calls = []
 
-    def unstable(*args, **kwargs):
-        calls.append(args[3])
+    def unstable(state, progress=None):
+        calls.append(state.clock.dt)
         raise InstabilityError("energy balance broken")
 
-    monkeypatch.setattr(simulate, "run_system", unstable)
+    monkeypatch.setattr(simulate, "drive", unstable)
     given = {**SOFT_PLASTIC_CORNER, "numerics": {**SOFT_PLASTIC_CORNER["numerics"],
                                                  "time_step": "2 ns"}}
     with pytest.raises(InstabilityError):

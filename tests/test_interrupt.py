@@ -183,7 +183,8 @@ def test_an_interrupted_sweep_stops_its_workers_and_resumes(tmp_path):
         f"points: total 4, computed {computed}, cached {stored}")
 
 
-TIMINGS = {"wall_time", "compile_time", "particle_steps_per_second", "tensile_wall_time"}
+TIMINGS = {"wall_time", "compile_time", "particle_steps_per_second", "tensile_wall_time",
+           "relaxation_wall_time"}
 
 
 def assert_same_run(resumed, whole):

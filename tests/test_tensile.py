@@ -396,3 +396,11 @@ def test_compare_needs_a_run_with_a_tensile_test(tmp_path):
     assert "Traceback" not in done.stderr
     with pytest.raises(CrepeError, match=re.escape("add [tensile_test] to its scene")):
         compare({}, {}, lab)
+
+
+def test_the_summary_says_how_long_the_relaxation_took(tested):
+    digest = summary(tested, analyse(tested))
+    chunk = tested.scene.tensile_test.relaxation_time
+    assert digest["relaxation_time"] == pytest.approx(tested.tensile.relaxation_time)
+    assert digest["relaxation_time"] >= chunk * (1 - 1e-9)  # whole chunks of it
+    assert digest["relaxation_wall_time"] > 0.0

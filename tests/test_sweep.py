@@ -190,6 +190,38 @@ def test_sweep_on_a_dask_cluster(tmp_path, dask_cluster):
     assert len(list((out / "points").glob("*.json"))) == 4
 
 
+def test_ctrl_c_cancels_a_sweeps_points_on_a_dask_cluster(tmp_path, dask_cluster):
+    """The sweep stops at once, says what is stored, and leaves nothing of its own on the
+    cluster: no queued point is left to run for nothing."""
+    from distributed import Client
+
+    (tmp_path / "base.toml").write_text(small_scene_toml("creping_ratio = 0.3"))
+    sweep = tmp_path / "sweep.toml"  # one short point, then three of about 4 s each
+    sweep.write_text('base = "base.toml"\n[vary]\n'
+                     '"numerics.duration" = ["8 us", "3 ms"]\n'
+                     '"adhesive.mode_II_energy" = [50, 100]\n')
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "crepe_model.cli", "sweep", str(sweep), "-o", str(out),
+         "--scheduler", dask_cluster], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.time() + 300
+    while time.time() < deadline and not list((out / "points").glob("*.json")):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    stored = len(list((out / "points").glob("*.json")))
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr
+    assert f"sweep interrupted: {stored} of 4 points are stored" in stderr
+    assert stored < 4
+    with Client(dask_cluster, timeout="30s") as client:  # the one it was running may finish
+        deadline = time.time() + 60
+        while client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)):
+            assert time.time() < deadline, "the cluster still holds the sweep's points"
+            time.sleep(0.2)
+
+
 TIED = """
 base = "base.toml"
 [vary]

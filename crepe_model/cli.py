@@ -119,7 +119,7 @@ def save_partial_run(error: SimulationError, out_dir: Path) -> str:
         from .checkpoint import CHECKPOINT, save_checkpoint
 
         save_checkpoint(error.state, where / CHECKPOINT)
-        told += "; the same 'crepe run' command with --resume goes on from there"
+        told += "; the same command with --resume goes on from there"
     return told
 
 
@@ -156,7 +156,7 @@ def command_check(args: argparse.Namespace) -> None:
 def command_demo(args: argparse.Namespace) -> None:
     out = Path(args.output)
     with resources.as_file(resources.files("crepe_model") / "data" / "demo.toml") as scene:
-        digest = run_and_save(scene, out, None, [], plots=True)
+        digest = run_and_save(scene, out, None, [], plots=True, resume=args.resume)
     print_summary(digest, out)
 
 
@@ -440,6 +440,8 @@ def parser() -> argparse.ArgumentParser:
     check.set_defaults(func=command_check)
     demo = sub.add_parser("demo", help="run the built-in example (Fig. 2.10) and plot it")
     demo.add_argument("-o", "--output", default="runs/demo")
+    demo.add_argument("--resume", action="store_true",
+                      help="go on from the checkpoint a stopped demo left in DIR/interrupted")
     demo.set_defaults(func=command_demo)
     plot = sub.add_parser("plot", help="plot a results directory")
     plot.add_argument("directory")

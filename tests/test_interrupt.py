@@ -73,8 +73,14 @@ def test_ctrl_c_in_the_threaded_pulls_stops_them_and_keeps_the_creping_run(monke
 
     monkeypatch.setattr(tensile.Pull, "__init__", init_and_keep)
     monkeypatch.setattr(tensile.Pull, "carry_on", carry_on_then_ctrl_c)
-    with pytest.raises(UserInterruptError, match="during the tensile test") as caught:
-        run_scene(small_tensile_scene())
+    # Python's own Ctrl-C handler, even where this process was started with SIGINT ignored
+    # (a background job of a non-interactive shell)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(UserInterruptError, match="during the tensile test") as caught:
+            run_scene(small_tensile_scene())
+    finally:
+        signal.signal(signal.SIGINT, previous)
     partial = caught.value.partial
     assert partial.tensile is None and partial.steps > 0
     assert sent.is_set() and len(pulls) == 3

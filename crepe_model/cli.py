@@ -299,6 +299,13 @@ def command_sweep(args: argparse.Namespace) -> int:
     try:
         outcome = run_sweep(sweep, out, workers=args.workers, scheduler=args.scheduler,
                             progress=update)
+    except UserInterruptError as error:
+        if error.partial is None or not error.partial.rows:
+            raise
+        written = write_tables(sweep, error.partial, out)
+        raise UserInterruptError(f"{error}\nthe tables of the {len(error.partial.rows)} stored "
+                                 f"points are in {out} ({', '.join(p.name for p in written)})"
+                                 ) from None
     finally:
         bar.close()
     for path in write_tables(sweep, outcome, out):

@@ -275,15 +275,23 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, scheduler: str | No
                     if progress is not None:
                         progress(len(done), total)
         except KeyboardInterrupt:
-            raise UserInterruptError(
+            error = UserInterruptError(
                 f"sweep interrupted: {len(done)} of {total} points are stored in {points_dir}; "
-                "the same command resumes without computing them again") from None
+                "the same command resumes without computing them again")
+            error.partial = SweepOutcome(stored_rows(sweep, done), len(done) - cached, cached,
+                                         failed)
+            raise error from None
+    return SweepOutcome(stored_rows(sweep, done), len(todo) - len(failed), cached, failed)
+
+
+def stored_rows(sweep: Sweep, done: dict) -> list[dict]:
+    """The points-table rows of the stored points, in the sweep's order."""
     rows = []
     for point in sweep.points():
         key = scene_hash(load_scene(sweep.base, point))
         if key in done:
             rows.append({"point": key, **point, **done[key]["summary"]})
-    return SweepOutcome(rows, len(todo) - len(failed), cached, failed)
+    return rows
 
 
 def row_overrides(sweep: Sweep, row: dict) -> dict:

@@ -179,6 +179,10 @@ def test_an_interrupted_sweep_stops_its_workers_and_resumes(tmp_path):
     assert "Traceback" not in stderr
     assert f"sweep interrupted: {stored} of 4 points are stored in {points}" in stderr
     assert not list(points.glob(".*.tmp"))
+    # the tables of what is stored are written, row for row
+    assert f"the tables of the {stored} stored points are in {out}" in stderr
+    with (out / "points.csv").open() as table:
+        assert len(table.read().strip().splitlines()) == 1 + stored
     wait_for(lambda: not group_alive(proc.pid), "the workers to end", 10.0)  # none left over
     sweep.write_text(sweep.read_text().replace('"20 ms"', '"10 us"'))  # the rest, short now
     again = subprocess.run([sys.executable, "-m", "crepe_model.cli", "sweep", str(sweep),

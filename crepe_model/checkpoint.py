@@ -8,19 +8,34 @@ Like any pickle, load only checkpoints you made yourself.
 """
 
 import pickle
+import time
 from pathlib import Path
 
-from .effects.compiled import source_tree_hash
 from .errors import CrepeError
-from .results import atomic_path
-from .scene import Scene, scene_hash
 
 CHECKPOINT = "checkpoint.pkl"
+STOPPED_DIR = "interrupted"  # where a stopped run's records and checkpoint go, in its DIR
 FORMAT = 1
+
+
+def find_checkpoint(out_dir: Path) -> Path:
+    """The newer of a run's two checkpoints: ``DIR/interrupted/checkpoint.pkl`` (a stop) and
+    ``DIR/checkpoint.pkl`` (``--checkpoint-every``); refused where there is neither."""
+    found = [path for path in (Path(out_dir) / STOPPED_DIR / CHECKPOINT,
+                               Path(out_dir) / CHECKPOINT) if path.is_file()]
+    if not found:
+        raise CrepeError(f"{out_dir}: no checkpoint here (a 'crepe run' stopped with Ctrl-C or "
+                         f"SIGTERM leaves one in {STOPPED_DIR}/, and --checkpoint-every one "
+                         "beside run.h5)")
+    return max(found, key=lambda path: path.stat().st_mtime_ns)
 
 
 def save_checkpoint(state, path: Path) -> Path:
     """Write ``state`` (a RunState) to ``path`` atomically; return the path."""
+    from .effects.compiled import source_tree_hash
+    from .results import atomic_path
+    from .scene import scene_hash
+
     record = {"format": FORMAT, "code": source_tree_hash(every_module=True),
               "scene_hash": scene_hash(state.scene), "state": state}
     with atomic_path(Path(path)) as tmp:
@@ -28,9 +43,12 @@ def save_checkpoint(state, path: Path) -> Path:
     return Path(path)
 
 
-def load_checkpoint(path: Path, scene: Scene):
-    """The RunState in ``path``, refused with a clear message if it is missing, is not a
-    checkpoint, or was made by other code or for another scene."""
+def load_checkpoint(path: Path, scene):
+    """The RunState in ``path`` for ``scene``, refused with a clear message if it is missing,
+    is not a checkpoint, or was made by other code or for another scene."""
+    from .effects.compiled import source_tree_hash
+    from .scene import scene_hash
+
     path = Path(path)
     if not path.is_file():
         raise CrepeError(f"{path}: no checkpoint here (a 'crepe run' stopped with Ctrl-C or "
@@ -51,3 +69,19 @@ def load_checkpoint(path: Path, scene: Scene):
                          f"scene with its --set overrides is {wanted}); resume it with the "
                          "scene and overrides it was started with")
     return record["state"]
+
+
+class PeriodicCheckpoint:
+    """Save a running run's state every ``every`` seconds of wall time, and when its creping
+    stage has finished, so that a run killed outright (SIGKILL, a crash, a lost node) loses
+    at most that much: call it with the state after each chunk (``drive``'s ``checkpoint``)."""
+
+    def __init__(self, path: Path, every: float):
+        self.path, self.every = Path(path), every
+        self.last = time.perf_counter()
+
+    def __call__(self, state) -> None:
+        now = time.perf_counter()
+        if now - self.last >= self.every or state.finished:
+            save_checkpoint(state, self.path)
+            self.last = time.perf_counter()

@@ -13,10 +13,11 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from .checkpoint import STOPPED_DIR
 from .errors import CrepeError, SimulationError, UserInterruptError
 
 FAILED_DIR = "failed"
-INTERRUPTED_DIR = "interrupted"
+INTERRUPTED_DIR = STOPPED_DIR
 """Where ``crepe run`` keeps the records of a run that failed or was stopped (Ctrl-C),
 inside its output folder."""
 STOPPED_BY = [signal.SIGINT]  # the signal that stopped the command (SIGINT or SIGTERM)
@@ -59,12 +60,13 @@ def progress_bar(scene, label: str):
 
 
 def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
-                 overrides: list[str], plots: bool, resume: bool = False) -> dict:
-    """Load, run (or, with ``resume``, go on from the checkpoint of a stopped run in
-    ``out_dir/interrupted``), analyse, save (HDF5 + summary JSON), optionally plot; return the
-    summary."""
+                 overrides: list[str], plots: bool, resume: bool = False,
+                 checkpoint_every: str | None = None) -> dict:
+    """Load, run (with ``resume``, go on from the newest checkpoint in ``out_dir``; with
+    ``checkpoint_every``, e.g. "10 min", save one that often), analyse, save (HDF5 + summary
+    JSON), optionally plot; return the summary."""
     from .analysis import analyse
-    from .checkpoint import CHECKPOINT, load_checkpoint
+    from .checkpoint import CHECKPOINT, PeriodicCheckpoint, find_checkpoint, load_checkpoint
     from .results import load_run, save_run, summary, writable_directory, write_summary
     from .scene import load_scene, parse_override_args
     from .simulate import run_scene
@@ -73,12 +75,14 @@ def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
     writable_directory(out_dir)  # before the run, not after it
     if summary_path is not None:
         writable_directory(summary_path.parent)
-    stopped = out_dir / INTERRUPTED_DIR
-    state = load_checkpoint(stopped / CHECKPOINT, scene) if resume else None
+    periodic = (PeriodicCheckpoint(out_dir / CHECKPOINT, checkpoint_interval(checkpoint_every))
+                if checkpoint_every is not None else None)
+    state = load_checkpoint(find_checkpoint(out_dir), scene) if resume else None
     bar, update = progress_bar(scene, scene_path.stem)
     try:
         result = run_scene(scene, progress=update,
-                           report=lambda line: tqdm.write(line, file=sys.stderr), resume=state)
+                           report=lambda line: tqdm.write(line, file=sys.stderr), resume=state,
+                           checkpoint=periodic)
     except SimulationError as error:
         if error.partial is None:
             raise
@@ -89,13 +93,25 @@ def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
     h5 = save_run(result, analysis, out_dir)
     digest = summary(result, analysis)
     write_summary(digest, summary_path or out_dir / "summary.json")
-    if resume:
-        shutil.rmtree(stopped)  # its records and checkpoint are superseded by the whole run
+    # a stopped run's records and the checkpoints are superseded by the whole run
+    shutil.rmtree(out_dir / INTERRUPTED_DIR, ignore_errors=True)
+    (out_dir / CHECKPOINT).unlink(missing_ok=True)
     if plots:
         from .plots import plot_all
 
         plot_all(load_run(h5), out_dir)
     return digest
+
+
+def checkpoint_interval(text: str) -> float:
+    """``--checkpoint-every`` as seconds of wall time ("10 min", "30 s", or seconds)."""
+    from .units import to_si
+
+    seconds = to_si(text, "[time]", "--checkpoint-every")
+    if not seconds > 0.0:
+        raise CrepeError(f"--checkpoint-every = {text!r}: expected a positive time, e.g. "
+                         '"10 min"')
+    return seconds
 
 
 def save_partial_run(error: SimulationError, out_dir: Path) -> str:
@@ -140,7 +156,8 @@ def print_summary(digest: dict, out_dir: Path) -> None:
 def command_run(args: argparse.Namespace) -> None:
     out = Path(args.output) if args.output else Path("runs") / Path(args.scene).stem
     digest = run_and_save(Path(args.scene), out, Path(args.summary) if args.summary else None,
-                          args.set, plots=args.plots, resume=args.resume)
+                          args.set, plots=args.plots, resume=args.resume,
+                          checkpoint_every=args.checkpoint_every)
     print_summary(digest, out)
 
 
@@ -435,8 +452,11 @@ def parser() -> argparse.ArgumentParser:
                      help='override a scene value, e.g. --set "blade.angle=90 deg"')
     run.add_argument("--plots", action="store_true", help="write the plots too")
     run.add_argument("--resume", action="store_true",
-                     help="go on from the checkpoint a stopped run (Ctrl-C, SIGTERM) left in "
-                          "DIR/interrupted, to the records of an unstopped run")
+                     help="go on from the newest checkpoint in DIR (a stopped run's, or "
+                          "--checkpoint-every's), to the records of an unstopped run")
+    run.add_argument("--checkpoint-every", metavar="TIME",
+                     help='save the run\'s state that often (wall time, e.g. "10 min"), for '
+                          "--resume after a kill or crash")
     run.set_defaults(func=command_run)
     check = sub.add_parser("check", help="what a scene will run and cost, before running it")
     check.add_argument("scene")

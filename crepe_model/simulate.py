@@ -233,11 +233,12 @@ def start_run(
                     restarts=restarts)
 
 
-def drive(state: RunState, progress: Callable[[int, int], None] | None = None) -> None:
-    """Run the compiled loop until the run is finished. A run that fails raises
-    SimulationError with the records up to the failure as its ``partial``; one stopped with
-    Ctrl-C (between chunks of compiled steps) raises UserInterruptError with the records up to
-    the stop and the ``state`` to go on from."""
+def drive(state: RunState, progress: Callable[[int, int], None] | None = None,
+          checkpoint: Callable[[RunState], None] | None = None) -> None:
+    """Run the compiled loop until the run is finished (``checkpoint`` gets the state after
+    each chunk). A run that fails raises SimulationError with the records up to the failure
+    as its ``partial``; one stopped with Ctrl-C (between chunks of compiled steps) raises
+    UserInterruptError with the records up to the stop and the ``state`` to go on from."""
     system, clock, recorder, dt = state.system, state.clock, state.recorder, state.clock.dt
     started = wallclock.perf_counter()
     try:
@@ -258,6 +259,8 @@ def drive(state: RunState, progress: Callable[[int, int], None] | None = None) -
             check_energy(recorder, system, clock, dt, state.limit)
             if progress is not None:
                 progress(int(clock.step[0]), state.n_steps)
+            if checkpoint is not None:
+                checkpoint(state)
     except (SimulationError, KeyboardInterrupt) as caught:
         # what was recorded up to the failure or the stop is kept, for the user to look at
         state.wall_time += wallclock.perf_counter() - started
@@ -330,10 +333,11 @@ AUTO_RESTARTS = 3
 
 
 def creping_stage(scene: Scene, progress: Callable[[int, int], None] | None = None,
-                  resume: RunState | None = None) -> RunState:
+                  resume: RunState | None = None,
+                  checkpoint: Callable[[RunState], None] | None = None) -> RunState:
     """Run the creping stage of a scene, or drive on a stopped one (``resume``), to its end;
-    the state it ends in. With [tensile_test], creping ends when the whole web has debonded
-    (or at the duration).
+    the state it ends in (``checkpoint``: see :func:`drive`). With [tensile_test], creping
+    ends when the whole web has debonded (or at the duration).
 
     The automatic step is SAFETY x the limit of the initial state, but the self-contact
     barrier (2.12) stiffens as e^(d_c/d_s)/d_s^2 when folds are pressed together: a run that
@@ -354,7 +358,7 @@ def creping_stage(scene: Scene, progress: Callable[[int, int], None] | None = No
                               until_debonded=scene.tensile_test is not None,
                               restarts=restarts)
         try:
-            drive(state, progress)
+            drive(state, progress, checkpoint)
             return state
         except InstabilityError as error:
             if numerics.time_step is not None or state.restarts == AUTO_RESTARTS:
@@ -374,13 +378,15 @@ def run_creping(scene: Scene, progress: Callable[[int, int], None] | None = None
 
 def run_scene(scene: Scene, progress: Callable[[int, int], None] | None = None,
               report: Callable[[str], None] | None = None,
-              resume: RunState | None = None) -> RunResult:
+              resume: RunState | None = None,
+              checkpoint: Callable[[RunState], None] | None = None) -> RunResult:
     """Run a creping scene as its file describes (:func:`creping_stage`), or go on with one
     stopped with Ctrl-C (``resume``, the ``state`` of its UserInterruptError); with
     [tensile_test] the creped sheet is then tested (``report`` follows the automatic pulling
     speed). A failure or a Ctrl-C in the tensile test keeps the creping run as ``partial``;
-    resumed, a run stopped in its tensile test tests the creped sheet again from the start."""
-    state = creping_stage(scene, progress, resume)
+    resumed, a run stopped in its tensile test tests the creped sheet again from the start.
+    ``checkpoint`` gets the creping state after each chunk, the last one included."""
+    state = creping_stage(scene, progress, resume, checkpoint)
     result = collect_result(state)
     if scene.tensile_test is not None:
         from .tensile import tensile_test

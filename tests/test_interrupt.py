@@ -270,7 +270,9 @@ def test_a_checkpoint_is_refused_for_another_scene_other_code_or_a_bad_file(tmp_
     (tmp_path / "bad.pkl").write_bytes(b"not a pickle")
     with pytest.raises(CrepeError, match="not a crepe_model checkpoint"):
         checkpoint.load_checkpoint(tmp_path / "bad.pkl", scene)
-    monkeypatch.setattr(checkpoint, "source_tree_hash", lambda every_module: "0123456789abcdef")
+    from crepe_model.effects import compiled
+
+    monkeypatch.setattr(compiled, "source_tree_hash", lambda every_module: "0123456789abcdef")
     with pytest.raises(CrepeError, match="made by other code"):
         checkpoint.load_checkpoint(path, scene)
 
@@ -305,3 +307,38 @@ def test_crepe_run_resume_goes_on_to_the_records_of_an_unstopped_run(tmp_path):
                             str(out), "--resume"], capture_output=True, text=True)
     assert again.returncode == 2 and "no checkpoint here" in again.stderr
     assert "Traceback" not in again.stderr
+
+
+def test_a_killed_run_resumes_from_its_periodic_checkpoint(tmp_path):
+    """SIGKILL leaves no chance to save: --checkpoint-every saves as the run goes."""
+    scene = tmp_path / "scene.toml"
+    scene.write_text(small_scene_toml(duration="2 ms"))
+    whole = subprocess.run([sys.executable, "-m", "crepe_model.cli", "run", str(scene), "-o",
+                            str(tmp_path / "whole")], capture_output=True, text=True)
+    assert whole.returncode == 0, whole.stderr
+    out = tmp_path / "out"
+    proc = start(["run", scene, "-o", out, "--checkpoint-every", "0.2 s"])
+    wait_for(lambda: (out / "checkpoint.pkl").exists(), "a periodic checkpoint")
+    proc.kill()
+    proc.communicate(timeout=60)
+    assert not (out / "run.h5").exists()
+    resumed = subprocess.run([sys.executable, "-m", "crepe_model.cli", "run", str(scene), "-o",
+                              str(out), "--resume"], capture_output=True, text=True)
+    assert resumed.returncode == 0, resumed.stderr
+    assert not (out / "checkpoint.pkl").exists()  # superseded by the whole run
+    expected = json.loads((tmp_path / "whole" / "summary.json").read_text())
+    got = json.loads((out / "summary.json").read_text())
+    assert {k: v for k, v in got.items() if k not in TIMINGS} == {
+        k: v for k, v in expected.items() if k not in TIMINGS}
+
+
+def test_a_bad_checkpoint_interval_is_refused_before_the_run(tmp_path):
+    scene = tmp_path / "scene.toml"
+    scene.write_text(small_scene_toml())
+    for value, words in (("5 kg", "a time"), ("0 s", "a positive time")):
+        done = subprocess.run([sys.executable, "-m", "crepe_model.cli", "run", str(scene), "-o",
+                               str(tmp_path / "out"), "--checkpoint-every", value],
+                              capture_output=True, text=True)
+        assert done.returncode == 2 and "--checkpoint-every" in done.stderr, done.stderr
+        assert words in done.stderr and "Traceback" not in done.stderr
+        assert not (tmp_path / "out" / "run.h5").exists()

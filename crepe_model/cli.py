@@ -93,9 +93,10 @@ def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
     h5 = save_run(result, analysis, out_dir)
     digest = summary(result, analysis)
     write_summary(digest, summary_path or out_dir / "summary.json")
-    # a stopped run's records and the checkpoints are superseded by the whole run
-    shutil.rmtree(out_dir / INTERRUPTED_DIR, ignore_errors=True)
-    (out_dir / CHECKPOINT).unlink(missing_ok=True)
+    if resume:  # the stopped run's records are superseded by the whole run
+        shutil.rmtree(out_dir / INTERRUPTED_DIR, ignore_errors=True)
+    if resume or periodic is not None:
+        (out_dir / CHECKPOINT).unlink(missing_ok=True)
     if plots:
         from .plots import plot_all
 

@@ -19,6 +19,8 @@ from crepe_model.scene import load_scene, scene_from_dict
 from crepe_model.simulate import run_scene
 
 TABLE3_1_BASE = Path(__file__).parents[1] / "examples" / "scenes" / "table3_1_base.toml"
+TIMINGS = {"wall_time", "compile_time", "particle_steps_per_second", "tensile_wall_time",
+           "relaxation_wall_time"}  # summary keys that differ between two runs of one scene
 
 
 def interrupt_at_chunk(chunk: int):
@@ -123,15 +125,13 @@ def wait_for(condition, what: str, seconds: float = 300.0) -> None:
         time.sleep(0.05)
 
 
-@pytest.mark.parametrize("stop, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_crepe_run_interrupted_saves_what_it_computed(tmp_path, stop, status):
-    """Ctrl-C, or SIGTERM as a batch scheduler sends it at its time limit."""
-    scene = tmp_path / "long.toml"
-    scene.write_text(small_scene_toml(duration="20 ms"))
-    out = tmp_path / "out"
-    out.mkdir()
-    (out / "run.h5").write_bytes(b"an earlier good run")
-    proc = start(["run", scene, "-o", out])
+def crepe(*args) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "crepe_model.cli", *map(str, args)],
+                          capture_output=True, text=True)
+
+
+def stop_once_running(proc: subprocess.Popen, stop: int) -> str:
+    """Send ``stop`` once the run's progress bar shows steps done; its stderr."""
     progress = []  # the bar's output, read as it comes
     reader = threading.Thread(target=lambda: progress.extend(iter(
         lambda: proc.stderr.read(1), "")), daemon=True)
@@ -141,7 +141,26 @@ def test_crepe_run_interrupted_saves_what_it_computed(tmp_path, stop, status):
     proc.send_signal(stop)
     proc.wait(timeout=60)
     reader.join(timeout=10)
-    stderr = "".join(progress)
+    return "".join(progress)
+
+
+def assert_same_summary(got: Path, expected: Path) -> None:
+    """Two runs' summaries agree in everything but their timings."""
+    a, b = (json.loads((d / "summary.json").read_text()) for d in (got, expected))
+    assert {k: v for k, v in a.items() if k not in TIMINGS} == {
+        k: v for k, v in b.items() if k not in TIMINGS}
+
+
+@pytest.mark.parametrize("stop, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_crepe_run_interrupted_saves_what_it_computed(tmp_path, stop, status):
+    """Ctrl-C, or SIGTERM as a batch scheduler sends it at its time limit."""
+    scene = tmp_path / "long.toml"
+    scene.write_text(small_scene_toml(duration="20 ms"))
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "run.h5").write_bytes(b"an earlier good run")
+    proc = start(["run", scene, "-o", out])
+    stderr = stop_once_running(proc, stop)
     assert proc.returncode == status, stderr
     assert "Traceback" not in stderr
     assert "interrupted at t = " in stderr and str(out / "interrupted" / "run.h5") in stderr
@@ -149,8 +168,7 @@ def test_crepe_run_interrupted_saves_what_it_computed(tmp_path, stop, status):
     stopped = json.loads((out / "interrupted" / "summary.json").read_text())
     assert stopped["interrupted"].startswith("interrupted at t = ")
     assert 0 < stopped["steps"] < round(20e-3 / stopped["time_step"])
-    plotted = subprocess.run([sys.executable, "-m", "crepe_model.cli", "plot",
-                              str(out / "interrupted")], capture_output=True, text=True)
+    plotted = crepe("plot", out / "interrupted")
     assert plotted.returncode == 0, plotted.stderr
 
 
@@ -185,16 +203,11 @@ def test_an_interrupted_sweep_stops_its_workers_and_resumes(tmp_path):
         assert len(table.read().strip().splitlines()) == 1 + stored
     wait_for(lambda: not group_alive(proc.pid), "the workers to end", 10.0)  # none left over
     sweep.write_text(sweep.read_text().replace('"20 ms"', '"10 us"'))  # the rest, short now
-    again = subprocess.run([sys.executable, "-m", "crepe_model.cli", "sweep", str(sweep),
-                            "-o", str(out), "--workers", "2"], capture_output=True, text=True)
+    again = crepe("sweep", sweep, "-o", out, "--workers", "2")
     assert again.returncode == 0, again.stderr
     computed = 4 - stored
     assert again.stdout.strip().splitlines()[-1] == (
         f"points: total 4, computed {computed}, cached {stored}")
-
-
-TIMINGS = {"wall_time", "compile_time", "particle_steps_per_second", "tensile_wall_time",
-           "relaxation_wall_time"}
 
 
 def assert_same_run(resumed, whole):
@@ -277,68 +290,51 @@ def test_a_checkpoint_is_refused_for_another_scene_other_code_or_a_bad_file(tmp_
         checkpoint.load_checkpoint(path, scene)
 
 
-def test_crepe_run_resume_goes_on_to_the_records_of_an_unstopped_run(tmp_path):
+@pytest.fixture
+def unstopped(tmp_path) -> tuple[Path, Path]:
+    """A 2 ms scene (a few seconds) and the results directory of its unstopped run."""
     scene = tmp_path / "scene.toml"
     scene.write_text(small_scene_toml(duration="2 ms"))
-    whole = subprocess.run([sys.executable, "-m", "crepe_model.cli", "run", str(scene), "-o",
-                            str(tmp_path / "whole")], capture_output=True, text=True)
+    whole = crepe("run", scene, "-o", tmp_path / "whole")
     assert whole.returncode == 0, whole.stderr
+    return scene, tmp_path / "whole"
+
+
+def test_crepe_run_resume_goes_on_to_the_records_of_an_unstopped_run(tmp_path, unstopped):
+    scene, whole = unstopped
     out = tmp_path / "out"
     proc = start(["run", scene, "-o", out])
-    progress = []
-    reader = threading.Thread(target=lambda: progress.extend(iter(
-        lambda: proc.stderr.read(1), "")), daemon=True)
-    reader.start()
-    wait_for(lambda: "t=" in "".join(progress) and "t=0.0/" not in "".join(progress)[-80:],
-             "the run to make progress")
-    proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=60)
-    reader.join(timeout=10)
-    assert proc.returncode == 130 and "with --resume goes on from there" in "".join(progress)
-    resumed = subprocess.run([sys.executable, "-m", "crepe_model.cli", "run", str(scene), "-o",
-                              str(out), "--resume"], capture_output=True, text=True)
+    stderr = stop_once_running(proc, signal.SIGINT)
+    assert proc.returncode == 130 and "with --resume goes on from there" in stderr
+    resumed = crepe("run", scene, "-o", out, "--resume")
     assert resumed.returncode == 0, resumed.stderr
     assert not (out / "interrupted").exists()  # superseded by the whole run
-    expected = json.loads((tmp_path / "whole" / "summary.json").read_text())
-    got = json.loads((out / "summary.json").read_text())
-    assert {k: v for k, v in got.items() if k not in TIMINGS} == {
-        k: v for k, v in expected.items() if k not in TIMINGS}
-    again = subprocess.run([sys.executable, "-m", "crepe_model.cli", "run", str(scene), "-o",
-                            str(out), "--resume"], capture_output=True, text=True)
+    assert_same_summary(out, whole)
+    again = crepe("run", scene, "-o", out, "--resume")
     assert again.returncode == 2 and "no checkpoint here" in again.stderr
     assert "Traceback" not in again.stderr
 
 
-def test_a_killed_run_resumes_from_its_periodic_checkpoint(tmp_path):
+def test_a_killed_run_resumes_from_its_periodic_checkpoint(tmp_path, unstopped):
     """SIGKILL leaves no chance to save: --checkpoint-every saves as the run goes."""
-    scene = tmp_path / "scene.toml"
-    scene.write_text(small_scene_toml(duration="2 ms"))
-    whole = subprocess.run([sys.executable, "-m", "crepe_model.cli", "run", str(scene), "-o",
-                            str(tmp_path / "whole")], capture_output=True, text=True)
-    assert whole.returncode == 0, whole.stderr
+    scene, whole = unstopped
     out = tmp_path / "out"
     proc = start(["run", scene, "-o", out, "--checkpoint-every", "0.2 s"])
     wait_for(lambda: (out / "checkpoint.pkl").exists(), "a periodic checkpoint")
     proc.kill()
     proc.communicate(timeout=60)
     assert not (out / "run.h5").exists()
-    resumed = subprocess.run([sys.executable, "-m", "crepe_model.cli", "run", str(scene), "-o",
-                              str(out), "--resume"], capture_output=True, text=True)
+    resumed = crepe("run", scene, "-o", out, "--resume")
     assert resumed.returncode == 0, resumed.stderr
     assert not (out / "checkpoint.pkl").exists()  # superseded by the whole run
-    expected = json.loads((tmp_path / "whole" / "summary.json").read_text())
-    got = json.loads((out / "summary.json").read_text())
-    assert {k: v for k, v in got.items() if k not in TIMINGS} == {
-        k: v for k, v in expected.items() if k not in TIMINGS}
+    assert_same_summary(out, whole)
 
 
 def test_a_bad_checkpoint_interval_is_refused_before_the_run(tmp_path):
     scene = tmp_path / "scene.toml"
     scene.write_text(small_scene_toml())
     for value, words in (("5 kg", "a time"), ("0 s", "a positive time")):
-        done = subprocess.run([sys.executable, "-m", "crepe_model.cli", "run", str(scene), "-o",
-                               str(tmp_path / "out"), "--checkpoint-every", value],
-                              capture_output=True, text=True)
+        done = crepe("run", scene, "-o", tmp_path / "out", "--checkpoint-every", value)
         assert done.returncode == 2 and "--checkpoint-every" in done.stderr, done.stderr
         assert words in done.stderr and "Traceback" not in done.stderr
         assert not (tmp_path / "out" / "run.h5").exists()

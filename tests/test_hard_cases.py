@@ -109,7 +109,7 @@ def test_a_given_time_step_is_never_changed(monkeypatch):
 
     calls = []
 
-    def unstable(state, progress=None):
+    def unstable(state, *args):
         calls.append(state.clock.dt)
         raise InstabilityError("energy balance broken")
 

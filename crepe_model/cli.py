@@ -17,9 +17,8 @@ from .checkpoint import STOPPED_DIR
 from .errors import CrepeError, SimulationError, UserInterruptError
 
 FAILED_DIR = "failed"
-INTERRUPTED_DIR = STOPPED_DIR
-"""Where ``crepe run`` keeps the records of a run that failed or was stopped (Ctrl-C),
-inside its output folder."""
+"""Where ``crepe run`` keeps the records of a run that failed, inside its output folder (one
+that was stopped goes to ``checkpoint.STOPPED_DIR``)."""
 STOPPED_BY = [signal.SIGINT]  # the signal that stopped the command (SIGINT or SIGTERM)
 
 
@@ -94,7 +93,7 @@ def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
     digest = summary(result, analysis)
     write_summary(digest, summary_path or out_dir / "summary.json")
     if resume:  # the stopped run's records are superseded by the whole run
-        shutil.rmtree(out_dir / INTERRUPTED_DIR, ignore_errors=True)
+        shutil.rmtree(out_dir / STOPPED_DIR, ignore_errors=True)
     if resume or periodic is not None:
         (out_dir / CHECKPOINT).unlink(missing_ok=True)
     if plots:
@@ -124,7 +123,7 @@ def save_partial_run(error: SimulationError, out_dir: Path) -> str:
     from .results import save_run, summary, write_summary
 
     stopped = isinstance(error, UserInterruptError)
-    where = out_dir / (INTERRUPTED_DIR if stopped else FAILED_DIR)
+    where = out_dir / (STOPPED_DIR if stopped else FAILED_DIR)
     where.mkdir(parents=True, exist_ok=True)
     analysis = analyse(error.partial) if stopped else None
     h5 = save_run(error.partial, analysis, where)

@@ -2,10 +2,31 @@
 
 import json
 import math
+import signal
+import subprocess
+import sys
 
 import pytest
 
 from crepe_model.scene import scene_from_dict
+
+
+def crepe(*args, **kwargs) -> subprocess.CompletedProcess:
+    """Run the ``crepe`` command line (arguments may be paths) to its end."""
+    return subprocess.run([sys.executable, "-m", "crepe_model.cli", *map(str, args)],
+                          capture_output=True, text=True, **kwargs)
+
+
+def default_sigint() -> None:
+    """In a child: Ctrl-C as a terminal delivers it, even where this process ignores it."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def start_crepe(*args, **kwargs) -> subprocess.Popen:
+    """Start the ``crepe`` command line, with pipes and the default Ctrl-C."""
+    return subprocess.Popen([sys.executable, "-m", "crepe_model.cli", *map(str, args)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=default_sigint, **kwargs)
 
 
 def creping_dict(**numerics) -> dict:

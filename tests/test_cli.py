@@ -5,18 +5,13 @@ import subprocess
 import sys
 
 import pytest
-from conftest import creping_dict, small_scene_toml, to_toml
+from conftest import crepe, creping_dict, small_scene_toml, to_toml
 
 BAD_SCENES = {
     "thickness = \"50 kg\"": ("thickness", "length"),
     "creping_ratio = 1.2": ("creping_ratio", "[0, 1)"),
     "colour = 3": ("colour", "unknown"),
 }
-
-
-def crepe(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "crepe_model.cli", *args],
-                          capture_output=True, text=True, cwd=cwd)
 
 
 @pytest.mark.parametrize("line", list(BAD_SCENES))

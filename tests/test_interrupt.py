@@ -5,14 +5,13 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import creping_dict, small_scene_toml
+from conftest import crepe, creping_dict, small_scene_toml, start_crepe
 
 from crepe_model.errors import UserInterruptError
 from crepe_model.scene import load_scene, scene_from_dict
@@ -107,27 +106,11 @@ def test_a_stopped_pull_takes_no_further_sample():
     assert len(pull.strains) == 3
 
 
-def default_sigint():
-    """In the child: Ctrl-C as a terminal delivers it, even where this process ignores it."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
-def start(args, **kwargs) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "crepe_model.cli", *map(str, args)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=default_sigint, **kwargs)
-
-
 def wait_for(condition, what: str, seconds: float = 300.0) -> None:
     deadline = time.time() + seconds
     while not condition():
         assert time.time() < deadline, f"timed out waiting for {what}"
         time.sleep(0.05)
-
-
-def crepe(*args) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "crepe_model.cli", *map(str, args)],
-                          capture_output=True, text=True)
 
 
 def stop_once_running(proc: subprocess.Popen, stop: int) -> str:
@@ -159,7 +142,7 @@ def test_crepe_run_interrupted_saves_what_it_computed(tmp_path, stop, status):
     out = tmp_path / "out"
     out.mkdir()
     (out / "run.h5").write_bytes(b"an earlier good run")
-    proc = start(["run", scene, "-o", out])
+    proc = start_crepe("run", scene, "-o", out)
     stderr = stop_once_running(proc, stop)
     assert proc.returncode == status, stderr
     assert "Traceback" not in stderr
@@ -188,7 +171,7 @@ def test_an_interrupted_sweep_stops_its_workers_and_resumes(tmp_path):
                      '"adhesive.mode_II_energy" = [50, 100]\n')
     out = tmp_path / "out"
     points = out / "points"
-    proc = start(["sweep", sweep, "-o", out, "--workers", "2"], start_new_session=True)
+    proc = start_crepe("sweep", sweep, "-o", out, "--workers", "2", start_new_session=True)
     wait_for(lambda: len(list(points.glob("*.json"))) >= 1, "the short points to be stored")
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
@@ -303,7 +286,7 @@ def unstopped(tmp_path) -> tuple[Path, Path]:
 def test_crepe_run_resume_goes_on_to_the_records_of_an_unstopped_run(tmp_path, unstopped):
     scene, whole = unstopped
     out = tmp_path / "out"
-    proc = start(["run", scene, "-o", out])
+    proc = start_crepe("run", scene, "-o", out)
     stderr = stop_once_running(proc, signal.SIGINT)
     assert proc.returncode == 130 and "with --resume goes on from there" in stderr
     resumed = crepe("run", scene, "-o", out, "--resume")
@@ -319,7 +302,7 @@ def test_a_killed_run_resumes_from_its_periodic_checkpoint(tmp_path, unstopped):
     """SIGKILL leaves no chance to save: --checkpoint-every saves as the run goes."""
     scene, whole = unstopped
     out = tmp_path / "out"
-    proc = start(["run", scene, "-o", out, "--checkpoint-every", "0.2 s"])
+    proc = start_crepe("run", scene, "-o", out, "--checkpoint-every", "0.2 s")
     wait_for(lambda: (out / "checkpoint.pkl").exists(), "a periodic checkpoint")
     proc.kill()
     proc.communicate(timeout=60)

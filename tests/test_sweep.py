@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import small_scene_toml
+from conftest import crepe, small_scene_toml, start_crepe
 
 SWEEP = """
 base = "base.toml"
@@ -25,11 +25,6 @@ def make_sweep(tmp_path: Path, duration: str = "8 us") -> Path:
     path = tmp_path / "sweep.toml"
     path.write_text(SWEEP)
     return path
-
-
-def crepe(*args, **kwargs):
-    return subprocess.run([sys.executable, "-m", "crepe_model.cli", *args],
-                          capture_output=True, text=True, **kwargs)
 
 
 def last_line(done) -> str:
@@ -201,10 +196,7 @@ def test_ctrl_c_cancels_a_sweeps_points_on_a_dask_cluster(tmp_path, dask_cluster
                      '"numerics.duration" = ["8 us", "3 ms"]\n'
                      '"adhesive.mode_II_energy" = [50, 100]\n')
     out = tmp_path / "out"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "crepe_model.cli", "sweep", str(sweep), "-o", str(out),
-         "--scheduler", dask_cluster], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-        text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    proc = start_crepe("sweep", sweep, "-o", out, "--scheduler", dask_cluster)
     deadline = time.time() + 300
     while time.time() < deadline and not list((out / "points").glob("*.json")):
         time.sleep(0.05)

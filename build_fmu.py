@@ -1,9 +1,11 @@
-"""Build the FMUs: ``python build_fmu.py [--dest dist] [--only NAME ...]``.
+"""Build the FMUs: ``python build_fmu.py [--dest dist] [--only NAME ...] [--table FILE]``.
 
 Writes ``dist/CrepingUnit.fmu`` and the paper-machine example's plant units. Each FMU is
 built with pythonfmu from its slave script, carries the ``crepe_model`` package and a
 ``requirements.txt`` in its resources, and gets a complete modelDescription.xml written from
-the slave's variable list (:func:`crepe_model.fmi.model_description`).
+the slave's variable list (:func:`crepe_model.fmi.model_description`). The CrepingUnit carries
+the packaged response table, or ``--table FILE`` (made by ``crepe unit table``, e.g. for
+another material); its material parameters start at the values that table was made for.
 """
 
 import argparse
@@ -14,13 +16,19 @@ import sys
 import tempfile
 import tomllib
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT))
 
 from crepe_model.fmi import model_description  # noqa: E402
+from crepe_model.response_table import (  # noqa: E402
+    TABLE_FILE,
+    check_table,
+    table_material,
+    table_path,
+)
 
 FMU_REQUIREMENTS = ("numpy", "numba", "pint", "h5py")
 """What the CrepingUnit imports at run time (versions as in pyproject.toml)."""
@@ -65,11 +73,22 @@ def load_variables(spec: FmuSpec):
     return list(getattr(module, attribute))
 
 
-def staged_package(stage: Path) -> Path:
-    """A clean copy of crepe_model (no caches) to ship in the FMU's resources."""
+def shipped_variables(spec: FmuSpec, table: Path):
+    """The FMU's variables; the CrepingUnit's material parameters start at ``table``'s."""
+    variables = load_variables(spec)
+    if spec.name != "CrepingUnit":
+        return variables
+    material = table_material(table)
+    return [replace(v, start=material[v.name]) if v.name in material else v for v in variables]
+
+
+def staged_package(stage: Path, table: Path) -> Path:
+    """A clean copy of crepe_model (no caches), carrying ``table`` as its response table, to
+    ship in the FMU's resources."""
     target = stage / "crepe_model"
     shutil.copytree(ROOT / "crepe_model", target,
                     ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
+    shutil.copyfile(table, target / "data" / TABLE_FILE)
     return target
 
 
@@ -89,22 +108,24 @@ def rewrite_description(fmu: Path, variables, description: str,
                 target.writestr(info, data)
 
 
-def build(spec: FmuSpec, dest: Path) -> Path:
-    """Build one FMU into ``dest``; returns its path."""
+def build(spec: FmuSpec, dest: Path, table: Path | None = None) -> Path:
+    """Build one FMU into ``dest`` (the CrepingUnit with ``table``, by default the packaged
+    response table); returns its path."""
     from pythonfmu import Fmi2Slave
     from pythonfmu.builder import FmuBuilder
 
     with tempfile.TemporaryDirectory(prefix="crepe_fmu_") as tmp:
         stage = Path(tmp)
         (stage / "requirements.txt").write_text(requirements())
-        files = [staged_package(stage), stage / "requirements.txt"]
+        table = Path(table or table_path())
+        files = [staged_package(stage, table), stage / "requirements.txt"]
         built = FmuBuilder.build_FMU(spec.script, dest=stage / "out", project_files=files,
                                      needsExecutionTool=False, canGetAndSetFMUstate=True,
                                      canSerializeFMUstate=True)
         slave = sys.modules[spec.script.stem]
         model_class = next(c for c in vars(slave).values() if isinstance(c, type)
                            and issubclass(c, Fmi2Slave) and c.__name__ == spec.name)
-        rewrite_description(Path(built), load_variables(spec), model_class.description,
+        rewrite_description(Path(built), shipped_variables(spec, table), model_class.description,
                             spec.default_experiment)
         dest.mkdir(parents=True, exist_ok=True)
         return Path(shutil.copy2(built, dest / f"{spec.name}.fmu"))
@@ -181,11 +202,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", nargs="*", help="build only these FMUs (by model name)")
     parser.add_argument("--cross-check", metavar="DIR",
                         help="also write the CrepingUnit's fmi-cross-check files under DIR")
+    parser.add_argument("--table", metavar="FILE",
+                        help="the CrepingUnit's response table (default: the packaged one), "
+                             "e.g. one `crepe unit table --set ...` made for another material")
     args = parser.parse_args(argv)
+    if args.table:
+        try:
+            check_table(args.table)
+        except ValueError as exc:
+            print(f"build_fmu.py: error: --table {exc}", file=sys.stderr)
+            return 2
     for spec in FMUS:
         if args.only and spec.name not in args.only:
             continue
-        path = build(spec, Path(args.dest))
+        path = build(spec, Path(args.dest), args.table)
         print(path)
         if args.cross_check and spec.name == "CrepingUnit":
             print(write_cross_check(path, Path(args.cross_check)))

@@ -380,6 +380,26 @@ def unit_settings(items: list[str]) -> dict[str, float]:
     return values
 
 
+def table_material_settings(items: list[str]) -> dict[str, float]:
+    """The material a response table is made for: the unit's defaults with ``--set``
+    settings of material parameters, checked as the unit checks its parameters."""
+    from .fmi import start_values
+    from .unit import MATERIAL, VARIABLES, UnitInputError, check_parameters, default_material
+
+    settings = unit_settings(items)
+    other = sorted(set(settings) - set(MATERIAL))
+    if other:
+        raise CrepeError(f"--set {other[0]}: a response table covers every input and is made "
+                         f"for one material; only material parameters can be set "
+                         f"({', '.join(MATERIAL)})")
+    material = default_material() | settings
+    try:
+        check_parameters(start_values(VARIABLES) | material)
+    except UnitInputError as exc:
+        raise CrepeError(f"--set: {exc}") from None
+    return material
+
+
 def command_unit_eval(args: argparse.Namespace) -> None:
     """Evaluate the CrepingUnit once at the given inputs, as the FMU would; print JSON."""
     from .unit import BY_NAME, CrepingUnit
@@ -399,9 +419,11 @@ def command_unit_table(args: argparse.Namespace) -> None:
     """Build the CrepingUnit's response table (fidelity 0) with the particle model."""
     from .response_table import DEFAULT_GRID, build_table, grid_points
 
+    material = table_material_settings(args.set)
     command = "crepe unit table " + " ".join(
-        f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items()
-        if k in ("fidelity", "workers", "work_dir", "output"))
+        [f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items()
+         if k in ("fidelity", "workers", "work_dir", "output")]
+        + [f'--set "{item}"' for item in args.set])
     bar = tqdm(total=len(grid_points(DEFAULT_GRID)), unit="point", desc="response table")
 
     def update(done: int, total: int) -> None:
@@ -409,7 +431,8 @@ def command_unit_table(args: argparse.Namespace) -> None:
 
     try:
         table = build_table(Path(args.output), Path(args.work_dir), fidelity=args.fidelity,
-                            workers=args.workers, command=command, progress=update)
+                            material=material, workers=args.workers, command=command,
+                            progress=update)
     finally:
         bar.close()
     print(f"{args.output}: {len(table['formed'])} points, {len(table['failures'])} failed, "
@@ -511,11 +534,15 @@ def parser() -> argparse.ArgumentParser:
                                "--set fidelity=1")
     evaluate.set_defaults(func=command_unit_eval)
     table = unit_sub.add_parser("table", help="build the response table of fidelity 0")
-    table.add_argument("-o", "--output", default="crepe_model/data/response_table.json")
+    table.add_argument("-o", "--output", default="runs/response_table/response_table.json",
+                       help="the table file (the FMU's: crepe_model/data/response_table.json)")
     table.add_argument("--fidelity", type=int, default=1, choices=(1, 2, 3))
     table.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     table.add_argument("--work-dir", default="runs/response_table",
                        help="where finished grid points are kept (resumable)")
+    table.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                       help='a material parameter the table is made for, e.g. --set '
+                            '"youngs_modulus=2 GPa" (build_fmu.py --table ships the table)')
     table.set_defaults(func=command_unit_table)
     accuracy = unit_sub.add_parser("accuracy", help="cost and error of each fidelity")
     accuracy.add_argument("-o", "--output", default="runs/fidelity.md")

@@ -9,6 +9,7 @@ only: no numba kernel is compiled in table mode.
 
 import bisect
 import datetime
+import hashlib
 import itertools
 import json
 import math
@@ -100,16 +101,60 @@ def table_path() -> Path:
     return Path(str(resources.files("crepe_model") / "data" / TABLE_FILE))
 
 
+def read_table_file(path: str | Path | None = None) -> dict:
+    """The contents of a response table file (the packaged one by default); ValueError
+    naming the file if it is not one."""
+    path = Path(path or table_path())
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: cannot read a response table ({exc})") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise ValueError(f"{path}: not a {FORMAT!r} file")
+    return data
+
+
+def table_material(path: str | Path | None = None) -> dict[str, float]:
+    """The material parameters a table file was computed for: the CrepingUnit's start values
+    for them, so that a unit starts in table mode with the table it carries."""
+    return {name: float(value) for name, value in read_table_file(path)["material"].items()}
+
+
 def load_table(path: str | Path | None = None) -> ResponseTable:
     """Read a response table file (the packaged one by default)."""
-    data = json.loads(Path(path or table_path()).read_text())
-    if data.get("format") != FORMAT:
-        raise ValueError(f"{path}: not a {FORMAT!r} file")
-    axes = [np.array(data["axes"][name], dtype=float) for name in INPUTS]
-    outputs = np.array([[math.nan if x is None else x for x in data["outputs"][name]]
-                        for name in RESPONSE], dtype=float)
-    formed = np.array([math.nan if x is None else x for x in data["formed"]], dtype=float)
-    return ResponseTable(axes, outputs, formed, dict(data["material"]), data)
+    data = read_table_file(path)
+    try:
+        axes = [np.array(data["axes"][name], dtype=float) for name in INPUTS]
+        nodes = int(np.prod([a.size for a in axes]))
+        for name, values in [*((n, data["outputs"][n]) for n in RESPONSE),
+                             ("formed", data["formed"])]:
+            if len(values) != nodes:
+                raise ValueError(f"{name} has {len(values)} values for a grid of {nodes} nodes")
+        outputs = np.array([[math.nan if x is None else x for x in data["outputs"][name]]
+                            for name in RESPONSE], dtype=float)
+        formed = np.array([math.nan if x is None else x for x in data["formed"]], dtype=float)
+        material = {name: float(value) for name, value in data["material"].items()}
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{path or table_path()}: malformed response table: {exc}") from None
+    return ResponseTable(axes, outputs, formed, material, data)
+
+
+def check_table(path: str | Path) -> ResponseTable:
+    """A table file fit to ship in an FMU: readable, its outputs on a grid that covers the
+    valid box, made for valid material parameters. ValueError naming the file otherwise."""
+    from .fmi import start_values
+    from .unit import MATERIAL, VARIABLES, check_parameters
+
+    table = load_table(path)
+    try:
+        check_grid(table.meta["axes"])
+        if set(table.material) != set(MATERIAL):
+            raise ValueError(f"its material names {sorted(table.material)}, expected "
+                             f"{sorted(MATERIAL)}")
+        check_parameters(start_values(VARIABLES) | table.material)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    return table
 
 
 def grid_points(grid: dict[str, list[float]]) -> list[dict[str, float]]:
@@ -143,6 +188,17 @@ def check_grid(grid: dict[str, list[float]]) -> None:
                              f"[{v.minimum:g}, {v.maximum:g}] {v.unit}")
 
 
+def stored_point_path(work_dir: str | Path, fidelity: int, material: dict[str, float],
+                      index: int) -> Path:
+    """Where :func:`build_table` keeps a finished grid node: under the fidelity, the compiled
+    code and the material, so tables for several materials can share a work dir."""
+    from .effects.compiled import source_tree_hash
+
+    material_key = hashlib.sha256(json.dumps(material, sort_keys=True).encode()).hexdigest()
+    return (Path(work_dir) / "points"
+            / f"f{fidelity}-{source_tree_hash()}-{material_key[:8]}-{index:05d}.json")
+
+
 def build_table(out: Path, work_dir: Path, grid: dict[str, list[float]] | None = None,
                 fidelity: int = FAST, material: dict[str, float] | None = None,
                 workers: int = 1, command: str = "",
@@ -159,11 +215,10 @@ def build_table(out: Path, work_dir: Path, grid: dict[str, list[float]] | None =
     points = grid_points(grid)
     stored = writable_directory(Path(work_dir) / "points")
     writable_directory(Path(out).parent)
-    tag = f"f{fidelity}-{source_tree_hash()}"
     results: dict[int, dict] = {}
     todo = []
     for index, inputs in enumerate(points):
-        path = stored / f"{tag}-{index:05d}.json"
+        path = stored_point_path(work_dir, fidelity, material, index)
         if path.exists():
             record = json.loads(path.read_text())
             if record["inputs"] == inputs and record["material"] == material:
@@ -179,7 +234,8 @@ def build_table(out: Path, work_dir: Path, grid: dict[str, list[float]] | None =
                 for future in completed(futures):
                     index = futures[future]
                     record = {**future.result(), "material": material}
-                    write_atomically(stored / f"{tag}-{index:05d}.json", json.dumps(record))
+                    write_atomically(stored_point_path(work_dir, fidelity, material, index),
+                                     json.dumps(record))
                     results[index] = record
                     if progress is not None:
                         progress(len(results), len(points))

@@ -245,9 +245,12 @@ class CrepingUnit:
     {"warning", "error"}; nothing raises for bad user input."""
 
     def __init__(self, evaluator: Callable | None = None, table_file: str | None = None) -> None:
+        from .response_table import table_material
+
         self.evaluator = evaluator  # None: evaluate() in this process
         self.table_file = table_file  # None: the packaged response table
-        self.values: dict[str, float | int] = start_values(VARIABLES)
+        # the material parameters start at the table's: a unit starts in table mode
+        self.values: dict[str, float | int] = start_values(VARIABLES) | table_material(table_file)
         self.cache: dict[str, list] = {}  # key of (quantized inputs, material, fidelity)
         self.history: list[list] = []  # [time, reel-side outputs] at each change, in order
         self.problem = ""  # a parameter error: every step is refused until reset

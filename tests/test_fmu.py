@@ -2,6 +2,7 @@
 run by fmpy (low level and simulate_fmu) and libcosim with identical outputs, with
 independent instances, reset, FMU state, bad inputs, clean exits and reused numba kernels."""
 
+import json
 import math
 import subprocess
 import sys
@@ -11,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from crepe_model import unit
+from crepe_model.response_table import load_table, table_path
 
 sys.path.insert(0, str(Path(__file__).parent))
 import fmu_hosts  # noqa: E402
@@ -20,11 +22,17 @@ ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 
 
-@pytest.fixture(scope="session")
-def fmu(tmp_path_factory) -> str:
+def build_fmu_module():
+    """The repository's build_fmu.py, imported."""
     sys.path.insert(0, str(ROOT))
     import build_fmu
 
+    return build_fmu
+
+
+@pytest.fixture(scope="session")
+def fmu(tmp_path_factory) -> str:
+    build_fmu = build_fmu_module()
     spec = next(s for s in build_fmu.FMUS if s.name == "CrepingUnit")
     return str(build_fmu.build(spec, tmp_path_factory.mktemp("dist")))
 
@@ -165,6 +173,47 @@ def test_impossible_input_discards_the_step_with_a_message(fmu, name, value):
     host.free()
 
 
+def test_an_fmu_built_with_its_own_table_starts_with_that_table_and_material(tmp_path):
+    """build_fmu.py --table: the FMU interpolates the table it was given, and its material
+    parameters start at that table's, in the modelDescription and in the instance."""
+    build_fmu = build_fmu_module()
+
+    data = json.loads(table_path().read_text())
+    data["material"]["youngs_modulus"] = 2e9
+    data["outputs"]["creping_force"] = [None if f is None else 2.0 * f
+                                        for f in data["outputs"]["creping_force"]]
+    table = tmp_path / "table.json"
+    table.write_text(json.dumps(data))
+    assert build_fmu.main(["--dest", str(tmp_path / "dist"), "--only", "CrepingUnit",
+                           "--table", str(table)]) == 0
+    path = str(tmp_path / "dist" / "CrepingUnit.fmu")
+    _, vars_ = fmu_hosts.variables(path)
+    assert float(vars_["youngs_modulus"].start) == 2e9
+    assert float(vars_["plastic_modulus"].start) == unit.BY_NAME["plastic_modulus"].start
+    host = LowLevel(path)
+    host.fmu.doStep(0.0, 0.1)
+    assert not [text for status, text in host.messages if status >= 2]
+    start = {name: unit.BY_NAME[name].start for name in unit.INPUTS}
+    expected, formed = load_table(table).interpolate(start)
+    got = host.get()
+    assert got["creping_force"] == pytest.approx(expected["creping_force"], rel=1e-12)
+    assert got["model_status"] == (unit.INTERPOLATED if formed else unit.NO_CREPE)
+    host.free()
+
+
+def test_build_fmu_refuses_a_table_unfit_to_ship(tmp_path, capsys):
+    build_fmu = build_fmu_module()
+
+    data = json.loads(table_path().read_text())
+    data["material"]["plastic_modulus"] = 5e9
+    table = tmp_path / "table.json"
+    table.write_text(json.dumps(data))
+    assert build_fmu.main(["--dest", str(tmp_path / "dist"), "--table", str(table)]) == 2
+    error = capsys.readouterr().err
+    assert "--table" in error and "plastic_modulus" in error and "E2 <= E1" in error
+    assert not (tmp_path / "dist").exists()
+
+
 def test_input_outside_the_valid_box_is_clamped_with_a_warning(fmu):
     host = LowLevel(fmu)
     host.set({"yankee_speed": 60.0})
@@ -265,8 +314,7 @@ def test_cross_check_folder_reproduces_its_reference(fmu, tmp_path):
 
     from fmpy.util import read_csv, validate_result
 
-    import build_fmu
-
+    build_fmu = build_fmu_module()
     committed = build_fmu.cross_check_folder(ROOT / "examples" / "cross-check")
     folder = tmp_path / "CrepingUnit"
     shutil.copytree(committed, folder, ignore=shutil.ignore_patterns("*.fmu"))

@@ -6,9 +6,17 @@ import math
 
 import numpy as np
 import pytest
+from conftest import crepe
 
 from crepe_model import unit
-from crepe_model.response_table import grid_points, load_table
+from crepe_model.response_table import (
+    build_table,
+    check_table,
+    grid_points,
+    load_table,
+    stored_point_path,
+    table_path,
+)
 from crepe_model.unit import CrepingUnit
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
@@ -220,3 +228,89 @@ def test_table_points_are_what_the_model_computes(which):
     assert formed == bool(table.formed[k])
     for j, name in enumerate(unit.RESPONSE):
         assert response[name] == pytest.approx(table.outputs[j, k], rel=1e-6, abs=1e-12), name
+
+
+def store_made_up_nodes(work_dir, points, material, skip: int) -> None:
+    """Grid nodes as a finished build stores them, all but ``skip``, with outputs made up
+    from the node's index (so a table's layout can be checked)."""
+    for index, inputs in enumerate(points):
+        if index == skip:
+            continue
+        path = stored_point_path(work_dir, unit.FAST, material, index)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        response = {name: float(index + j / 10) for j, name in enumerate(unit.RESPONSE)}
+        path.write_text(json.dumps({"inputs": inputs, "response": response,
+                                    "formed": index % 2 == 0, "wall_time": 1.0,
+                                    "material": material}))
+
+
+def test_table_build_resumes_and_is_made_for_the_given_material(tmp_path):
+    """A build computes only the nodes it has not stored, lays them out in grid order and
+    records the material it was made for (here a more viscous web than the default)."""
+    material = unit.default_material() | {"viscosity": 30.0}
+    grid = {name: [unit.BY_NAME[name].minimum, unit.BY_NAME[name].maximum]
+            for name in unit.INPUTS}
+    points = grid_points(grid)
+    store_made_up_nodes(tmp_path / "work", points, material, skip=0)
+    store_made_up_nodes(tmp_path / "work", points, unit.default_material(), skip=-1)
+    computed = []
+    out = tmp_path / "table.json"
+    build_table(out, tmp_path / "work", grid, unit.FAST, material, workers=1,
+                progress=lambda done, total: computed.append(done))
+    assert computed == [len(points)]  # node 0 alone was run
+    table = load_table(out)
+    assert table.material == material and table.meta["fidelity"] == unit.FAST
+    for index in range(1, len(points)):
+        assert table.outputs[:, index].tolist() == [index + j / 10
+                                                    for j in range(len(unit.RESPONSE))]
+        assert table.formed[index] == (index % 2 == 0)
+    response, formed = unit.evaluate(points[0], material, unit.FAST)
+    assert table.outputs[:, 0].tolist() == [response[name] for name in unit.RESPONSE]
+    assert table.formed[0] == formed
+    computed.clear()
+    build_table(out, tmp_path / "work", grid, unit.FAST, material, workers=1,
+                progress=lambda done, total: computed.append(done))
+    assert computed == [] and np.array_equal(load_table(out).outputs, table.outputs)
+
+
+def test_a_unit_starts_with_the_material_of_its_table(tmp_path):
+    data = json.loads(table_path().read_text())
+    data["material"]["youngs_modulus"] = 2e9
+    other = tmp_path / "table.json"
+    other.write_text(json.dumps(data))
+    model = CrepingUnit(table_file=str(other))
+    assert model.values["youngs_modulus"] == 2e9
+    assert not model.initialize(0.0) and model.values["model_status"] in (
+        unit.INTERPOLATED, unit.NO_CREPE)
+    assert CrepingUnit().values["youngs_modulus"] == unit.BY_NAME["youngs_modulus"].start
+
+
+@pytest.mark.parametrize("setting, words", [
+    ("fidelity=2", ["--set fidelity", "only material parameters", "youngs_modulus"]),
+    ("plastic_modulus=2 GPa", ["plastic_modulus", "E2 <= E1"]),
+    ("yield_stress=5 kg", ["yield_stress", "5 kg"]),
+])
+def test_table_build_refuses_what_it_cannot_be_made_for(tmp_path, setting, words):
+    done = crepe("unit", "table", "--set", setting, "-o", tmp_path / "t.json",
+                 "--work-dir", tmp_path / "work")
+    assert done.returncode == 2, done.stderr
+    assert all(word in done.stderr for word in words), done.stderr
+    assert "Traceback" not in done.stderr and not (tmp_path / "work").exists()
+
+
+@pytest.mark.parametrize("change, words", [
+    (lambda d: d["axes"].update(yankee_speed=[20.0, 30.0, 40.0]), ["yankee_speed", "valid range"]),
+    (lambda d: d["outputs"]["stretch"].pop(), ["stretch has 242 values", "243 nodes"]),
+    (lambda d: d["material"].update(plastic_modulus=5e9), ["plastic_modulus", "E2 <= E1"]),
+    (lambda d: d.pop("formed"), ["malformed", "'formed'"]),
+    (lambda d: d.update(format="something else"), ["not a"]),
+])
+def test_a_table_unfit_to_ship_is_refused_naming_why(tmp_path, change, words):
+    data = json.loads(table_path().read_text())
+    change(data)
+    path = tmp_path / "table.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(ValueError) as caught:
+        check_table(path)
+    assert str(path) in str(caught.value)
+    assert all(word in str(caught.value) for word in words), caught.value

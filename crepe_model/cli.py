@@ -441,14 +441,23 @@ def command_unit_table(args: argparse.Namespace) -> None:
 
 def command_unit_accuracy(args: argparse.Namespace) -> None:
     """Cost and error of every fidelity against the reference, at points off the grid."""
-    from .response_table import accuracy_markdown, accuracy_study
+    from .response_table import OFF_GRID, accuracy_markdown, accuracy_study, reused_live_rows
 
+    live_rows = None
     command = f"crepe unit accuracy --workers {args.workers} -o {args.output}"
+    if args.rows:
+        command = f"crepe unit accuracy --rows {args.rows} -o {args.output}"
+        try:
+            live_rows = reused_live_rows(json.loads(Path(args.rows).read_text()), OFF_GRID)
+        except (UnicodeDecodeError, json.JSONDecodeError, AttributeError, TypeError) as exc:
+            raise CrepeError(f"--rows {args.rows}: not the JSON of a study ({exc})") from None
+        except ValueError as exc:
+            raise CrepeError(f"--rows {args.rows}: {exc}") from None
     output = Path(args.output)
     writable_outputs(args.output)
-    rows = accuracy_study(workers=args.workers)
+    rows = accuracy_study(workers=args.workers, live_rows=live_rows)
     output.with_suffix(".json").write_text(json.dumps(rows, indent=1))  # every run, in full
-    text = accuracy_markdown(rows, command)
+    text = accuracy_markdown(rows, command, reused_from=args.rows)
     output.write_text(text)
     print(text)
 
@@ -547,6 +556,9 @@ def parser() -> argparse.ArgumentParser:
     accuracy = unit_sub.add_parser("accuracy", help="cost and error of each fidelity")
     accuracy.add_argument("-o", "--output", default="runs/fidelity.md")
     accuracy.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    accuracy.add_argument("--rows", metavar="FILE.json",
+                          help="take the particle runs from an earlier study's JSON (written "
+                               "next to its -o file) and evaluate only the table again")
     accuracy.set_defaults(func=command_unit_accuracy)
     unit_bench = unit_sub.add_parser("bench", help="what the FMU costs, through fmpy")
     unit_bench.add_argument("--fmu", default="dist/CrepingUnit.fmu")

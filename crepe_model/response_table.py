@@ -281,9 +281,13 @@ OFF_GRID = (  # typical operating points, off the table's grid (SI)
 COMPARED = ("creping_force", "crepe_wavelength", "stretch")
 
 
-def accuracy_study(workers: int = 1, points=OFF_GRID) -> list[dict]:
+def accuracy_study(workers: int = 1, points=OFF_GRID,
+                   live_rows: list[dict] | None = None) -> list[dict]:
     """Each fidelity at each point: its outputs and wall time (the table's interpolation
-    time for fidelity 0), for :func:`accuracy_markdown`."""
+    time for fidelity 0), for :func:`accuracy_markdown`. With ``live_rows`` (the rows of an
+    earlier study) the particle runs are taken from there and only the table is evaluated
+    again: a new table is scored without the hours the reference runs take (checked by
+    :func:`reused_live_rows`)."""
     from .sweep import worker_pool
     from .unit import TABLE, default_material
 
@@ -295,6 +299,8 @@ def accuracy_study(workers: int = 1, points=OFF_GRID) -> list[dict]:
         response, formed = table.interpolate(inputs)
         rows.append({"point": k, "fidelity": TABLE, "response": response, "formed": formed,
                      "wall_time": time.perf_counter() - started, "inputs": inputs})
+    if live_rows is not None:
+        return sorted(rows + live_rows, key=lambda r: (r["point"], r["fidelity"]))
     with worker_pool(workers, None) as (submit, completed):
         futures = {submit(evaluate_point, inputs, material, fidelity): (k, fidelity)
                    for fidelity in sorted(FIDELITIES, reverse=True)
@@ -305,13 +311,35 @@ def accuracy_study(workers: int = 1, points=OFF_GRID) -> list[dict]:
     return sorted(rows, key=lambda r: (r["point"], r["fidelity"]))
 
 
-def accuracy_markdown(rows: list[dict], command: str) -> str:
+def reused_live_rows(rows: list[dict], points) -> list[dict]:
+    """The particle-run rows of an earlier study, each checked to be at its point's inputs;
+    ValueError naming the first that is not."""
+    from .unit import REFERENCE, TABLE
+
+    live = [r for r in rows if r.get("fidelity") != TABLE]
+    for r in live:
+        k = r.get("point")
+        at_point = isinstance(k, int) and 0 <= k < len(points) and r.get("inputs") == points[k]
+        outcome = "error" in r or set(COMPARED) <= set(r.get("response", {}))
+        if not (at_point and outcome and r.get("fidelity") in FIDELITIES and "wall_time" in r):
+            raise ValueError(f"row {r.get('point')!r} (fidelity {r.get('fidelity')!r}) is not "
+                             f"a run at one of the study's {len(points)} points")
+    if not any(r["fidelity"] == REFERENCE for r in live):
+        raise ValueError("no reference-fidelity rows to score against")
+    return live
+
+
+def accuracy_markdown(rows: list[dict], command: str, reused_from: str | None = None) -> str:
     """Cost of a new setpoint and error against the reference fidelity, per fidelity."""
     from .unit import REFERENCE, TABLE
 
     reference = {r["point"]: r for r in rows if r["fidelity"] == REFERENCE}
     names = {TABLE: "0 table", **{f: f"{f} {s.name}" for f, s in FIDELITIES.items()}}
-    lines = [f"Measured with `{command}` ({len(reference)} points off the table grid).", "",
+    header = f"Measured with `{command}` ({len(reference)} points off the table grid)."
+    if reused_from:
+        header += (f" The particle runs are those an earlier study stored in `{reused_from}`; "
+                   "the table was evaluated again.")
+    lines = [header, "",
              "| fidelity | cost of a new setpoint (median) | "
              + " | ".join(f"error on {n} (median, max)" for n in COMPARED) + " |",
              "|---|---|" + "---|" * len(COMPARED)]

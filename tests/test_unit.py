@@ -10,6 +10,8 @@ from conftest import crepe
 
 from crepe_model import unit
 from crepe_model.response_table import (
+    COMPARED,
+    OFF_GRID,
     build_table,
     check_table,
     grid_points,
@@ -314,3 +316,44 @@ def test_a_table_unfit_to_ship_is_refused_naming_why(tmp_path, change, words):
         check_table(path)
     assert str(path) in str(caught.value)
     assert all(word in str(caught.value) for word in words), caught.value
+
+
+def made_up_study(factor: float) -> list[dict]:
+    """Reference-fidelity rows at the study's points, each output ``factor`` times the
+    packaged table's interpolation there."""
+    table = load_table()
+    rows = []
+    for k, inputs in enumerate(OFF_GRID):
+        response, formed = table.interpolate(inputs)
+        rows.append({"point": k, "fidelity": unit.REFERENCE, "inputs": dict(inputs),
+                     "response": {n: factor * response[n] for n in COMPARED},
+                     "formed": formed, "wall_time": 3600.0})
+    return rows
+
+
+def test_accuracy_study_scores_the_table_against_stored_runs(tmp_path):
+    rows = tmp_path / "study.json"
+    rows.write_text(json.dumps(made_up_study(2.0)))
+    done = crepe("unit", "accuracy", "--rows", rows, "-o", tmp_path / "new.md")
+    assert done.returncode == 0, done.stderr
+    text = (tmp_path / "new.md").read_text()
+    assert "| 0 table |" in text and "| 50.0%, 50.0% | 50.0%, 50.0% | 50.0%, 50.0% |" in text
+    assert f"stored in `{rows}`" in text
+    stored = json.loads((tmp_path / "new.json").read_text())
+    assert sorted((r["point"], r["fidelity"]) for r in stored) == sorted(
+        (k, f) for k in range(len(OFF_GRID)) for f in (unit.TABLE, unit.REFERENCE))
+
+
+@pytest.mark.parametrize("content, words", [
+    (lambda rows: rows[1]["inputs"].update(creping_ratio=0.3), ["row 1", "fidelity 3"]),
+    (lambda rows: [r.update(fidelity=2) for r in rows], ["no reference-fidelity rows"]),
+    (lambda rows: rows.append("a row"), ["not the JSON of a study"]),
+])
+def test_accuracy_study_refuses_rows_it_cannot_score_against(tmp_path, content, words):
+    data = made_up_study(1.0)
+    content(data)
+    rows = tmp_path / "study.json"
+    rows.write_text(json.dumps(data))
+    done = crepe("unit", "accuracy", "--rows", rows, "-o", tmp_path / "new.md")
+    assert done.returncode == 2 and all(w in done.stderr for w in words), done.stderr
+    assert "Traceback" not in done.stderr and not (tmp_path / "new.md").exists()

@@ -453,6 +453,8 @@ def command_unit_accuracy(args: argparse.Namespace) -> None:
             raise CrepeError(f"--rows {args.rows}: not the JSON of a study ({exc})") from None
         except ValueError as exc:
             raise CrepeError(f"--rows {args.rows}: {exc}") from None
+        except OSError as exc:
+            raise CrepeError(f"--rows {args.rows}: cannot read it ({exc.strerror})") from None
     output = Path(args.output)
     writable_outputs(args.output)
     rows = accuracy_study(workers=args.workers, live_rows=live_rows)

@@ -11,6 +11,7 @@ from conftest import crepe
 from crepe_model import unit
 from crepe_model.response_table import (
     COMPARED,
+    DEFAULT_GRID,
     OFF_GRID,
     build_table,
     check_table,
@@ -273,6 +274,20 @@ def test_table_build_resumes_and_is_made_for_the_given_material(tmp_path):
     build_table(out, tmp_path / "work", grid, unit.FAST, material, workers=1,
                 progress=lambda done, total: computed.append(done))
     assert computed == [] and np.array_equal(load_table(out).outputs, table.outputs)
+
+
+def test_table_command_makes_the_table_for_the_set_material(tmp_path):
+    material = unit.default_material() | {"viscosity": 30.0}
+    store_made_up_nodes(tmp_path / "work", grid_points(DEFAULT_GRID), material, skip=-1)
+    out = tmp_path / "table.json"
+    done = crepe("unit", "table", "--set", "viscosity=30 Pa s", "--fidelity", "1",
+                 "--workers", "1", "-o", out, "--work-dir", tmp_path / "work")
+    assert done.returncode == 0, done.stderr
+    assert f"{out}: 243 points, 0 failed" in done.stdout
+    table = load_table(out)
+    assert table.material == material
+    assert '--set "viscosity=30 Pa s"' in table.meta["command"]
+    check_table(out)
 
 
 def test_a_unit_starts_with_the_material_of_its_table(tmp_path):

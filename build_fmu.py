@@ -26,6 +26,8 @@ from crepe_model.fmi import model_description  # noqa: E402
 from crepe_model.response_table import (  # noqa: E402
     TABLE_FILE,
     check_table,
+    load_table,
+    provenance,
     table_material,
     table_path,
 )
@@ -125,7 +127,10 @@ def build(spec: FmuSpec, dest: Path, table: Path | None = None) -> Path:
         slave = sys.modules[spec.script.stem]
         model_class = next(c for c in vars(slave).values() if isinstance(c, type)
                            and issubclass(c, Fmi2Slave) and c.__name__ == spec.name)
-        rewrite_description(Path(built), shipped_variables(spec, table), model_class.description,
+        description = model_class.description
+        if spec.name == "CrepingUnit":
+            description += f"; table mode interpolates a {provenance(load_table(table))}"
+        rewrite_description(Path(built), shipped_variables(spec, table), description,
                             spec.default_experiment)
         dest.mkdir(parents=True, exist_ok=True)
         return Path(shutil.copy2(built, dest / f"{spec.name}.fmu"))

@@ -139,6 +139,16 @@ def load_table(path: str | Path | None = None) -> ResponseTable:
     return ResponseTable(axes, outputs, formed, material, data)
 
 
+def provenance(table: ResponseTable) -> str:
+    """One line on what a table is: fidelity, nodes, date and material (display units)."""
+    m = table.material
+    return (f"{table.meta['fidelity_name']}-fidelity response table of {table.formed.size} "
+            f"nodes, made {table.meta['created'][:10]}, for E1 = {m['youngs_modulus'] / 1e6:g} "
+            f"MPa, E2 = {m['plastic_modulus'] / 1e6:g} MPa, sigma_y = "
+            f"{m['yield_stress'] / 1e6:g} MPa, mu = {m['viscosity']:g} Pa s, G_IIC/G_IC = "
+            f"{m['mode_ratio']:g}")
+
+
 def check_table(path: str | Path) -> ResponseTable:
     """A table file fit to ship in an FMU: readable, its outputs on a grid that covers the
     valid box, made for valid material parameters. ValueError naming the file otherwise."""

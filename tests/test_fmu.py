@@ -187,7 +187,9 @@ def test_an_fmu_built_with_its_own_table_starts_with_that_table_and_material(tmp
     assert build_fmu.main(["--dest", str(tmp_path / "dist"), "--only", "CrepingUnit",
                            "--table", str(table)]) == 0
     path = str(tmp_path / "dist" / "CrepingUnit.fmu")
-    _, vars_ = fmu_hosts.variables(path)
+    description, vars_ = fmu_hosts.variables(path)
+    assert "response table of 243 nodes" in description.description
+    assert "E1 = 2000 MPa" in description.description
     assert float(vars_["youngs_modulus"].start) == 2e9
     assert float(vars_["plastic_modulus"].start) == unit.BY_NAME["plastic_modulus"].start
     host = LowLevel(path)

@@ -39,9 +39,10 @@ DEFAULT_GRID: dict[str, list[float]] = {
 
 CREPE_WEIGHT = 0.25
 """A crepe forms where the nodes that formed one carry at least this fraction of the
-interpolation weight. Not 0.5: at the fast fidelity the crepe detection misses crepes that
-finer runs find (off the grid: fast 3 of 4, standard and reference 4 of 4; the table's
-corners there: 39-48% of the weight), so a node without a detected crepe is weak evidence."""
+interpolation weight. Not 0.5: coarser runs miss crepes that finer runs find (off the grid:
+fast 3 of 4, standard and reference 4 of 4), so a node without a detected crepe is weaker
+evidence than one with. There the fast table's formed corners carried 39-48% of the weight
+(0.5 missed all four crepes), the standard table's carry 56-74%."""
 
 
 @dataclass

@@ -100,6 +100,25 @@ def open_fmu(path: Path, tmp_path: Path, instance: str):
     return fmu, {v.name: v.valueReference for v in md.modelVariables}
 
 
+def test_fmus_older_than_their_sources_are_kept_with_a_warning(fmu_dir, tmp_path, capsys):
+    import os
+    import shutil
+
+    copy = tmp_path / "fmus"
+    shutil.copytree(fmu_dir, copy)
+    for fmu in copy.glob("*.fmu"):
+        os.utime(fmu, (0, 0))  # built in 1970: every source is newer
+    before = {fmu.name: fmu.read_bytes() for fmu in copy.glob("*.fmu")}
+    pm.ensure_fmus(copy)
+    warning = capsys.readouterr().err
+    assert "is older than" in warning and "--rebuild" in warning
+    assert {fmu.name: fmu.read_bytes() for fmu in copy.glob("*.fmu")} == before
+    for fmu in copy.glob("*.fmu"):
+        os.utime(fmu)  # built now
+    pm.ensure_fmus(copy)
+    assert capsys.readouterr().err == ""
+
+
 @pytest.mark.parametrize("model", PLANT)
 def test_plant_fmu_validates(fmu_dir, model):
     from fmpy.validation import validate_fmu
@@ -283,6 +302,15 @@ def test_controller_drives_stretch_to_the_target(fmpy_run):
     assert setpoint[-1] > setpoint[at(r, edges[3])]
     assert np.all((setpoint >= 0.15) & (setpoint <= 0.40))
     assert np.all(r["creping.model_status"] != 2)  # no input left the CrepingUnit's box
+
+
+def test_the_run_is_told_in_figures(fmpy_run):
+    lines = pm.what_happened(fmpy_run)
+    stretch, force = fmpy_run["creping.stretch"], fmpy_run["creping.creping_force"]
+    assert lines[0].startswith(f"stretch {100 * stretch[0]:.1f}% at the start")
+    assert [line.split(":")[0] for line in lines[1:-1]] == [e.label for e in pm.EVENTS]
+    assert all("back within 0.1% after" in line for line in lines[1:-1])
+    assert lines[-1].startswith(f"creping force {force[0]:.0f} -> {force[-1]:.0f} N/m")
 
 
 # ----------------------------------------------------------------------------- masters

@@ -156,18 +156,43 @@ def fmu_paths(fmu_dir: Path) -> dict[str, Path]:
     return {u.instance: Path(fmu_dir) / f"{u.model}.fmu" for u in UNITS}
 
 
+FMU_SOURCES = ("build_fmu.py", "crepe_model", "fmu_src", "examples/paper_machine/units")
+
+
+def newer_source(fmu: Path) -> Path | None:
+    """A file the FMUs are built from (code, scenes, the response table) changed after
+    ``fmu`` was built, if there is one."""
+    built = fmu.stat().st_mtime
+    for top in FMU_SOURCES:
+        for path in sorted([ROOT / top] if top.endswith(".py") else (ROOT / top).rglob("*")):
+            if (path.suffix in (".py", ".json", ".toml") and "__pycache__" not in path.parts
+                    and path.stat().st_mtime > built):
+                return path
+    return None
+
+
 def ensure_fmus(fmu_dir: Path = DIST, rebuild: bool = False) -> Path:
     """Build the system's FMUs with build_fmu.py into ``fmu_dir`` when one is missing (all
-    of them: they should carry the same version of crepe_model)."""
+    of them: they should carry the same version of crepe_model). FMUs older than a file they
+    are built from are used as they are, with a warning: they may be a user's own build
+    (``build_fmu.py --table``), which a rebuild would replace."""
     fmu_dir = Path(fmu_dir)
     wanted = [u.model for u in UNITS]
-    if rebuild or not all((fmu_dir / f"{name}.fmu").exists() for name in wanted):
+    paths = [fmu_dir / f"{name}.fmu" for name in wanted]
+    if rebuild or not all(path.exists() for path in paths):
         sys.path.insert(0, str(ROOT))
         import build_fmu
 
         for spec in build_fmu.FMUS:
             if spec.name in wanted:
                 print(f"building {build_fmu.build(spec, fmu_dir)}")
+        return fmu_dir
+    for path in paths:
+        source = newer_source(path)
+        if source is not None:
+            print(f"warning: {path} is older than {source.relative_to(ROOT)}; --rebuild builds "
+                  "the FMUs again from the current files", file=sys.stderr)
+            break
     return fmu_dir
 
 
@@ -671,6 +696,36 @@ def difference(a: Result, b: Result) -> dict[str, float]:
     return {name: float(np.max(np.abs(a[name] - b[name]))) for name in a.columns}
 
 
+def what_happened(result: Result) -> list[str]:
+    """The grade change in figures (the "What happens" paragraph of the README): the stretch
+    against its target at the start and after each event, the creping-ratio setpoint, the
+    creping force and whether a crepe formed."""
+    t, last = result.time, len(result.time) - 1
+    error = result["creping.stretch"] - result["controller.stretch_target"]
+    ratio = result["controller.creping_ratio_setpoint"]
+    force, status = result["creping.creping_force"], result["creping.model_status"]
+    inside = np.abs(error) < 0.002
+    reached = f"{t[np.argmax(inside)]:.1f} s" if inside.any() else "never"
+    lines = [f"stretch {100 * result['creping.stretch'][0]:.1f}% at the start, within 0.2% of "
+             f"the target after {reached}"]
+    starts = [int(np.searchsorted(t, e.at * t[-1])) for e in EVENTS] + [last + 1]
+    for event, k0, k1 in zip(EVENTS, starts[:-1], starts[1:], strict=True):
+        phase = error[k0:k1]
+        j = int(np.argmax(np.abs(phase)))
+        outside = np.nonzero(np.abs(phase) >= 0.001)[0]
+        if outside.size and k0 + outside[-1] == last:
+            back = "not back within 0.1%"
+        else:
+            back = (f"back within 0.1% after "
+                    f"{t[k0 + outside[-1] + 1] - t[k0] if outside.size else 0.0:.0f} s")
+        lines.append(f"{event.label}: stretch off by {100 * phase[j]:+.1f}% at "
+                     f"+{t[k0 + j] - t[k0]:.0f} s, {back}; creping ratio setpoint "
+                     f"{100 * ratio[k0]:.1f}% -> {100 * ratio[k1 - 1]:.1f}%")
+    lines.append(f"creping force {force[0]:.0f} -> {force[-1]:.0f} N/m; no crepe formed "
+                 f"(model_status 3) in {100 * np.mean(status == 3):.0f}% of the run")
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("-o", "--output", default=str(ROOT / "runs" / "paper_machine"),
@@ -699,6 +754,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{master}: {scenario.duration:g} s simulated in {scenario.steps} steps of "
               f"{scenario.step:g} s; simulation wall time {result.wall_time:.2f} s"
               + (f"; {warnings} warnings logged" if warnings else ""))
+    print("\n".join(f"  {line}" for line in what_happened(results[0])))
     if len(results) == 2:
         diff = difference(*results)
         worst = max(diff, key=diff.get)

@@ -28,7 +28,6 @@ from crepe_model.response_table import (  # noqa: E402
     check_table,
     load_table,
     provenance,
-    table_material,
     table_path,
 )
 
@@ -75,12 +74,12 @@ def load_variables(spec: FmuSpec):
     return list(getattr(module, attribute))
 
 
-def shipped_variables(spec: FmuSpec, table: Path):
-    """The FMU's variables; the CrepingUnit's material parameters start at ``table``'s."""
+def shipped_variables(spec: FmuSpec, material: dict[str, float]):
+    """The FMU's variables; the CrepingUnit's material parameters start at ``material``, the
+    material of the table it carries."""
     variables = load_variables(spec)
     if spec.name != "CrepingUnit":
         return variables
-    material = table_material(table)
     return [replace(v, start=material[v.name]) if v.name in material else v for v in variables]
 
 
@@ -127,10 +126,11 @@ def build(spec: FmuSpec, dest: Path, table: Path | None = None) -> Path:
         slave = sys.modules[spec.script.stem]
         model_class = next(c for c in vars(slave).values() if isinstance(c, type)
                            and issubclass(c, Fmi2Slave) and c.__name__ == spec.name)
+        shipped = load_table(table)
         description = model_class.description
         if spec.name == "CrepingUnit":
-            description += f"; table mode interpolates a {provenance(load_table(table))}"
-        rewrite_description(Path(built), shipped_variables(spec, table), description,
+            description += f"; table mode interpolates a {provenance(shipped)}"
+        rewrite_description(Path(built), shipped_variables(spec, shipped.material), description,
                             spec.default_experiment)
         dest.mkdir(parents=True, exist_ok=True)
         return Path(shutil.copy2(built, dest / f"{spec.name}.fmu"))

@@ -201,6 +201,16 @@ def test_an_fmu_built_with_its_own_table_starts_with_that_table_and_material(tmp
     assert got["creping_force"] == pytest.approx(expected["creping_force"], rel=1e-12)
     assert got["model_status"] == (unit.INTERPOLATED if formed else unit.NO_CREPE)
     host.free()
+    # another E1 is refused in table mode; a reset returns to the table's material
+    host = LowLevel(path, start={"youngs_modulus": 1e9})
+    assert any(status == 3 and "youngs_modulus" in text for status, text in host.messages)
+    host.fmu.reset()
+    host.messages.clear()
+    host.initialise({})
+    host.fmu.doStep(0.0, 0.1)
+    assert not [text for status, text in host.messages if status >= 2]
+    assert host.get()["creping_force"] == got["creping_force"]
+    host.free()
 
 
 def test_build_fmu_refuses_a_table_unfit_to_ship(tmp_path, capsys):

@@ -5,7 +5,8 @@ built with pythonfmu from its slave script, carries the ``crepe_model`` package 
 ``requirements.txt`` in its resources, and gets a complete modelDescription.xml written from
 the slave's variable list (:func:`crepe_model.fmi.model_description`). The CrepingUnit carries
 the packaged response table, or ``--table FILE`` (made by ``crepe unit table``, e.g. for
-another material); its material parameters start at the values that table was made for.
+another material or an operating window); its material parameters start at the values that
+table was made for.
 """
 
 import argparse

@@ -400,6 +400,45 @@ def table_material_settings(items: list[str]) -> dict[str, float]:
     return material
 
 
+def table_grid_settings(items: list[str]) -> dict[str, list[float]]:
+    """The grid of a response table: DEFAULT_GRID with the ``--axis NAME=VALUES`` axes given
+    (``"creping_angle=75, 80, 85 deg"``: the last value's unit applies to bare numbers; or a
+    TOML list), in SI, checked before anything runs."""
+    from .response_table import DEFAULT_GRID, check_grid
+    from .scene import parse_override_args
+    from .unit import BY_NAME, INPUTS
+    from .units import to_si
+
+    grid = dict(DEFAULT_GRID)
+    for name, raw in parse_override_args(items).items():
+        if name not in INPUTS:
+            raise CrepeError(f"--axis {name}: not an input of the unit ({', '.join(INPUTS)})")
+        dimension = UNIT_DIMENSIONS[BY_NAME[name].unit]
+        grid[name] = [to_si(value, dimension, name, "--axis") for value in axis_values(raw)]
+    try:
+        check_grid(grid)
+    except ValueError as exc:
+        raise CrepeError(f"--axis: {exc}") from None
+    return grid
+
+
+def axis_values(raw: object) -> list:
+    """``"75, 80, 85 deg"`` -> ``["75 deg", "80 deg", "85 deg"]``; a list as it is."""
+    if isinstance(raw, list):
+        return raw
+    parts = [part.strip() for part in str(raw).split(",")]
+    unit = parts[-1].lstrip("+-0123456789.eE ").strip()
+    return [f"{part} {unit}".strip() if is_number(part) else part for part in parts]
+
+
+def is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def command_unit_eval(args: argparse.Namespace) -> None:
     """Evaluate the CrepingUnit once at the given inputs, as the FMU would; print JSON."""
     from .unit import BY_NAME, CrepingUnit
@@ -417,22 +456,23 @@ def command_unit_eval(args: argparse.Namespace) -> None:
 
 def command_unit_table(args: argparse.Namespace) -> None:
     """Build the CrepingUnit's response table (fidelity 0) with the particle model."""
-    from .response_table import DEFAULT_GRID, build_table, grid_points
+    from .response_table import build_table, grid_points
 
     material = table_material_settings(args.set)
+    grid = table_grid_settings(args.axis)
     command = "crepe unit table " + " ".join(
         [f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items()
-         if k in ("fidelity", "workers", "work_dir", "output")]
-        + [f'--set "{item}"' for item in args.set])
-    bar = tqdm(total=len(grid_points(DEFAULT_GRID)), unit="point", desc="response table")
+         if k in ("fidelity", "workers", "work_dir", "output", "scheduler") and v is not None]
+        + [f'--set "{item}"' for item in args.set]
+        + [f'--axis "{item}"' for item in args.axis])
+    bar = tqdm(total=len(grid_points(grid)), unit="point", desc="response table")
 
     def update(done: int, total: int) -> None:
         bar.update(done - bar.n)
 
     try:
-        table = build_table(Path(args.output), Path(args.work_dir), fidelity=args.fidelity,
-                            material=material, workers=args.workers, command=command,
-                            progress=update)
+        table = build_table(Path(args.output), Path(args.work_dir), grid, args.fidelity,
+                            material, args.workers, command, update, args.scheduler)
     finally:
         bar.close()
     print(f"{args.output}: {len(table['formed'])} points, {len(table['failures'])} failed, "
@@ -460,6 +500,62 @@ def command_unit_accuracy(args: argparse.Namespace) -> None:
     rows = accuracy_study(workers=args.workers, live_rows=live_rows)
     output.with_suffix(".json").write_text(json.dumps(rows, indent=1))  # every run, in full
     text = accuracy_markdown(rows, command, reused_from=args.rows)
+    output.write_text(text)
+    print(text)
+
+
+def command_unit_table_error(args: argparse.Namespace) -> None:
+    """How far a response table's interpolation is from the particle model, at points spread
+    over the table's window, run at the table's own fidelity and material."""
+    from .response_table import (
+        check_table,
+        interpolation_markdown,
+        interpolation_study,
+        provenance,
+        reused_model_rows,
+        table_path,
+        window_points,
+        with_interpolation,
+    )
+
+    name = args.table or str(table_path())
+    try:
+        table = check_table(name)
+    except ValueError as exc:
+        raise CrepeError(str(exc)) from None
+    if args.points < 1:
+        raise CrepeError(f"--points {args.points}: need at least 1 point")
+    command = " ".join(["crepe unit table-error", *([args.table] if args.table else []),
+                        "-o", args.output])
+    output = Path(args.output)
+    writable_outputs(args.output)
+    if args.rows:
+        command += f" --rows {args.rows}"
+        try:
+            rows = reused_model_rows(json.loads(Path(args.rows).read_text()), table)
+        except (UnicodeDecodeError, json.JSONDecodeError, TypeError) as exc:
+            raise CrepeError(f"--rows {args.rows}: not the JSON of a report ({exc})") from None
+        except ValueError as exc:
+            raise CrepeError(f"--rows {args.rows}: {exc}") from None
+        except OSError as exc:
+            raise CrepeError(f"--rows {args.rows}: cannot read it ({exc.strerror})") from None
+    else:
+        command += f" --points {args.points} --seed {args.seed}"
+        points = window_points(table.window, args.points, args.seed)
+        bar = tqdm(total=len(points), unit="run", desc="model runs")
+        try:
+            rows = interpolation_study(table, points, args.workers, args.scheduler,
+                                       lambda done, total: bar.update(done - bar.n))
+        except UserInterruptError as error:
+            output.with_suffix(".json").write_text(json.dumps(error.partial, indent=1))
+            raise UserInterruptError(f"{error}; they are stored in "
+                                     f"{output.with_suffix('.json')} (--rows scores them)"
+                                     ) from None
+        finally:
+            bar.close()
+    output.with_suffix(".json").write_text(json.dumps(rows, indent=1))  # the model runs
+    text = interpolation_markdown(with_interpolation(table, rows), command, provenance(table),
+                                  args.rows)
     output.write_text(text)
     print(text)
 
@@ -554,6 +650,13 @@ def parser() -> argparse.ArgumentParser:
     table.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                        help='a material parameter the table is made for, e.g. --set '
                             '"youngs_modulus=2 GPa" (build_fmu.py --table ships the table)')
+    table.add_argument("--axis", action="append", default=[], metavar="INPUT=VALUES",
+                       help='the nodes of one input\'s axis, e.g. --axis "creping_angle=75, '
+                            '80, 85 deg": more nodes, or a table for an operating window '
+                            "(inputs outside it are clamped to it); default 3 nodes over the "
+                            "valid range")
+    table.add_argument("--scheduler", help="a Dask scheduler address, e.g. tcp://host:8786 "
+                                           "(the nodes run on that cluster)")
     table.set_defaults(func=command_unit_table)
     accuracy = unit_sub.add_parser("accuracy", help="cost and error of each fidelity")
     accuracy.add_argument("-o", "--output", default="runs/fidelity.md")
@@ -562,6 +665,21 @@ def parser() -> argparse.ArgumentParser:
                           help="take the particle runs from an earlier study's JSON (written "
                                "next to its -o file) and evaluate only the table again")
     accuracy.set_defaults(func=command_unit_accuracy)
+    table_error = unit_sub.add_parser(
+        "table-error", help="how far a response table is from the particle model, inside "
+                            "its window")
+    table_error.add_argument("table", nargs="?",
+                             help="the table file (default: the packaged one)")
+    table_error.add_argument("--points", type=int, default=8,
+                             help="model runs, spread over the table's window (default 8)")
+    table_error.add_argument("--seed", type=int, default=0)
+    table_error.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    table_error.add_argument("--scheduler", help="a Dask scheduler address")
+    table_error.add_argument("--rows", metavar="FILE.json",
+                             help="take the model runs from an earlier report's JSON (written "
+                                  "next to its -o file) and interpolate only this table")
+    table_error.add_argument("-o", "--output", default="runs/table_error.md")
+    table_error.set_defaults(func=command_unit_table_error)
     unit_bench = unit_sub.add_parser("bench", help="what the FMU costs, through fmpy")
     unit_bench.add_argument("--fmu", default="dist/CrepingUnit.fmu")
     unit_bench.set_defaults(func=command_unit_bench)

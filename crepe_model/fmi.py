@@ -55,6 +55,12 @@ class Variable:
     def initial(self) -> str | None:
         return "calculated" if self.causality == "output" else None
 
+    def shown(self, value: float) -> str:
+        """``value`` (SI) as a user reads it: in the display unit, if there is one."""
+        if not self.display_unit:
+            return f"{value:.6g} {self.unit}".rstrip()
+        return f"{value * UNITS[self.unit][1][self.display_unit]:.6g} {self.display_unit}"
+
 
 def start_values(variables: Iterable[Variable]) -> dict[str, float | int]:
     """The start value of every input and parameter (outputs start at 0 until computed)."""

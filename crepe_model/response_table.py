@@ -48,7 +48,8 @@ evidence than one with. There the fast table's formed corners carried 39-48% of 
 @dataclass
 class ResponseTable:
     """Grid axes (SI, in INPUTS order), outputs on the grid (NaN where a run failed) and
-    whether a crepe formed there; ``meta`` is the provenance record of the file."""
+    whether a crepe formed there; ``meta`` is the provenance record of the file. ``window``
+    is the box the grid covers, (lowest, highest) node of each input."""
 
     axes: list[np.ndarray]
     outputs: np.ndarray  # (len(RESPONSE), n_points), C order over the axes
@@ -68,6 +69,8 @@ class ResponseTable:
         self._wavy_names = [n for n, w in zip(RESPONSE, wavy, strict=True) if w]
         self._ok = np.isfinite(self.formed)
         self._formed = np.where(self._ok, self.formed, 0.0)
+        self.window = {name: (axis[0], axis[-1])
+                       for name, axis in zip(INPUTS, self._axis_lists, strict=True)}
 
     def interpolate(self, inputs: dict[str, float]) -> tuple[dict[str, float], bool]:
         """Multilinear interpolation at ``inputs`` (inside the grid's box). Failed nodes are
@@ -141,18 +144,22 @@ def load_table(path: str | Path | None = None) -> ResponseTable:
 
 
 def provenance(table: ResponseTable) -> str:
-    """One line on what a table is: fidelity, nodes, date and material (display units)."""
+    """One line on what a table is: fidelity, nodes, date, material and, if it covers less
+    than the valid box, its operating window (display units)."""
     m = table.material
+    window = "; ".join(f"{name} {BY_NAME[name].shown(low)} to {BY_NAME[name].shown(high)}"
+                       for name, (low, high) in table.window.items()
+                       if not covers_valid_range(name, low, high))
     return (f"{table.meta['fidelity_name']}-fidelity response table of {table.formed.size} "
             f"nodes, made {table.meta['created'][:10]}, for E1 = {m['youngs_modulus'] / 1e6:g} "
             f"MPa, E2 = {m['plastic_modulus'] / 1e6:g} MPa, sigma_y = "
             f"{m['yield_stress'] / 1e6:g} MPa, mu = {m['viscosity']:g} Pa s, G_IIC/G_IC = "
-            f"{m['mode_ratio']:g}")
+            f"{m['mode_ratio']:g}" + (f"; operating window: {window}" if window else ""))
 
 
 def check_table(path: str | Path) -> ResponseTable:
-    """A table file fit to ship in an FMU: readable, its outputs on a grid that covers the
-    valid box, made for valid material parameters. ValueError naming the file otherwise."""
+    """A table file fit to ship in an FMU: readable, its outputs on a grid inside the valid
+    box, made for valid material parameters. ValueError naming the file otherwise."""
     from .fmi import start_values
     from .unit import MATERIAL, VARIABLES, check_parameters
 
@@ -188,33 +195,48 @@ def evaluate_point(inputs: dict[str, float], material: dict[str, float],
             "wall_time": time.perf_counter() - started}
 
 
+def covers_valid_range(name: str, low: float, high: float) -> bool:
+    """Whether [low, high] (SI) reaches both ends of the input's valid range."""
+    v = BY_NAME[name]
+    return low <= v.minimum * (1 + 1e-12) and high >= v.maximum * (1 - 1e-12)
+
+
 def check_grid(grid: dict[str, list[float]]) -> None:
+    """A grid has at least two increasing values on every input's axis, inside the input's
+    valid range; an axis narrower than that makes a table for an operating window."""
     for name in INPUTS:
         axis = grid.get(name)
         v = BY_NAME[name]
-        if not axis or len(axis) < 2 or sorted(axis) != list(axis):
-            raise ValueError(f"grid axis {name}: need at least 2 increasing values")
-        if axis[0] > v.minimum or axis[-1] < v.maximum:
-            raise ValueError(f"grid axis {name} = {axis} must cover the valid range "
-                             f"[{v.minimum:g}, {v.maximum:g}] {v.unit}")
+        shown = ", ".join(v.shown(x) for x in axis or [])
+        if not axis or len(axis) < 2 or any(b <= a for a, b in itertools.pairwise(axis)):
+            raise ValueError(f"grid axis {name} = [{shown}]: need at least 2 increasing "
+                             "values")
+        if axis[0] < v.minimum * (1 - 1e-12) or axis[-1] > v.maximum * (1 + 1e-12):
+            raise ValueError(f"grid axis {name} = [{shown}] must lie within the valid range "
+                             f"[{v.shown(v.minimum)}, {v.shown(v.maximum)}]")
 
 
 def stored_point_path(work_dir: str | Path, fidelity: int, material: dict[str, float],
-                      index: int) -> Path:
+                      inputs: dict[str, float]) -> Path:
     """Where :func:`build_table` keeps a finished grid node: under the fidelity, the compiled
-    code and the material, so tables for several materials can share a work dir."""
+    code, the material and the node's inputs, so tables for several materials share a work
+    dir and a grid refined by ``--axis`` reuses the nodes it keeps."""
     from .effects.compiled import source_tree_hash
 
-    material_key = hashlib.sha256(json.dumps(material, sort_keys=True).encode()).hexdigest()
+    def digest(values: dict[str, float]) -> str:
+        return hashlib.sha256(json.dumps(values, sort_keys=True).encode()).hexdigest()[:12]
+
     return (Path(work_dir) / "points"
-            / f"f{fidelity}-{source_tree_hash()}-{material_key[:8]}-{index:05d}.json")
+            / f"f{fidelity}-{source_tree_hash()}-{digest(material)}-{digest(inputs)}.json")
 
 
 def build_table(out: Path, work_dir: Path, grid: dict[str, list[float]] | None = None,
                 fidelity: int = FAST, material: dict[str, float] | None = None,
                 workers: int = 1, command: str = "",
-                progress: Callable[[int, int], None] | None = None) -> dict:
-    """Evaluate every grid node (resumable under ``work_dir/points``) and write the table."""
+                progress: Callable[[int, int], None] | None = None,
+                scheduler: str | None = None) -> dict:
+    """Evaluate every grid node (resumable under ``work_dir/points``; in ``workers`` local
+    processes, or on the Dask cluster at ``scheduler``) and write the table."""
     from .effects.compiled import source_tree_hash
     from .results import writable_directory, write_atomically
     from .sweep import worker_pool
@@ -229,7 +251,7 @@ def build_table(out: Path, work_dir: Path, grid: dict[str, list[float]] | None =
     results: dict[int, dict] = {}
     todo = []
     for index, inputs in enumerate(points):
-        path = stored_point_path(work_dir, fidelity, material, index)
+        path = stored_point_path(work_dir, fidelity, material, inputs)
         if path.exists():
             record = json.loads(path.read_text())
             if record["inputs"] == inputs and record["material"] == material:
@@ -239,13 +261,14 @@ def build_table(out: Path, work_dir: Path, grid: dict[str, list[float]] | None =
     started = time.perf_counter()
     if todo:
         try:
-            with worker_pool(workers, None) as (submit, completed):
+            with worker_pool(workers, scheduler) as (submit, completed):
                 futures = {submit(evaluate_point, points[i], material, fidelity): i
                            for i in todo}
                 for future in completed(futures):
                     index = futures[future]
                     record = {**future.result(), "material": material}
-                    write_atomically(stored_point_path(work_dir, fidelity, material, index),
+                    write_atomically(stored_point_path(work_dir, fidelity, material,
+                                                       points[index]),
                                      json.dumps(record))
                     results[index] = record
                     if progress is not None:
@@ -381,4 +404,110 @@ def accuracy_markdown(rows: list[dict], command: str, reused_from: str | None = 
         lines.append(f"| {r['point']} | {text} | {names[r['fidelity']]} | "
                      f"{o['creping_force']:.0f} | {o['crepe_wavelength'] * 1e3:.2f} | "
                      f"{o['stretch']:.3f} | {r['formed']} | {r['wall_time']:.3g} |")
+    return "\n".join(lines) + "\n"
+
+
+def window_points(window: dict[str, tuple[float, float]], count: int,
+                  seed: int) -> list[dict[str, float]]:
+    """``count`` points spread over a table's window: a Latin hypercube (each input's range
+    cut into ``count`` equal strata, one point in each, paired at random), seeded."""
+    rng = np.random.default_rng(seed)
+    columns = {name: low + (high - low) * (rng.permutation(count) + rng.uniform(size=count))
+               / count for name, (low, high) in window.items()}
+    return [{name: float(columns[name][k]) for name in INPUTS} for k in range(count)]
+
+
+def interpolation_study(table: ResponseTable, points: list[dict[str, float]],
+                        workers: int = 1, scheduler: str | None = None,
+                        progress: Callable[[int, int], None] | None = None) -> list[dict]:
+    """The particle model at the table's own fidelity and material at each point (local
+    processes or a Dask cluster); the table's interpolation is added by
+    :func:`with_interpolation`. Ctrl-C raises UserInterruptError carrying the rows done."""
+    from .sweep import worker_pool
+
+    fidelity = int(table.meta["fidelity"])
+    rows: list[dict] = []
+    try:
+        with worker_pool(workers, scheduler) as (submit, completed):
+            futures = {submit(evaluate_point, inputs, table.material, fidelity): k
+                       for k, inputs in enumerate(points)}
+            for future in completed(futures):
+                rows.append({"point": futures[future], "fidelity": fidelity,
+                             "material": table.material, **future.result()})
+                if progress is not None:
+                    progress(len(rows), len(points))
+    except KeyboardInterrupt:
+        error = UserInterruptError(f"interrupted after {len(rows)} of {len(points)} model runs")
+        error.partial = sorted(rows, key=lambda r: r["point"])
+        raise error from None
+    return sorted(rows, key=lambda r: r["point"])
+
+
+def reused_model_rows(rows: list, table: ResponseTable) -> list[dict]:
+    """The model runs of an earlier interpolation study, each checked to be a run at the
+    table's fidelity and material inside its window; ValueError naming the first that is
+    not."""
+    fidelity = int(table.meta["fidelity"])
+    for k, r in enumerate(rows):
+        inputs = r.get("inputs") if isinstance(r, dict) else None
+        inside = isinstance(inputs, dict) and set(inputs) == set(INPUTS) and all(
+            table.window[n][0] * (1 - 1e-12) <= inputs[n] <= table.window[n][1] * (1 + 1e-12)
+            for n in INPUTS)
+        if not inside or not ("error" in r or set(RESPONSE) <= set(r.get("response", {}))):
+            raise ValueError(f"row {k} is not a model run inside the table's window")
+        if r.get("fidelity") != fidelity or r.get("material") != table.material:
+            raise ValueError(f"row {k} was run at fidelity {r.get('fidelity')!r} for material "
+                             f"{r.get('material')!r}; the table is of fidelity {fidelity} for "
+                             f"{table.material}")
+    return rows
+
+
+def with_interpolation(table: ResponseTable, rows: list[dict]) -> list[dict]:
+    """Each model run with the table's interpolation at its inputs beside it."""
+    scored = []
+    for r in rows:
+        response, formed = table.interpolate(r["inputs"])
+        scored.append({**r, "table": {"response": response, "formed": formed}})
+    return scored
+
+
+def interpolation_markdown(rows: list[dict], command: str, about: str,
+                           reused_from: str | None = None) -> str:
+    """How far the table's interpolation is from the model runs at the study's points."""
+    done = [r for r in rows if "response" in r]
+    where = (f"the {len(rows)} runs stored in `{reused_from}`" if reused_from else
+             f"{len(rows)} points spread over its window (a Latin hypercube)")
+    lines = [f"Measured with `{command}`: the {about}, against the particle model at the "
+             f"table's own fidelity and material at {where}.", "",
+             "| output | error of the interpolation (median, max) | points compared |",
+             "|---|---|---|"]
+    for name in COMPARED:
+        errors = [abs(r["table"]["response"][name] / r["response"][name] - 1.0) for r in done
+                  if r["response"][name] != 0.0 and r["table"]["response"][name] != 0.0]
+        cell = f"{100 * np.median(errors):.1f}%, {100 * max(errors):.1f}%" if errors else "-"
+        lines.append(f"| {name} | {cell} | {len(errors)} |")
+    agree = sum(r["formed"] == r["table"]["formed"] for r in done)
+    lines += ["", f"A crepe forms in {sum(r['formed'] for r in done)} of the {len(done)} model "
+              f"runs; the table agrees (a crepe or none) at {agree} of the {len(done)}. The "
+              "wavelength is compared where both have a crepe."]
+    failed = [r for r in rows if "response" not in r]
+    if failed:
+        lines.append(f"{len(failed)} model runs failed (listed below).")
+    lines += ["", "| point | inputs | creping force (N/m), model / table | wavelength (mm) | "
+              "stretch | crepe formed | wall time (s) |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        inputs = r["inputs"]
+        text = (f"{inputs['yankee_speed'] * 60:.0f} m/min, {inputs['creping_ratio']:.1%}, "
+                f"{math.degrees(inputs['creping_angle']):.1f} deg, "
+                f"{inputs['adhesion_energy']:.1f} N/m, {inputs['basis_weight'] * 1e3:.1f} g/m2")
+        if "response" not in r:
+            lines.append(f"| {r['point']} | {text} | failed: {r['error']} | | | | "
+                         f"{r['wall_time']:.1f} |")
+            continue
+        o, t = r["response"], r["table"]["response"]
+        lines.append(f"| {r['point']} | {text} | {o['creping_force']:.0f} / "
+                     f"{t['creping_force']:.0f} | {o['crepe_wavelength'] * 1e3:.2f} / "
+                     f"{t['crepe_wavelength'] * 1e3:.2f} | {o['stretch']:.3f} / "
+                     f"{t['stretch']:.3f} | {r['formed']} / {r['table']['formed']} | "
+                     f"{r['wall_time']:.1f} |")
     return "\n".join(lines) + "\n"

@@ -72,7 +72,8 @@ VARIABLES: tuple[Variable, ...] = (
     Variable("initial_modulus", "output", "initial tensile modulus of the creped sheet "
              "(reel side)", "Pa", "MPa", nominal=5e6),
     Variable("model_status", "output", "0 computed at these inputs, 1 interpolated, "
-             "2 inputs clamped to the valid range, 3 no crepe formed", integer=True),
+             "2 inputs clamped to the valid range (table mode: to the table's window), 3 no "
+             "crepe formed", integer=True),
 )
 BY_NAME = {v.name: v for v in VARIABLES}
 INPUTS = tuple(v.name for v in VARIABLES if v.causality == "input")
@@ -213,8 +214,10 @@ def check_parameters(values: dict[str, float | int]) -> None:
             f"youngs_modulus = {values['youngs_modulus']:g} Pa (E2 <= E1 is required)")
 
 
-def check_inputs(values: dict[str, float]) -> tuple[dict[str, float], list[str]]:
-    """Inputs clamped to the valid box, and a warning per clamped input. Raises
+def check_inputs(values: dict[str, float], window: dict[str, tuple[float, float]] | None = None
+                 ) -> tuple[dict[str, float], list[str]]:
+    """Inputs clamped to the valid box, or to the part of it a response table covers
+    (``window``: (lowest, highest) of each input), and a warning per clamped input. Raises
     UnitInputError for a non-finite or physically impossible value."""
     clamped, warnings = {}, []
     for name in INPUTS:
@@ -224,11 +227,17 @@ def check_inputs(values: dict[str, float]) -> tuple[dict[str, float], list[str]]
         if not (math.isfinite(value) and physical(value)):
             raise UnitInputError(f"input {name} = {value!r} {v.unit} is not physical: the "
                                  f"model needs {allowed}")
-        inside = min(max(value, v.minimum), v.maximum)
+        low, high = window[name] if window else (v.minimum, v.maximum)
+        inside = min(max(value, low, v.minimum), high, v.maximum)
         if inside != value:
-            warnings.append(f"input {name} = {value:.6g} {v.unit} is outside the valid range "
-                            f"[{v.minimum:.6g}, {v.maximum:.6g}] {v.unit}; clamped to "
-                            f"{inside:.6g}")
+            where = "the valid range"
+            if not (math.isclose(low, v.minimum, rel_tol=1e-12)
+                    and math.isclose(high, v.maximum, rel_tol=1e-12)):
+                where = ("the response table's window (fidelity 0; fidelity >= 1 runs the "
+                         "particle model over the valid range)")
+            warnings.append(f"input {name} = {value:.6g} {v.unit} is outside {where} "
+                            f"[{max(low, v.minimum):.6g}, {min(high, v.maximum):.6g}] {v.unit}; "
+                            f"clamped to {inside:.6g}")
         clamped[name] = inside
     return clamped, warnings
 
@@ -281,13 +290,9 @@ class CrepingUnit:
         """Outputs and status at (clamped) inputs, from the table or a live run."""
         fidelity = int(self.values["fidelity"])
         if fidelity == TABLE:
-            if self.table is None:
-                from .response_table import load_table
-
-                self.table = load_table(self.table_file)
             key = tuple(inputs.values())
             if self.last_interpolation[0] != key:  # plant inputs often hold for many steps
-                self.last_interpolation = (key, *self.table.interpolate(inputs))
+                self.last_interpolation = (key, *self.loaded_table().interpolate(inputs))
             _, response, formed = self.last_interpolation
             return dict(response), INTERPOLATED if formed else NO_CREPE
         setpoint = quantized(inputs)
@@ -297,6 +302,19 @@ class CrepingUnit:
             self.cache[key] = [response, formed]
         response, formed = self.cache[key]
         return dict(response), COMPUTED if formed else NO_CREPE
+
+    def loaded_table(self):
+        """The response table of fidelity 0, read once."""
+        if self.table is None:
+            from .response_table import load_table
+
+            self.table = load_table(self.table_file)
+        return self.table
+
+    def window(self) -> dict[str, tuple[float, float]] | None:
+        """Where the inputs are clamped to, beyond the valid box: the table's window in table
+        mode."""
+        return self.loaded_table().window if int(self.values["fidelity"]) == TABLE else None
 
     def initialize(self, time: float) -> list[tuple[str, str]]:
         """Check the parameters and compute the outputs at the start values."""
@@ -330,7 +348,7 @@ class CrepingUnit:
         if self.problem:
             return False, [("error", self.problem + "; reset the instance")]
         try:
-            inputs, warnings = check_inputs(self.values)
+            inputs, warnings = check_inputs(self.values, self.window())
         except UnitInputError as exc:
             return False, [("error", f"{exc}; step at t = {time:g} s refused")]
         messages = [("warning", w) for w in warnings]

@@ -1,10 +1,14 @@
 """Shared scenes for the tests."""
 
+import itertools
 import json
 import math
+import os
 import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -27,6 +31,48 @@ def start_crepe(*args, **kwargs) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "crepe_model.cli", *map(str, args)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=default_sigint, **kwargs)
+
+
+def window_table(data: dict, keep: int = 2) -> dict:
+    """A response table over an operating window, cut from a full table's data: the nodes
+    whose index on every axis is below ``keep`` (the same computed values, a smaller box)."""
+    names = list(data["axes"])
+    sizes = [len(data["axes"][name]) for name in names]
+    kept = [int(sum(i * math.prod(sizes[k + 1:]) for k, i in enumerate(index)))
+            for index in itertools.product(range(keep), repeat=len(names))]
+    return {**data,
+            "axes": {name: axis[:keep] for name, axis in data["axes"].items()},
+            "outputs": {name: [values[i] for i in kept]
+                        for name, values in data["outputs"].items()},
+            "formed": [data["formed"][i] for i in kept], "failures": {}}
+
+
+@pytest.fixture
+def dask_cluster(tmp_path):
+    """A real ``dask scheduler`` and one ``dask worker`` on 127.0.0.1; yields the address."""
+    bin_dir = Path(sys.executable).parent
+    scheduler_file = tmp_path / "scheduler.json"
+    scheduler = subprocess.Popen(
+        [str(bin_dir / "dask"), "scheduler", "--host", "127.0.0.1", "--port", "0",
+         "--no-dashboard", "--scheduler-file", str(scheduler_file)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.time() + 60
+    while time.time() < deadline and not scheduler_file.exists():
+        time.sleep(0.1)
+    address = json.loads(scheduler_file.read_text())["address"]
+    worker = subprocess.Popen(
+        [str(bin_dir / "dask"), "worker", address, "--nworkers", "1", "--nthreads", "1",
+         "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        start_new_session=True, cwd=tmp_path)
+    try:
+        yield address
+    finally:
+        for proc in (worker, scheduler):
+            os.killpg(proc.pid, signal.SIGTERM)
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
 
 
 def creping_dict(**numerics) -> dict:

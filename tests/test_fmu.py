@@ -10,6 +10,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from conftest import window_table
 
 from crepe_model import unit
 from crepe_model.response_table import load_table, table_path
@@ -210,6 +211,35 @@ def test_an_fmu_built_with_its_own_table_starts_with_that_table_and_material(tmp
     host.fmu.doStep(0.0, 0.1)
     assert not [text for status, text in host.messages if status >= 2]
     assert host.get()["creping_force"] == got["creping_force"]
+    host.free()
+
+
+def test_an_fmu_with_a_window_table_clamps_to_the_window_and_says_so(tmp_path):
+    """build_fmu.py --table with a table over an operating window: the description names the
+    window; an input outside it (inside the valid box) is clamped to it, with a warning and
+    model_status 2; the declared ranges stay the valid box, for the live fidelities."""
+    build_fmu = build_fmu_module()
+
+    table = tmp_path / "window.json"
+    table.write_text(json.dumps(window_table(json.loads(table_path().read_text()))))
+    assert build_fmu.main(["--dest", str(tmp_path / "dist"), "--only", "CrepingUnit",
+                           "--table", str(table)]) == 0
+    path = str(tmp_path / "dist" / "CrepingUnit.fmu")
+    description, vars_ = fmu_hosts.variables(path)
+    assert "response table of 32 nodes" in description.description
+    assert "operating window: yankee_speed 900 m/min to 1950 m/min" in description.description
+    assert float(vars_["creping_angle"].max) == pytest.approx(math.radians(100.0))
+    host = LowLevel(path)
+    host.set({"creping_angle": math.radians(95.0)})
+    host.fmu.doStep(0.0, 0.1)
+    got = host.get()
+    assert got["model_status"] == unit.CLAMPED
+    assert any(status == 1 and "creping_angle" in text and "table's window" in text
+               for status, text in host.messages), host.messages
+    edge = {name: unit.BY_NAME[name].start for name in unit.INPUTS}
+    edge["creping_angle"] = math.radians(85.0)
+    expected, _ = load_table(table).interpolate(edge)
+    assert got["creping_force"] == pytest.approx(expected["creping_force"], rel=1e-12)
     host.free()
 
 

@@ -148,33 +148,6 @@ def test_killed_sweep_restarts_without_recomputing(tmp_path):
     assert last_line(again) == f"points: total 4, computed {4 - cached}, cached {cached}"
 
 
-@pytest.fixture
-def dask_cluster(tmp_path):
-    bin_dir = Path(sys.executable).parent
-    scheduler_file = tmp_path / "scheduler.json"
-    scheduler = subprocess.Popen(
-        [str(bin_dir / "dask"), "scheduler", "--host", "127.0.0.1", "--port", "0",
-         "--no-dashboard", "--scheduler-file", str(scheduler_file)],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    deadline = time.time() + 60
-    while time.time() < deadline and not scheduler_file.exists():
-        time.sleep(0.1)
-    address = json.loads(scheduler_file.read_text())["address"]
-    worker = subprocess.Popen(
-        [str(bin_dir / "dask"), "worker", address, "--nworkers", "1", "--nthreads", "1",
-         "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-        start_new_session=True, cwd=tmp_path)
-    try:
-        yield address
-    finally:
-        for proc in (worker, scheduler):
-            os.killpg(proc.pid, signal.SIGTERM)
-            try:
-                proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-
-
 def test_sweep_on_a_dask_cluster(tmp_path, dask_cluster):
     assert dask_cluster.startswith("tcp://127.0.0.1:")
     sweep = make_sweep(tmp_path)

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import crepe
+from conftest import crepe, window_table
 
 from crepe_model import unit
 from crepe_model.response_table import (
@@ -17,6 +17,7 @@ from crepe_model.response_table import (
     check_table,
     grid_points,
     load_table,
+    provenance,
     stored_point_path,
     table_path,
 )
@@ -239,7 +240,7 @@ def store_made_up_nodes(work_dir, points, material, skip: int) -> None:
     for index, inputs in enumerate(points):
         if index == skip:
             continue
-        path = stored_point_path(work_dir, unit.FAST, material, index)
+        path = stored_point_path(work_dir, unit.FAST, material, inputs)
         path.parent.mkdir(parents=True, exist_ok=True)
         response = {name: float(index + j / 10) for j, name in enumerate(unit.RESPONSE)}
         path.write_text(json.dumps({"inputs": inputs, "response": response,
@@ -315,8 +316,78 @@ def test_table_build_refuses_what_it_cannot_be_made_for(tmp_path, setting, words
     assert "Traceback" not in done.stderr and not (tmp_path / "work").exists()
 
 
+@pytest.mark.parametrize("axis, words", [
+    ("creping_angle=60, 80 deg", ["--axis", "creping_angle = [60 deg, 80 deg]",
+                                  "within the valid range [70 deg, 100 deg]"]),
+    ("creping_ratio=30, 20 %", ["creping_ratio = [30 %, 20 %]", "2 increasing values"]),
+    ("creping_ratio=0.2", ["creping_ratio = [20 %]", "2 increasing values"]),
+    ("fidelity=1, 2", ["--axis fidelity", "not an input", "yankee_speed"]),
+    ("yankee_speed=1200, 1500 kg", ["yankee_speed", "1200 kg", "speed"]),
+])
+def test_table_build_refuses_an_axis_it_cannot_be_made_on(tmp_path, axis, words):
+    done = crepe("unit", "table", "--axis", axis, "-o", tmp_path / "t.json",
+                 "--work-dir", tmp_path / "work")
+    assert done.returncode == 2, done.stderr
+    assert all(word in done.stderr for word in words), done.stderr
+    assert "Traceback" not in done.stderr and not (tmp_path / "work").exists()
+
+
+def test_table_command_builds_the_grid_of_an_operating_window(tmp_path):
+    """--axis sets an input's nodes (display units, the last value's unit for all); the table
+    is made on that grid, ships, and says which window it covers."""
+    grid = dict(DEFAULT_GRID, yankee_speed=[1100 / 60, 1400 / 60, 1700 / 60],
+                creping_angle=[math.radians(75.0), math.radians(88.0)])
+    material = unit.default_material()
+    store_made_up_nodes(tmp_path / "work", grid_points(grid), material, skip=-1)
+    out = tmp_path / "table.json"
+    done = crepe("unit", "table", "--axis", "yankee_speed=1100, 1400, 1700 m/min",
+                 "--axis", 'creping_angle=["75 deg", "88 deg"]', "--fidelity", "1",
+                 "--workers", "1", "-o", out, "--work-dir", tmp_path / "work")
+    assert done.returncode == 0, done.stderr
+    assert f"{out}: 162 points, 0 failed" in done.stdout  # 3 x 3 x 2 x 3 x 3, all stored
+    table = check_table(out)
+    for name, axis in grid.items():
+        assert table.meta["axes"][name] == pytest.approx(axis, rel=1e-12), name
+    assert '--axis "yankee_speed=1100, 1400, 1700 m/min"' in table.meta["command"]
+    line = provenance(table)
+    assert "operating window: yankee_speed 1100 m/min to 1700 m/min; creping_angle 75 deg " \
+           "to 88 deg" in line and "creping_ratio" not in line
+    assert "operating window" not in provenance(load_table())
+
+
+def test_table_mode_clamps_inputs_to_the_tables_window(tmp_path):
+    """Outside a window table's box, table mode interpolates at its edge, warns naming the
+    window and flags the outputs as clamped; the live fidelities are not held to it."""
+    data = window_table(json.loads(table_path().read_text()))
+    path = tmp_path / "window.json"
+    path.write_text(json.dumps(data))
+    window = load_table(path)
+    low, high = window.window["creping_angle"]
+    assert (math.degrees(low), math.degrees(high)) == pytest.approx((70.0, 85.0))
+    model = CrepingUnit(table_file=str(path))
+    model.values["creping_angle"] = math.radians(95.0)  # inside the valid box, not the window
+    assert not [m for m in model.initialize(0.0) if m[0] == "error"]
+    ok, messages = model.step(0.0, 0.1)
+    assert ok and model.values["model_status"] == unit.CLAMPED
+    assert any(level == "warning" and "creping_angle" in text and "table's window" in text
+               and "clamped to 1.48353" in text for level, text in messages), messages
+    edge = {name: model.values[name] for name in unit.INPUTS} | {"creping_angle": high}
+    expected, _ = window.interpolate(edge)
+    assert {name: model.values[name] for name in unit.BLADE_SIDE} == {
+        name: expected[name] for name in unit.BLADE_SIDE}
+    seen = []
+    live = CrepingUnit(evaluator=lambda inputs, material, fidelity: (
+        seen.append(inputs) or (dict.fromkeys(unit.RESPONSE, 1.0), True)),
+        table_file=str(path))
+    live.values.update(fidelity=unit.FAST, creping_angle=math.radians(95.0))
+    assert not live.initialize(0.0)
+    assert live.values["model_status"] == unit.COMPUTED
+    assert seen[0]["creping_angle"] == pytest.approx(math.radians(95.0))
+
+
 @pytest.mark.parametrize("change, words", [
-    (lambda d: d["axes"].update(yankee_speed=[20.0, 30.0, 40.0]), ["yankee_speed", "valid range"]),
+    (lambda d: d["axes"].update(yankee_speed=[10.0, 30.0, 40.0]),
+     ["yankee_speed", "600 m/min", "within the valid range [900 m/min, 3000 m/min]"]),
     (lambda d: d["outputs"]["stretch"].pop(), ["stretch has 242 values", "243 nodes"]),
     (lambda d: d["material"].update(plastic_modulus=5e9), ["plastic_modulus", "E2 <= E1"]),
     (lambda d: d.pop("formed"), ["malformed", "'formed'"]),
@@ -372,3 +443,86 @@ def test_accuracy_study_refuses_rows_it_cannot_score_against(tmp_path, content, 
     done = crepe("unit", "accuracy", "--rows", rows, "-o", tmp_path / "new.md")
     assert done.returncode == 2 and all(w in done.stderr for w in words), done.stderr
     assert "Traceback" not in done.stderr and not (tmp_path / "new.md").exists()
+
+
+def test_table_build_runs_its_nodes_on_a_dask_cluster(tmp_path, dask_cluster):
+    """--scheduler: the nodes not yet stored run on a real Dask scheduler and worker."""
+    material = unit.default_material()
+    grid = {name: [unit.BY_NAME[name].minimum, unit.BY_NAME[name].maximum]
+            for name in unit.INPUTS}
+    points = grid_points(grid)
+    store_made_up_nodes(tmp_path / "work", points, material, skip=0)
+    out = tmp_path / "table.json"
+    done = crepe("unit", "table", "--scheduler", dask_cluster, "--fidelity", "1",
+                 "--axis", "yankee_speed=900, 3000 m/min", "--axis", "creping_ratio=15, 40 %",
+                 "--axis", "creping_angle=70, 100 deg", "--axis", "adhesion_energy=20, 200",
+                 "--axis", "basis_weight=15, 25 g/m2", "-o", out, "--work-dir",
+                 tmp_path / "work", timeout=600)
+    assert done.returncode == 0, done.stderr
+    table = load_table(out)
+    assert f"--scheduler {dask_cluster}" in table.meta["command"]
+    response, formed = unit.evaluate(points[0], material, unit.FAST)
+    assert table.outputs[:, 0].tolist() == [response[name] for name in unit.RESPONSE]
+    assert table.formed[0] == formed and table.outputs[0, 1] == 1.0  # node 1 was stored
+    assert "operating window" not in provenance(table)
+
+
+def constant_fast_table(path, value: float = 1.0) -> None:
+    """A fast-fidelity window table (the packaged grid cut to its lower two nodes) whose every
+    output is ``value`` and where a crepe forms everywhere."""
+    data = window_table(json.loads(table_path().read_text()))
+    data.update(fidelity=unit.FAST, fidelity_name="fast")
+    data["outputs"] = {name: [value] * len(data["formed"]) for name in data["outputs"]}
+    data["formed"] = [1.0] * len(data["formed"])
+    path.write_text(json.dumps(data))
+
+
+def test_table_error_scores_a_table_against_the_model_inside_its_window(tmp_path):
+    """crepe unit table-error: model runs at the table's fidelity at points spread over its
+    window, the table's error there; --rows scores a table against stored runs."""
+    table = tmp_path / "window.json"
+    constant_fast_table(table)
+    report = tmp_path / "error.md"
+    done = crepe("unit", "table-error", table, "--points", "2", "--workers", "2",
+                 "-o", report, timeout=600)
+    assert done.returncode == 0, done.stderr
+    rows = json.loads(report.with_suffix(".json").read_text())
+    window = load_table(table).window
+    assert len(rows) == 2 and all(r["fidelity"] == unit.FAST for r in rows)
+    for name, (low, high) in window.items():  # one point in each half of every range
+        halves = sorted(int(2 * (r["inputs"][name] - low) / (high - low)) for r in rows)
+        assert halves == [0, 1], name
+    force = [abs(1.0 / r["response"]["creping_force"] - 1.0) for r in rows]
+    assert (f"| creping_force | {100 * np.median(force):.1f}%, {100 * max(force):.1f}% | 2 |"
+            in report.read_text())
+    response, _ = unit.evaluate(rows[0]["inputs"], unit.default_material(), unit.FAST)
+    assert rows[0]["response"] == response
+    # the same runs score another table of the same fidelity and material
+    constant_fast_table(table, value=2.0)
+    again = crepe("unit", "table-error", table, "--rows", report.with_suffix(".json"),
+                  "-o", tmp_path / "again.md")
+    assert again.returncode == 0, again.stderr
+    force = [abs(2.0 / r["response"]["creping_force"] - 1.0) for r in rows]
+    assert (f"| creping_force | {100 * np.median(force):.1f}%, {100 * max(force):.1f}% | 2 |"
+            in (tmp_path / "again.md").read_text())
+
+
+@pytest.mark.parametrize("change, words", [
+    (lambda rows: rows[0]["inputs"].update(creping_angle=math.radians(95.0)),
+     ["row 0", "inside the table's window"]),
+    (lambda rows: rows[1].update(fidelity=unit.STANDARD), ["row 1", "fidelity 2", "fidelity 1"]),
+    (lambda rows: rows.append("a row"), ["row 2"]),
+])
+def test_table_error_refuses_runs_it_cannot_score_against(tmp_path, change, words):
+    table = tmp_path / "window.json"
+    constant_fast_table(table)
+    inputs = {name: low for name, (low, high) in load_table(table).window.items()}
+    rows = [{"point": k, "fidelity": unit.FAST, "material": unit.default_material(),
+             "inputs": dict(inputs), "formed": True, "wall_time": 1.0,
+             "response": dict.fromkeys(unit.RESPONSE, 1.0)} for k in range(2)]
+    change(rows)
+    stored = tmp_path / "rows.json"
+    stored.write_text(json.dumps(rows))
+    done = crepe("unit", "table-error", table, "--rows", stored, "-o", tmp_path / "e.md")
+    assert done.returncode == 2 and all(w in done.stderr for w in words), done.stderr
+    assert "Traceback" not in done.stderr and not (tmp_path / "e.md").exists()

@@ -234,15 +234,15 @@ def test_table_points_are_what_the_model_computes(which):
         assert response[name] == pytest.approx(table.outputs[j, k], rel=1e-6, abs=1e-12), name
 
 
-def store_made_up_nodes(work_dir, points, material, skip: int) -> None:
+def store_made_up_nodes(work_dir, points, material, skip: int, base: int = 0) -> None:
     """Grid nodes as a finished build stores them, all but ``skip``, with outputs made up
-    from the node's index (so a table's layout can be checked)."""
+    from the node's index plus ``base`` (so a table's layout can be checked)."""
     for index, inputs in enumerate(points):
         if index == skip:
             continue
         path = stored_point_path(work_dir, unit.FAST, material, inputs)
         path.parent.mkdir(parents=True, exist_ok=True)
-        response = {name: float(index + j / 10) for j, name in enumerate(unit.RESPONSE)}
+        response = {name: float(base + index + j / 10) for j, name in enumerate(unit.RESPONSE)}
         path.write_text(json.dumps({"inputs": inputs, "response": response,
                                     "formed": index % 2 == 0, "wall_time": 1.0,
                                     "material": material}))
@@ -275,6 +275,30 @@ def test_table_build_resumes_and_is_made_for_the_given_material(tmp_path):
     build_table(out, tmp_path / "work", grid, unit.FAST, material, workers=1,
                 progress=lambda done, total: computed.append(done))
     assert computed == [] and np.array_equal(load_table(out).outputs, table.outputs)
+
+
+def test_a_refined_grid_reuses_the_nodes_it_keeps(tmp_path):
+    """Nodes are stored by their inputs: a grid with a node added to one axis runs only the
+    new nodes, and the old ones keep their values at their new places."""
+    material = unit.default_material()
+    coarse = {name: [unit.BY_NAME[name].minimum, unit.BY_NAME[name].maximum]
+              for name in unit.INPUTS}
+    fine = dict(coarse, creping_ratio=[0.15, 0.2, 0.4])
+    store_made_up_nodes(tmp_path / "work", grid_points(coarse), material, skip=-1)
+    added = [p for p in grid_points(fine) if p["creping_ratio"] == 0.2]
+    store_made_up_nodes(tmp_path / "work", added, material, skip=0, base=1000)
+    computed = []
+    out = tmp_path / "table.json"
+    build_table(out, tmp_path / "work", fine, unit.FAST, material, workers=1,
+                progress=lambda done, total: computed.append(done))
+    assert computed == [48]  # the first added node alone was run
+    table = load_table(out)
+    for index, inputs in enumerate(grid_points(fine)):
+        if inputs["creping_ratio"] != 0.2:
+            old = grid_points(coarse).index(inputs)
+            assert table.outputs[0, index] == old and table.formed[index] == (old % 2 == 0)
+        elif inputs != added[0]:
+            assert table.outputs[0, index] == 1000 + added.index(inputs)
 
 
 def test_table_command_makes_the_table_for_the_set_material(tmp_path):

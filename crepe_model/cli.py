@@ -8,6 +8,7 @@ import shutil
 import signal
 import sys
 import warnings
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 
@@ -479,6 +480,19 @@ def command_unit_table(args: argparse.Namespace) -> None:
           f"{table['point_wall_time']:.0f} s of runs")
 
 
+def stored_rows(path: str, check: Callable[[list], list]) -> list[dict]:
+    """The particle runs an earlier study wrote to ``path`` (JSON), passed through ``check``
+    (ValueError naming the first row it cannot use); CrepeError naming --rows otherwise."""
+    try:
+        return check(json.loads(Path(path).read_text()))
+    except (UnicodeDecodeError, json.JSONDecodeError, AttributeError, TypeError) as exc:
+        raise CrepeError(f"--rows {path}: not the JSON of a study ({exc})") from None
+    except ValueError as exc:
+        raise CrepeError(f"--rows {path}: {exc}") from None
+    except OSError as exc:
+        raise CrepeError(f"--rows {path}: cannot read it ({exc.strerror})") from None
+
+
 def command_unit_accuracy(args: argparse.Namespace) -> None:
     """Cost and error of every fidelity against the reference, at points off the grid."""
     from .response_table import OFF_GRID, accuracy_markdown, accuracy_study, reused_live_rows
@@ -487,14 +501,7 @@ def command_unit_accuracy(args: argparse.Namespace) -> None:
     command = f"crepe unit accuracy --workers {args.workers} -o {args.output}"
     if args.rows:
         command = f"crepe unit accuracy --rows {args.rows} -o {args.output}"
-        try:
-            live_rows = reused_live_rows(json.loads(Path(args.rows).read_text()), OFF_GRID)
-        except (UnicodeDecodeError, json.JSONDecodeError, AttributeError, TypeError) as exc:
-            raise CrepeError(f"--rows {args.rows}: not the JSON of a study ({exc})") from None
-        except ValueError as exc:
-            raise CrepeError(f"--rows {args.rows}: {exc}") from None
-        except OSError as exc:
-            raise CrepeError(f"--rows {args.rows}: cannot read it ({exc.strerror})") from None
+        live_rows = stored_rows(args.rows, lambda rows: reused_live_rows(rows, OFF_GRID))
     output = Path(args.output)
     writable_outputs(args.output)
     rows = accuracy_study(workers=args.workers, live_rows=live_rows)
@@ -531,14 +538,7 @@ def command_unit_table_error(args: argparse.Namespace) -> None:
     writable_outputs(args.output)
     if args.rows:
         command += f" --rows {args.rows}"
-        try:
-            rows = reused_model_rows(json.loads(Path(args.rows).read_text()), table)
-        except (UnicodeDecodeError, json.JSONDecodeError, TypeError) as exc:
-            raise CrepeError(f"--rows {args.rows}: not the JSON of a report ({exc})") from None
-        except ValueError as exc:
-            raise CrepeError(f"--rows {args.rows}: {exc}") from None
-        except OSError as exc:
-            raise CrepeError(f"--rows {args.rows}: cannot read it ({exc.strerror})") from None
+        rows = stored_rows(args.rows, lambda rows: reused_model_rows(rows, table))
     else:
         command += f" --points {args.points} --seed {args.seed}"
         points = window_points(table.window, args.points, args.seed)

@@ -363,6 +363,13 @@ def reused_live_rows(rows: list[dict], points) -> list[dict]:
     return live
 
 
+def inputs_text(inputs: dict[str, float]) -> str:
+    """A setpoint in display units, for the reports' tables."""
+    return (f"{inputs['yankee_speed'] * 60:.0f} m/min, {inputs['creping_ratio']:.1%}, "
+            f"{math.degrees(inputs['creping_angle']):.1f} deg, "
+            f"{inputs['adhesion_energy']:.1f} N/m, {inputs['basis_weight'] * 1e3:.1f} g/m2")
+
+
 def accuracy_markdown(rows: list[dict], command: str, reused_from: str | None = None) -> str:
     """Cost of a new setpoint and error against the reference fidelity, per fidelity."""
     from .unit import REFERENCE, TABLE
@@ -392,10 +399,7 @@ def accuracy_markdown(rows: list[dict], command: str, reused_from: str | None = 
     lines += ["", "| point | inputs | fidelity | creping force (N/m) | wavelength (mm) | "
               "stretch | crepe formed | wall time (s) |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        inputs = r.get("inputs", {})
-        text = (f"{inputs['yankee_speed'] * 60:.0f} m/min, {inputs['creping_ratio']:.0%}, "
-                f"{math.degrees(inputs['creping_angle']):.0f} deg, "
-                f"{inputs['adhesion_energy']:.0f} N/m, {inputs['basis_weight'] * 1e3:.0f} g/m2")
+        text = inputs_text(r["inputs"])
         if "response" not in r:
             lines.append(f"| {r['point']} | {text} | {names[r['fidelity']]} | failed: "
                          f"{r['error']} | | | | {r['wall_time']:.1f} |")
@@ -496,10 +500,7 @@ def interpolation_markdown(rows: list[dict], command: str, about: str,
     lines += ["", "| point | inputs | creping force (N/m), model / table | wavelength (mm) | "
               "stretch | crepe formed | wall time (s) |", "|---|---|---|---|---|---|---|"]
     for r in rows:
-        inputs = r["inputs"]
-        text = (f"{inputs['yankee_speed'] * 60:.0f} m/min, {inputs['creping_ratio']:.1%}, "
-                f"{math.degrees(inputs['creping_angle']):.1f} deg, "
-                f"{inputs['adhesion_energy']:.1f} N/m, {inputs['basis_weight'] * 1e3:.1f} g/m2")
+        text = inputs_text(r["inputs"])
         if "response" not in r:
             lines.append(f"| {r['point']} | {text} | failed: {r['error']} | | | | "
                          f"{r['wall_time']:.1f} |")

@@ -174,21 +174,25 @@ def test_impossible_input_discards_the_step_with_a_message(fmu, name, value):
     host.free()
 
 
+def fmu_with_table(tmp_path, data: dict):
+    """A CrepingUnit FMU built by ``build_fmu.py --table`` with the table ``data``: the table
+    file, the FMU's path, its model description and variables."""
+    table = tmp_path / "table.json"
+    table.write_text(json.dumps(data))
+    assert build_fmu_module().main(["--dest", str(tmp_path / "dist"), "--only", "CrepingUnit",
+                                    "--table", str(table)]) == 0
+    path = str(tmp_path / "dist" / "CrepingUnit.fmu")
+    return (table, path, *fmu_hosts.variables(path))
+
+
 def test_an_fmu_built_with_its_own_table_starts_with_that_table_and_material(tmp_path):
     """build_fmu.py --table: the FMU interpolates the table it was given, and its material
     parameters start at that table's, in the modelDescription and in the instance."""
-    build_fmu = build_fmu_module()
-
     data = json.loads(table_path().read_text())
     data["material"]["youngs_modulus"] = 2e9
     data["outputs"]["creping_force"] = [None if f is None else 2.0 * f
                                         for f in data["outputs"]["creping_force"]]
-    table = tmp_path / "table.json"
-    table.write_text(json.dumps(data))
-    assert build_fmu.main(["--dest", str(tmp_path / "dist"), "--only", "CrepingUnit",
-                           "--table", str(table)]) == 0
-    path = str(tmp_path / "dist" / "CrepingUnit.fmu")
-    description, vars_ = fmu_hosts.variables(path)
+    table, path, description, vars_ = fmu_with_table(tmp_path, data)
     assert "response table of 243 nodes" in description.description
     assert "E1 = 2000 MPa" in description.description
     assert float(vars_["youngs_modulus"].start) == 2e9
@@ -218,14 +222,8 @@ def test_an_fmu_with_a_window_table_clamps_to_the_window_and_says_so(tmp_path):
     """build_fmu.py --table with a table over an operating window: the description names the
     window; an input outside it (inside the valid box) is clamped to it, with a warning and
     model_status 2; the declared ranges stay the valid box, for the live fidelities."""
-    build_fmu = build_fmu_module()
-
-    table = tmp_path / "window.json"
-    table.write_text(json.dumps(window_table(json.loads(table_path().read_text()))))
-    assert build_fmu.main(["--dest", str(tmp_path / "dist"), "--only", "CrepingUnit",
-                           "--table", str(table)]) == 0
-    path = str(tmp_path / "dist" / "CrepingUnit.fmu")
-    description, vars_ = fmu_hosts.variables(path)
+    data = window_table(json.loads(table_path().read_text()))
+    table, path, description, vars_ = fmu_with_table(tmp_path, data)
     assert "response table of 32 nodes" in description.description
     assert "operating window: yankee_speed 900 m/min to 1950 m/min" in description.description
     assert float(vars_["creping_angle"].max) == pytest.approx(math.radians(100.0))

@@ -327,29 +327,19 @@ def test_a_unit_starts_with_the_material_of_its_table(tmp_path):
     assert CrepingUnit().values["youngs_modulus"] == unit.BY_NAME["youngs_modulus"].start
 
 
-@pytest.mark.parametrize("setting, words", [
-    ("fidelity=2", ["--set fidelity", "only material parameters", "youngs_modulus"]),
-    ("plastic_modulus=2 GPa", ["plastic_modulus", "E2 <= E1"]),
-    ("yield_stress=5 kg", ["yield_stress", "5 kg"]),
+@pytest.mark.parametrize("option, value, words", [
+    ("--set", "fidelity=2", ["--set fidelity", "only material parameters", "youngs_modulus"]),
+    ("--set", "plastic_modulus=2 GPa", ["plastic_modulus", "E2 <= E1"]),
+    ("--set", "yield_stress=5 kg", ["yield_stress", "5 kg"]),
+    ("--axis", "creping_angle=60, 80 deg", ["--axis", "creping_angle = [60 deg, 80 deg]",
+                                            "within the valid range [70 deg, 100 deg]"]),
+    ("--axis", "creping_ratio=30, 20 %", ["creping_ratio = [30 %, 20 %]", "2 increasing"]),
+    ("--axis", "creping_ratio=0.2", ["creping_ratio = [20 %]", "2 increasing values"]),
+    ("--axis", "fidelity=1, 2", ["--axis fidelity", "not an input", "yankee_speed"]),
+    ("--axis", "yankee_speed=1200, 1500 kg", ["yankee_speed", "1200 kg", "speed"]),
 ])
-def test_table_build_refuses_what_it_cannot_be_made_for(tmp_path, setting, words):
-    done = crepe("unit", "table", "--set", setting, "-o", tmp_path / "t.json",
-                 "--work-dir", tmp_path / "work")
-    assert done.returncode == 2, done.stderr
-    assert all(word in done.stderr for word in words), done.stderr
-    assert "Traceback" not in done.stderr and not (tmp_path / "work").exists()
-
-
-@pytest.mark.parametrize("axis, words", [
-    ("creping_angle=60, 80 deg", ["--axis", "creping_angle = [60 deg, 80 deg]",
-                                  "within the valid range [70 deg, 100 deg]"]),
-    ("creping_ratio=30, 20 %", ["creping_ratio = [30 %, 20 %]", "2 increasing values"]),
-    ("creping_ratio=0.2", ["creping_ratio = [20 %]", "2 increasing values"]),
-    ("fidelity=1, 2", ["--axis fidelity", "not an input", "yankee_speed"]),
-    ("yankee_speed=1200, 1500 kg", ["yankee_speed", "1200 kg", "speed"]),
-])
-def test_table_build_refuses_an_axis_it_cannot_be_made_on(tmp_path, axis, words):
-    done = crepe("unit", "table", "--axis", axis, "-o", tmp_path / "t.json",
+def test_table_build_refuses_what_it_cannot_be_made_for(tmp_path, option, value, words):
+    done = crepe("unit", "table", option, value, "-o", tmp_path / "t.json",
                  "--work-dir", tmp_path / "work")
     assert done.returncode == 2, done.stderr
     assert all(word in done.stderr for word in words), done.stderr

@@ -476,7 +476,9 @@ def command_unit_table(args: argparse.Namespace) -> None:
                             material, args.workers, command, update, args.scheduler)
     finally:
         bar.close()
-    print(f"{args.output}: {len(table['formed'])} points, {len(table['failures'])} failed, "
+    nodes, computed = len(table["formed"]), table["nodes_computed"]
+    print(f"{args.output}: {nodes} points ({computed} computed, {nodes - computed} stored), "
+          f"{len(table['failures'])} failed, "
           f"{table['point_wall_time']:.0f} s of runs")
 
 

@@ -296,6 +296,7 @@ def build_table(out: Path, work_dir: Path, grid: dict[str, list[float]] | None =
         "failures": {str(i): r["error"] for i, r in enumerate(records) if "error" in r},
         "point_wall_time": sum(r["wall_time"] for r in records),
         "build_wall_time": time.perf_counter() - started,
+        "nodes_computed": len(todo),  # by this build; the others were stored before it
     }
     write_atomically(Path(out), json.dumps(table, indent=1) + "\n")
     return table

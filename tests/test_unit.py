@@ -293,6 +293,7 @@ def test_a_refined_grid_reuses_the_nodes_it_keeps(tmp_path):
                 progress=lambda done, total: computed.append(done))
     assert computed == [48]  # the first added node alone was run
     table = load_table(out)
+    assert table.meta["nodes_computed"] == 1
     for index, inputs in enumerate(grid_points(fine)):
         if inputs["creping_ratio"] != 0.2:
             old = grid_points(coarse).index(inputs)
@@ -308,7 +309,7 @@ def test_table_command_makes_the_table_for_the_set_material(tmp_path):
     done = crepe("unit", "table", "--set", "viscosity=30 Pa s", "--fidelity", "1",
                  "--workers", "1", "-o", out, "--work-dir", tmp_path / "work")
     assert done.returncode == 0, done.stderr
-    assert f"{out}: 243 points, 0 failed" in done.stdout
+    assert f"{out}: 243 points (0 computed, 243 stored), 0 failed" in done.stdout
     table = load_table(out)
     assert table.material == material
     assert '--set "viscosity=30 Pa s"' in table.meta["command"]
@@ -358,7 +359,7 @@ def test_table_command_builds_the_grid_of_an_operating_window(tmp_path):
                  "--axis", 'creping_angle=["75 deg", "88 deg"]', "--fidelity", "1",
                  "--workers", "1", "-o", out, "--work-dir", tmp_path / "work")
     assert done.returncode == 0, done.stderr
-    assert f"{out}: 162 points, 0 failed" in done.stdout  # 3 x 3 x 2 x 3 x 3, all stored
+    assert f"{out}: 162 points (0 computed, 162 stored), 0 failed" in done.stdout  # 3x3x2x3x3
     table = check_table(out)
     for name, axis in grid.items():
         assert table.meta["axes"][name] == pytest.approx(axis, rel=1e-12), name
@@ -473,6 +474,7 @@ def test_table_build_runs_its_nodes_on_a_dask_cluster(tmp_path, dask_cluster):
                  "--axis", "basis_weight=15, 25 g/m2", "-o", out, "--work-dir",
                  tmp_path / "work", timeout=600)
     assert done.returncode == 0, done.stderr
+    assert f"{out}: 32 points (1 computed, 31 stored), 0 failed" in done.stdout
     table = load_table(out)
     assert f"--scheduler {dask_cluster}" in table.meta["command"]
     response, formed = unit.evaluate(points[0], material, unit.FAST)

@@ -3,6 +3,7 @@ response table and its provenance, and live evaluation."""
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -542,3 +543,13 @@ def test_table_error_refuses_runs_it_cannot_score_against(tmp_path, change, word
     done = crepe("unit", "table-error", table, "--rows", stored, "-o", tmp_path / "e.md")
     assert done.returncode == 2 and all(w in done.stderr for w in words), done.stderr
     assert "Traceback" not in done.stderr and not (tmp_path / "e.md").exists()
+
+
+def test_the_shipped_window_table_ships_and_names_its_window():
+    """examples/tables/paper_machine_window.json: fit for build_fmu.py --table, over the
+    window the example's grade change runs in."""
+    table = check_table(Path(__file__).parents[1] / "examples/tables/paper_machine_window.json")
+    assert table.meta["fidelity"] == unit.STANDARD and table.material == unit.default_material()
+    assert "operating window: yankee_speed 1100 m/min to 1700 m/min" in provenance(table)
+    low, high = table.window["yankee_speed"]
+    assert low <= 1200 / 60 and 1600 / 60 <= high  # the speed change of the scenario

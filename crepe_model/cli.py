@@ -532,8 +532,6 @@ def command_unit_table_error(args: argparse.Namespace) -> None:
         table = check_table(name)
     except ValueError as exc:
         raise CrepeError(str(exc)) from None
-    if args.points < 1:
-        raise CrepeError(f"--points {args.points}: need at least 1 point")
     command = " ".join(["crepe unit table-error", *([args.table] if args.table else []),
                         "-o", args.output])
     output = Path(args.output)
@@ -572,6 +570,21 @@ def command_unit_bench(args: argparse.Namespace) -> None:
     print(json.dumps(numbers, indent=1))
 
 
+def count(minimum: int) -> Callable[[str], int]:
+    """An argparse type: an integer >= ``minimum`` (argparse names the option if not)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {value}")
+        return value
+
+    return parse
+
+
 def parser() -> argparse.ArgumentParser:
     """The argument parser."""
     p = argparse.ArgumentParser(prog="crepe", description="Particle-dynamics creping simulator")
@@ -594,7 +607,7 @@ def parser() -> argparse.ArgumentParser:
     check.add_argument("scene")
     check.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                        help='override a scene value, e.g. --set "blade.angle=90 deg"')
-    check.add_argument("--calibration-steps", type=int, default=10_000,
+    check.add_argument("--calibration-steps", type=count(1), default=10_000,
                        help="steps timed to estimate the cost (default 10000)")
     check.set_defaults(func=command_check)
     demo = sub.add_parser("demo", help="run the built-in example (Fig. 2.10) and plot it")
@@ -621,7 +634,7 @@ def parser() -> argparse.ArgumentParser:
     sweep = sub.add_parser("sweep", help="run a parametric study (resumable)")
     sweep.add_argument("sweep", help="sweep file: base scene and [vary] lists")
     sweep.add_argument("-o", "--output", help="results directory (default runs/<sweep name>)")
-    sweep.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+    sweep.add_argument("--workers", type=count(1), default=os.cpu_count() or 1,
                        help="local worker processes (default: one per core)")
     sweep.add_argument("--scheduler", help="a Dask scheduler address, e.g. tcp://host:8786")
     sweep.add_argument("--design", help="override the sweep file's design: product (the "
@@ -633,7 +646,7 @@ def parser() -> argparse.ArgumentParser:
     sweep.set_defaults(func=command_sweep)
     bench = sub.add_parser("bench", help="benchmark the engine on the Fig. 2.10 scene")
     bench.add_argument("--duration", default="200 us", help='simulated time (default "200 us")')
-    bench.add_argument("--repeat", type=int, default=3, help="runs per case (best is kept)")
+    bench.add_argument("--repeat", type=count(1), default=3, help="runs per case (best is kept)")
     bench.set_defaults(func=command_bench)
     unit = sub.add_parser("unit", help="the CrepingUnit (the FMU's model) without an FMU")
     unit_sub = unit.add_subparsers(dest="unit_command", required=True)
@@ -646,7 +659,7 @@ def parser() -> argparse.ArgumentParser:
     table.add_argument("-o", "--output", default="runs/response_table/response_table.json",
                        help="the table file (the FMU's: crepe_model/data/response_table.json)")
     table.add_argument("--fidelity", type=int, default=1, choices=(1, 2, 3))
-    table.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    table.add_argument("--workers", type=count(1), default=os.cpu_count() or 1)
     table.add_argument("--work-dir", default="runs/response_table",
                        help="where finished grid points are kept (resumable)")
     table.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
@@ -662,7 +675,7 @@ def parser() -> argparse.ArgumentParser:
     table.set_defaults(func=command_unit_table)
     accuracy = unit_sub.add_parser("accuracy", help="cost and error of each fidelity")
     accuracy.add_argument("-o", "--output", default="runs/fidelity.md")
-    accuracy.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    accuracy.add_argument("--workers", type=count(1), default=os.cpu_count() or 1)
     accuracy.add_argument("--rows", metavar="FILE.json",
                           help="take the particle runs from an earlier study's JSON (written "
                                "next to its -o file) and evaluate only the table again")
@@ -672,10 +685,10 @@ def parser() -> argparse.ArgumentParser:
                             "its window")
     table_error.add_argument("table", nargs="?",
                              help="the table file (default: the packaged one)")
-    table_error.add_argument("--points", type=int, default=8,
+    table_error.add_argument("--points", type=count(1), default=8,
                              help="model runs, spread over the table's window (default 8)")
     table_error.add_argument("--seed", type=int, default=0)
-    table_error.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    table_error.add_argument("--workers", type=count(1), default=os.cpu_count() or 1)
     table_error.add_argument("--scheduler", help="a Dask scheduler address")
     table_error.add_argument("--rows", metavar="FILE.json",
                              help="take the model runs from an earlier report's JSON (written "

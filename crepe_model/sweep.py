@@ -205,7 +205,13 @@ def worker_pool(workers: int, scheduler: str | None):
     if scheduler:
         from dask.distributed import Client, as_completed
 
-        client = Client(scheduler, timeout="30s")
+        try:
+            client = Client(scheduler, timeout="30s")
+        except (ValueError, OSError) as exc:  # a malformed address, or nothing listening
+            raise CrepeError(
+                f"--scheduler {scheduler}: cannot reach a Dask scheduler there ({exc}); give "
+                "the address a running 'dask scheduler' prints, e.g. tcp://127.0.0.1:8786"
+            ) from None
         submitted = []
 
         def submit(fn, *args):

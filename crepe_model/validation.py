@@ -10,6 +10,7 @@ plus the foundation length (EI/k_f)^(1/4) = h/12^(1/4). The report also gives th
 with the bare damage front.
 """
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -58,18 +59,53 @@ class ValidationReport:
         }
 
 
-MAX_FORCE_DEFAULTS = {
+@dataclass(frozen=True)
+class Parameter:
+    """One ``--param`` of a case: its default and allowed range, in the SI unit shown."""
+
+    default: float
+    low: float = 0.0  # excluded unless ``low_included``
+    high: float = math.inf  # excluded
+    unit: str = ""
+    integer: bool = False
+    low_included: bool = False
+
+    def problem(self, value: float) -> str | None:
+        """Why ``value`` is refused, or None."""
+        if self.integer and value != int(value):
+            return "must be an integer"
+        above = value >= self.low if self.low_included else value > self.low
+        if above and value < self.high:
+            return None
+        unit = f" {self.unit}" if self.unit else ""
+        kind = "an integer " if self.integer else ""
+        if self.high == math.inf:
+            return f"must be {kind}{'>=' if self.low_included else '>'} {self.low:g}{unit}"
+        opening = "[" if self.low_included else "("
+        return f"must be in {opening}{self.low:g}, {self.high:g}){unit}"
+
+
+def defaults(parameters: dict[str, Parameter]) -> dict[str, float]:
+    """The default value of every parameter of a case."""
+    return {name: parameter.default for name, parameter in parameters.items()}
+
+
+MAX_FORCE_PARAMETERS = {
     # Fig. 2.9: h 50 um, rho 300, mu 20, G_IC = G_IIC = 200 N/m; L0 and N as Fig. 2.6;
     # sigma_c = strength_ratio E (0.01, Sec. 2.2.2)
-    "youngs_modulus": 100e6, "thickness": 50e-6, "density": 300.0, "viscosity": 20.0,
-    "mode_II_energy": 200.0, "yankee_speed": 20.0, "length": 10e-3, "particles": 601,
-    "angle": 90.0, "strength_ratio": 0.01,
+    "youngs_modulus": Parameter(100e6, unit="Pa"), "thickness": Parameter(50e-6, unit="m"),
+    "density": Parameter(300.0, unit="kg/m3"),
+    "viscosity": Parameter(20.0, unit="Pa s", low_included=True),
+    "mode_II_energy": Parameter(200.0, unit="N/m"), "yankee_speed": Parameter(20.0, unit="m/s"),
+    "length": Parameter(10e-3, unit="m"), "particles": Parameter(601, 3, integer=True,
+                                                                 low_included=True),
+    "angle": Parameter(90.0, 0.0, 180.0, "deg"), "strength_ratio": Parameter(0.01, 0.0, 1.0),
 }
 
 
 def max_force_scene(params: dict[str, float]) -> Scene:
     """The single-fold scene of Fig. 2.9, run until the first-stage plateau is reached."""
-    p = {**MAX_FORCE_DEFAULTS, **params}
+    p = {**defaults(MAX_FORCE_PARAMETERS), **params}
     strength = p["strength_ratio"] * p["youngs_modulus"]
     # the web reaches the blade after its initial gap (2 a0) at V_in; the leading bond fails
     # after a slip of delta_m = 2 G / sigma_c at V_in; then buckling
@@ -105,12 +141,35 @@ def validate_max_force(params: dict[str, float]) -> ValidationReport:
     )
 
 
-BUCKLE_DEFAULTS = {
+BUCKLE_PARAMETERS = {
     # Fig. A.2: eps0 0.02, b0 = 10 h, L0 = 100 h, G_IC = 0.8 Gamma0, G_IIC = 10 G_IC
-    "strain": 0.02, "half_width": 10.0, "length": 100.0, "particles": 501,
-    "mode_I": 0.8, "mode_ratio": 10.0,
+    "strain": Parameter(0.02, 0.0, 1.0), "half_width": Parameter(10.0),
+    "length": Parameter(100.0), "particles": Parameter(501, 3, integer=True, low_included=True),
+    "mode_I": Parameter(0.8), "mode_ratio": Parameter(10.0),
 }
 FILM = {"thickness": 50e-6, "youngs_modulus": 1e9, "density": 1000.0}
+
+
+def check_buckle_geometry(p: dict[str, float]) -> None:
+    """Refuse a film that cannot buckle, has no bonded part or too few particles in b0."""
+    half_width, length = p["half_width"], p["length"]
+    if half_width >= 0.5 * length:
+        raise CrepeError(
+            f"validate buckle-delamination: half_width = {half_width:g} (b0/h) must be < "
+            f"length/2 = {0.5 * length:g}: the film must stay bonded beyond the pre-delaminated "
+            "zone")
+    buckling = math.pi**2 / (12.0 * half_width**2)
+    if p["strain"] <= buckling:
+        raise CrepeError(
+            f"validate buckle-delamination: strain = {p['strain']:g} must exceed the buckling "
+            f"strain pi^2/(12 (b0/h)^2) = {buckling:.4g} of half_width {half_width:g}: below it "
+            "the film stays flat (Appendix A)")
+    spacings = 2.0 * half_width / length * (p["particles"] - 1)
+    if spacings < 4.0:
+        raise CrepeError(
+            f"validate buckle-delamination: particles = {p['particles']:g} puts "
+            f"{spacings:.3g} particle spacings across the pre-delaminated zone 2 b0; at least 4 "
+            f"are needed (particles >= {math.ceil(2.0 * length / half_width) + 1})")
 
 
 def buckle_system(p: dict[str, float]) -> tuple[ParticleSystem, float]:
@@ -174,7 +233,8 @@ def arrested_half_width(position: np.ndarray, bonded: np.ndarray) -> float:
 
 def validate_buckle_delamination(params: dict[str, float]) -> ValidationReport:
     """Appendix A: equilibrium deflection against the Euler-buckled clamped plate."""
-    p = {**BUCKLE_DEFAULTS, **params}
+    p = {**defaults(BUCKLE_PARAMETERS), **params}
+    check_buckle_geometry(p)
     system, omega = buckle_system(p)
     scene = max_force_scene({})  # carries units only; the system is built above
     dt, limit = choose_time_step(system, None)
@@ -205,12 +265,17 @@ def validate_buckle_delamination(params: dict[str, float]) -> ValidationReport:
     )
 
 
-CANTILEVER_DEFAULTS = {
+CANTILEVER_PARAMETERS = {
     # Appendix B: h 1 mm, w 1 m, L 12.5 mm, N 201, E1 10 GPa, E2 2 GPa, sigma_y 10 MPa,
     # rho 3000, n 20; tip deflection in steps of h/100
-    "length": 12.5e-3, "thickness": 1e-3, "youngs_modulus": 10e9, "plastic_modulus": 2e9,
-    "yield_stress": 10e6, "particles": 201, "sublayers": 20, "density": 3000.0,
-    "max_deflection": 0.6e-3, "increments": 60, "hold": 1.5,
+    "length": Parameter(12.5e-3, unit="m"), "thickness": Parameter(1e-3, unit="m"),
+    "youngs_modulus": Parameter(10e9, unit="Pa"),
+    "plastic_modulus": Parameter(2e9, unit="Pa", low_included=True),  # <= youngs_modulus
+    "yield_stress": Parameter(10e6, unit="Pa"),
+    "particles": Parameter(201, 3, integer=True, low_included=True),
+    "sublayers": Parameter(20, 2, integer=True, low_included=True),
+    "density": Parameter(3000.0, unit="kg/m3"), "max_deflection": Parameter(0.6e-3, unit="m"),
+    "increments": Parameter(60, 1, integer=True, low_included=True), "hold": Parameter(1.5),
 }
 
 
@@ -257,7 +322,12 @@ def validate_cantilever(params: dict[str, float]) -> ValidationReport:
     Each increment raises the tip over half a period of the first mode, then holds it for
     ``hold`` periods under critical damping of that mode (dynamic relaxation), and reads the
     load that holds the tip."""
-    p = {**CANTILEVER_DEFAULTS, **params}
+    p = {**defaults(CANTILEVER_PARAMETERS), **params}
+    if p["plastic_modulus"] > p["youngs_modulus"]:
+        raise CrepeError(
+            f"validate cantilever: plastic_modulus = {p['plastic_modulus']:g} Pa must be <= "
+            f"youngs_modulus ({p['youngs_modulus']:g} Pa): the hardening slope E2 of Fig. 3.1 "
+            "cannot exceed the elastic one")
     system, omega = cantilever_system(p)
     limit = stability_limit(system)
     dt = 0.7 * limit.limit  # the cantilever's links hardly shorten: no plastic allowance
@@ -294,10 +364,10 @@ def validate_cantilever(params: dict[str, float]) -> ValidationReport:
     )
 
 
-CASES: dict[str, tuple[Callable[[dict], ValidationReport], dict]] = {
-    "max-force": (validate_max_force, MAX_FORCE_DEFAULTS),
-    "buckle-delamination": (validate_buckle_delamination, BUCKLE_DEFAULTS),
-    "cantilever": (validate_cantilever, CANTILEVER_DEFAULTS),
+CASES: dict[str, tuple[Callable[[dict], ValidationReport], dict[str, Parameter]]] = {
+    "max-force": (validate_max_force, MAX_FORCE_PARAMETERS),
+    "buckle-delamination": (validate_buckle_delamination, BUCKLE_PARAMETERS),
+    "cantilever": (validate_cantilever, CANTILEVER_PARAMETERS),
 }
 
 
@@ -305,10 +375,14 @@ def run_validation(case: str, params: dict[str, float]) -> ValidationReport:
     """Run a named case; unknown cases or parameters are user errors."""
     if case not in CASES:
         raise CrepeError(f"unknown validation case {case!r}; choose from {sorted(CASES)}")
-    function, defaults = CASES[case]
-    unknown = sorted(set(params) - set(defaults))
+    function, parameters = CASES[case]
+    unknown = sorted(set(params) - set(parameters))
     if unknown:
         raise CrepeError(
-            f"validate {case}: unknown parameter(s) {unknown}; allowed: {sorted(defaults)}"
+            f"validate {case}: unknown parameter(s) {unknown}; allowed: {sorted(parameters)}"
         )
+    for name, value in params.items():
+        problem = parameters[name].problem(value)
+        if problem:
+            raise CrepeError(f"validate {case}: --param {name}={value:g} {problem}")
     return function(params)

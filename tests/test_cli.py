@@ -7,6 +7,8 @@ import sys
 import pytest
 from conftest import crepe, creping_dict, small_scene_toml, to_toml
 
+from crepe_model.cli import main
+
 BAD_SCENES = {
     "thickness = \"50 kg\"": ("thickness", "length"),
     "creping_ratio = 1.2": ("creping_ratio", "[0, 1)"),
@@ -106,6 +108,41 @@ def test_a_run_too_big_for_the_memory_is_refused_before_it_allocates(tmp_path, o
 def test_unknown_validation_case_exits_2():
     done = crepe("validate", "no-such-case")
     assert done.returncode == 2 and "max-force" in done.stderr
+
+
+def test_a_validation_parameter_out_of_range_exits_2_before_it_runs():
+    # it ran into a ZeroDivisionError before it was checked; the other refusals are in
+    # test_validation.py
+    done = crepe("validate", "max-force", "--param", "youngs_modulus=0")
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert "measured" not in done.stdout
+    assert "youngs_modulus=0 must be > 0 Pa" in done.stderr
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["sweep", "s.toml", "--workers", "0"], ["--workers", "integer >= 1, got 0"]),
+    (["unit", "table", "--workers", "-3"], ["--workers", "integer >= 1, got -3"]),
+    (["unit", "table-error", "--points", "0"], ["--points", "integer >= 1, got 0"]),
+    (["bench", "--repeat", "two"], ["--repeat", "expected an integer, got 'two'"]),
+    (["check", "s.toml", "--calibration-steps", "0"], ["--calibration-steps", ">= 1"]),
+])
+def test_a_count_option_below_one_is_refused_by_the_parser(capsys, argv, words):
+    # --workers 0 reached ProcessPoolExecutor and --repeat 0 the benchmark, with tracebacks
+    with pytest.raises(SystemExit) as stopped:
+        main(argv)
+    assert stopped.value.code == 2
+    err = capsys.readouterr().err
+    for word in words:
+        assert word in err
+
+
+def test_a_malformed_scheduler_address_is_a_user_error(tmp_path, capsys):
+    sweep = tmp_path / "s.toml"
+    (tmp_path / "base.toml").write_text(small_scene_toml())
+    sweep.write_text('base = "base.toml"\n[vary]\n"blade.angle" = ["80 deg"]\n')
+    code = main(["sweep", str(sweep), "-o", str(tmp_path / "out"), "--scheduler", "nohost"])
+    assert code == 2
+    assert "--scheduler nohost: cannot reach a Dask scheduler" in capsys.readouterr().err
 
 
 def test_unit_eval_prints_the_fmu_outputs_in_si():

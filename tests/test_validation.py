@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from crepe_model.analysis import adhesion_force
+from crepe_model.errors import CrepeError
 from crepe_model.validation import run_validation
 
 # Fig. 2.9: V_in 5-25 m/s (a) and E 100-600 MPa (b); the corners and the centre of that box
@@ -96,3 +97,24 @@ def test_buckle_delamination_other_mode_mixities(mode_ratio):
     # Fig. A.3: G_IC = 0.8 Gamma0 with other G_IIC/G_IC
     report = run_validation("buckle-delamination", {"mode_ratio": mode_ratio})
     assert report.passed, report.as_dict()
+
+
+@pytest.mark.parametrize("case, params, words", [
+    ("max-force", {"angle": 180.0}, ["angle=180", "(0, 180) deg"]),
+    ("max-force", {"particles": 100.5}, ["particles=100.5", "an integer"]),
+    ("buckle-delamination", {"particles": -5.0}, ["particles=-5", "integer >= 3"]),
+    ("buckle-delamination", {"particles": 20.0}, ["particles = 20", "particles >= 21"]),
+    ("buckle-delamination", {"strain": 0.005}, ["strain = 0.005", "buckling strain", "0.008225"]),
+    ("buckle-delamination", {"half_width": 60.0}, ["half_width = 60", "length/2 = 50"]),
+    ("buckle-delamination", {"mode_ratio": -1.0}, ["mode_ratio=-1", "> 0"]),
+    ("cantilever", {"sublayers": 0.0}, ["sublayers=0", "integer >= 2"]),
+    ("cantilever", {"yield_stress": -1.0}, ["yield_stress=-1", "> 0 Pa"]),
+    ("cantilever", {"plastic_modulus": 2e10}, ["plastic_modulus", "youngs_modulus (1e+10 Pa)"]),
+])
+def test_a_parameter_out_of_range_is_refused_with_its_range(case, params, words):
+    # each of these ran before it was checked, into a ZeroDivisionError, a NumPy error, an
+    # energy-balance stop or (yield_stress < 0) a run that did not end
+    with pytest.raises(CrepeError) as refused:
+        run_validation(case, params)
+    for word in words:
+        assert word in str(refused.value)

@@ -370,13 +370,16 @@ def unit_settings(items: list[str]) -> dict[str, float]:
     from .units import to_si
 
     values = {}
-    for name, raw in parse_override_args(items).items():
+    for name, raw in parse_override_args(items, "--set", "NAME=VALUE").items():
         variable = BY_NAME.get(name)
         if variable is None or variable.causality == "output":
             known = ", ".join(v for v, x in BY_NAME.items() if x.causality != "output")
             raise CrepeError(f"--set {name}: not an input or parameter of the unit ({known})")
         values[name] = to_si(raw, UNIT_DIMENSIONS[variable.unit], name, "--set")
         if variable.integer:
+            if values[name] != int(values[name]):
+                raise CrepeError(f"--set {name}={raw}: {name} is an integer "
+                                 f"({variable.description})")
             values[name] = int(values[name])
     return values
 
@@ -411,7 +414,7 @@ def table_grid_settings(items: list[str]) -> dict[str, list[float]]:
     from .units import to_si
 
     grid = dict(DEFAULT_GRID)
-    for name, raw in parse_override_args(items).items():
+    for name, raw in parse_override_args(items, "--axis", "INPUT=VALUES").items():
         if name not in INPUTS:
             raise CrepeError(f"--axis {name}: not an input of the unit ({', '.join(INPUTS)})")
         dimension = UNIT_DIMENSIONS[BY_NAME[name].unit]
@@ -562,10 +565,11 @@ def command_unit_table_error(args: argparse.Namespace) -> None:
 
 def command_unit_bench(args: argparse.Namespace) -> None:
     """What the FMU costs: table-mode cycles/s, fast setpoints, start-up, cold compile."""
-    from .unit_bench import bench
+    from .unit_bench import bench, check_fmu
 
     if not Path(args.fmu).is_file():
         raise CrepeError(f"--fmu {args.fmu}: no such FMU; build it with python build_fmu.py")
+    check_fmu(args.fmu)
     numbers = bench(args.fmu)
     print(json.dumps(numbers, indent=1))
 

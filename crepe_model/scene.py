@@ -477,8 +477,10 @@ def scene_hash(scene: Scene) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
 
 
-def parse_override_args(items: Iterable[str]) -> dict[str, object]:
-    """Parse CLI-style ``"table.key=value"`` strings into an overrides dict.
+def parse_override_args(items: Iterable[str], option: str = "--set",
+                        form: str = "table.key=value") -> dict[str, object]:
+    """Parse CLI-style ``"table.key=value"`` strings into an overrides dict (errors name the
+    ``option`` and the ``form`` it expects).
 
     The value is read as a TOML value if possible (``0.3``, ``601``, ``"90 deg"``), otherwise
     kept as a bare string (``90 deg``), which the loader then parses like a quoted one.
@@ -488,7 +490,7 @@ def parse_override_args(items: Iterable[str]) -> dict[str, object]:
         key, sep, raw = item.partition("=")
         key = key.strip()
         if not sep or not key:
-            raise SceneError(f"override {item!r}: expected table.key=value")
+            raise SceneError(f"{option} {item!r}: expected {form}")
         raw = raw.strip()
         try:
             overrides[key] = tomllib.loads(f"v = {raw}")["v"]

@@ -18,6 +18,24 @@ OUTPUT_NAMES = ("creping_force", "creping_force_peak", "crepe_wavelength", "crep
                 "stretch", "initial_modulus")
 
 
+def check_fmu(path: str) -> None:
+    """Refuse a file that is not a co-simulation FMU with the CrepingUnit's variables."""
+    from fmpy import read_model_description
+
+    from .errors import CrepeError
+
+    try:
+        description = read_model_description(path)
+    except Exception as exc:  # fmpy raises bare Exceptions, zipfile and lxml their own
+        raise CrepeError(f"--fmu {path}: not a readable FMU ({exc})") from None
+    names = {v.name for v in description.modelVariables}
+    missing = [name for name in INPUT_NAMES + OUTPUT_NAMES if name not in names]
+    if description.coSimulation is None or missing:
+        what = f"it has no variable {missing[0]}" if missing else "it has no co-simulation"
+        raise CrepeError(f"--fmu {path}: not a CrepingUnit FMU ({what}); build it with "
+                         "python build_fmu.py")
+
+
 class Instance:
     """An initialised FMU2Slave with references by name."""
 

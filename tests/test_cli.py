@@ -145,6 +145,21 @@ def test_a_malformed_scheduler_address_is_a_user_error(tmp_path, capsys):
     assert "--scheduler nohost: cannot reach a Dask scheduler" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("argv, words", [
+    (["unit", "eval", "--set", "fidelity=0.5"], ["fidelity=0.5", "is an integer"]),
+    (["unit", "table", "--axis", "creping_angle"], ["--axis 'creping_angle'", "INPUT=VALUES"]),
+    (["unit", "eval", "--set", "fidelity"], ["--set 'fidelity'", "NAME=VALUE"]),
+    (["unit", "bench", "--fmu", "{tmp}/not_an.fmu"], ["not_an.fmu", "not a readable FMU"]),
+])
+def test_unit_command_user_errors(tmp_path, capsys, argv, words):
+    # fidelity=0.5 ran fidelity 0, and a file that is not an FMU stopped with a BadZipFile
+    (tmp_path / "not_an.fmu").write_text("x")
+    assert main([arg.format(tmp=tmp_path) for arg in argv]) == 2
+    err = capsys.readouterr().err
+    for word in words:
+        assert word in err
+
+
 def test_unit_eval_prints_the_fmu_outputs_in_si():
     out = subprocess.run([sys.executable, "-m", "crepe_model.cli", "unit", "eval", "--set",
                           "yankee_speed=1500 m/min", "--set", "creping_angle=75 deg"],

@@ -14,6 +14,7 @@ from conftest import window_table
 
 from crepe_model import unit
 from crepe_model.response_table import load_table, table_path
+from crepe_model.unit_bench import check_fmu
 
 sys.path.insert(0, str(Path(__file__).parent))
 import fmu_hosts  # noqa: E402
@@ -45,6 +46,7 @@ def test_fmpy_validate_reports_no_problems(fmu):
     completed = subprocess.run([sys.executable, "-m", "fmpy.cli", "validate", fmu],
                                capture_output=True, text=True)
     assert completed.returncode == 0, completed.stdout + completed.stderr
+    check_fmu(fmu)  # what crepe unit bench asks of the file it measures
 
 
 def test_model_description_carries_units_ranges_and_structure(fmu):

@@ -336,55 +336,61 @@ def load_run(path: Path) -> RunData:
     path = Path(path)
     if path.is_dir():
         path = path / RUN_FILE
-    with h5py.File(path, "r") as f:
-        web = f["particles/web"]
-        snapshot_time, snapshot_position = _read_series(web["position"])
-        snapshot_bonded = web["bonded/value"][()].astype(bool)
-        observables: dict[str, np.ndarray] = {}
-        energies: dict[str, np.ndarray] = {}
-        time = np.zeros(0)
-        for name, element in f["observables"].items():
-            t, value = _read_series(element)
-            if name.startswith("energy_"):
-                energies[name.removeprefix("energy_")] = value
-            else:
-                observables[name] = value
-            if t.size > time.size:
-                time = t
-        analysis: dict[str, Any] = {k: _plain(v) for k, v in f["analysis"].attrs.items()}
-        for name, dataset in f["analysis"].items():
-            analysis[name] = dataset[()]
-        scene = json.loads(_plain(f["scene"].attrs["json"]))
-        blade = {k: _plain(v) for k, v in f["blade"].attrs.items()}
-        run = {k: _plain(v) for k, v in f["run"].attrs.items()}
-        run["effects"] = list(run.get("effects", []))
-        tensile: dict[str, Any] = {}
-        if "tensile" in f:
-            tensile = {k: _plain(v) for k, v in f["tensile"].attrs.items()}
-            tensile.update({name: ds[()] for name, ds in f["tensile"].items()})
-        plastic = f.get("final/plastic")
-        final_plastic = {name: ds[()] for name, ds in plastic.items()} if plastic else {}
-        return RunData(
-            snapshot_time=snapshot_time,
-            snapshot_position=snapshot_position,
-            snapshot_bonded=snapshot_bonded,
-            time=time,
-            observables=observables,
-            energies=energies,
-            analysis=analysis,
-            scene=scene,
-            final_position=f["final/position"][()],
-            final_velocity=f["final/velocity"][()],
-            final_bonded=f["final/bonded"][()].astype(bool),
-            blade=blade,
-            run=run,
-            tensile=tensile,
-            final_plastic=final_plastic,
-            path=path,
-        )
+    try:
+        with h5py.File(path, "r") as f:
+            return _read_run(f, path)
+    except (OSError, KeyError) as exc:  # not HDF5, truncated, or not written by save_run
+        raise CrepeError(f"{path}: not a readable crepe_model run file ({exc}); write it "
+                         "again with 'crepe run SCENE -o DIR'") from None
 
 
-# --------------------------------------------------------------------------- energy balance
+def _read_run(f: h5py.File, path: Path) -> RunData:
+    """The contents of an open run file."""
+    web = f["particles/web"]
+    snapshot_time, snapshot_position = _read_series(web["position"])
+    snapshot_bonded = web["bonded/value"][()].astype(bool)
+    observables: dict[str, np.ndarray] = {}
+    energies: dict[str, np.ndarray] = {}
+    time = np.zeros(0)
+    for name, element in f["observables"].items():
+        t, value = _read_series(element)
+        if name.startswith("energy_"):
+            energies[name.removeprefix("energy_")] = value
+        else:
+            observables[name] = value
+        if t.size > time.size:
+            time = t
+    analysis: dict[str, Any] = {k: _plain(v) for k, v in f["analysis"].attrs.items()}
+    for name, dataset in f["analysis"].items():
+        analysis[name] = dataset[()]
+    scene = json.loads(_plain(f["scene"].attrs["json"]))
+    blade = {k: _plain(v) for k, v in f["blade"].attrs.items()}
+    run = {k: _plain(v) for k, v in f["run"].attrs.items()}
+    run["effects"] = list(run.get("effects", []))
+    tensile: dict[str, Any] = {}
+    if "tensile" in f:
+        tensile = {k: _plain(v) for k, v in f["tensile"].attrs.items()}
+        tensile.update({name: ds[()] for name, ds in f["tensile"].items()})
+    plastic = f.get("final/plastic")
+    final_plastic = {name: ds[()] for name, ds in plastic.items()} if plastic else {}
+    return RunData(
+        snapshot_time=snapshot_time,
+        snapshot_position=snapshot_position,
+        snapshot_bonded=snapshot_bonded,
+        time=time,
+        observables=observables,
+        energies=energies,
+        analysis=analysis,
+        scene=scene,
+        final_position=f["final/position"][()],
+        final_velocity=f["final/velocity"][()],
+        final_bonded=f["final/bonded"][()].astype(bool),
+        blade=blade,
+        run=run,
+        tensile=tensile,
+        final_plastic=final_plastic,
+        path=path,
+    )
 
 
 # --------------------------------------------------------------------------- summary

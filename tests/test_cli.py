@@ -160,6 +160,24 @@ def test_unit_command_user_errors(tmp_path, capsys, argv, words):
         assert word in err
 
 
+@pytest.mark.parametrize("content", ["not hdf5", "hdf5 without a run"])
+@pytest.mark.parametrize("command", ["plot", "compare"])
+def test_a_run_file_that_is_not_a_run_is_named_in_the_error(tmp_path, capsys, content, command):
+    # h5py's "file signature not found" and a KeyError reached the user without the file name
+    import h5py
+
+    run = tmp_path / "run.h5"
+    if content == "not hdf5":
+        run.write_text("x")
+    else:
+        h5py.File(run, "w").close()
+    lab = tmp_path / "lab.csv"
+    lab.write_text("strain [%],stress [MPa]\n0,0\n1,1\n")
+    argv = [command, str(tmp_path)] + ([str(lab)] if command == "compare" else [])
+    assert main(argv) == 2
+    assert f"{run}: not a readable crepe_model run file" in capsys.readouterr().err
+
+
 def test_unit_eval_prints_the_fmu_outputs_in_si():
     out = subprocess.run([sys.executable, "-m", "crepe_model.cli", "unit", "eval", "--set",
                           "yankee_speed=1500 m/min", "--set", "creping_angle=75 deg"],

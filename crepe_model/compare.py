@@ -7,6 +7,12 @@ per width, ``tension [N/m]``, the unit tissue tests report (ISO 12625). Against 
 simulated stress F/(w h) is compared as the tension F/w = stress x h. Further columns are
 ignored. Rows after the highest load (the break) are left out.
 
+The file may be what a tensile tester or a spreadsheet exports: UTF-8 (with or without a
+byte-order mark), UTF-16 (Excel's "Unicode text") or Windows-1252, separated by commas,
+semicolons or tabs; with semicolons or tabs a decimal comma is read as a decimal point
+(``0,52;1,3``, a European locale's CSV). The separator is the first of tab, semicolon and
+comma found in the header row.
+
 Both curves go through the same definitions (:mod:`crepe_model.tensile`): the initial modulus
 over the samples until the load has risen by 10% of the simulation's stop load, and the strain
 at which the stop load (stop_stress_ratio x sigma_y, the thesis's stretch) is reached; then
@@ -21,6 +27,7 @@ each test ten times): given several files, each figure of the simulation is set 
 mean over the specimens, with their sample standard deviation.
 """
 
+import codecs
 import csv
 import math
 import re
@@ -83,14 +90,42 @@ def column_unit(path: Path, header: str, dimensions: tuple[str, ...]) -> tuple[f
         "tension per width (e.g. N/m)"))
 
 
+def lab_text(path: Path) -> str:
+    """The text of a laboratory file, in the encodings the module docstring names."""
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise CrepeError(f"{path}: laboratory curve not found") from None
+    if data.startswith(b"PK\x03\x04"):
+        raise CrepeError(f"{path}: this is a zip archive (an Excel workbook?); save the sheet "
+                         "as CSV")
+    if data.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)):
+        return data.decode("utf-16")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        return data.decode("cp1252", errors="replace")
+
+
+def lab_rows(path: Path) -> tuple[list[list[str]], bool]:
+    """(the non-empty rows of a laboratory file, whether its numbers use a decimal comma)."""
+    lines = [line for line in lab_text(path).splitlines() if line.strip()]
+    header = lines[0] if lines else ""
+    delimiter = next((d for d in ("\t", ";") if d in header), ",")
+    rows = [row for row in csv.reader(lines, delimiter=delimiter)
+            if any(cell.strip() for cell in row)]
+    return rows, delimiter != ","
+
+
+def lab_number(cell: str, decimal_comma: bool) -> float:
+    """One number of a laboratory file (ValueError if it is not one)."""
+    return float(cell.replace(",", ".") if decimal_comma else cell)
+
+
 def read_lab_curve(path: str | Path) -> Curve:
     """The laboratory curve of a CSV file (module docstring), in SI, up to its highest load."""
     path = Path(path)
-    try:
-        rows = list(csv.reader(path.read_text().splitlines()))
-    except FileNotFoundError:
-        raise CrepeError(f"{path}: laboratory curve not found") from None
-    rows = [row for row in rows if any(cell.strip() for cell in row)]
+    rows, decimal_comma = lab_rows(path)
     if len(rows) < 2 or len(rows[0]) < 2:
         raise CrepeError(f"{path}: expected a header row 'strain [unit], stress [unit]' and "
                          "rows of numbers")
@@ -99,7 +134,7 @@ def read_lab_curve(path: str | Path) -> Curve:
     values = []
     for number, row in enumerate(rows[1:], start=2):
         try:
-            strain, load = float(row[0]), float(row[1])
+            strain, load = lab_number(row[0], decimal_comma), lab_number(row[1], decimal_comma)
         except (ValueError, IndexError):
             raise CrepeError(f"{path}: row {number}: {row[:2]!r} is not two numbers") from None
         if not (math.isfinite(strain) and math.isfinite(load)):

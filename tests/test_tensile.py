@@ -381,6 +381,45 @@ def test_compare_refuses_a_bad_lab_file(tmp_path, header, rows, message):
         read_lab_curve(lab)
 
 
+SPREADSHEET_EXPORTS = {
+    "utf-8, commas": ("utf-8", ",", "."),
+    "utf-8 with BOM, semicolons, decimal comma": ("utf-8-sig", ";", ","),
+    "utf-16 (Excel unicode text), tabs, decimal comma": ("utf-16", "\t", ","),
+    "windows-1252, semicolons, decimal point": ("cp1252", ";", "."),
+}
+
+
+@pytest.mark.parametrize("export", list(SPREADSHEET_EXPORTS))
+def test_compare_reads_the_curve_a_spreadsheet_exports(tmp_path, export):
+    # a European locale's Excel writes "0,5;1,2"; a UTF-16 or Windows-1252 file failed with a
+    # UnicodeDecodeError; the micro sign is 0xb5 in Windows-1252
+    from crepe_model.compare import read_lab_curve
+
+    encoding, delimiter, decimal = SPREADSHEET_EXPORTS[export]
+    rows = [(0.25 * k, 0.1 * k * k) for k in range(12)]
+    lines = [delimiter.join(["strain [%]", "stress [MPa]", "width [\u00b5m]"])] + [
+        delimiter.join([f"{e:.2f}".replace(".", decimal), f"{s:.3f}".replace(".", decimal),
+                        "15"]) for e, s in rows]
+    lab = tmp_path / "lab.csv"
+    lab.write_bytes(("\r\n".join(lines) + "\r\n").encode(encoding))
+    curve = read_lab_curve(lab)
+    np.testing.assert_allclose(curve.strain, [0.0025 * k for k in range(12)])
+    np.testing.assert_allclose(curve.load, [1e5 * k * k for k in range(12)])
+
+
+def test_compare_names_a_workbook_given_for_a_csv(tmp_path):
+    import zipfile
+
+    from crepe_model.compare import read_lab_curve
+    from crepe_model.errors import CrepeError
+
+    book = tmp_path / "lab.xlsx"
+    with zipfile.ZipFile(book, "w") as archive:
+        archive.writestr("xl/workbook.xml", "<workbook/>")
+    with pytest.raises(CrepeError, match="save the sheet as CSV"):
+        read_lab_curve(book)
+
+
 def test_compare_needs_a_run_with_a_tensile_test(tmp_path):
     import subprocess
     import sys

@@ -23,7 +23,16 @@ import numpy as np
 
 from . import __version__
 from .errors import UserInterruptError
-from .unit import BY_NAME, FAST, FIDELITIES, INPUTS, RESPONSE, evaluate
+from .unit import (
+    BY_NAME,
+    FAST,
+    FIDELITIES,
+    INPUTS,
+    RESPONSE,
+    covers_valid_range,
+    evaluate,
+    in_range,
+)
 
 FORMAT = "crepe_model response table 1"
 TABLE_FILE = "response_table.json"
@@ -195,12 +204,6 @@ def evaluate_point(inputs: dict[str, float], material: dict[str, float],
             "wall_time": time.perf_counter() - started}
 
 
-def covers_valid_range(name: str, low: float, high: float) -> bool:
-    """Whether [low, high] (SI) reaches both ends of the input's valid range."""
-    v = BY_NAME[name]
-    return low <= v.minimum * (1 + 1e-12) and high >= v.maximum * (1 - 1e-12)
-
-
 def check_grid(grid: dict[str, list[float]]) -> None:
     """A grid has at least two increasing values on every input's axis, inside the input's
     valid range; an axis narrower than that makes a table for an operating window."""
@@ -211,7 +214,8 @@ def check_grid(grid: dict[str, list[float]]) -> None:
         if not axis or len(axis) < 2 or any(b <= a for a, b in itertools.pairwise(axis)):
             raise ValueError(f"grid axis {name} = [{shown}]: need at least 2 increasing "
                              "values")
-        if axis[0] < v.minimum * (1 - 1e-12) or axis[-1] > v.maximum * (1 + 1e-12):
+        if not (in_range(axis[0], v.minimum, v.maximum)
+                and in_range(axis[-1], v.minimum, v.maximum)):
             raise ValueError(f"grid axis {name} = [{shown}] must lie within the valid range "
                              f"[{v.shown(v.minimum)}, {v.shown(v.maximum)}]")
 
@@ -456,8 +460,7 @@ def reused_model_rows(rows: list, table: ResponseTable) -> list[dict]:
     for k, r in enumerate(rows):
         inputs = r.get("inputs") if isinstance(r, dict) else None
         inside = isinstance(inputs, dict) and set(inputs) == set(INPUTS) and all(
-            table.window[n][0] * (1 - 1e-12) <= inputs[n] <= table.window[n][1] * (1 + 1e-12)
-            for n in INPUTS)
+            in_range(inputs[n], *table.window[n]) for n in INPUTS)
         if not inside or not ("error" in r or set(RESPONSE) <= set(r.get("response", {}))):
             raise ValueError(f"row {k} is not a model run inside the table's window")
         if r.get("fidelity") != fidelity or r.get("material") != table.material:

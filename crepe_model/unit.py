@@ -93,6 +93,22 @@ RESOLUTION = {  # live fidelities run the model once per cell of this grid (SI)
     "basis_weight": 1e-4,  # 0.1 g/m2
 }
 
+RANGE_TOLERANCE = 1e-12
+"""Relative slack at the ends of an input's range: a value read back from JSON or converted
+from display units may land a rounding step outside its range."""
+
+
+def in_range(value: float, low: float, high: float) -> bool:
+    """low <= value <= high within RANGE_TOLERANCE (the inputs' ranges are positive)."""
+    return low * (1 - RANGE_TOLERANCE) <= value <= high * (1 + RANGE_TOLERANCE)
+
+
+def covers_valid_range(name: str, low: float, high: float) -> bool:
+    """Whether [low, high] (SI) reaches both ends of the input's valid range."""
+    v = BY_NAME[name]
+    return in_range(v.minimum, low, high) and in_range(v.maximum, low, high)
+
+
 PHYSICAL = {  # outside these the inputs mean nothing: the step is discarded
     "yankee_speed": (lambda x: x > 0.0, "> 0 m/s"),
     "creping_ratio": (lambda x: 0.0 <= x < 1.0, "in [0, 1)"),
@@ -231,8 +247,7 @@ def check_inputs(values: dict[str, float], window: dict[str, tuple[float, float]
         inside = min(max(value, low, v.minimum), high, v.maximum)
         if inside != value:
             where = "the valid range"
-            if not (math.isclose(low, v.minimum, rel_tol=1e-12)
-                    and math.isclose(high, v.maximum, rel_tol=1e-12)):
+            if not covers_valid_range(name, low, high):
                 where = ("the response table's window (fidelity 0; fidelity >= 1 runs the "
                          "particle model over the valid range)")
             warnings.append(f"input {name} = {value:.6g} {v.unit} is outside {where} "

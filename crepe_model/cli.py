@@ -574,6 +574,27 @@ def command_unit_bench(args: argparse.Namespace) -> None:
     print(json.dumps(numbers, indent=1))
 
 
+def validation_parameters_help() -> str:
+    """The validation cases' parameters, for ``crepe validate --help``."""
+    from .validation import parameters_help
+
+    return parameters_help()
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose epilog may be made only when the help is shown
+    (``epilog_source``), so that building the parser imports nothing heavy."""
+
+    def __init__(self, *args, epilog_source: Callable[[], str] | None = None, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.epilog_source = epilog_source
+
+    def format_help(self) -> str:
+        if self.epilog_source:
+            self.epilog = self.epilog_source()
+        return super().format_help()
+
+
 def count(minimum: int) -> Callable[[str], int]:
     """An argparse type: an integer >= ``minimum`` (argparse names the option if not)."""
 
@@ -591,7 +612,7 @@ def count(minimum: int) -> Callable[[str], int]:
 
 def parser() -> argparse.ArgumentParser:
     """The argument parser."""
-    p = argparse.ArgumentParser(prog="crepe", description="Particle-dynamics creping simulator")
+    p = Parser(prog="crepe", description="Particle-dynamics creping simulator")
     sub = p.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run a scene file")
     run.add_argument("scene")
@@ -622,7 +643,9 @@ def parser() -> argparse.ArgumentParser:
     plot = sub.add_parser("plot", help="plot a results directory")
     plot.add_argument("directory")
     plot.set_defaults(func=command_plot)
-    val = sub.add_parser("validate", help="run a validation case")
+    val = sub.add_parser("validate", help="run a validation case",
+                         epilog_source=validation_parameters_help,
+                         formatter_class=argparse.RawDescriptionHelpFormatter)
     val.add_argument("case", help="max-force, buckle-delamination or cantilever")
     val.add_argument("--param", action="append", default=[], metavar="KEY=VALUE")
     val.add_argument("--json", help="write the report as JSON")

@@ -70,19 +70,21 @@ class Parameter:
     integer: bool = False
     low_included: bool = False
 
-    def problem(self, value: float) -> str | None:
-        """Why ``value`` is refused, or None."""
-        if self.integer and value != int(value):
-            return "must be an integer"
-        above = value >= self.low if self.low_included else value > self.low
-        if above and value < self.high:
-            return None
+    def allowed(self) -> str:
+        """The allowed values, as in "an integer >= 3" or "in (0, 180) deg"."""
         unit = f" {self.unit}" if self.unit else ""
         kind = "an integer " if self.integer else ""
         if self.high == math.inf:
-            return f"must be {kind}{'>=' if self.low_included else '>'} {self.low:g}{unit}"
+            return f"{kind}{'>=' if self.low_included else '>'} {self.low:g}{unit}"
         opening = "[" if self.low_included else "("
-        return f"must be in {opening}{self.low:g}, {self.high:g}){unit}"
+        return f"{kind}in {opening}{self.low:g}, {self.high:g}){unit}"
+
+    def problem(self, value: float) -> str | None:
+        """Why ``value`` is refused, or None."""
+        above = value >= self.low if self.low_included else value > self.low
+        if (above and value < self.high) and not (self.integer and value != int(value)):
+            return None
+        return f"must be {self.allowed()}"
 
 
 def defaults(parameters: dict[str, Parameter]) -> dict[str, float]:
@@ -369,6 +371,15 @@ CASES: dict[str, tuple[Callable[[dict], ValidationReport], dict[str, Parameter]]
     "buckle-delamination": (validate_buckle_delamination, BUCKLE_PARAMETERS),
     "cantilever": (validate_cantilever, CANTILEVER_PARAMETERS),
 }
+
+
+def parameters_help() -> str:
+    """Every case's parameters with their defaults and allowed values (``crepe validate -h``)."""
+    lines = ["parameters (--param KEY=VALUE, a number in the SI unit shown):"]
+    for case, (_, parameters) in CASES.items():
+        lines.append(f"  {case}:")
+        lines += [f"    {name} = {p.default:g} ({p.allowed()})" for name, p in parameters.items()]
+    return "\n".join(lines)
 
 
 def run_validation(case: str, params: dict[str, float]) -> ValidationReport:

@@ -119,6 +119,21 @@ def test_a_validation_parameter_out_of_range_exits_2_before_it_runs():
     assert "youngs_modulus=0 must be > 0 Pa" in done.stderr
 
 
+def test_validate_help_lists_every_parameter_with_its_default_and_range(capsys):
+    from crepe_model.validation import CASES
+
+    with pytest.raises(SystemExit) as stopped:
+        main(["validate", "--help"])
+    assert stopped.value.code == 0
+    text = capsys.readouterr().out
+    for case, (_, parameters) in CASES.items():
+        assert f"  {case}:" in text
+        for name in parameters:
+            assert f"    {name} = " in text
+    assert "    angle = 90 (in (0, 180) deg)" in text
+    assert "    particles = 501 (an integer >= 3)" in text
+
+
 @pytest.mark.parametrize("argv, words", [
     (["sweep", "s.toml", "--workers", "0"], ["--workers", "integer >= 1, got 0"]),
     (["unit", "table", "--workers", "-3"], ["--workers", "integer >= 1, got -3"]),

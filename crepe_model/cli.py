@@ -550,6 +550,8 @@ def command_unit_table_error(args: argparse.Namespace) -> None:
             rows = interpolation_study(table, points, args.workers, args.scheduler,
                                        lambda done, total: bar.update(done - bar.n))
         except UserInterruptError as error:
+            if not error.partial:
+                raise UserInterruptError(f"{error}; nothing is stored") from None
             output.with_suffix(".json").write_text(json.dumps(error.partial, indent=1))
             raise UserInterruptError(f"{error}; they are stored in "
                                      f"{output.with_suffix('.json')} (--rows scores them)"

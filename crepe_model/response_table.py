@@ -457,6 +457,8 @@ def reused_model_rows(rows: list, table: ResponseTable) -> list[dict]:
     table's fidelity and material inside its window; ValueError naming the first that is
     not."""
     fidelity = int(table.meta["fidelity"])
+    if not rows:
+        raise ValueError("it holds no model runs")
     for k, r in enumerate(rows):
         inputs = r.get("inputs") if isinstance(r, dict) else None
         inside = isinstance(inputs, dict) and set(inputs) == set(INPUTS) and all(

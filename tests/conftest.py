@@ -47,6 +47,19 @@ def window_table(data: dict, keep: int = 2) -> dict:
             "formed": [data["formed"][i] for i in kept], "failures": {}}
 
 
+def constant_fast_table(path: Path, value: float = 1.0) -> None:
+    """A fast-fidelity window table (the packaged grid cut to its lower two nodes) whose every
+    output is ``value`` and where a crepe forms everywhere."""
+    from crepe_model import unit
+    from crepe_model.response_table import table_path
+
+    data = window_table(json.loads(table_path().read_text()))
+    data.update(fidelity=unit.FAST, fidelity_name="fast")
+    data["outputs"] = {name: [value] * len(data["formed"]) for name in data["outputs"]}
+    data["formed"] = [1.0] * len(data["formed"])
+    path.write_text(json.dumps(data))
+
+
 @pytest.fixture
 def dask_cluster(tmp_path):
     """A real ``dask scheduler`` and one ``dask worker`` on 127.0.0.1; yields the address."""

@@ -3,15 +3,17 @@ command says so and exits with status 130, without a traceback."""
 
 import json
 import os
+import re
 import signal
 import subprocess
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import crepe, creping_dict, small_scene_toml, start_crepe
+from conftest import constant_fast_table, crepe, creping_dict, small_scene_toml, start_crepe
 
 from crepe_model.errors import UserInterruptError
 from crepe_model.scene import load_scene, scene_from_dict
@@ -113,14 +115,19 @@ def wait_for(condition, what: str, seconds: float = 300.0) -> None:
         time.sleep(0.05)
 
 
-def stop_once_running(proc: subprocess.Popen, stop: int) -> str:
-    """Send ``stop`` once the run's progress bar shows steps done; its stderr."""
+def run_has_progressed(progress: str) -> bool:
+    """A run's progress bar shows simulated time past 0."""
+    return "t=" in progress and "t=0.0/" not in progress[-80:]
+
+
+def stop_once_running(proc: subprocess.Popen, stop: int,
+                      ready: Callable[[str], bool] = run_has_progressed) -> str:
+    """Send ``stop`` once the progress bar on stderr is ``ready``; its stderr."""
     progress = []  # the bar's output, read as it comes
     reader = threading.Thread(target=lambda: progress.extend(iter(
         lambda: proc.stderr.read(1), "")), daemon=True)
     reader.start()
-    wait_for(lambda: "t=" in "".join(progress) and "t=0.0/" not in "".join(progress)[-80:],
-             "the run to make progress")
+    wait_for(lambda: ready("".join(progress)), "the command to make progress")
     proc.send_signal(stop)
     proc.wait(timeout=60)
     reader.join(timeout=10)
@@ -321,3 +328,40 @@ def test_a_bad_checkpoint_interval_is_refused_before_the_run(tmp_path):
         assert done.returncode == 2 and "--checkpoint-every" in done.stderr, done.stderr
         assert words in done.stderr and "Traceback" not in done.stderr
         assert not (tmp_path / "out" / "run.h5").exists()
+
+
+def test_an_interrupted_table_error_stores_its_finished_runs_for_rows(tmp_path):
+    table, report = tmp_path / "window.json", tmp_path / "error.md"
+    constant_fast_table(table)
+    proc = start_crepe("unit", "table-error", table, "--points", "20", "--workers", "1",
+                       "-o", report)
+    stderr = stop_once_running(proc, signal.SIGINT,
+                               lambda progress: re.search(r" [1-9]\d*/20 \[", progress))
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and not report.exists()
+    rows = json.loads(report.with_suffix(".json").read_text())
+    assert 1 <= len(rows) < 20
+    assert (f"interrupted after {len(rows)} of 20 model runs; they are stored in "
+            f"{report.with_suffix('.json')} (--rows scores them)") in stderr
+    again = crepe("unit", "table-error", table, "--rows", report.with_suffix(".json"),
+                  "-o", tmp_path / "again.md")
+    assert again.returncode == 0, again.stderr
+    assert re.search(rf"^\| creping_force \| .+ \| {len(rows)} \|$", again.stdout, re.M)
+
+
+def test_a_table_error_interrupted_before_a_run_finished_stores_nothing(tmp_path, monkeypatch,
+                                                                        capsys):
+    from crepe_model import response_table
+    from crepe_model.cli import main
+
+    def interrupted(*args, **kwargs):
+        error = UserInterruptError("interrupted after 0 of 8 model runs")
+        error.partial = []
+        raise error
+
+    monkeypatch.setattr(response_table, "interpolation_study", interrupted)
+    table, report = tmp_path / "window.json", tmp_path / "error.md"
+    constant_fast_table(table)
+    assert main(["unit", "table-error", str(table), "-o", str(report)]) == 130
+    assert "interrupted after 0 of 8 model runs; nothing is stored" in capsys.readouterr().err
+    assert not report.with_suffix(".json").exists() and not report.exists()

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import crepe, window_table
+from conftest import constant_fast_table, crepe, window_table
 
 from crepe_model import unit
 from crepe_model.response_table import (
@@ -482,16 +482,6 @@ def test_table_build_runs_its_nodes_on_a_dask_cluster(tmp_path, dask_cluster):
     assert table.outputs[:, 0].tolist() == [response[name] for name in unit.RESPONSE]
     assert table.formed[0] == formed and table.outputs[0, 1] == 1.0  # node 1 was stored
     assert "operating window" not in provenance(table)
-
-
-def constant_fast_table(path, value: float = 1.0) -> None:
-    """A fast-fidelity window table (the packaged grid cut to its lower two nodes) whose every
-    output is ``value`` and where a crepe forms everywhere."""
-    data = window_table(json.loads(table_path().read_text()))
-    data.update(fidelity=unit.FAST, fidelity_name="fast")
-    data["outputs"] = {name: [value] * len(data["formed"]) for name in data["outputs"]}
-    data["formed"] = [1.0] * len(data["formed"])
-    path.write_text(json.dumps(data))
 
 
 def test_table_error_scores_a_table_against_the_model_inside_its_window(tmp_path):

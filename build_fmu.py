@@ -202,6 +202,26 @@ crepe_model README, "FMU").
 """
 
 
+def argument_problem(args: argparse.Namespace) -> str | None:
+    """What is wrong with the arguments, before anything is built (None: nothing)."""
+    names = [spec.name for spec in FMUS]
+    unknown = [name for name in args.only or [] if name not in names]
+    if unknown:
+        return f"--only {unknown[0]}: no such FMU; choose from {', '.join(names)}"
+    if args.table:
+        try:
+            check_table(args.table)
+        except ValueError as exc:
+            return f"--table {exc}"
+    for option, folder in (("--dest", args.dest), ("--cross-check", args.cross_check)):
+        try:
+            if folder:
+                Path(folder).mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            return f"{option} {folder}: cannot write there ({exc.strerror})"
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dest", default=str(ROOT / "dist"), help="output folder (dist/)")
@@ -212,12 +232,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="the CrepingUnit's response table (default: the packaged one), "
                              "e.g. one `crepe unit table --set ...` made for another material")
     args = parser.parse_args(argv)
-    if args.table:
-        try:
-            check_table(args.table)
-        except ValueError as exc:
-            print(f"build_fmu.py: error: --table {exc}", file=sys.stderr)
-            return 2
+    problem = argument_problem(args)
+    if problem:
+        print(f"build_fmu.py: error: {problem}", file=sys.stderr)
+        return 2
     for spec in FMUS:
         if args.only and spec.name not in args.only:
             continue

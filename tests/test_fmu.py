@@ -256,6 +256,23 @@ def test_build_fmu_refuses_a_table_unfit_to_ship(tmp_path, capsys):
     assert not (tmp_path / "dist").exists()
 
 
+@pytest.mark.parametrize("argv, words", [
+    (["--only", "CrepingUnit", "Nope"], ["--only Nope: no such FMU", "SprayBoom"]),
+    (["--dest", "{tmp}/file/dist"], ["--dest {tmp}/file/dist: cannot write there"]),
+    (["--cross-check", "{tmp}/file/cc"], ["--cross-check {tmp}/file/cc: cannot write there"]),
+])
+def test_build_fmu_refuses_bad_arguments_before_building(tmp_path, capsys, argv, words):
+    # an unknown --only name built nothing and said nothing; an unwritable --dest stopped
+    # with a traceback after the build
+    (tmp_path / "file").write_text("a file, not a folder")
+    args = [a.format(tmp=tmp_path) for a in argv]
+    dest = [] if "--dest" in args else ["--dest", str(tmp_path / "dist")]
+    assert build_fmu_module().main(dest + args) == 2
+    error = capsys.readouterr().err
+    for word in words:
+        assert word.format(tmp=tmp_path) in error
+
+
 def test_input_outside_the_valid_box_is_clamped_with_a_warning(fmu):
     host = LowLevel(fmu)
     host.set({"yankee_speed": 60.0})

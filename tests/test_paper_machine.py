@@ -119,6 +119,27 @@ def test_fmus_older_than_their_sources_are_kept_with_a_warning(fmu_dir, tmp_path
     assert capsys.readouterr().err == ""
 
 
+@pytest.mark.parametrize("argv, words", [
+    (["--duration", "-5"], ["--duration -5: must be a positive number of seconds"]),
+    (["--step", "0"], ["--step 0: must be a positive number of seconds"]),
+    (["--duration", "10", "--step", "0.3"], ["not a whole number of 0.3 s steps"]),
+    (["--duration", "0.2"], ["falls on step 0 of 2", "more steps"]),
+    (["-o", "{tmp}/file/out"], ["--output {tmp}/file/out: cannot write there"]),
+])
+def test_a_bad_command_line_is_refused_before_any_fmu_is_loaded(tmp_path, capsys, argv, words):
+    # a negative duration and a zero step ended in a ValueError or a ZeroDivisionError
+    (tmp_path / "file").write_text("a file, not a folder")
+    args = [a.format(tmp=tmp_path) for a in argv]
+    out = [] if "-o" in args else ["-o", str(tmp_path / "out")]
+    with pytest.raises(SystemExit) as stopped:
+        pm.main(out + args + ["--fmu-dir", str(tmp_path / "no_fmus")])
+    assert stopped.value.code == 2
+    error = capsys.readouterr().err
+    for word in words:
+        assert word.format(tmp=tmp_path) in error
+    assert not (tmp_path / "no_fmus").exists()  # nothing was built
+
+
 @pytest.mark.parametrize("model", PLANT)
 def test_plant_fmu_validates(fmu_dir, model):
     from fmpy.validation import validate_fmu

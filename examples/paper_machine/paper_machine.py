@@ -131,7 +131,8 @@ class Scenario:
         for event in EVENTS:
             k = round(event.at * self.steps)
             if not 1 <= k < self.steps:
-                raise ValueError(f"event {event.label!r} falls outside the run")
+                raise ValueError(f"event {event.label!r}, at {event.at:.0%} of the run, falls "
+                                 f"on step {k} of {self.steps}; give the run more steps")
             out.setdefault(k, []).append(event)
         return out
 
@@ -726,6 +727,23 @@ def what_happened(result: Result) -> list[str]:
     return lines
 
 
+def argument_problem(args: argparse.Namespace, scenario: Scenario) -> str | None:
+    """What is wrong with the command line, before any FMU is loaded (None: nothing)."""
+    for name in ("duration", "step"):
+        value = getattr(args, name)
+        if not (math.isfinite(value) and value > 0):
+            return f"--{name} {value:g}: must be a positive number of seconds"
+    try:
+        scenario.setpoints()  # a whole number of steps, with every event inside the run
+    except ValueError as exc:
+        return f"--duration {args.duration:g} --step {args.step:g}: {exc}"
+    try:
+        Path(args.output).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        return f"--output {args.output}: cannot write there ({exc.strerror})"
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("-o", "--output", default=str(ROOT / "runs" / "paper_machine"),
@@ -741,6 +759,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     started = time.perf_counter()
     scenario = Scenario(args.duration, args.step)
+    problem = argument_problem(args, scenario)
+    if problem:
+        parser.error(problem)  # the usage and the problem on stderr, exit status 2
     fmu_dir = ensure_fmus(Path(args.fmu_dir), args.rebuild)
     if args.write_osp:
         print(write_osp(OSP_FILE, fmu_dir, scenario))

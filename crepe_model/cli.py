@@ -736,13 +736,18 @@ def one_line_warning(message, category, filename, lineno, line=None) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point; user errors print one line and exit with status 2; Ctrl-C (130) and
-    SIGTERM (143) stop it keeping what was computed."""
+    """Entry point: the command's function under :func:`run_command`."""
     args = parser().parse_args(argv)
+    return run_command(lambda: args.func(args))
+
+
+def run_command(command: Callable[[], int | None]) -> int:
+    """Run a command (the CLI's, or a study script's ``main``): user errors print one line
+    and give status 2; Ctrl-C (130) and SIGTERM (143) stop it keeping what was computed."""
     warnings.formatwarning = one_line_warning
     previous = signal.signal(signal.SIGTERM, stop_like_ctrl_c)
     try:
-        return args.func(args) or 0
+        return command() or 0
     except UserInterruptError as error:
         print(error, file=sys.stderr)  # its message says what was stopped and what is kept
         return stopped_status()

@@ -336,6 +336,8 @@ def load_run(path: Path) -> RunData:
     path = Path(path)
     if path.is_dir():
         path = path / RUN_FILE
+    if not path.is_file():
+        raise CrepeError(f"{path}: no such run file (make one with 'crepe run SCENE -o DIR')")
     try:
         with h5py.File(path, "r") as f:
             return _read_run(f, path)

@@ -107,3 +107,22 @@ def test_table5_1_study_sets_the_model_against_the_grades(tmp_path):
     assert "| model against laboratory | +1.00 | +1.00 | +1.00 |" in done.stdout
     assert "| grade 1 | 14.3 | 18.32 +- 2.02 | 18.32 |" in done.stdout
     assert (tmp_path / "grades.md").read_text() == done.stdout
+
+
+STUDIES = [p for p in sorted((Path(__file__).parents[1] / "examples" / "studies").glob("*.py"))
+           if p.stem != "inflection_noise"]  # it reads no input
+MISSING_INPUT = {"model_roughness": ["{tmp}/rows.json", "{tmp}/t.json"],
+                 "pulling_speeds": ["{tmp}/scene.toml"]}  # the others read a results folder
+
+
+@pytest.mark.parametrize("script", STUDIES, ids=[p.stem for p in STUDIES])
+def test_a_study_given_a_missing_input_says_so_in_one_line(tmp_path, script):
+    import subprocess
+    import sys
+
+    args = MISSING_INPUT.get(script.stem, ["{tmp}/no_results"])
+    done = subprocess.run([sys.executable, str(script), *(a.format(tmp=tmp_path) for a in args)],
+                          capture_output=True, text=True)
+    assert done.returncode == 2, done.stderr
+    assert "Traceback" not in done.stderr and done.stderr.startswith("error: ")
+    assert str(tmp_path) in done.stderr

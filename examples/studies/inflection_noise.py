@@ -9,9 +9,11 @@ docs/validation.md has the table.
 """
 
 import argparse
+import sys
 
 import numpy as np
 
+from crepe_model.cli import run_command
 from crepe_model.compare import Curve, binned
 from crepe_model.tensile import inflection_strain
 
@@ -59,4 +61,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_command(main))

@@ -11,9 +11,11 @@ docs/validation.md ("Response tables for an operating window") has the numbers.
 
 import argparse
 import json
+import sys
 
 import numpy as np
 
+from crepe_model.cli import run_command
 from crepe_model.response_table import COMPARED, evaluate_point, load_table
 from crepe_model.sweep import worker_pool
 
@@ -58,4 +60,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_command(main))

@@ -12,9 +12,11 @@ docs/validation.md has the table for the Fig. 3.7, wire-mark and adhesion scenes
 
 import argparse
 import copy
+import sys
 
 import numpy as np
 
+from crepe_model.cli import run_command
 from crepe_model.scene import load_scene, parse_override_args
 from crepe_model.simulate import run_creping
 from crepe_model.tensile import Pull, relaxed_sheet, zero_speed_curve
@@ -54,4 +56,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_command(main))

@@ -11,10 +11,12 @@ delamination length).
 """
 
 import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
 
+from crepe_model.cli import run_command
 from crepe_model.results import load_run
 
 
@@ -49,4 +51,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_command(main))

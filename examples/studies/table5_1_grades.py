@@ -13,8 +13,10 @@ to runs/table5_1/grades.md. docs/validation.md has the numbers.
 import argparse
 import csv
 import math
+import sys
 from pathlib import Path
 
+from crepe_model.cli import run_command
 from crepe_model.units import to_si
 
 LABORATORY = {  # Table 5.1: (mean, standard deviation) over ten specimens; basis weight g/m^2
@@ -109,4 +111,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_command(main))

@@ -10,12 +10,15 @@ writes runs/resolution/work_precision.png and prints the table.
 import argparse
 import csv
 import math
+import sys
 from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+
+from crepe_model.cli import run_command  # noqa: E402
 
 OUTPUTS = ("creping_force_mean", "first_stage_force_max", "wavelength", "amplitude")
 
@@ -55,4 +58,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_command(main))

@@ -205,17 +205,15 @@ def writable_outputs(*files: str | None) -> None:
             writable_directory(Path(name).parent)
 
 
-def parse_params(items: list[str]) -> dict[str, float]:
-    """KEY=VALUE pairs with numeric values."""
+def parse_params(items: list[str]) -> dict[str, str]:
+    """KEY=VALUE pairs; the values are read by the validation case, in its units."""
     params = {}
     for item in items:
         key, sep, value = item.partition("=")
-        try:
-            params[key.strip()] = float(value)
-        except ValueError:
-            raise CrepeError(f"--param {item!r}: expected KEY=NUMBER (SI units)") from None
-        if not sep:
-            raise CrepeError(f"--param {item!r}: expected KEY=NUMBER")
+        if not sep or not key.strip() or not value.strip():
+            raise CrepeError(f"--param {item!r}: expected KEY=VALUE, e.g. "
+                             '"yankee_speed=1200 m/min" or yankee_speed=20 (m/s)')
+        params[key.strip()] = value.strip()
     return params
 
 

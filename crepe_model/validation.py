@@ -28,6 +28,7 @@ from .scene import Scene, scene_from_dict
 from .simulate import internal_forces, run_scene, run_system
 from .system import ChainProperties, ParticleSystem, chain_elements
 from .timestep import choose_time_step, stability_limit
+from .units import ANGLE, DIMENSIONLESS, to_si, ureg
 
 
 @dataclass
@@ -78,6 +79,19 @@ class Parameter:
             return f"{kind}{'>=' if self.low_included else '>'} {self.low:g}{unit}"
         opening = "[" if self.low_included else "("
         return f"{kind}in {opening}{self.low:g}, {self.high:g}){unit}"
+
+    def read(self, name: str, raw: str) -> float:
+        """A ``--param`` value in the unit shown: a bare number is in that unit; a number with
+        a unit (``"1200 m/min"``, ``"50 um"``) is converted to it."""
+        try:
+            return float(raw)
+        except ValueError:
+            pass
+        dimension = ANGLE if self.unit == "deg" else (
+            str(ureg.Quantity(1, self.unit).dimensionality) if self.unit else DIMENSIONLESS)
+        shown = f"--param {name}"
+        return (to_si(raw, dimension, shown)
+                / to_si(f"1 {self.unit}" if self.unit else 1.0, dimension, shown))
 
     def problem(self, value: float) -> str | None:
         """Why ``value`` is refused, or None."""
@@ -375,15 +389,17 @@ CASES: dict[str, tuple[Callable[[dict], ValidationReport], dict[str, Parameter]]
 
 def parameters_help() -> str:
     """Every case's parameters with their defaults and allowed values (``crepe validate -h``)."""
-    lines = ["parameters (--param KEY=VALUE, a number in the SI unit shown):"]
+    lines = ["parameters (--param KEY=VALUE: a number in the unit shown, or with a unit, e.g. "
+             '"yankee_speed=1200 m/min"):']
     for case, (_, parameters) in CASES.items():
         lines.append(f"  {case}:")
         lines += [f"    {name} = {p.default:g} ({p.allowed()})" for name, p in parameters.items()]
     return "\n".join(lines)
 
 
-def run_validation(case: str, params: dict[str, float]) -> ValidationReport:
-    """Run a named case; unknown cases or parameters are user errors."""
+def run_validation(case: str, params: dict[str, float | str]) -> ValidationReport:
+    """Run a named case; unknown cases or parameters are user errors. A value is a number in
+    the parameter's unit, or a string with a unit of its dimension."""
     if case not in CASES:
         raise CrepeError(f"unknown validation case {case!r}; choose from {sorted(CASES)}")
     function, parameters = CASES[case]
@@ -392,8 +408,11 @@ def run_validation(case: str, params: dict[str, float]) -> ValidationReport:
         raise CrepeError(
             f"validate {case}: unknown parameter(s) {unknown}; allowed: {sorted(parameters)}"
         )
-    for name, value in params.items():
+    values = {}
+    for name, raw in params.items():
+        value = parameters[name].read(name, raw) if isinstance(raw, str) else float(raw)
         problem = parameters[name].problem(value)
         if problem:
             raise CrepeError(f"validate {case}: --param {name}={value:g} {problem}")
-    return function(params)
+        values[name] = value
+    return function(values)

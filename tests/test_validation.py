@@ -118,3 +118,30 @@ def test_a_parameter_out_of_range_is_refused_with_its_range(case, params, words)
         run_validation(case, params)
     for word in words:
         assert word in str(refused.value)
+
+
+@pytest.mark.parametrize("case, name, raw, value", [
+    ("max-force", "yankee_speed", "1200 m/min", 20.0),
+    ("max-force", "thickness", "50 um", 50e-6),
+    ("max-force", "youngs_modulus", "0.6 GPa", 600e6),
+    ("max-force", "angle", "1.5707963267948966 rad", 90.0),
+    ("max-force", "angle", "85", 85.0),  # a bare number is in the unit shown
+    ("cantilever", "yield_stress", "10 MPa", 10e6),
+    ("buckle-delamination", "strain", "2 %", 0.02),
+])
+def test_a_parameter_may_carry_its_unit(case, name, raw, value):
+    from crepe_model.validation import CASES
+
+    assert CASES[case][1][name].read(name, raw) == pytest.approx(value, rel=1e-12)
+
+
+@pytest.mark.parametrize("params, words", [
+    ({"thickness": "50 kg"}, ["--param thickness", "a length"]),
+    ({"angle": "200 deg"}, ["angle=200", "(0, 180) deg"]),
+    ({"yankee_speed": "fast"}, ["--param yankee_speed", "a speed"]),
+])
+def test_a_parameter_in_a_wrong_unit_is_refused_by_name(params, words):
+    with pytest.raises(CrepeError) as refused:
+        run_validation("max-force", params)
+    for word in words:
+        assert word in str(refused.value)

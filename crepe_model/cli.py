@@ -545,17 +545,13 @@ def command_unit_table_error(args: argparse.Namespace) -> None:
         points = window_points(table.window, args.points, args.seed)
         bar = tqdm(total=len(points), unit="run", desc="model runs")
         try:
-            rows = interpolation_study(table, points, args.workers, args.scheduler,
-                                       lambda done, total: bar.update(done - bar.n))
-        except UserInterruptError as error:
-            if not error.partial:
-                raise UserInterruptError(f"{error}; nothing is stored") from None
-            output.with_suffix(".json").write_text(json.dumps(error.partial, indent=1))
-            raise UserInterruptError(f"{error}; they are stored in "
-                                     f"{output.with_suffix('.json')} (--rows scores them)"
-                                     ) from None
+            rows, computed = interpolation_study(table, points, args.work_dir, args.workers,
+                                                 args.scheduler,
+                                                 lambda done, total: bar.update(done - bar.n))
         finally:
             bar.close()
+        print(f"{len(rows)} model runs ({computed} computed, {len(rows) - computed} stored in "
+              f"{Path(args.work_dir) / 'points'})")
     output.with_suffix(".json").write_text(json.dumps(rows, indent=1))  # the model runs
     text = interpolation_markdown(with_interpolation(table, rows), command, provenance(table),
                                   args.rows)
@@ -717,6 +713,9 @@ def parser() -> argparse.ArgumentParser:
     table_error.add_argument("--seed", type=int, default=0)
     table_error.add_argument("--workers", type=count(1), default=os.cpu_count() or 1)
     table_error.add_argument("--scheduler", help="a Dask scheduler address")
+    table_error.add_argument("--work-dir", default="runs/table_error",
+                             help="where finished model runs are kept: a killed study resumes "
+                                  "from them (default runs/table_error)")
     table_error.add_argument("--rows", metavar="FILE.json",
                              help="take the model runs from an earlier report's JSON (written "
                                   "next to its -o file) and interpolate only this table")

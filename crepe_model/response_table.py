@@ -234,6 +234,48 @@ def stored_point_path(work_dir: str | Path, fidelity: int, material: dict[str, f
             / f"f{fidelity}-{source_tree_hash()}-{digest(material)}-{digest(inputs)}.json")
 
 
+def evaluate_stored(points: list[dict[str, float]], material: dict[str, float], fidelity: int,
+                    work_dir: str | Path, workers: int = 1, scheduler: str | None = None,
+                    progress: Callable[[int, int], None] | None = None,
+                    what: str = "table build: grid points") -> tuple[list[dict], int]:
+    """The particle model at every point (:func:`evaluate_point`, with the material), in
+    point order, and how many were computed now. Each finished run is written atomically
+    under ``work_dir/points`` (:func:`stored_point_path`) and taken from there the next time,
+    so an interrupted study resumes. Runs go to ``workers`` local processes, or to the Dask
+    cluster at ``scheduler``. Ctrl-C raises UserInterruptError saying what is stored;
+    ``what`` ("study: things") names them."""
+    from .results import writable_directory, write_atomically
+    from .sweep import worker_pool
+
+    stored = writable_directory(Path(work_dir) / "points")
+    paths = [stored_point_path(work_dir, fidelity, material, inputs) for inputs in points]
+    results: dict[int, dict] = {}
+    for index, (inputs, path) in enumerate(zip(points, paths, strict=True)):
+        if path.exists():
+            record = json.loads(path.read_text())
+            if record["inputs"] == inputs and record["material"] == material:
+                results[index] = record
+    todo = [i for i in range(len(points)) if i not in results]
+    if todo:
+        try:
+            with worker_pool(workers, scheduler) as (submit, completed):
+                futures = {submit(evaluate_point, points[i], material, fidelity): i
+                           for i in todo}
+                for future in completed(futures):
+                    index = futures[future]
+                    results[index] = {**future.result(), "material": material}
+                    write_atomically(paths[index], json.dumps(results[index]))
+                    if progress is not None:
+                        progress(len(results), len(points))
+        except KeyboardInterrupt:
+            study, things = what.split(": ")
+            raise UserInterruptError(
+                f"{study} interrupted: {len(results)} of {len(points)} {things} are stored in "
+                f"{stored}; the same command resumes without computing them again"
+            ) from None
+    return [results[i] for i in range(len(points))], len(todo)
+
+
 def build_table(out: Path, work_dir: Path, grid: dict[str, list[float]] | None = None,
                 fidelity: int = FAST, material: dict[str, float] | None = None,
                 workers: int = 1, command: str = "",
@@ -243,46 +285,15 @@ def build_table(out: Path, work_dir: Path, grid: dict[str, list[float]] | None =
     processes, or on the Dask cluster at ``scheduler``) and write the table."""
     from .effects.compiled import source_tree_hash
     from .results import writable_directory, write_atomically
-    from .sweep import worker_pool
     from .unit import default_material
 
     grid = grid or DEFAULT_GRID
     check_grid(grid)
     material = material or default_material()
-    points = grid_points(grid)
-    stored = writable_directory(Path(work_dir) / "points")
     writable_directory(Path(out).parent)
-    results: dict[int, dict] = {}
-    todo = []
-    for index, inputs in enumerate(points):
-        path = stored_point_path(work_dir, fidelity, material, inputs)
-        if path.exists():
-            record = json.loads(path.read_text())
-            if record["inputs"] == inputs and record["material"] == material:
-                results[index] = record
-                continue
-        todo.append(index)
     started = time.perf_counter()
-    if todo:
-        try:
-            with worker_pool(workers, scheduler) as (submit, completed):
-                futures = {submit(evaluate_point, points[i], material, fidelity): i
-                           for i in todo}
-                for future in completed(futures):
-                    index = futures[future]
-                    record = {**future.result(), "material": material}
-                    write_atomically(stored_point_path(work_dir, fidelity, material,
-                                                       points[index]),
-                                     json.dumps(record))
-                    results[index] = record
-                    if progress is not None:
-                        progress(len(results), len(points))
-        except KeyboardInterrupt:
-            raise UserInterruptError(
-                f"table build interrupted: {len(results)} of {len(points)} grid points are "
-                f"stored in {stored}; the same command resumes without computing them again"
-            ) from None
-    records = [results[i] for i in range(len(points))]
+    records, computed = evaluate_stored(grid_points(grid), material, fidelity, work_dir,
+                                        workers, scheduler, progress)
     table = {
         "format": FORMAT,
         "command": command,
@@ -300,7 +311,7 @@ def build_table(out: Path, work_dir: Path, grid: dict[str, list[float]] | None =
         "failures": {str(i): r["error"] for i, r in enumerate(records) if "error" in r},
         "point_wall_time": sum(r["wall_time"] for r in records),
         "build_wall_time": time.perf_counter() - started,
-        "nodes_computed": len(todo),  # by this build; the others were stored before it
+        "nodes_computed": computed,  # by this build; the others were stored before it
     }
     write_atomically(Path(out), json.dumps(table, indent=1) + "\n")
     return table
@@ -427,29 +438,17 @@ def window_points(window: dict[str, tuple[float, float]], count: int,
 
 
 def interpolation_study(table: ResponseTable, points: list[dict[str, float]],
-                        workers: int = 1, scheduler: str | None = None,
-                        progress: Callable[[int, int], None] | None = None) -> list[dict]:
-    """The particle model at the table's own fidelity and material at each point (local
-    processes or a Dask cluster); the table's interpolation is added by
-    :func:`with_interpolation`. Ctrl-C raises UserInterruptError carrying the rows done."""
-    from .sweep import worker_pool
-
+                        work_dir: str | Path, workers: int = 1, scheduler: str | None = None,
+                        progress: Callable[[int, int], None] | None = None
+                        ) -> tuple[list[dict], int]:
+    """The particle model at the table's own fidelity and material at each point, stored
+    and resumed as :func:`evaluate_stored` does (local processes or a Dask cluster), as rows
+    for :func:`with_interpolation`; and how many runs were computed now."""
     fidelity = int(table.meta["fidelity"])
-    rows: list[dict] = []
-    try:
-        with worker_pool(workers, scheduler) as (submit, completed):
-            futures = {submit(evaluate_point, inputs, table.material, fidelity): k
-                       for k, inputs in enumerate(points)}
-            for future in completed(futures):
-                rows.append({"point": futures[future], "fidelity": fidelity,
-                             "material": table.material, **future.result()})
-                if progress is not None:
-                    progress(len(rows), len(points))
-    except KeyboardInterrupt:
-        error = UserInterruptError(f"interrupted after {len(rows)} of {len(points)} model runs")
-        error.partial = sorted(rows, key=lambda r: r["point"])
-        raise error from None
-    return sorted(rows, key=lambda r: r["point"])
+    records, computed = evaluate_stored(points, table.material, fidelity, work_dir, workers,
+                                        scheduler, progress, "table-error: model runs")
+    return [{"point": k, "fidelity": fidelity, **record}
+            for k, record in enumerate(records)], computed
 
 
 def reused_model_rows(rows: list, table: ResponseTable) -> list[dict]:

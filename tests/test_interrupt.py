@@ -330,38 +330,23 @@ def test_a_bad_checkpoint_interval_is_refused_before_the_run(tmp_path):
         assert not (tmp_path / "out" / "run.h5").exists()
 
 
-def test_an_interrupted_table_error_stores_its_finished_runs_for_rows(tmp_path):
-    table, report = tmp_path / "window.json", tmp_path / "error.md"
+def test_an_interrupted_table_error_resumes_from_its_finished_runs(tmp_path):
+    table, report, work = tmp_path / "window.json", tmp_path / "error.md", tmp_path / "work"
     constant_fast_table(table)
-    proc = start_crepe("unit", "table-error", table, "--points", "20", "--workers", "1",
-                       "-o", report)
+    command = ("unit", "table-error", table, "--points", "3", "--workers", "1", "-o", report,
+               "--work-dir", work)
+    proc = start_crepe(*command)
     stderr = stop_once_running(proc, signal.SIGINT,
-                               lambda progress: re.search(r" [1-9]\d*/20 \[", progress))
+                               lambda progress: re.search(r" [12]/3 \[", progress))
     assert proc.returncode == 130, stderr
     assert "Traceback" not in stderr and not report.exists()
-    rows = json.loads(report.with_suffix(".json").read_text())
-    assert 1 <= len(rows) < 20
-    assert (f"interrupted after {len(rows)} of 20 model runs; they are stored in "
-            f"{report.with_suffix('.json')} (--rows scores them)") in stderr
-    again = crepe("unit", "table-error", table, "--rows", report.with_suffix(".json"),
-                  "-o", tmp_path / "again.md")
+    stored = re.search(r"table-error interrupted: (\d) of 3 model runs are stored in (.+); the "
+                       r"same command resumes without computing them again", stderr)
+    assert stored and stored.group(2) == str(work / "points"), stderr
+    kept = int(stored.group(1))
+    assert 1 <= kept < 3 and len(list((work / "points").glob("*.json"))) == kept
+    assert not list((work / "points").glob(".*.tmp"))
+    again = crepe(*command)
     assert again.returncode == 0, again.stderr
-    assert re.search(rf"^\| creping_force \| .+ \| {len(rows)} \|$", again.stdout, re.M)
-
-
-def test_a_table_error_interrupted_before_a_run_finished_stores_nothing(tmp_path, monkeypatch,
-                                                                        capsys):
-    from crepe_model import response_table
-    from crepe_model.cli import main
-
-    def interrupted(*args, **kwargs):
-        error = UserInterruptError("interrupted after 0 of 8 model runs")
-        error.partial = []
-        raise error
-
-    monkeypatch.setattr(response_table, "interpolation_study", interrupted)
-    table, report = tmp_path / "window.json", tmp_path / "error.md"
-    constant_fast_table(table)
-    assert main(["unit", "table-error", str(table), "-o", str(report)]) == 130
-    assert "interrupted after 0 of 8 model runs; nothing is stored" in capsys.readouterr().err
-    assert not report.with_suffix(".json").exists() and not report.exists()
+    assert f"3 model runs ({3 - kept} computed, {kept} stored in {work / 'points'})" in again.stdout
+    assert re.search(r"^\| creping_force \| .+ \| 3 \|$", again.stdout, re.M)

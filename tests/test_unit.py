@@ -491,8 +491,9 @@ def test_table_error_scores_a_table_against_the_model_inside_its_window(tmp_path
     constant_fast_table(table)
     report = tmp_path / "error.md"
     done = crepe("unit", "table-error", table, "--points", "2", "--workers", "2",
-                 "-o", report, timeout=600)
+                 "-o", report, "--work-dir", tmp_path / "work", timeout=600)
     assert done.returncode == 0, done.stderr
+    assert f"2 model runs (2 computed, 0 stored in {tmp_path / 'work' / 'points'})" in done.stdout
     rows = json.loads(report.with_suffix(".json").read_text())
     window = load_table(table).window
     assert len(rows) == 2 and all(r["fidelity"] == unit.FAST for r in rows)

@@ -237,13 +237,14 @@ def stored_point_path(work_dir: str | Path, fidelity: int, material: dict[str, f
 def evaluate_stored(points: list[dict[str, float]], material: dict[str, float], fidelity: int,
                     work_dir: str | Path, workers: int = 1, scheduler: str | None = None,
                     progress: Callable[[int, int], None] | None = None,
-                    what: str = "table build: grid points") -> tuple[list[dict], int]:
+                    what: tuple[str, str] = ("table build", "grid points")
+                    ) -> tuple[list[dict], int]:
     """The particle model at every point (:func:`evaluate_point`, with the material), in
     point order, and how many were computed now. Each finished run is written atomically
     under ``work_dir/points`` (:func:`stored_point_path`) and taken from there the next time,
     so an interrupted study resumes. Runs go to ``workers`` local processes, or to the Dask
     cluster at ``scheduler``. Ctrl-C raises UserInterruptError saying what is stored;
-    ``what`` ("study: things") names them."""
+    ``what`` is (the study, its runs) as the message names them."""
     from .results import writable_directory, write_atomically
     from .sweep import worker_pool
 
@@ -268,7 +269,7 @@ def evaluate_stored(points: list[dict[str, float]], material: dict[str, float], 
                     if progress is not None:
                         progress(len(results), len(points))
         except KeyboardInterrupt:
-            study, things = what.split(": ")
+            study, things = what
             raise UserInterruptError(
                 f"{study} interrupted: {len(results)} of {len(points)} {things} are stored in "
                 f"{stored}; the same command resumes without computing them again"
@@ -446,7 +447,7 @@ def interpolation_study(table: ResponseTable, points: list[dict[str, float]],
     for :func:`with_interpolation`; and how many runs were computed now."""
     fidelity = int(table.meta["fidelity"])
     records, computed = evaluate_stored(points, table.material, fidelity, work_dir, workers,
-                                        scheduler, progress, "table-error: model runs")
+                                        scheduler, progress, ("table-error", "model runs"))
     return [{"point": k, "fidelity": fidelity, **record}
             for k, record in enumerate(records)], computed
 

@@ -10,6 +10,7 @@ import pytest
 from conftest import constant_fast_table, crepe, window_table
 
 from crepe_model import unit
+from crepe_model.errors import UserInterruptError
 from crepe_model.response_table import (
     COMPARED,
     DEFAULT_GRID,
@@ -276,6 +277,31 @@ def test_table_build_resumes_and_is_made_for_the_given_material(tmp_path):
     build_table(out, tmp_path / "work", grid, unit.FAST, material, workers=1,
                 progress=lambda done, total: computed.append(done))
     assert computed == [] and np.array_equal(load_table(out).outputs, table.outputs)
+
+
+def test_an_interrupted_table_build_keeps_the_nodes_it_finished(tmp_path):
+    material = unit.default_material()
+    grid = {name: [unit.BY_NAME[name].minimum, unit.BY_NAME[name].maximum]
+            for name in unit.INPUTS}
+    points = grid_points(grid)
+    store_made_up_nodes(tmp_path / "work", points, material, skip=0)
+    stored_point_path(tmp_path / "work", unit.FAST, material, points[1]).unlink()
+
+    def ctrl_c(done: int, total: int) -> None:
+        raise KeyboardInterrupt  # after the first of the two nodes to run has finished
+
+    with pytest.raises(UserInterruptError) as stopped:
+        build_table(tmp_path / "table.json", tmp_path / "work", grid, unit.FAST, material,
+                    progress=ctrl_c)
+    stored = tmp_path / "work" / "points"
+    assert str(stopped.value) == (f"table build interrupted: 31 of 32 grid points are stored in "
+                                  f"{stored}; the same command resumes without computing them "
+                                  "again")
+    assert not (tmp_path / "table.json").exists()
+    computed = []
+    build_table(tmp_path / "table.json", tmp_path / "work", grid, unit.FAST, material,
+                progress=lambda done, total: computed.append(done))
+    assert computed == [32] and load_table(tmp_path / "table.json").meta["nodes_computed"] == 1
 
 
 def test_a_refined_grid_reuses_the_nodes_it_keeps(tmp_path):

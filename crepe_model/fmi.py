@@ -189,7 +189,67 @@ class PlantModel:
         self.values.update(state["values"])
 
 
-class PlantSlave:
+class GuardedSlave:
+    """The FMI 2.0 rules on calls that pythonfmu leaves to the slave (mixed in before
+    pythonfmu's Fmi2Slave). pythonfmu turns any exception in a setter into fmi2Fatal, after
+    which the next call crashes the host; so a value for an output, for a reference no
+    variable has or of the wrong type is ignored and logged as an error, and the next
+    doStep is discarded with the same message. A doStep is also discarded for a step size
+    that is not > 0 and for a step that starts before the end of the last one (the outputs
+    would depend on a history the master has skipped back over: it must restore a saved
+    FMU state to go back). ``clock`` is the end of the last accepted step; the slave's FMU
+    state must carry it."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.clock: float | None = None
+        self.misuse = ""
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        super().set_real(*self.settable(vrs, values, "Real", "fmi2SetReal"))
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        super().set_integer(*self.settable(vrs, values, "Integer", "fmi2SetInteger"))
+
+    def settable(self, vrs: list[int], values: list, kind: str,
+                 call: str) -> tuple[list[int], list]:
+        """The (references, values) that can be set; the others are refused with a log."""
+        from pythonfmu.enums import Fmi2Status
+
+        kept_refs, kept_values = [], []
+        for vr, value in zip(vrs, values, strict=True):
+            var = self.vars.get(vr)
+            if var is None:
+                problem = f"{call}: no variable has valueReference {vr}"
+            elif type(var).__name__ != kind:
+                problem = f"{call}: {var.name} (valueReference {vr}) is not of type {kind}"
+            elif var.setter is None:
+                problem = (f"{call}: {var.name} (valueReference {vr}) is an output; only "
+                           "inputs and parameters can be set")
+            else:
+                kept_refs.append(vr)
+                kept_values.append(value)
+                continue
+            self.misuse = f"{problem}; the value {value!r} was ignored"
+            self.log(self.misuse, Fmi2Status.error)
+        return kept_refs, kept_values
+
+    def step_refusal(self, current_time: float, step_size: float) -> str | None:
+        """Why this doStep must be discarded, or None (a pending refused set counts once)."""
+        if self.misuse:
+            problem, self.misuse = self.misuse, ""
+            return f"doStep at t = {current_time:g} s refused after an earlier call: {problem}"
+        if not (math.isfinite(step_size) and step_size > 0.0):
+            return (f"doStep at t = {current_time:g} s: communicationStepSize = {step_size!r} "
+                    "s; it must be > 0")
+        if self.clock is not None and current_time < self.clock - 1e-9 * max(1.0, self.clock):
+            return (f"doStep at t = {current_time:g} s starts before the end of the last step "
+                    f"(t = {self.clock:g} s); to go back in time, restore a saved FMU state "
+                    "(fmi2SetFMUstate)")
+        return None
+
+
+class PlantSlave(GuardedSlave):
     """FMI behaviour shared by the example plant units (mixed into a pythonfmu Fmi2Slave):
     each instance makes its ``model_class`` model (a :class:`PlantModel` with ``values``,
     ``settle()``, ``step(dt) -> warnings``, ``state()`` and ``restore(state)``). Parameters
@@ -229,8 +289,9 @@ class PlantSlave:
 
         from pythonfmu.enums import Fmi2Status
 
-        if self.problem:
-            self.log(self.problem, Fmi2Status.error)
+        refusal = self.problem or self.step_refusal(current_time, step_size)
+        if refusal:
+            self.log(refusal, Fmi2Status.error)
             return False
         try:
             for text in self.model.step(step_size):
@@ -239,16 +300,18 @@ class PlantSlave:
             self.log(f"doStep at t = {current_time:g} s: {traceback.format_exc()}",
                      Fmi2Status.error)
             return False
+        self.clock = current_time + step_size
         return True
 
     def _get_fmu_state(self):
         return {"model": self.model.state(), "initializing": self.initializing,
-                "problem": self.problem}
+                "problem": self.problem, "clock": self.clock}
 
     def _set_fmu_state(self, state):
         self.model.restore(state["model"])
         self.initializing = state["initializing"]
         self.problem = state["problem"]
+        self.clock = state["clock"]
 
 
 def clamped_inputs(variables: Iterable[Variable],

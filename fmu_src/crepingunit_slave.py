@@ -2,7 +2,8 @@
 :class:`crepe_model.unit.CrepingUnit`, which holds the model, the variables and their
 checks; live evaluations run in a worker process (:mod:`crepe_model.unit_worker`). Every
 call is guarded: a Python exception is logged with its traceback and turned
-into fmi2Discard (doStep) or a refused state, never into fmi2Fatal."""
+into fmi2Discard (doStep) or a refused state, never into fmi2Fatal; calls FMI 2.0 does not
+allow are refused as :class:`crepe_model.fmi.GuardedSlave` says."""
 
 import traceback
 from functools import partial
@@ -13,7 +14,7 @@ from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
 import crepe_model.response_table  # noqa: F401 (imported now: see resources_folder)
-from crepe_model.fmi import register
+from crepe_model.fmi import GuardedSlave, register
 from crepe_model.unit import VARIABLES
 from crepe_model.unit import CrepingUnit as UnitModel
 from crepe_model.unit_worker import WORKER
@@ -32,7 +33,7 @@ def resources_folder(resources: str | None) -> Path:
     return Path(resources)
 
 
-class CrepingUnit(Fmi2Slave):
+class CrepingUnit(GuardedSlave, Fmi2Slave):
     """Creping force, crepe wavelength and stretch from process setpoints."""
 
     author = "crepe_model developers"
@@ -68,16 +69,23 @@ class CrepingUnit(Fmi2Slave):
             self.unit.problem = "the unit failed to initialise (see the logged traceback)"
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        refusal = self.step_refusal(current_time, step_size)
+        if refusal:
+            self.log(refusal, Fmi2Status.error)
+            return False
         try:
             ok, messages = self.unit.step(current_time, step_size)
         except Exception:
             self.failed(f"doStep at t = {current_time:g} s")
             return False
         self.report(messages)
+        if ok:
+            self.clock = current_time + step_size
         return ok
 
     def _get_fmu_state(self):
-        return {"unit": self.unit.state()}
+        return {"unit": self.unit.state(), "clock": self.clock}
 
     def _set_fmu_state(self, state):
         self.unit.restore(state["unit"])
+        self.clock = state["clock"]

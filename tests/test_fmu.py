@@ -176,6 +176,41 @@ def test_impossible_input_discards_the_step_with_a_message(fmu, name, value):
     host.free()
 
 
+def test_calls_fmi_does_not_allow_are_refused_and_the_instance_goes_on(fmu):
+    """Setting an output gave fmi2Fatal (the next call crashed the host); a step of size 0
+    or one going back in time was run as if it were valid."""
+    from fmpy.fmi1 import FMICallException
+
+    host = LowLevel(fmu)
+    vr = {name: v.valueReference for name, v in host.vars.items()}
+
+    def refused_step(t: float, h: float, words: str) -> None:
+        with pytest.raises(FMICallException, match="discard"):
+            host.fmu.doStep(t, h)
+        assert words in host.messages[-1][1] and host.messages[-1][0] == 3
+
+    host.fmu.doStep(0.0, 0.1)
+    good = host.get()
+    refused_step(0.1, 0.0, "communicationStepSize = 0.0 s; it must be > 0")
+    refused_step(0.05, 0.1, "starts before the end of the last step (t = 0.1 s)")
+    host.fmu.setReal([vr["creping_force"]], [1.0])  # returns fmi2OK: pythonfmu allows no Error
+    assert "creping_force (valueReference" in host.messages[-1][1]
+    assert "is an output; only inputs and parameters can be set" in host.messages[-1][1]
+    assert host.get() == good
+    host.fmu.setInteger([vr["yankee_speed"]], [5])
+    assert "yankee_speed (valueReference" in host.messages[-1][1]
+    assert "is not of type Integer" in host.messages[-1][1]
+    refused_step(0.1, 0.1, "refused after an earlier call: fmi2SetInteger: yankee_speed")
+    state = host.fmu.getFMUstate()
+    host.fmu.doStep(0.1, 0.1)  # the same instance goes on
+    assert host.get() == good
+    host.fmu.setFMUstate(state)  # back to t = 0.1 through a saved state: allowed
+    host.fmu.doStep(0.1, 0.1)
+    host.fmu.freeFMUstate(state)
+    assert host.get() == good
+    host.free()
+
+
 def fmu_with_table(tmp_path, data: dict):
     """A CrepingUnit FMU built by ``build_fmu.py --table`` with the table ``data``: the table
     file, the FMU's path, its model description and variables."""

@@ -236,6 +236,33 @@ def test_plant_fmu_rollback_and_bad_input(fmu_dir, tmp_path):
         fmu.freeInstance()
 
 
+@pytest.mark.parametrize("model", PLANT)
+def test_plant_fmu_refuses_calls_fmi_does_not_allow(fmu_dir, tmp_path, model):
+    """A value for an output is ignored and discards the next step; so do a step of size 0
+    and one starting before the end of the last (crepe_model.fmi.GuardedSlave)."""
+    from fmpy import read_model_description
+    from fmpy.fmi1 import FMICallException
+
+    output = next(v for v in read_model_description(str(fmu_dir / f"{model}.fmu")).modelVariables
+                  if v.causality == "output")
+    fmu, vr = open_fmu(fmu_dir / f"{model}.fmu", tmp_path, model)
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        fmu.doStep(0.0, 0.1)
+        before = fmu.getReal([output.valueReference])
+        fmu.setReal([output.valueReference], [before[0] + 1.0])
+        for t, h in ((0.1, 0.1), (0.1, 0.0), (0.0, 0.1)):
+            with pytest.raises(FMICallException, match="discard"):
+                fmu.doStep(t, h)
+        assert fmu.getReal([output.valueReference]) == before
+        fmu.doStep(0.1, 0.1)
+    finally:
+        fmu.terminate()
+        fmu.freeInstance()
+
+
 def test_plant_fmu_refuses_a_bad_parameter(fmu_dir, tmp_path):
     """A parameter outside its range: logged as an error, every doStep refused (discard),
     no fatal status."""

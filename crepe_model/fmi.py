@@ -204,6 +204,16 @@ class GuardedSlave:
         super().__init__(**kwargs)
         self.clock: float | None = None
         self.misuse = ""
+        self.allowed: dict[tuple[str, bool], frozenset[int]] = {}  # (kind, setting) -> refs
+
+    def allowed_refs(self, kind: str, setting: bool) -> frozenset[int]:
+        """The references a getter (or setter) of ``kind`` may touch, found once (the
+        variables are all registered by the first call)."""
+        key = (kind, setting)
+        if key not in self.allowed:
+            self.allowed[key] = frozenset(
+                vr for vr in self.vars if not self.misused(vr, kind, "", setting))
+        return self.allowed[key]
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         super().set_real(*self.settable(vrs, values, "Real", "fmi2SetReal"))
@@ -211,28 +221,72 @@ class GuardedSlave:
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
         super().set_integer(*self.settable(vrs, values, "Integer", "fmi2SetInteger"))
 
-    def settable(self, vrs: list[int], values: list, kind: str,
-                 call: str) -> tuple[list[int], list]:
-        """The (references, values) that can be set; the others are refused with a log."""
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        super().set_boolean(*self.settable(vrs, values, "Boolean", "fmi2SetBoolean"))
+
+    def set_string(self, vrs: list[int], values: list[str]) -> None:
+        super().set_string(*self.settable(vrs, values, "String", "fmi2SetString"))
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        return self.gettable(vrs, "Real", "fmi2GetReal", super().get_real, math.nan)
+
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        return self.gettable(vrs, "Integer", "fmi2GetInteger", super().get_integer, 0)
+
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        return self.gettable(vrs, "Boolean", "fmi2GetBoolean", super().get_boolean, False)
+
+    def get_string(self, vrs: list[int]) -> list[str]:
+        return self.gettable(vrs, "String", "fmi2GetString", super().get_string, "")
+
+    def misused(self, vr: int, kind: str, call: str, setting: bool) -> str | None:
+        """Why ``call`` may not touch the reference ``vr``, or None."""
+        var = self.vars.get(vr)
+        if var is None:
+            return f"{call}: no variable has valueReference {vr}"
+        if type(var).__name__ != kind:
+            return f"{call}: {var.name} (valueReference {vr}) is not of type {kind}"
+        if setting and var.setter is None:
+            return (f"{call}: {var.name} (valueReference {vr}) is an output; only inputs and "
+                    "parameters can be set")
+        return None
+
+    def refuse(self, problem: str) -> None:
+        """Log a refused call; the next doStep is discarded with it."""
         from pythonfmu.enums import Fmi2Status
 
+        self.misuse = problem
+        self.log(problem, Fmi2Status.error)
+
+    def settable(self, vrs: list[int], values: list, kind: str,
+                 call: str) -> tuple[list[int], list]:
+        """The (references, values) that can be set; the others are refused."""
+        if self.allowed_refs(kind, True).issuperset(vrs):
+            return vrs, values
         kept_refs, kept_values = [], []
         for vr, value in zip(vrs, values, strict=True):
-            var = self.vars.get(vr)
-            if var is None:
-                problem = f"{call}: no variable has valueReference {vr}"
-            elif type(var).__name__ != kind:
-                problem = f"{call}: {var.name} (valueReference {vr}) is not of type {kind}"
-            elif var.setter is None:
-                problem = (f"{call}: {var.name} (valueReference {vr}) is an output; only "
-                           "inputs and parameters can be set")
+            problem = self.misused(vr, kind, call, setting=True)
+            if problem:
+                self.refuse(f"{problem}; the value {value!r} was ignored")
             else:
                 kept_refs.append(vr)
                 kept_values.append(value)
-                continue
-            self.misuse = f"{problem}; the value {value!r} was ignored"
-            self.log(self.misuse, Fmi2Status.error)
         return kept_refs, kept_values
+
+    def gettable(self, vrs: list[int], kind: str, call: str,
+                 get: Callable[[list[int]], list], placeholder: object) -> list:
+        """The values of ``vrs``; ``placeholder`` (refused, logged) where none can be read."""
+        if self.allowed_refs(kind, False).issuperset(vrs):
+            return get(vrs)
+        problems = [self.misused(vr, kind, call, setting=False) for vr in vrs]
+        values = []
+        for vr, problem in zip(vrs, problems, strict=True):
+            if problem:
+                self.refuse(f"{problem}; {placeholder!r} was returned")
+                values.append(placeholder)
+            else:
+                values.extend(get([vr]))
+        return values
 
     def step_refusal(self, current_time: float, step_size: float) -> str | None:
         """Why this doStep must be discarded, or None (a pending refused set counts once)."""

@@ -201,6 +201,9 @@ def test_calls_fmi_does_not_allow_are_refused_and_the_instance_goes_on(fmu):
     assert "yankee_speed (valueReference" in host.messages[-1][1]
     assert "is not of type Integer" in host.messages[-1][1]
     refused_step(0.1, 0.1, "refused after an earlier call: fmi2SetInteger: yankee_speed")
+    assert math.isnan(host.fmu.getReal([99999, vr["creping_force"]])[0])  # Fatal before
+    assert "fmi2GetReal: no variable has valueReference 99999" in host.messages[-1][1]
+    refused_step(0.1, 0.1, "refused after an earlier call: fmi2GetReal")
     state = host.fmu.getFMUstate()
     host.fmu.doStep(0.1, 0.1)  # the same instance goes on
     assert host.get() == good

@@ -62,7 +62,7 @@ class ValidationReport:
 
 @dataclass(frozen=True)
 class Parameter:
-    """One ``--param`` of a case: its default and allowed range, in the SI unit shown."""
+    """One ``--param`` of a case: its default and allowed range, in the unit shown."""
 
     default: float
     low: float = 0.0  # excluded unless ``low_included``

@@ -178,19 +178,11 @@ def command_demo(args: argparse.Namespace) -> None:
     print_summary(digest, out)
 
 
-def saved_run(path: str) -> Path:
-    """A results directory holding run.h5, or a run file; a clear error otherwise."""
-    directory = Path(path)
-    if not (directory / "run.h5").exists() and not directory.is_file():
-        raise CrepeError(f"{directory}: no run.h5 here (make one with 'crepe run SCENE -o DIR')")
-    return directory
-
-
 def command_plot(args: argparse.Namespace) -> None:
     from .plots import plot_all
     from .results import load_run
 
-    directory = saved_run(args.directory)
+    directory = Path(args.directory)
     for path in plot_all(load_run(directory), directory if directory.is_dir() else
                          directory.parent):
         print(path)
@@ -247,7 +239,7 @@ def command_compare(args: argparse.Namespace) -> None:
     from .compare import as_json, compare
     from .results import load_run
 
-    run = load_run(saved_run(args.run))
+    run = load_run(args.run)
     writable_outputs(args.json, args.plot)
     result = compare(run.tensile, run.scene, args.lab)
     scale, unit = (1e-6, "MPa") if result["load"] == "stress" else (1.0, "N/m")

@@ -333,11 +333,10 @@ def _read_series(group: h5py.Group) -> tuple[np.ndarray, np.ndarray]:
 
 def load_run(path: Path) -> RunData:
     """Read a run written by :func:`save_run`; ``path`` is the file or its directory."""
-    path = Path(path)
-    if path.is_dir():
-        path = path / RUN_FILE
+    given = Path(path)
+    path = given / RUN_FILE if given.is_dir() else given
     if not path.is_file():
-        raise CrepeError(f"{path}: no such run file (make one with 'crepe run SCENE -o DIR')")
+        raise CrepeError(f"{given}: no {RUN_FILE} here (make one with 'crepe run SCENE -o DIR')")
     try:
         with h5py.File(path, "r") as f:
             return _read_run(f, path)

@@ -393,6 +393,14 @@ SCHEMA: dict[str, Table] = {
 }
 """Accepted tables and keys (the public scene-file interface)."""
 
+RESOLVED_LENGTHS = (
+    ("forming_fabric", "wavelength", 4),
+    ("adhesive.variation", "wavelength", 4),
+    ("basis_weight_variation", "length", 2),
+)
+"""Length scales of the Chapter 4 inhomogeneities and the fewest particle spacings a0 each
+must span: a sinusoid needs 4 points a period, a region of one basis weight 2 particles."""
+
 _REL_TOL = 1e-9  # agreement required when a derived value is restated (see _build_scene)
 _INT_RE = re.compile(r"^\s*[+-]?\d+\s*$")
 
@@ -543,11 +551,12 @@ class _Loader:
 
         ``related`` keys of the same table only matter for naming an override in the label.
         """
-        path = (table,) if key is None else (table, key)
+        nested = tuple(table.split("."))
+        path = nested if key is None else (*nested, key)
         where = f"[{table}]" if key is None else f"[{table}] {key}"
         if value is not _MISSING:
             where += f" = {format_value(value)}"
-        label = self._label(path, *((table, other) for other in related))
+        label = self._label(path, *((*nested, other) for other in related))
         return SceneError(f"{label}: {where}: {reason}")
 
     # ---- overrides
@@ -686,6 +695,9 @@ class _Loader:
         forming_fabric = None
         if "forming_fabric" in values:
             forming_fabric = FormingFabricSpec(**values["forming_fabric"])
+        for table, key, spacings in RESOLVED_LENGTHS:
+            if table in values:
+                self._check_resolved(table, key, spacings, values[table][key], raw, web, numerics)
         basis_weight_variation = None
         if "basis_weight_variation" in values:
             if web.basis_weight is None:
@@ -701,6 +713,7 @@ class _Loader:
         if v["initial_gap"] is None:
             v["initial_gap"] = 2.0 * a0
         blade = BladeSpec(**v)
+        self._check_blade_edge(blade, raw["blade"], web)
 
         process = self._process(values["process"], raw["process"])
 
@@ -731,6 +744,32 @@ class _Loader:
             layers=layers,
             source=self.source,
         )
+
+    def _check_resolved(self, table: str, key: str, spacings: int, length: float, raw: dict,
+                        web: WebSpec, numerics: NumericsSpec) -> None:
+        """An inhomogeneity's length scale must span ``spacings`` particle spacings a0, or the
+        particles cannot follow it (the pattern would alias)."""
+        a0 = web.length / (numerics.particles - 1)
+        if length >= spacings * a0 * (1.0 - _REL_TOL):
+            return
+        needed = math.ceil(spacings * web.length / length * (1.0 - _REL_TOL)) + 1
+        shown = lambda m: f"{m * 1e6:.4g} um" if m < 1e-3 else f"{m * 1e3:.4g} mm"  # noqa: E731
+        raise self.error(
+            table, key,
+            f"shorter than {spacings} particle spacings (a0 = {shown(a0)}: [numerics] particles "
+            f"= {numerics.particles} over [web] length = {shown(web.length)}), too short for the "
+            f"particles to follow; give at least {shown(spacings * a0)}, or particles >= {needed}",
+            raw[table].get(key, length),
+        )
+
+    def _check_blade_edge(self, blade: BladeSpec, raw: dict, web: WebSpec) -> None:
+        """A blade face no longer than the sheet is thick lets the web pass over it."""
+        if blade.edge_length <= web.thickness:
+            raise self.error(
+                "blade", "edge_length",
+                f"must be > the web thickness ({format_si(web.thickness, LENGTH)}), or the web "
+                "passes over the blade", raw.get("edge_length", blade.edge_length),
+            )
 
     def _numerics(self, v: dict, raw: dict) -> NumericsSpec:
         duration = v["duration"]

@@ -8,6 +8,7 @@ the blade tip (x = 0) and moving at V_in. Property arrays are per particle and p
 bonds of eq. 3.7 (Sec. 3.7).
 """
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,7 +21,8 @@ from .effects.plasticity import Plasticity, make_plasticity
 from .effects.reel import Reel, make_reel
 from .effects.relaxation import BackgroundDamping
 from .effects.self_contact import SelfContact, make_self_contact
-from .effects.walls import Blade, Yankee, make_blade
+from .effects.walls import Blade, Yankee, blade_geometry, make_blade
+from .errors import SceneError
 from .inhomogeneity import (
     adhesion_profile,
     basis_weight_profile,
@@ -200,6 +202,54 @@ def interlayer_bonds(scene: Scene, rest: np.ndarray, n: int, layers: int):
     )
 
 
+def check_clear_of_blade(scene: Scene, rest: np.ndarray, n: int) -> None:
+    """Refuse a web placed through or over the blade: a stack of [layers], or a
+    [forming_fabric] wire mark, tall enough to reach behind the face of a blade that leans over
+    the pocket (delta < 90 deg) would start inside it, and one above the blade's edge would
+    never meet it."""
+    blade = scene.blade
+    top = float(rest[:, 1].max())
+    if top >= blade.edge_length * np.sin(blade.angle):
+        raise SceneError(
+            f"{scene.source}: [blade] edge_length = {blade.edge_length * 1e3:.4g} mm: the web, "
+            f"{top * 1e3:.4g} mm high as it starts, would pass over the blade; give "
+            f"edge_length > {top / np.sin(blade.angle) * 1e3:.4g} mm, or a lower web ([layers] "
+            f"count, [forming_fabric] amplitude)"
+        )
+    direction, normal = blade_geometry(blade.angle)
+    depth = -(rest @ normal)  # behind the face through the tip (x = 0) when > 0
+    along = rest @ direction
+    inside = (depth > 0.0) & (along <= blade.edge_length)
+    if not inside.any():
+        return
+    i = int(np.argmax(np.where(inside, depth, -np.inf)))
+    gap = blade.initial_gap
+    needed = gap + float(depth[i]) / np.sin(blade.angle)
+    where = f"particle {i % n} of layer {i // n + 1}" if scene.layers else f"particle {i}"
+    raise SceneError(
+        f"{scene.source}: [blade] initial_gap = {gap * 1e6:.4g} um: the web starts inside the "
+        f"blade: {where}, {rest[i, 1] * 1e6:.4g} um above the Yankee, is behind the face of "
+        f"the {np.degrees(blade.angle):.4g} deg blade; give initial_gap >= "
+        f"{needed * 1e6:.4g} um, or a lower web ([layers] count, [forming_fabric] amplitude)"
+    )
+
+
+def warn_if_the_blade_is_out_of_reach(scene: Scene) -> None:
+    """Warn when the web's leading end reaches the blade tip only after the run's duration:
+    such a run creps nothing (its force and wavelength are zero)."""
+    gap, speed = scene.blade.initial_gap, scene.process.yankee_speed
+    duration = scene.numerics.duration
+    if gap < speed * duration:
+        return
+    warnings.warn(
+        f"{scene.source}: [blade] initial_gap = {gap * 1e6:.4g} um: the web reaches the blade "
+        f"only at t = initial_gap / yankee_speed = {gap / speed * 1e6:.4g} us, not before the "
+        f"end of the run ([numerics] duration = {duration * 1e6:.4g} us), so nothing is "
+        f"creped; give initial_gap < {speed * duration * 1e6:.4g} um or a longer duration",
+        stacklevel=2,
+    )
+
+
 def build_creping_system(scene: Scene) -> ParticleSystem:
     """The creping scene of Secs. 2.2-2.3: web on the Yankee, blade, optional effects; with
     [layers], several bonded layers of which only the bottom one adheres (Sec. 3.7.1)."""
@@ -212,6 +262,8 @@ def build_creping_system(scene: Scene) -> ParticleSystem:
     v_in = scene.process.yankee_speed
     bottom, rest_angle = initial_shape(scene, props)
     rest = stacked(bottom, scene.web.thickness, layers)
+    check_clear_of_blade(scene, rest, n)
+    warn_if_the_blade_is_out_of_reach(scene)
     # a real web is never perfectly flat: a seeded lift of up to IMPERFECTION h lets the
     # debonded web buckle out of plane (a perfectly flat chain on the Yankee never would)
     rng = np.random.default_rng(scene.numerics.seed)

@@ -27,7 +27,12 @@ __all__ = [
 ]
 
 ureg = pint.UnitRegistry()
-"""The one unit registry of the package (its base units are SI)."""
+"""The one unit registry of the package (its base units are SI), with the paper industry's
+shorthands: gsm (g/m^2), fpm (ft/min) and mpm (m/min) for machine speeds, and the tissue ream
+of 3000 ft^2 for basis weights in lb/ream."""
+for _definition in ("gsm = gram / meter ** 2", "fpm = foot / minute", "mpm = meter / minute",
+                    "ream = 3000 * foot ** 2"):
+    ureg.define(_definition)
 
 ANGLE = "angle"
 """Pseudo-dimension for angles: strings in any angle unit, plain numbers in radians."""

@@ -1,5 +1,7 @@
 """The assembled engine on short runs: stability, conservation, contact, time-step safety."""
 
+import warnings
+
 import numpy as np
 import pytest
 from conftest import creping_dict
@@ -70,6 +72,16 @@ def test_unsafe_time_step_is_refused_before_running(small_scene):
     data = creping_dict(time_step=1.5 * limit)
     with pytest.raises(SimulationError, match="stability limit"):
         run_scene(scene_from_dict(data))
+
+
+def test_a_web_that_never_reaches_the_blade_is_warned_about():
+    # 20 m/s for 2 us: the leading end travels 40 um, the default gap 2 a0
+    with pytest.warns(UserWarning, match=r"initial_gap = 40 um: the web reaches the blade only "
+                      r"at t = initial_gap / yankee_speed = 2 us, .* nothing is creped"):
+        build_creping_system(scene_from_dict(creping_dict(duration="2 us")))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        build_creping_system(scene_from_dict(creping_dict(duration="2.1 us")))
 
 
 def test_blow_up_stops_and_says_where():

@@ -62,12 +62,36 @@ def test_tables_resolve_round_trip_and_leave_uniform_hashes_alone():
      ["[forming_fabric] wavelength", "200 kg"]),
     ({"adhesion": {"wavelength": 0}}, ["[adhesive.variation] wavelength", "> 0"]),
     ({"adhesion": {"wavelength": "1 mm", "period": 2}}, ["period", "unknown key"]),
+    # a0 = 20 um here: 4 spacings a period for the sinusoids, 2 for a basis-weight region
+    ({"forming_fabric": {"amplitude": "10 um", "wavelength": "60 um"}},
+     ["[forming_fabric] wavelength = \"60 um\"", "shorter than 4 particle spacings",
+      "a0 = 20 um", "at least 80 um", "particles >= 268"]),
+    ({"adhesion": {"wavelength": "50 um"}},
+     ["[adhesive.variation] wavelength", "at least 80 um", "particles >= 321"]),
+    ({"basis_weight_variation": {"ratio": 1.5, "length": "30 um"}},
+     ["[basis_weight_variation] length", "2 particle spacings", "at least 40 um"]),
 ])
 def test_bad_tables_are_refused_with_the_key(tables, fragments):
     with pytest.raises(SceneError) as error:
         scene(**tables)
     for fragment in fragments:
         assert fragment in str(error.value)
+
+
+def test_the_shortest_resolved_length_scales_are_accepted():
+    s = scene(forming_fabric={"amplitude": "10 um", "wavelength": "80 um"},
+              basis_weight_variation={"ratio": 1.5, "length": "40 um"},
+              adhesion={"wavelength": "80 um"})
+    assert s.forming_fabric.wavelength == pytest.approx(80e-6)
+
+
+def test_a_wire_mark_reaching_into_the_blade_is_refused():
+    # crest at the leading end: 2 A0 = 500 um up, behind the 85 deg face from 457 um
+    fabric = {"amplitude": "250 um", "wavelength": "2 mm", "phase": "180 deg"}
+    with pytest.raises(SceneError, match=r"initial_gap = 40 um: .*particle 200, 500 um above"):
+        build_creping_system(scene(forming_fabric=fabric))
+    fabric["amplitude"] = "200 um"
+    assert build_creping_system(scene(forming_fabric=fabric)).particles.pos[-1, 1] > 399e-6
 
 
 def test_basis_weight_variation_needs_a_basis_weight():

@@ -88,6 +88,7 @@ def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
             raise
         raise type(error)(f"{error}\n{save_partial_run(error, out_dir)}") from None
     finally:
+        bar.leave = bar.n > 0  # a run refused before its first step leaves no empty bar
         bar.close()
     analysis = analyse(result)
     h5 = save_run(result, analysis, out_dir)
@@ -719,9 +720,10 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def one_line_warning(message, category, filename, lineno, line=None) -> str:
-    """Warnings as ``warning: <message>`` lines, without source locations."""
-    return f"warning: {message}\n"
+def show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Warnings as ``warning: <message>`` lines on stderr, without source locations, on a
+    line of their own above any progress bar."""
+    tqdm.write(f"warning: {message}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -733,7 +735,7 @@ def main(argv: list[str] | None = None) -> int:
 def run_command(command: Callable[[], int | None]) -> int:
     """Run a command (the CLI's, or a study script's ``main``): user errors print one line
     and give status 2; Ctrl-C (130) and SIGTERM (143) stop it keeping what was computed."""
-    warnings.formatwarning = one_line_warning
+    warnings.showwarning = show_warning
     previous = signal.signal(signal.SIGTERM, stop_like_ctrl_c)
     try:
         return command() or 0

@@ -1,6 +1,7 @@
 """The command line: user errors exit with status 2 and one message, no traceback."""
 
 import json
+import re
 import subprocess
 import sys
 
@@ -40,6 +41,17 @@ def test_unsafe_time_step_exits_2(tmp_path):
     done = crepe("run", str(path))
     assert done.returncode == 2 and "stability limit" in done.stderr
     assert "Traceback" not in done.stderr
+
+
+def test_a_run_that_never_reaches_the_blade_warns_on_a_line_of_its_own(tmp_path):
+    # 20 m/s for 1 us: the leading end travels 20 um of the default gap 2 a0 = 40 um
+    path = tmp_path / "short.toml"
+    path.write_text(small_scene_toml(duration="1 us"))
+    done = crepe("run", str(path), "-o", str(tmp_path / "out"))
+    assert done.returncode == 0, done.stderr
+    assert re.search(r"(^|[\r\n])warning: \S+short.toml: \[blade\] initial_gap = 40 um: .*"
+                     r"nothing is creped; give initial_gap < 20 um", done.stderr)
+    assert "Traceback" not in done.stderr and "UserWarning" not in done.stderr
 
 
 def test_run_writes_results_and_summary(tmp_path):

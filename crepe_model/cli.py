@@ -141,17 +141,38 @@ def save_partial_run(error: SimulationError, out_dir: Path) -> str:
     return told
 
 
+SUMMARY_UNITS = {  # the headline numbers of a run: summary key -> (display unit, per SI unit)
+    "creping_force_mean": ("N/m", 1.0),
+    "creping_force_max": ("N/m", 1.0),
+    "wavelength": ("mm", 1e3),
+    "amplitude": ("mm", 1e3),
+    "delamination_length_max": ("mm", 1e3),
+    "energy_balance_error": ("% of the work done", 1e2),
+    "particle_steps_per_second": ("particle-steps/s", 1.0),
+    "stretch": ("%", 1e2),
+    "initial_modulus": ("MPa", 1e-6),
+    "amplitude_to_wavelength": ("", 1.0),
+    "interlayer_broken_fraction": ("% of the bonds", 1e2),
+    "explosive_bulk": ("", 1.0),
+}
+
+
+CREPE_SHAPE = ("wavelength", "amplitude", "amplitude_to_wavelength")  # None: no crepe formed
+
+
 def print_summary(digest: dict, out_dir: Path) -> None:
-    """The headline numbers of a run."""
-    keys = ("creping_force_mean", "creping_force_max", "wavelength", "amplitude",
-            "delamination_length_max", "energy_balance_error", "particle_steps_per_second",
-            "stretch", "initial_modulus", "amplitude_to_wavelength",
-            "interlayer_broken_fraction", "explosive_bulk")
-    for key in keys:
+    """The headline numbers of a run, in display units (summary.json keeps SI)."""
+    for key, (unit, scale) in SUMMARY_UNITS.items():
         if key not in digest:
             continue
-        value = digest.get(key)
-        print(f"  {key:28s} {value:.4g}" if isinstance(value, float) else f"  {key:28s} {value}")
+        value = digest[key]
+        if value is None:
+            shown = "none (no crepe formed)" if key in CREPE_SHAPE else "none"
+        elif isinstance(value, float):
+            shown = f"{value * scale:.4g} {unit}".rstrip()
+        else:
+            shown = str(value).lower()
+        print(f"  {key:28s} {shown}")
     print(f"results in {out_dir}")
 
 

@@ -66,6 +66,15 @@ def test_run_writes_results_and_summary(tmp_path):
                 "wall_time", "particle_steps_per_second"):
         assert key in digest
     assert digest["particles"] == 51
+    # the printed headline numbers carry display units; summary.json stays SI
+    printed = {line.split()[0]: line.split()[1:] for line in done.stdout.splitlines()
+               if line.startswith("  ")}
+    assert printed["creping_force_mean"] == [f"{digest['creping_force_mean']:.4g}", "N/m"]
+    assert printed["delamination_length_max"] == [
+        f"{digest['delamination_length_max'] * 1e3:.4g}", "mm"]
+    assert printed["wavelength"] == (["none", "(no", "crepe", "formed)"]
+                                     if digest["wavelength"] is None
+                                     else [f"{digest['wavelength'] * 1e3:.4g}", "mm"])
     assert (out / "run.h5").exists()
     plotted = crepe("plot", str(out))
     assert plotted.returncode == 0, plotted.stderr

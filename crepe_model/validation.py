@@ -295,6 +295,33 @@ CANTILEVER_PARAMETERS = {
 }
 
 
+ELASTIC_FIT = 0.8
+"""The elastic slope is fitted to the deflections below this fraction of the yield deflection."""
+
+
+def yield_deflection(p: dict[str, float]) -> float:
+    """Tip deflection at which the root's outer fibre yields, 2 sigma_y L^2 / (3 E1 h) (m)."""
+    return 2.0 / 3.0 * p["yield_stress"] * p["length"] ** 2 / (p["youngs_modulus"] * p["thickness"])
+
+
+def check_cantilever_sampling(p: dict[str, float]) -> None:
+    """Refuse E2 > E1, and increments too coarse for one to fall in the elastic range."""
+    if p["plastic_modulus"] > p["youngs_modulus"]:
+        raise CrepeError(
+            f"validate cantilever: plastic_modulus = {p['plastic_modulus']:g} Pa must be <= "
+            f"youngs_modulus ({p['youngs_modulus']:g} Pa): the hardening slope E2 of Fig. 3.1 "
+            "cannot exceed the elastic one")
+    rise = p["max_deflection"] / p["increments"]
+    elastic = ELASTIC_FIT * yield_deflection(p)
+    if rise >= elastic:
+        raise CrepeError(
+            f"validate cantilever: increments = {p['increments']:g} deflects the tip "
+            f"{rise * 1e3:.4g} mm a step (max_deflection / increments), past the elastic range the "
+            f"slope is fitted in ({ELASTIC_FIT:g} x the yield deflection 2 sigma_y L^2 / (3 E1 h) "
+            f"= {elastic * 1e3:.4g} mm); give increments >= "
+            f"{math.floor(p['max_deflection'] / elastic) + 1}")
+
+
 def cantilever_system(p: dict[str, float]) -> tuple[ParticleSystem, float]:
     """A cantilever clamped at x = 0 (the root and a ghost particle at -a0 held) (Fig. B.1)."""
     n = int(p["particles"])
@@ -339,11 +366,7 @@ def validate_cantilever(params: dict[str, float]) -> ValidationReport:
     ``hold`` periods under critical damping of that mode (dynamic relaxation), and reads the
     load that holds the tip."""
     p = {**defaults(CANTILEVER_PARAMETERS), **params}
-    if p["plastic_modulus"] > p["youngs_modulus"]:
-        raise CrepeError(
-            f"validate cantilever: plastic_modulus = {p['plastic_modulus']:g} Pa must be <= "
-            f"youngs_modulus ({p['youngs_modulus']:g} Pa): the hardening slope E2 of Fig. 3.1 "
-            "cannot exceed the elastic one")
+    check_cantilever_sampling(p)
     system, omega = cantilever_system(p)
     limit = stability_limit(system)
     dt = 0.7 * limit.limit  # the cantilever's links hardly shorten: no plastic allowance
@@ -367,12 +390,11 @@ def validate_cantilever(params: dict[str, float]) -> ValidationReport:
     # the discrete beam is clamped half a spacing behind the root
     span = length + 0.5 * length / (int(p["particles"]) - 1)
     stiffness = 3.0 * e1 * h**3 / 12.0 / span**3
-    yield_deflection = 2.0 / 3.0 * p["yield_stress"] * length**2 / (e1 * h)
-    elastic = (deflection > 0) & (deflection < 0.8 * yield_deflection)
+    elastic = (deflection > 0) & (deflection < ELASTIC_FIT * yield_deflection(p))
     slope = float(load[elastic] @ deflection[elastic] / (deflection[elastic] @ deflection[elastic]))
     return ValidationReport(
         "cantilever", slope, stiffness, 0.03,
-        {"yield_deflection": yield_deflection,
+        {"yield_deflection": yield_deflection(p),
          "relative_error_with_length_L": abs(slope / (3.0 * e1 * h**3 / 12.0 / length**3) - 1),
          "load_at_max_over_elastic": float(load[-1] / (stiffness * deflection[-1])),
          "deflection": deflection.tolist(), "load": load.tolist(), "wall_time": wall,

@@ -110,6 +110,10 @@ def test_buckle_delamination_other_mode_mixities(mode_ratio):
     ("cantilever", {"sublayers": 0.0}, ["sublayers=0", "integer >= 2"]),
     ("cantilever", {"yield_stress": -1.0}, ["yield_stress=-1", "> 0 Pa"]),
     ("cantilever", {"plastic_modulus": 2e10}, ["plastic_modulus", "youngs_modulus (1e+10 Pa)"]),
+    # 0.6 mm in 5 steps of 0.12 mm: no sample below 0.8 x the yield deflection 0.104 mm, so the
+    # elastic slope was NaN
+    ("cantilever", {"increments": 5.0}, ["increments = 5", "0.12 mm a step", "0.08333 mm",
+                                         "increments >= 8"]),
 ])
 def test_a_parameter_out_of_range_is_refused_with_its_range(case, params, words):
     # each of these ran before it was checked, into a ZeroDivisionError, a NumPy error, an

@@ -236,7 +236,20 @@ def command_validate(args: argparse.Namespace) -> None:
 
     params = parse_params(args.param)
     writable_outputs(args.json, args.plot)
-    report = run_validation(args.case, params)
+    bars = []  # the bar starts with the first progress: a refused case draws none
+
+    def update(done: int, total: int) -> None:
+        if not bars:
+            bars.append(tqdm(total=total, desc=f"validate {args.case}", mininterval=1.0,
+                             dynamic_ncols=True))
+        bars[0].total = total
+        bars[0].update(done - bars[0].n)
+
+    try:
+        report = run_validation(args.case, params, progress=update)
+    finally:
+        for bar in bars:
+            bar.close()
     data = report.as_dict()
     print(f"{report.case}: measured {report.measured:.5g}, reference {report.reference:.5g}, "
           f"relative error {report.relative_error:.2%} (tolerance {report.tolerance:.0%}): "

@@ -30,6 +30,9 @@ from .system import ChainProperties, ParticleSystem, chain_elements
 from .timestep import choose_time_step, stability_limit
 from .units import ANGLE, DIMENSIONLESS, to_si, ureg
 
+Progress = Callable[[int, int], None] | None
+"""``progress(done, total)`` of a case's run, or None."""
+
 
 @dataclass
 class ValidationReport:
@@ -139,10 +142,10 @@ def max_force_scene(params: dict[str, float]) -> Scene:
     }, source="max-force")
 
 
-def validate_max_force(params: dict[str, float]) -> ValidationReport:
+def validate_max_force(params: dict[str, float], progress: Progress = None) -> ValidationReport:
     """First-stage maximum creping force against eq. 2.23 with the thesis's alpha = 0.7."""
     scene = max_force_scene(params)
-    result = run_scene(scene)
+    result = run_scene(scene, progress=progress)
     measured = analyse(result).first_stage_force_max
     web = scene.web
     args = (web.youngs_modulus, web.thickness, scene.adhesive.mode_II_energy, web.density,
@@ -247,7 +250,8 @@ def arrested_half_width(position: np.ndarray, bonded: np.ndarray) -> float:
     return 0.5 * (position[middle + right[0], 0] - position[left[-1], 0])
 
 
-def validate_buckle_delamination(params: dict[str, float]) -> ValidationReport:
+def validate_buckle_delamination(params: dict[str, float],
+                                  progress: Progress = None) -> ValidationReport:
     """Appendix A: equilibrium deflection against the Euler-buckled clamped plate."""
     p = {**defaults(BUCKLE_PARAMETERS), **params}
     check_buckle_geometry(p)
@@ -255,7 +259,8 @@ def validate_buckle_delamination(params: dict[str, float]) -> ValidationReport:
     scene = max_force_scene({})  # carries units only; the system is built above
     dt, limit = choose_time_step(system, None)
     duration = 15.0 * 2.0 * np.pi / omega  # the kinetic energy is < 1e-15 of its peak by then
-    result = run_system(system, scene, duration, dt, limit, duration / 400, duration / 40)
+    result = run_system(system, scene, duration, dt, limit, duration / 400, duration / 40,
+                        progress)
     h = FILM["thickness"]
     links = system.cohesive
     undamaged = (
@@ -358,7 +363,7 @@ def tip_reaction(system: ParticleSystem) -> float:
     return float(-internal_forces(system)[-1, 1])
 
 
-def validate_cantilever(params: dict[str, float]) -> ValidationReport:
+def validate_cantilever(params: dict[str, float], progress: Progress = None) -> ValidationReport:
     """Appendix B: load-deflection of an end-loaded elasto-plastic cantilever, quasi-static
     under displacement control; before yield against P = 3 E I delta / L^3 (within 3%).
 
@@ -384,6 +389,8 @@ def validate_cantilever(params: dict[str, float]) -> ValidationReport:
         wall += run_system(system, scene, hold, dt, limit, hold, hold).wall_time
         deflection.append(float(system.particles.pos[-1, 1]))
         load.append(tip_reaction(system))
+        if progress is not None:
+            progress(len(load) - 1, steps)
     deflection, load = np.array(deflection), np.array(load)
     e1, h, length = p["youngs_modulus"], p["thickness"], p["length"]
     # the two held particles fix the slope of the segment between them, i.e. at its middle:
@@ -402,7 +409,7 @@ def validate_cantilever(params: dict[str, float]) -> ValidationReport:
     )
 
 
-CASES: dict[str, tuple[Callable[[dict], ValidationReport], dict[str, Parameter]]] = {
+CASES: dict[str, tuple[Callable[[dict, Progress], ValidationReport], dict[str, Parameter]]] = {
     "max-force": (validate_max_force, MAX_FORCE_PARAMETERS),
     "buckle-delamination": (validate_buckle_delamination, BUCKLE_PARAMETERS),
     "cantilever": (validate_cantilever, CANTILEVER_PARAMETERS),
@@ -419,9 +426,11 @@ def parameters_help() -> str:
     return "\n".join(lines)
 
 
-def run_validation(case: str, params: dict[str, float | str]) -> ValidationReport:
+def run_validation(case: str, params: dict[str, float | str],
+                   progress: Progress = None) -> ValidationReport:
     """Run a named case; unknown cases or parameters are user errors. A value is a number in
-    the parameter's unit, or a string with a unit of its dimension."""
+    the parameter's unit, or a string with a unit of its dimension. ``progress(done, total)``
+    follows the steps (the cantilever: its increments)."""
     if case not in CASES:
         raise CrepeError(f"unknown validation case {case!r}; choose from {sorted(CASES)}")
     function, parameters = CASES[case]
@@ -437,4 +446,4 @@ def run_validation(case: str, params: dict[str, float | str]) -> ValidationRepor
         if problem:
             raise CrepeError(f"validate {case}: --param {name}={value:g} {problem}")
         values[name] = value
-    return function(values)
+    return function(values, progress)

@@ -149,3 +149,17 @@ def test_a_parameter_in_a_wrong_unit_is_refused_by_name(params, words):
         run_validation("max-force", params)
     for word in words:
         assert word in str(refused.value)
+
+
+@pytest.mark.parametrize("case, params", [
+    ("cantilever", {"particles": 21.0, "increments": 8.0}),
+    ("buckle-delamination", {"particles": 201.0}),
+])
+def test_a_case_reports_its_progress_to_the_end(case, params):
+    # `crepe validate` draws its progress bar from these calls
+    calls = []
+    run_validation(case, params, progress=lambda done, total: calls.append((done, total)))
+    done, total = zip(*calls, strict=True)
+    assert list(done) == sorted(done) and done[-1] == total[-1] > 0
+    if case == "cantilever":
+        assert calls == [(i, 8) for i in range(1, 9)]

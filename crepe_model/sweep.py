@@ -32,6 +32,7 @@ other parameters (one pair per key in the one-at-a-time design).
 """
 
 import csv
+import dataclasses
 import itertools
 import json
 import math
@@ -156,7 +157,9 @@ def run_point(base: str, overrides: dict) -> dict:
     from .results import summary
     from .simulate import run_scene
 
-    result = run_scene(load_scene(base, overrides))
+    scene = load_scene(base, overrides)  # its warnings name the point, not just the base
+    result = run_scene(dataclasses.replace(scene, source=f"{scene.source} (point "
+                                                         f"{json.dumps(overrides)})"))
     return summary(result, analyse(result))
 
 

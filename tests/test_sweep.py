@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import shlex
 import signal
 import subprocess
@@ -123,6 +124,20 @@ def test_a_failing_point_does_not_stop_the_others(tmp_path):
     assert len((out / "points.csv").read_text().splitlines()) == 3
     again = crepe("sweep", str(sweep), "-o", str(out), "--workers", "2")
     assert last_line(again) == "points: total 4, computed 0, cached 2, failed 2"
+
+
+def test_a_points_warning_names_the_point(tmp_path):
+    # 20 m/s for 8 us: a leading end 1 mm from the blade never reaches it
+    sweep = make_sweep(tmp_path)
+    sweep.write_text(SWEEP.replace('"blade.angle" = ["80 deg", "90 deg"]',
+                                   '"blade.initial_gap" = ["40 um", "1 mm"]'))
+    done = crepe("sweep", str(sweep), "-o", str(tmp_path / "out"), "--workers", "2")
+    assert done.returncode == 0, done.stderr
+    assert last_line(done) == "points: total 4, computed 4, cached 0"
+    warned = re.findall(r"warning: \S+base.toml \(point (\{.*?\})\): \[blade\] initial_gap = "
+                        r"1000 um: .* nothing is creped", done.stderr)
+    assert sorted(json.loads(point)["adhesive.mode_II_energy"] for point in warned) == [50, 100]
+    assert all(json.loads(point)["blade.initial_gap"] == "1 mm" for point in warned)
 
 
 def test_killed_sweep_restarts_without_recomputing(tmp_path):

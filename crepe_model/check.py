@@ -3,6 +3,7 @@ scene with every default filled in and its units, the effects the step is assemb
 time step and what sets its stability limit (Sec. 2.3.3), the memory of the system and of the
 records, and the creping stage's wall time extrapolated from a short calibration run."""
 
+import math
 from dataclasses import dataclass
 
 from .integrator import RECORDED_SERIES, recorder_sizes, steps_per
@@ -92,6 +93,21 @@ def mebibytes(size: float) -> str:
     return f"{size / 2**30:.3g} GiB" if size >= 2**30 else f"{size / 2**20:.3g} MiB"
 
 
+THESIS_RESOLUTION = (1.25, 3.0)
+"""h/a0 of the thesis's creping scenes: 1.25 (Fig. 3.10, three layers) to 3 (Figs. 2.6-2.13)."""
+
+
+def coarseness(scene: Scene, spacing: float) -> str:
+    """A remark on a web whose particles are further apart than it is thick, or ""."""
+    web = scene.web
+    if spacing <= web.thickness:
+        return ""
+    needed = math.ceil(web.length / web.thickness * (1.0 - 1e-9)) + 1
+    low, high = THESIS_RESOLUTION
+    return (f"; coarser than the thesis's creping scenes (h/a0 {low:g}-{high:g}): folds a few "
+            f"h across are not resolved; particles >= {needed} for a0 <= h")
+
+
 def format_check(scene: Scene, check: SceneCheck) -> str:
     """The report ``crepe check`` prints."""
     h = scene.web.thickness
@@ -106,7 +122,7 @@ def format_check(scene: Scene, check: SceneCheck) -> str:
     lines = [
         f"effects: {', '.join(check.effects)}",
         f"particles: {check.particles} (a0 = {check.spacing * 1e6:.4g} um, h/a0 = "
-        f"{h / check.spacing:.3g})",
+        f"{h / check.spacing:.3g}){coarseness(scene, check.spacing)}",
         f"time step: {check.time_step:.4g} s ({given}); stability limit "
         f"{check.limit.limit:.4g} s, set {check.limit.direction} at particle "
         f"{check.limit.particle}{automatic}",

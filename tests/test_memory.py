@@ -66,6 +66,17 @@ def test_check_reports_the_step_the_effects_and_the_cost():
     assert "fits" in report
 
 
+def test_check_remarks_on_particles_further_apart_than_the_web_is_thick():
+    # creping_dict: h 50 um over 2 mm; 101 particles are 20 um apart, 21 are 100 um apart
+    fine = scene_from_dict(creping_dict())
+    coarse = scene_from_dict(creping_dict(particles=21))
+    line = format_check(coarse, check_scene(coarse, calibration_steps=10)).splitlines()[1]
+    assert line == ("particles: 21 (a0 = 100 um, h/a0 = 0.5); coarser than the thesis's creping "
+                    "scenes (h/a0 1.25-3): folds a few h across are not resolved; particles >= 41 "
+                    "for a0 <= h")
+    assert "coarser" not in format_check(fine, check_scene(fine, calibration_steps=10))
+
+
 def test_check_refuses_a_given_step_above_the_limit(tmp_path):
     import subprocess
     import sys

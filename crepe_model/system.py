@@ -234,20 +234,28 @@ def check_clear_of_blade(scene: Scene, rest: np.ndarray, n: int) -> None:
     )
 
 
-def warn_if_the_blade_is_out_of_reach(scene: Scene) -> None:
-    """Warn when the web's leading end reaches the blade tip only after the run's duration:
-    such a run creps nothing (its force and wavelength are zero)."""
+def warn_about_the_duration(scene: Scene) -> None:
+    """Warn when the run ends before the web's leading end reaches the blade tip (nothing is
+    creped), or, without [tensile_test] (which ends the run when the web has debonded), goes
+    on after its trailing end has passed the tip: from then on there is no web on the Yankee
+    to crepe, and the creping force is that of the loose tail."""
     gap, speed = scene.blade.initial_gap, scene.process.yankee_speed
     duration = scene.numerics.duration
-    if gap < speed * duration:
-        return
-    warnings.warn(
-        f"{scene.source}: [blade] initial_gap = {gap * 1e6:.4g} um: the web reaches the blade "
-        f"only at t = initial_gap / yankee_speed = {gap / speed * 1e6:.4g} us, not before the "
-        f"end of the run ([numerics] duration = {duration * 1e6:.4g} us), so nothing is "
-        f"creped; give initial_gap < {speed * duration * 1e6:.4g} um or a longer duration",
-        stacklevel=2,
-    )
+    us = lambda seconds: f"{seconds * 1e6:.4g} us"  # noqa: E731
+    run = f"[numerics] duration = {us(duration)}"
+    if gap >= speed * duration:
+        warnings.warn(
+            f"{scene.source}: [blade] initial_gap = {gap * 1e6:.4g} um: the web reaches the "
+            f"blade only at t = initial_gap / yankee_speed = {us(gap / speed)}, not before the "
+            f"end of the run ({run}), so nothing is creped; give initial_gap < "
+            f"{speed * duration * 1e6:.4g} um or a longer duration", stacklevel=2)
+    fed = (scene.web.length + gap) / speed
+    if scene.tensile_test is None and duration > fed:
+        warnings.warn(
+            f"{scene.source}: {run}: the web's trailing end passes the blade at t = ([web] "
+            f"length + initial_gap) / yankee_speed = {us(fed)}; after that there is no web on "
+            f"the Yankee to crepe and the creping force is that of its loose tail; give "
+            f"duration <= {us(fed)} or a longer web", stacklevel=2)
 
 
 def build_creping_system(scene: Scene) -> ParticleSystem:
@@ -263,7 +271,7 @@ def build_creping_system(scene: Scene) -> ParticleSystem:
     bottom, rest_angle = initial_shape(scene, props)
     rest = stacked(bottom, scene.web.thickness, layers)
     check_clear_of_blade(scene, rest, n)
-    warn_if_the_blade_is_out_of_reach(scene)
+    warn_about_the_duration(scene)
     # a real web is never perfectly flat: a seeded lift of up to IMPERFECTION h lets the
     # debonded web buckle out of plane (a perfectly flat chain on the Yankee never would)
     rng = np.random.default_rng(scene.numerics.seed)

@@ -74,14 +74,19 @@ def test_unsafe_time_step_is_refused_before_running(small_scene):
         run_scene(scene_from_dict(data))
 
 
-def test_a_web_that_never_reaches_the_blade_is_warned_about():
+def test_a_duration_that_creps_nothing_or_runs_out_of_web_is_warned_about():
     # 20 m/s for 2 us: the leading end travels 40 um, the default gap 2 a0
     with pytest.warns(UserWarning, match=r"initial_gap = 40 um: the web reaches the blade only "
                       r"at t = initial_gap / yankee_speed = 2 us, .* nothing is creped"):
         build_creping_system(scene_from_dict(creping_dict(duration="2 us")))
+    # ... and one that goes on after the whole 2 mm web has passed the blade, at 102 us
+    with pytest.warns(UserWarning, match=r"duration = 110 us: the web's trailing end passes "
+                      r"the blade at t = .* = 102 us; .* loose tail"):
+        build_creping_system(scene_from_dict(creping_dict(duration="110 us")))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        build_creping_system(scene_from_dict(creping_dict(duration="2.1 us")))
+        for duration in ("2.1 us", "100 us"):
+            build_creping_system(scene_from_dict(creping_dict(duration=duration)))
 
 
 def test_blow_up_stops_and_says_where():

@@ -753,12 +753,13 @@ class _Loader:
         if length >= spacings * a0 * (1.0 - _REL_TOL):
             return
         needed = math.ceil(spacings * web.length / length * (1.0 - _REL_TOL)) + 1
+        least = math.ceil(spacings * a0 * 1e8 * (1.0 - _REL_TOL)) / 1e8  # enough as printed
         shown = lambda m: f"{m * 1e6:.4g} um" if m < 1e-3 else f"{m * 1e3:.4g} mm"  # noqa: E731
         raise self.error(
             table, key,
             f"shorter than {spacings} particle spacings (a0 = {shown(a0)}: [numerics] particles "
             f"= {numerics.particles} over [web] length = {shown(web.length)}), too short for the "
-            f"particles to follow; give at least {shown(spacings * a0)}, or particles >= {needed}",
+            f"particles to follow; give at least {shown(least)}, or particles >= {needed}",
             raw[table].get(key, length),
         )
 

@@ -8,6 +8,7 @@ the blade tip (x = 0) and moving at V_in. Property arrays are per particle and p
 bonds of eq. 3.7 (Sec. 3.7).
 """
 
+import math
 import warnings
 from dataclasses import dataclass
 
@@ -202,6 +203,12 @@ def interlayer_bonds(scene: Scene, rest: np.ndarray, n: int, layers: int):
     )
 
 
+def rounded_up(length: float) -> float:
+    """A length (m) rounded up to 0.1 um (a bit of float noise aside): a value to suggest
+    that is enough as printed."""
+    return math.ceil(length * 1e7 * (1.0 - 1e-9)) / 1e7
+
+
 def check_clear_of_blade(scene: Scene, rest: np.ndarray, n: int) -> None:
     """Refuse a web placed through or over the blade: a stack of [layers], or a
     [forming_fabric] wire mark, tall enough to reach behind the face of a blade that leans over
@@ -213,8 +220,8 @@ def check_clear_of_blade(scene: Scene, rest: np.ndarray, n: int) -> None:
         raise SceneError(
             f"{scene.source}: [blade] edge_length = {blade.edge_length * 1e3:.4g} mm: the web, "
             f"{top * 1e3:.4g} mm high as it starts, would pass over the blade; give "
-            f"edge_length > {top / np.sin(blade.angle) * 1e3:.4g} mm, or a lower web ([layers] "
-            f"count, [forming_fabric] amplitude)"
+            f"edge_length >= {rounded_up(top / np.sin(blade.angle) + 1e-6) * 1e3:g} mm, or a "
+            f"lower web ([layers] count, [forming_fabric] amplitude)"
         )
     direction, normal = blade_geometry(blade.angle)
     depth = -(rest @ normal)  # behind the face through the tip (x = 0) when > 0
@@ -230,7 +237,8 @@ def check_clear_of_blade(scene: Scene, rest: np.ndarray, n: int) -> None:
         f"{scene.source}: [blade] initial_gap = {gap * 1e6:.4g} um: the web starts inside the "
         f"blade: {where}, {rest[i, 1] * 1e6:.4g} um above the Yankee, is behind the face of "
         f"the {np.degrees(blade.angle):.4g} deg blade; give initial_gap >= "
-        f"{needed * 1e6:.4g} um, or a lower web ([layers] count, [forming_fabric] amplitude)"
+        f"{rounded_up(needed) * 1e6:g} um, or a lower web ([layers] count, [forming_fabric] "
+        f"amplitude)"
     )
 
 

@@ -2,6 +2,7 @@
 [adhesive.variation] scene tables, the per-particle arrays they set, and their physics."""
 
 import copy
+import re
 
 import numpy as np
 import pytest
@@ -76,6 +77,19 @@ def test_bad_tables_are_refused_with_the_key(tables, fragments):
         scene(**tables)
     for fragment in fragments:
         assert fragment in str(error.value)
+
+
+def test_the_suggested_length_is_enough_as_printed():
+    # 400 particles over 6 mm: 4 a0 = 60.150... um, suggested as 60.16 um
+    data = copy.deepcopy(CHAPTER4)
+    data["web"]["length"] = "6 mm"
+    data["numerics"]["particles"] = 400
+    data["forming_fabric"] = {"amplitude": "10 um", "wavelength": "60 um"}
+    with pytest.raises(SceneError, match=r"give at least 60.16 um") as error:
+        scene_from_dict(data)
+    suggested = re.search(r"give at least ([\d.]+ um)", str(error.value)).group(1)
+    data["forming_fabric"]["wavelength"] = suggested
+    assert scene_from_dict(data).forming_fabric.wavelength == pytest.approx(60.16e-6)
 
 
 def test_the_shortest_resolved_length_scales_are_accepted():

@@ -2,6 +2,7 @@
 law (eq. 3.7) and sheet explosion."""
 
 import copy
+import re
 
 import numpy as np
 import pytest
@@ -67,10 +68,10 @@ def test_bad_layers_are_refused(layers, extra, fragments):
     # 85 deg, initial gap 2 a0 = 40 um: the face is 40 um tan(85 deg) = 457 um high above
     # the leading ends, so the 20th layer (475 um up) starts inside the blade
     (20, {}, ["[blade] initial_gap = 40 um", "particle 100 of layer 20", "475 um above",
-              "initial_gap >= 41.56 um", "[layers] count"]),
+              "initial_gap >= 41.6 um", "[layers] count"]),
     (20, {"initial_gap": "50 um", "edge_length": "0.4 mm"},
      ["[blade] edge_length = 0.4 mm", "0.475 mm high", "pass over the blade",
-      "edge_length > 0.4768 mm"]),
+      "edge_length >= 0.4779 mm"]),
 ])
 def test_a_stack_through_or_over_the_blade_is_refused(count, blade, fragments):
     data = copy.deepcopy(THREE_LAYERS)
@@ -80,8 +81,9 @@ def test_a_stack_through_or_over_the_blade_is_refused(count, blade, fragments):
         build_creping_system(scene_from_dict(data))
     for fragment in fragments:
         assert fragment in str(error.value)
-    data["blade"]["initial_gap"] = "42 um"
-    data["blade"].pop("edge_length", None)
+    # the value the message suggests is enough as printed
+    key, value = re.search(r"give (\w+) >= ([\d.]+ [um]m)", str(error.value)).groups()
+    data["blade"][key] = value
     assert build_creping_system(scene_from_dict(data)).layers == count
 
 

@@ -31,6 +31,7 @@ from crepe_model.units import (
     describe_dimension,
     format_si,
     format_value,
+    rounded_up,
     to_si,
 )
 
@@ -753,7 +754,7 @@ class _Loader:
         if length >= spacings * a0 * (1.0 - _REL_TOL):
             return
         needed = math.ceil(spacings * web.length / length * (1.0 - _REL_TOL)) + 1
-        least = math.ceil(spacings * a0 * 1e8 * (1.0 - _REL_TOL)) / 1e8  # enough as printed
+        least = rounded_up(spacings * a0, 1e-8)  # 0.01 um, enough as printed
         shown = lambda m: f"{m * 1e6:.4g} um" if m < 1e-3 else f"{m * 1e3:.4g} mm"  # noqa: E731
         raise self.error(
             table, key,

@@ -8,7 +8,6 @@ the blade tip (x = 0) and moving at V_in. Property arrays are per particle and p
 bonds of eq. 3.7 (Sec. 3.7).
 """
 
-import math
 import warnings
 from dataclasses import dataclass
 
@@ -33,6 +32,7 @@ from .inhomogeneity import (
 )
 from .integrator import Particles
 from .scene import Scene, sheet_from_basis_weight
+from .units import rounded_up
 
 IMPERFECTION = 1e-4  # largest initial lift of a particle off the Yankee, in thicknesses
 
@@ -203,12 +203,6 @@ def interlayer_bonds(scene: Scene, rest: np.ndarray, n: int, layers: int):
     )
 
 
-def rounded_up(length: float) -> float:
-    """A length (m) rounded up to 0.1 um (a bit of float noise aside): a value to suggest
-    that is enough as printed."""
-    return math.ceil(length * 1e7 * (1.0 - 1e-9)) / 1e7
-
-
 def check_clear_of_blade(scene: Scene, rest: np.ndarray, n: int) -> None:
     """Refuse a web placed through or over the blade: a stack of [layers], or a
     [forming_fabric] wire mark, tall enough to reach behind the face of a blade that leans over
@@ -220,7 +214,7 @@ def check_clear_of_blade(scene: Scene, rest: np.ndarray, n: int) -> None:
         raise SceneError(
             f"{scene.source}: [blade] edge_length = {blade.edge_length * 1e3:.4g} mm: the web, "
             f"{top * 1e3:.4g} mm high as it starts, would pass over the blade; give "
-            f"edge_length >= {rounded_up(top / np.sin(blade.angle) + 1e-6) * 1e3:g} mm, or a "
+            f"edge_length >= {rounded_up(top / np.sin(blade.angle) + 1e-6, 1e-7) * 1e3:g} mm, or a "
             f"lower web ([layers] count, [forming_fabric] amplitude)"
         )
     direction, normal = blade_geometry(blade.angle)
@@ -237,7 +231,7 @@ def check_clear_of_blade(scene: Scene, rest: np.ndarray, n: int) -> None:
         f"{scene.source}: [blade] initial_gap = {gap * 1e6:.4g} um: the web starts inside the "
         f"blade: {where}, {rest[i, 1] * 1e6:.4g} um above the Yankee, is behind the face of "
         f"the {np.degrees(blade.angle):.4g} deg blade; give initial_gap >= "
-        f"{rounded_up(needed) * 1e6:g} um, or a lower web ([layers] count, [forming_fabric] "
+        f"{rounded_up(needed, 1e-7) * 1e6:g} um, or a lower web ([layers] count, [forming_fabric] "
         f"amplitude)"
     )
 

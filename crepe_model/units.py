@@ -21,6 +21,7 @@ __all__ = [
     "describe_dimension",
     "format_si",
     "format_value",
+    "rounded_up",
     "si_unit",
     "to_si",
     "ureg",
@@ -103,6 +104,12 @@ def si_unit(dimension: str) -> str:
     if description is None:
         return f"(SI units of {dimension})"
     return description[2]
+
+
+def rounded_up(value: float, step: float) -> float:
+    """``value`` rounded up to a multiple of ``step`` (float noise of 1e-9 aside): a value a
+    message can suggest that is enough as printed."""
+    return math.ceil(value / step * (1.0 - 1e-9)) * step
 
 
 def format_value(value: object) -> str:

@@ -15,11 +15,8 @@ from pathlib import Path
 from tqdm import tqdm
 
 from .checkpoint import STOPPED_DIR
-from .errors import CrepeError, SimulationError, UserInterruptError
+from .errors import CrepeError, UserInterruptError
 
-FAILED_DIR = "failed"
-"""Where ``crepe run`` keeps the records of a run that failed, inside its output folder (one
-that was stopped goes to ``checkpoint.STOPPED_DIR``)."""
 STOPPED_BY = [signal.SIGINT]  # the signal that stopped the command (SIGINT or SIGTERM)
 
 
@@ -35,41 +32,16 @@ def stopped_status() -> int:
     return 128 + int(STOPPED_BY[0])
 
 
-def progress_bar(scene, label: str):
-    """A tqdm bar over steps: simulated time, particle-steps per second, ETA."""
-    bar = tqdm(total=1, unit="step", desc=label, mininterval=1.0, dynamic_ncols=True)
-    n = scene.numerics.particles
-    duration_us = scene.numerics.duration * 1e6
-
-    start: list[float] = []  # (steps, elapsed) at the first update: compile time excluded
-
-    def update(done: int, total: int) -> None:
-        bar.total = total
-        elapsed = bar.format_dict["elapsed"]
-        if not start:
-            start.extend((done, elapsed))
-        span = elapsed - start[1]
-        rate = (done - start[0]) * n / span if span > 0 else 0.0
-        bar.set_postfix_str(
-            f"t={done / total * duration_us:.1f}/{duration_us:.0f} us, "
-            f"{rate:.3g} particle-steps/s", refresh=False,
-        )
-        bar.update(done - bar.n)
-
-    return bar, update
-
-
 def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
                  overrides: list[str], plots: bool, resume: bool = False,
                  checkpoint_every: str | None = None) -> dict:
     """Load, run (with ``resume``, go on from the newest checkpoint in ``out_dir``; with
     ``checkpoint_every``, e.g. "10 min", save one that often), analyse, save (HDF5 + summary
     JSON), optionally plot; return the summary."""
-    from .analysis import analyse
+    from .api import analysed, progress_bar, report_line, run_keeping_partial
     from .checkpoint import CHECKPOINT, PeriodicCheckpoint, find_checkpoint, load_checkpoint
-    from .results import load_run, save_run, summary, writable_directory, write_summary
+    from .results import writable_directory
     from .scene import load_scene, parse_override_args
-    from .simulate import run_scene
 
     scene = load_scene(scene_path, parse_override_args(overrides))
     writable_directory(out_dir)  # before the run, not after it
@@ -78,31 +50,16 @@ def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
     periodic = (PeriodicCheckpoint(out_dir / CHECKPOINT, checkpoint_interval(checkpoint_every))
                 if checkpoint_every is not None else None)
     state = load_checkpoint(find_checkpoint(out_dir), scene) if resume else None
-    bar, update = progress_bar(scene, scene_path.stem)
-    try:
-        result = run_scene(scene, progress=update,
-                           report=lambda line: tqdm.write(line, file=sys.stderr), resume=state,
-                           checkpoint=periodic)
-    except SimulationError as error:
-        if error.partial is None:
-            raise
-        raise type(error)(f"{error}\n{save_partial_run(error, out_dir)}") from None
-    finally:
-        bar.leave = bar.n > 0  # a run refused before its first step leaves no empty bar
-        bar.close()
-    analysis = analyse(result)
-    h5 = save_run(result, analysis, out_dir)
-    digest = summary(result, analysis)
-    write_summary(digest, summary_path or out_dir / "summary.json")
+    with progress_bar(scene, scene_path.stem) as update:
+        result = run_keeping_partial(scene, out_dir, progress=update, report=report_line,
+                                     resume=state, checkpoint=periodic)
+    outcome = analysed(result)
+    outcome.save(out_dir, plots, summary_path)
     if resume:  # the stopped run's records are superseded by the whole run
         shutil.rmtree(out_dir / STOPPED_DIR, ignore_errors=True)
     if resume or periodic is not None:
         (out_dir / CHECKPOINT).unlink(missing_ok=True)
-    if plots:
-        from .plots import plot_all
-
-        plot_all(load_run(h5), out_dir)
-    return digest
+    return outcome.summary
 
 
 def checkpoint_interval(text: str) -> float:
@@ -116,63 +73,11 @@ def checkpoint_interval(text: str) -> float:
     return seconds
 
 
-def save_partial_run(error: SimulationError, out_dir: Path) -> str:
-    """Write what a failed or interrupted run computed to ``out_dir/failed`` or
-    ``out_dir/interrupted`` (a good ``run.h5`` already in ``out_dir`` is left alone), with
-    its summary and the message; say where it is. An interrupted run's records are sound, so
-    they are analysed (profile, wavelength) as far as they go; a failed run's are not."""
-    from .analysis import analyse
-    from .results import save_run, summary, write_summary
-
-    stopped = isinstance(error, UserInterruptError)
-    where = out_dir / (STOPPED_DIR if stopped else FAILED_DIR)
-    where.mkdir(parents=True, exist_ok=True)
-    analysis = analyse(error.partial) if stopped else None
-    h5 = save_run(error.partial, analysis, where)
-    note = {"interrupted": str(error)} if stopped else {"error": str(error)}
-    write_summary(summary(error.partial, analysis) | note, where / "summary.json")
-    told = (f"what was computed up to the {'stop' if stopped else 'failure'} (t = "
-            f"{error.partial.time[-1]:.6g} s) is in {h5}; 'crepe plot {where}' draws it")
-    if stopped and error.state is not None:
-        from .checkpoint import CHECKPOINT, save_checkpoint
-
-        save_checkpoint(error.state, where / CHECKPOINT)
-        told += "; the same command with --resume goes on from there"
-    return told
-
-
-SUMMARY_UNITS = {  # the headline numbers of a run: summary key -> (display unit, per SI unit)
-    "creping_force_mean": ("N/m", 1.0),
-    "creping_force_max": ("N/m", 1.0),
-    "wavelength": ("mm", 1e3),
-    "amplitude": ("mm", 1e3),
-    "delamination_length_max": ("mm", 1e3),
-    "energy_balance_error": ("% of the work done", 1e2),
-    "particle_steps_per_second": ("particle-steps/s", 1.0),
-    "stretch": ("%", 1e2),
-    "initial_modulus": ("MPa", 1e-6),
-    "amplitude_to_wavelength": ("", 1.0),
-    "interlayer_broken_fraction": ("% of the bonds", 1e2),
-    "explosive_bulk": ("", 1.0),
-}
-
-
-CREPE_SHAPE = ("wavelength", "amplitude", "amplitude_to_wavelength")  # None: no crepe formed
-
-
 def print_summary(digest: dict, out_dir: Path) -> None:
     """The headline numbers of a run, in display units (summary.json keeps SI)."""
-    for key, (unit, scale) in SUMMARY_UNITS.items():
-        if key not in digest:
-            continue
-        value = digest[key]
-        if value is None:
-            shown = "none (no crepe formed)" if key in CREPE_SHAPE else "none"
-        elif isinstance(value, float):
-            shown = f"{value * scale:.4g} {unit}".rstrip()
-        else:
-            shown = str(value).lower()
-        print(f"  {key:28s} {shown}")
+    from .results import headline
+
+    print("\n".join(headline(digest)))
     print(f"results in {out_dir}")
 
 
@@ -633,9 +538,35 @@ def count(minimum: int) -> Callable[[str], int]:
     return parse
 
 
+class ShowVersion(argparse.Action):
+    """``--version``: the package's version, the hash of its compiled code (which keys the
+    kernel cache, checkpoints and response tables) and the versions it runs on, for a bug
+    report."""
+
+    def __init__(self, option_strings: list[str], dest: str, **kwargs) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS,
+                         help="print the version, the compiled code's hash and the versions "
+                              "of Python, numpy and numba, and exit")
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        import platform
+
+        import numba
+        import numpy
+
+        from . import __version__
+        from .effects.compiled import source_tree_hash
+
+        print(f"crepe_model {__version__} (compiled code {source_tree_hash()}), Python "
+              f"{platform.python_version()}, numpy {numpy.__version__}, numba "
+              f"{numba.__version__}")
+        parser.exit()
+
+
 def parser() -> argparse.ArgumentParser:
     """The argument parser."""
     p = Parser(prog="crepe", description="Particle-dynamics creping simulator")
+    p.add_argument("--version", action=ShowVersion)
     sub = p.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run a scene file")
     run.add_argument("scene")

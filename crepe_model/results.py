@@ -452,6 +452,43 @@ def summary(result: RunResult, analysis: object | None) -> dict[str, Any]:
     return _json_safe(values)
 
 
+SUMMARY_UNITS = {  # the headline numbers of a run: summary key -> (display unit, per SI unit)
+    "creping_force_mean": ("N/m", 1.0),
+    "creping_force_max": ("N/m", 1.0),
+    "wavelength": ("mm", 1e3),
+    "amplitude": ("mm", 1e3),
+    "delamination_length_max": ("mm", 1e3),
+    "energy_balance_error": ("% of the work done", 1e2),
+    "particle_steps_per_second": ("particle-steps/s", 1.0),
+    "stretch": ("%", 1e2),
+    "initial_modulus": ("MPa", 1e-6),
+    "amplitude_to_wavelength": ("", 1.0),
+    "interlayer_broken_fraction": ("% of the bonds", 1e2),
+    "explosive_bulk": ("", 1.0),
+}
+
+
+CREPE_SHAPE = ("wavelength", "amplitude", "amplitude_to_wavelength")  # None: no crepe formed
+
+
+def headline(digest: Mapping[str, Any]) -> list[str]:
+    """The headline numbers of a summary, one line each, in display units (``crepe run``
+    prints them; the summary keeps SI)."""
+    lines = []
+    for key, (unit, scale) in SUMMARY_UNITS.items():
+        if key not in digest:
+            continue
+        value = digest[key]
+        if value is None:
+            shown = "none (no crepe formed)" if key in CREPE_SHAPE else "none"
+        elif isinstance(value, float):
+            shown = f"{value * scale:.4g} {unit}".rstrip()
+        else:
+            shown = str(value).lower()
+        lines.append(f"  {key:28s} {shown}")
+    return lines
+
+
 def write_atomically(path: Path, text: str) -> None:
     """Write a text file so that it either exists whole or not at all."""
     with atomic_path(Path(path)) as tmp:

@@ -153,14 +153,12 @@ def check_ties(path: Path, vary: dict[str, list], tie) -> dict[str, dict[str, li
 
 def run_point(base: str, overrides: dict) -> dict:
     """Run one point (creping, and the tensile test if the scene has one); its summary."""
-    from .analysis import analyse
-    from .results import summary
-    from .simulate import run_scene
+    from .api import run
 
     scene = load_scene(base, overrides)  # its warnings name the point, not just the base
-    result = run_scene(dataclasses.replace(scene, source=f"{scene.source} (point "
-                                                         f"{json.dumps(overrides)})"))
-    return summary(result, analyse(result))
+    return run(dataclasses.replace(scene, source=f"{scene.source} (point "
+                                                 f"{json.dumps(overrides)})"),
+               progress=False).summary
 
 
 @dataclass

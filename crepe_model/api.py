@@ -1,0 +1,191 @@
+"""The library's front door, for notebooks and scripts: run a scene (a file, a dict or a
+:class:`~crepe_model.scene.Scene`), analyse it (Sec. 2.3.4: force, wavelength, amplitude;
+Sec. 3.5: stretch and initial modulus with [tensile_test]) and, if asked, save and plot it,
+exactly as ``crepe run`` does. ``crepe run``, ``crepe demo`` and the sweeps call these
+functions."""
+
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager, nullcontext
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .checkpoint import STOPPED_DIR
+from .errors import SceneError, SimulationError, UserInterruptError
+from .scene import Scene, load_scene, scene_from_dict
+
+FAILED_DIR = "failed"
+"""Where a saved run that failed keeps its records, inside its output folder (one that was
+stopped goes to ``checkpoint.STOPPED_DIR``)."""
+
+
+@dataclass
+class Run:
+    """A finished run: its records (``result``, SI), the crepe analysis, the summary dict
+    that ``summary.json`` holds, and the folder it was saved to (None if not saved)."""
+
+    result: Any  # crepe_model.simulate.RunResult
+    analysis: Any  # crepe_model.analysis.CrepeAnalysis
+    summary: dict[str, Any]
+    directory: Path | None = None
+
+    @property
+    def scene(self) -> Scene:
+        """The resolved scene the run ran."""
+        return self.result.scene
+
+    def save(self, directory: str | Path, plots: bool = False,
+             summary_path: str | Path | None = None) -> Path:
+        """Write ``run.h5`` and ``summary.json`` (or ``summary_path``) to ``directory``, and
+        with ``plots`` the figures and the animation of ``crepe plot``; the folder."""
+        from .results import load_run, save_run, writable_directory, write_summary
+
+        directory = writable_directory(Path(directory))
+        h5 = save_run(self.result, self.analysis, directory)
+        write_summary(self.summary, Path(summary_path) if summary_path else
+                      directory / "summary.json")
+        if plots:
+            from .plots import plot_all
+
+            plot_all(load_run(h5), directory)
+        self.directory = directory
+        return directory
+
+    def __repr__(self) -> str:
+        from .results import headline
+
+        where = f", saved in {self.directory}" if self.directory else ""
+        return "\n".join([f"Run of {self.scene.source}{where}", *headline(self.summary)])
+
+
+def as_scene(scene: Scene | str | Path | Mapping[str, object],
+             overrides: Mapping[str, object] | None = None) -> Scene:
+    """A scene from a TOML file, a scene dict (the file's tables) or a loaded Scene, with
+    ``overrides`` (dotted keys, numbers in SI or strings with a unit: ``{"blade.angle":
+    "90 deg"}``) applied to a file or dict."""
+    if isinstance(scene, Scene):
+        if overrides:
+            raise SceneError(
+                f"{scene.source}: overrides {dict(overrides)} cannot be applied to a loaded "
+                "Scene (its defaults are already resolved); give the scene file or dict "
+                "instead, e.g. run('scene.toml', overrides)")
+        return scene
+    if isinstance(scene, Mapping):
+        return scene_from_dict(scene, overrides=overrides)
+    if isinstance(scene, (str, Path)):
+        return load_scene(scene, overrides)
+    raise SceneError(f"scene: expected a scene file path, a scene dict or a Scene, got "
+                     f"{type(scene).__name__}")
+
+
+@contextmanager
+def progress_bar(scene: Scene, label: str) -> Iterator[Callable[[int, int], None]]:
+    """A tqdm bar over steps (simulated time, particle-steps per second, ETA): yields the
+    ``progress`` callback for :func:`~crepe_model.simulate.run_scene`. A run refused before its
+    first step leaves no empty bar behind."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=1, unit="step", desc=label, mininterval=1.0, dynamic_ncols=True)
+    n = scene.numerics.particles
+    duration_us = scene.numerics.duration * 1e6
+    start: list[float] = []  # (steps, elapsed) at the first update: compile time excluded
+
+    def update(done: int, total: int) -> None:
+        bar.total = total
+        elapsed = bar.format_dict["elapsed"]
+        if not start:
+            start.extend((done, elapsed))
+        span = elapsed - start[1]
+        rate = (done - start[0]) * n / span if span > 0 else 0.0
+        bar.set_postfix_str(
+            f"t={done / total * duration_us:.1f}/{duration_us:.0f} us, "
+            f"{rate:.3g} particle-steps/s", refresh=False,
+        )
+        bar.update(done - bar.n)
+
+    try:
+        yield update
+    finally:
+        bar.leave = bar.n > 0
+        bar.close()
+
+
+def save_partial_run(error: SimulationError, out_dir: Path) -> str:
+    """Write what a failed or interrupted run computed to ``out_dir/failed`` or
+    ``out_dir/interrupted`` (a good ``run.h5`` already in ``out_dir`` is left alone), with
+    its summary and the message; say where it is. An interrupted run's records are sound, so
+    they are analysed (profile, wavelength) as far as they go; a failed run's are not."""
+    from .analysis import analyse
+    from .results import save_run, summary, write_summary
+
+    stopped = isinstance(error, UserInterruptError)
+    where = out_dir / (STOPPED_DIR if stopped else FAILED_DIR)
+    where.mkdir(parents=True, exist_ok=True)
+    analysis = analyse(error.partial) if stopped else None
+    h5 = save_run(error.partial, analysis, where)
+    note = {"interrupted": str(error)} if stopped else {"error": str(error)}
+    write_summary(summary(error.partial, analysis) | note, where / "summary.json")
+    told = (f"what was computed up to the {'stop' if stopped else 'failure'} (t = "
+            f"{error.partial.time[-1]:.6g} s) is in {h5}; 'crepe plot {where}' draws it")
+    if stopped and error.state is not None:
+        from .checkpoint import CHECKPOINT, save_checkpoint
+
+        save_checkpoint(error.state, where / CHECKPOINT)
+        told += "; the same command with --resume goes on from there"
+    return told
+
+
+def run_keeping_partial(scene: Scene, out_dir: Path | None, **options: Any):
+    """:func:`~crepe_model.simulate.run_scene` with ``options``; if it fails or is stopped
+    and ``out_dir`` is given, what it computed is saved there first (:func:`save_partial_run`)
+    and the error says where."""
+    from .simulate import run_scene
+
+    try:
+        return run_scene(scene, **options)
+    except SimulationError as error:
+        if error.partial is None or out_dir is None:
+            raise
+        raise type(error)(f"{error}\n{save_partial_run(error, out_dir)}") from None
+
+
+def report_line(line: str) -> None:
+    """A line of news from a run (the tensile test's pulling speed) on stderr, above any
+    progress bar."""
+    import sys
+
+    from tqdm import tqdm
+
+    tqdm.write(line, file=sys.stderr)
+
+
+def analysed(result: Any) -> Run:
+    """A run's records with their analysis and summary."""
+    from .analysis import analyse
+    from .results import summary
+
+    analysis = analyse(result)
+    return Run(result, analysis, summary(result, analysis))
+
+
+def run(scene: Scene | str | Path | Mapping[str, object],
+        overrides: Mapping[str, object] | None = None,
+        output_dir: str | Path | None = None, *, plots: bool = False,
+        progress: bool = True) -> Run:
+    """Run a scene (creping, then relaxation and the tensile test with [tensile_test]) and
+    analyse it; with ``output_dir``, save it there as ``crepe run -o`` does (``plots``: and
+    draw it), a failed or stopped run's records included. ``overrides`` as in
+    :func:`as_scene`. Bad input raises :class:`~crepe_model.errors.SceneError` before anything
+    runs; a blow-up raises :class:`~crepe_model.errors.SimulationError` saying where."""
+    from .results import writable_directory
+
+    scene = as_scene(scene, overrides)
+    out_dir = writable_directory(Path(output_dir)) if output_dir is not None else None
+    bar = progress_bar(scene, Path(scene.source).stem) if progress else nullcontext(None)
+    with bar as update:
+        result = run_keeping_partial(scene, out_dir, progress=update,
+                                     report=report_line if progress else None)
+    outcome = analysed(result)
+    if out_dir is not None:
+        outcome.save(out_dir, plots)
+    return outcome

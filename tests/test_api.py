@@ -1,0 +1,118 @@
+"""The Python front door (crepe_model.run and friends): the same results as ``crepe run``,
+saved the same way, and user errors raised before anything runs."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import crepe, creping_dict, to_toml
+
+import crepe_model
+from crepe_model.errors import CrepeError, SceneError, SimulationError
+from crepe_model.scene import scene_from_dict
+
+ROOT = Path(__file__).resolve().parents[1]
+SHORT = {"duration": "5 us"}
+
+
+def test_run_gives_what_crepe_run_gives(tmp_path):
+    path = tmp_path / "scene.toml"
+    path.write_text(to_toml(creping_dict(**SHORT)))
+    done = crepe("run", path, "-o", tmp_path / "cli", "--set", "blade.angle=90 deg")
+    assert done.returncode == 0, done.stderr
+    cli = json.loads((tmp_path / "cli" / "summary.json").read_text())
+
+    outcome = crepe_model.run(path, {"blade.angle": "90 deg"}, progress=False)
+    assert outcome.directory is None and not (tmp_path / "run.h5").exists()
+    assert outcome.summary["scene_hash"] == cli["scene_hash"]
+    assert outcome.scene.blade.angle == pytest.approx(np.pi / 2)
+    for key in ("creping_force_mean", "creping_force_max", "delamination_length_max",
+                "energy_balance_error", "steps", "effects"):
+        assert outcome.summary[key] == cli[key], key
+    assert outcome.result.creping_force.mean() > 0.0
+
+
+def test_a_scene_dict_runs_saved_and_plotted_and_reads_back(tmp_path):
+    outcome = crepe_model.run(creping_dict(**SHORT), output_dir=tmp_path / "out", plots=True,
+                              progress=False)
+    assert outcome.directory == tmp_path / "out"
+    stored = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert stored == outcome.summary
+    assert (tmp_path / "out" / "snapshots.png").stat().st_size > 0
+    data = crepe_model.load_run(tmp_path / "out")
+    np.testing.assert_array_equal(data.observables["creping_force"],
+                                  outcome.result.creping_force)
+    assert "creping_force_mean" in repr(outcome) and str(tmp_path / "out") in repr(outcome)
+
+
+def test_a_run_can_be_saved_afterwards(tmp_path):
+    outcome = crepe_model.run(creping_dict(**SHORT), progress=False)
+    assert outcome.save(tmp_path / "later") == tmp_path / "later"
+    assert outcome.directory == tmp_path / "later"
+    assert crepe_model.load_run(tmp_path / "later").run["steps"] == outcome.summary["steps"]
+
+
+def test_bad_input_is_refused_before_anything_runs(tmp_path):
+    with pytest.raises(SceneError, match=r"blade\.angle.*400 deg"):
+        crepe_model.run(creping_dict(**SHORT), {"blade.angle": "400 deg"},
+                        output_dir=tmp_path / "never")
+    assert not (tmp_path / "never").exists()
+    loaded = scene_from_dict(creping_dict(**SHORT))
+    with pytest.raises(SceneError, match=r"overrides .*blade\.angle.*scene file or dict"):
+        crepe_model.run(loaded, {"blade.angle": "90 deg"})
+    with pytest.raises(SceneError, match="scene file path, a scene dict or a Scene, got int"):
+        crepe_model.run(42)
+    unwritable = tmp_path / "file"
+    unwritable.write_text("not a folder")
+    with pytest.raises(CrepeError, match="is a file, not a directory for results"):
+        crepe_model.run(creping_dict(**SHORT), output_dir=unwritable)
+
+
+def test_a_failed_run_keeps_its_records_in_the_output_folder(tmp_path):
+    # the unstable plastic scene of test_cli.test_a_failed_run_keeps_what_it_computed
+    from crepe_model.system import build_creping_system
+    from crepe_model.timestep import stability_limit
+
+    data = creping_dict(duration="20 us")
+    data["web"]["plasticity"] = {"plastic_modulus": "20 MPa", "yield_stress": "5 MPa"}
+    data["numerics"]["time_step"] = 0.95 * stability_limit(
+        build_creping_system(scene_from_dict(data))).limit
+    with pytest.raises(SimulationError, match="energy balance broken") as caught:
+        crepe_model.run(data, output_dir=tmp_path / "out", progress=False)
+    assert str(tmp_path / "out" / "failed" / "run.h5") in str(caught.value)
+    assert "error" in json.loads((tmp_path / "out" / "failed" / "summary.json").read_text())
+
+
+def test_import_is_light_and_names_its_exports():
+    code = ("import sys, crepe_model; assert 'numba' not in sys.modules, 'numba imported'; "
+            "print(sorted(crepe_model.__all__)); crepe_model.run; crepe_model.load_scene")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    with pytest.raises(AttributeError, match="no attribute 'simulate_everything'"):
+        crepe_model.simulate_everything  # noqa: B018
+
+
+def test_version_names_the_compiled_code():
+    from crepe_model.effects.compiled import source_tree_hash
+
+    done = crepe("--version")
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith(f"crepe_model {crepe_model.__version__} (compiled code "
+                                  f"{source_tree_hash()})")
+    assert "numba" in done.stdout and "Python" in done.stdout
+
+
+def test_the_readme_python_example_runs(tmp_path, monkeypatch):
+    readme = (ROOT / "README.md").read_text()
+    block = readme.split("### From Python")[1].split("```python\n")[1].split("```")[0]
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {}
+    exec(block.replace('"examples/', f'"{ROOT}/examples/'), namespace)
+    outcome = namespace["outcome"]
+    assert outcome.scene.process.creping_ratio == 0.3
+    assert outcome.summary["wavelength"] > 0.0, "the Fig. 2.10 scene forms a crepe"
+    assert (tmp_path / "runs" / "fig2_10_90deg" / "crepe.gif").stat().st_size > 0
+    assert namespace["data"].scene["blade"]["angle"] == pytest.approx(np.pi / 2)

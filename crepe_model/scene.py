@@ -448,6 +448,7 @@ def scene_from_dict(
     loader = _Loader(source)
     for key, value in (overrides or {}).items():
         loader.apply_override(data, key, value)
+    loader.drop_replaced(data)
     loader.check_structure(data)
     values = loader.convert(data)
     return loader.build_scene(values, data)
@@ -523,6 +524,15 @@ def _table_content(data: Mapping, name: str) -> object:
 _MISSING = object()
 
 
+ALTERNATIVES = {  # (table, key) -> the keys that give the same quantity another way
+    ("process", "creping_ratio"): ("reel_speed",),
+    ("process", "reel_speed"): ("creping_ratio",),
+    ("web", "basis_weight"): ("thickness", "density"),
+    ("web", "thickness"): ("basis_weight",),
+    ("web", "density"): ("basis_weight",),
+}
+
+
 class _Loader:
     """Validation state: the source label and which keys came from overrides."""
 
@@ -588,6 +598,17 @@ class _Loader:
                     f"{self.source}: override {dotted}: {where} is a value, not a table"
                 )
         node[path[-1]] = copy.deepcopy(value)
+
+    def drop_replaced(self, data: dict) -> None:
+        """An override of one of two alternative ways to give a quantity replaces the file's
+        other way (``--set process.creping_ratio=0.3`` on a scene with a reel_speed); the
+        two given together by overrides are still refused as not both."""
+        for (table, key), rivals in ALTERNATIVES.items():
+            if (table, key) not in self.overridden or not isinstance(data.get(table), dict):
+                continue
+            for rival in rivals:
+                if (table, rival) not in self.overridden:
+                    data[table].pop(rival, None)
 
     # ---- structure
 

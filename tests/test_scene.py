@@ -627,7 +627,8 @@ def test_override_string_forms() -> None:
         ({"layers.count": 1}, ["[layers] count", ">= 2"]),
         ({"web.plasticity.yield": 1}, ["[web.plasticity] yield", "unknown key"]),
         ({"blade.angle": "200 deg"}, ["override blade.angle", '"200 deg"', "(0, 180) deg"]),
-        ({"process.reel_speed": 10.0}, ["override process.reel_speed", "not both"]),
+        ({"process.reel_speed": 10.0, "process.creping_ratio": 0.3},
+         ["override process.reel_speed", "not both", "implies reel_speed = 14 m/s"]),
     ],
 )
 def test_bad_overrides(tmp_path: Path, overrides: dict, fragments: list[str]) -> None:
@@ -638,6 +639,32 @@ def test_bad_overrides(tmp_path: Path, overrides: dict, fragments: list[str]) ->
     assert message.startswith(str(path))
     for fragment in fragments:
         assert fragment in message
+
+
+@pytest.mark.parametrize(
+    ("overrides", "expected"),
+    [  # an override of one way to give a quantity replaces the file's other way
+        ({"process.reel_speed": "15 m/s"}, {"creping_ratio": 0.25}),
+        ({"process.creping_ratio": 0.5}, {"reel_speed": 10.0}),
+        ({"web.basis_weight": "18 g/m^2"}, {"thickness": 38e-6, "density": 0.018 / 38e-6}),
+    ],
+)
+def test_an_override_replaces_the_files_alternative(tmp_path: Path, overrides: dict,
+                                                   expected: dict) -> None:
+    data = copy.deepcopy(FULL)
+    data["process"] = {"yankee_speed": "20 m/s", "reel_speed": "12 m/s"}
+    scene = load_scene(write(tmp_path, data), overrides=overrides)
+    table = scene.web if "web.basis_weight" in overrides else scene.process
+    for key, value in expected.items():
+        assert getattr(table, key) == pytest.approx(value), key
+    if "web.basis_weight" in overrides:  # and the thickness override of a basis-weight file
+        data["web"] = {**FULL["web"], "basis_weight": "18 g/m^2"}
+        del data["web"]["thickness"], data["web"]["density"]
+        thicker = load_scene(write(tmp_path, data), overrides={
+            "web.thickness": "40 um", "web.density": "450 kg/m^3"})
+        assert thicker.web.thickness == pytest.approx(40e-6) and thicker.web.basis_weight is None
+        with pytest.raises(SceneError, match=r"\[web\] density: missing required key"):
+            load_scene(write(tmp_path, data), overrides={"web.thickness": "40 um"})
 
 
 def test_parse_override_args() -> None:

@@ -9,6 +9,7 @@ From Python::
     outcome.summary["wavelength"]      # m (SI throughout)
     outcome.result.creping_force       # N/m, the time series
     crepe_model.load_run("runs/fig2_10_90deg")   # read a saved run back
+    crepe_model.study("examples/sweeps/table2_1_elastic.toml", workers=2).impact
 """
 
 from importlib import import_module
@@ -18,6 +19,8 @@ __version__ = "0.2.0"
 _EXPORTS = {  # public name -> the module that defines it (imported when first used)
     "run": "api",
     "Run": "api",
+    "study": "api",
+    "Study": "api",
     "load_scene": "scene",
     "scene_from_dict": "scene",
     "load_run": "results",

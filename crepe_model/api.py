@@ -189,3 +189,93 @@ def run(scene: Scene | str | Path | Mapping[str, object],
     if out_dir is not None:
         outcome.save(out_dir, plots)
     return outcome
+
+
+@dataclass
+class Study:
+    """A finished parametric study: the sweep, its points (:class:`SweepOutcome`: rows,
+    computed, cached, failed), the tables written (points.csv, impact.md, ...) and where."""
+
+    sweep: Any  # crepe_model.sweep.Sweep
+    outcome: Any  # crepe_model.sweep.SweepOutcome
+    tables: list[Path]
+    directory: Path
+
+    @property
+    def rows(self) -> list[dict]:
+        """One dict per stored point: its overrides and its summary (SI)."""
+        return self.outcome.rows
+
+    @property
+    def impact(self) -> dict[str, dict[str, float]]:
+        """Table 2.1's impact factors: varied key -> output -> relative change ratio."""
+        from .sweep import impact_factors
+
+        return impact_factors(self.sweep, self.rows)
+
+    def counts(self) -> str:
+        """The line ``crepe sweep`` ends with: ``points: total T, computed C, cached K``."""
+        out = self.outcome
+        failed = f", failed {len(out.failed)}" if out.failed else ""
+        return f"points: total {out.total}, computed {out.computed}, cached {out.cached}{failed}"
+
+    def __repr__(self) -> str:
+        return f"Study of {self.sweep.base} in {self.directory}: {self.counts()}"
+
+
+@contextmanager
+def point_bar(points: int, label: str) -> Iterator[Callable[[int, int], None]]:
+    """A tqdm bar over a sweep's points; yields the ``progress`` callback of run_sweep."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=points, unit="point", desc=label)
+
+    def update(done: int, total: int) -> None:
+        bar.total = total  # distinct scenes: two points may resolve to one
+        bar.update(done - bar.n)
+
+    try:
+        yield update
+    finally:
+        bar.close()
+
+
+def as_sweep(sweep: Any, vary: Mapping[str, list] | None = None,
+             tie: Mapping[str, Mapping[str, list]] | None = None, design: str | None = None):
+    """A checked Sweep: ``sweep`` is a sweep file, or with ``vary`` the base scene file
+    (``tie`` and ``design`` as a sweep file's), or a Sweep already."""
+    from .sweep import Sweep, load_sweep, make_sweep
+
+    if isinstance(sweep, Sweep):
+        return sweep
+    if vary is not None:
+        return make_sweep(sweep, dict(vary), dict(tie or {}), design or "product")
+    return load_sweep(sweep, design)
+
+
+def study(sweep: Any, output_dir: str | Path | None = None, *,
+          vary: Mapping[str, list] | None = None,
+          tie: Mapping[str, Mapping[str, list]] | None = None, design: str | None = None,
+          workers: int = 1, scheduler: str | None = None, progress: bool = True) -> Study:
+    """Run a parametric study as ``crepe sweep`` does (``sweep`` as in :func:`as_sweep`):
+    every point not stored yet in ``output_dir`` (default ``runs/<file name>``), in ``workers``
+    local processes or on the Dask cluster at ``scheduler``; then its tables. A point that
+    fails is in ``outcome.failed`` and not stored. Stopped with Ctrl-C, the tables of the
+    stored points are written and the UserInterruptError says where."""
+    from .sweep import run_sweep, write_tables
+
+    plan = as_sweep(sweep, vary, tie, design)
+    out = Path(output_dir) if output_dir is not None else Path("runs") / plan.source.stem
+    bar = point_bar(len(plan.points()), plan.source.stem) if progress else nullcontext(None)
+    try:
+        with bar as update:
+            outcome = run_sweep(plan, out, workers=workers, scheduler=scheduler,
+                                progress=update)
+    except UserInterruptError as error:
+        if error.partial is None or not error.partial.rows:
+            raise
+        written = write_tables(plan, error.partial, out)
+        raise UserInterruptError(f"{error}\nthe tables of the {len(error.partial.rows)} stored "
+                                 f"points are in {out} ({', '.join(p.name for p in written)})"
+                                 ) from None
+    return Study(plan, outcome, write_tables(plan, outcome, out), out)

@@ -232,40 +232,21 @@ def dry_run(sweep, out: Path) -> int:
 def command_sweep(args: argparse.Namespace) -> int:
     """Run a parametric study; the last line counts the points. A point that fails is
     reported and not stored (a rerun retries it); the others go on. Status 2 if any failed."""
-    from .sweep import load_sweep, run_sweep, write_tables
+    from .api import as_sweep, study
 
-    sweep = load_sweep(args.sweep, design=args.design)
+    plan = as_sweep(args.sweep, design=args.design)
     out = Path(args.output) if args.output else Path("runs") / Path(args.sweep).stem
     if args.dry_run:
-        return dry_run(sweep, out)
-    bar = tqdm(total=len(sweep.points()), unit="point", desc=Path(args.sweep).stem)
-
-    def update(done: int, total: int) -> None:
-        bar.total = total  # distinct scenes: two points may resolve to one
-        bar.update(done - bar.n)
-
-    try:
-        outcome = run_sweep(sweep, out, workers=args.workers, scheduler=args.scheduler,
-                            progress=update)
-    except UserInterruptError as error:
-        if error.partial is None or not error.partial.rows:
-            raise
-        written = write_tables(sweep, error.partial, out)
-        raise UserInterruptError(f"{error}\nthe tables of the {len(error.partial.rows)} stored "
-                                 f"points are in {out} ({', '.join(p.name for p in written)})"
-                                 ) from None
-    finally:
-        bar.close()
-    for path in write_tables(sweep, outcome, out):
+        return dry_run(plan, out)
+    done = study(plan, out, workers=args.workers, scheduler=args.scheduler)
+    for path in done.tables:
         print(path)
-    for point, message in outcome.failed:
+    for point, message in done.outcome.failed:
         sets = " ".join(f'--set "{key}={value}"' for key, value in point.items())
         print(f"error: point {json.dumps(point)} failed: {message}\n  to look at it alone: "
-              f"crepe run {sweep.base} {sets} -o {out / 'failed_point'}", file=sys.stderr)
-    failed = f", failed {len(outcome.failed)}" if outcome.failed else ""
-    print(f"points: total {outcome.total}, computed {outcome.computed}, "
-          f"cached {outcome.cached}{failed}")
-    return 2 if outcome.failed else 0
+              f"crepe run {plan.base} {sets} -o {out / 'failed_point'}", file=sys.stderr)
+    print(done.counts())
+    return 2 if done.outcome.failed else 0
 
 
 def command_bench(args: argparse.Namespace) -> None:

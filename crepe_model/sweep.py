@@ -109,22 +109,29 @@ def load_sweep(path: str | Path, design: str | None = None) -> Sweep:
     if unknown:
         raise CrepeError(f"{path}: unknown key(s) {unknown}; a sweep has base, [vary], "
                          "optionally [tie.KEY] tables and design")
-    design = design or data.get("design", "product")
-    if design not in DESIGNS:
-        raise CrepeError(f"{path}: design = {design!r} (in the file or --design): expected one of "
-                         f"{', '.join(repr(d) for d in DESIGNS)}")
     if not isinstance(data.get("base"), str):
         raise CrepeError(f'{path}: base = "scene.toml" (a path) is required')
     base = Path(data["base"])
-    base = base if base.is_absolute() else path.parent / base
-    vary = data.get("vary")
+    return make_sweep(base if base.is_absolute() else path.parent / base, data.get("vary"),
+                      data.get("tie", {}), design or data.get("design", "product"), path)
+
+
+def make_sweep(base: str | Path, vary: object, tie: object = None, design: str = "product",
+               source: str | Path | None = None) -> Sweep:
+    """A checked sweep over the scene file ``base`` (a sweep file's contents, or a script's
+    arguments; ``source`` names it in messages); every point's scene is validated before
+    anything runs."""
+    base = Path(base)
+    source = Path(source) if source is not None else base
+    if design not in DESIGNS:
+        raise CrepeError(f"{source}: design = {design!r} (in the file or --design): expected "
+                         f"one of {', '.join(repr(d) for d in DESIGNS)}")
     if not isinstance(vary, dict) or not vary:
-        raise CrepeError(f"{path}: [vary] must map dotted scene keys to lists of values")
+        raise CrepeError(f"{source}: [vary] must map dotted scene keys to lists of values")
     for key, values in vary.items():
         if not isinstance(values, list) or not values:
-            raise CrepeError(f'{path}: [vary] "{key}" = {values!r}: expected a non-empty list')
-    tie = check_ties(path, vary, data.get("tie", {}))
-    sweep = Sweep(base, vary, path, tie, design)
+            raise CrepeError(f'{source}: [vary] "{key}" = {values!r}: expected a non-empty list')
+    sweep = Sweep(base, vary, source, check_ties(source, vary, tie or {}), design)
     for point in sweep.points():
         load_scene(base, point)  # a bad key or value is refused here, before any run
     return sweep

@@ -2,13 +2,14 @@
 saved the same way, and user errors raised before anything runs."""
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import crepe, creping_dict, to_toml
+from conftest import crepe, creping_dict, small_scene_toml, to_toml
 
 import crepe_model
 from crepe_model.errors import CrepeError, SceneError, SimulationError
@@ -116,3 +117,32 @@ def test_the_readme_python_example_runs(tmp_path, monkeypatch):
     assert outcome.summary["wavelength"] > 0.0, "the Fig. 2.10 scene forms a crepe"
     assert (tmp_path / "runs" / "fig2_10_90deg" / "crepe.gif").stat().st_size > 0
     assert namespace["data"].scene["blade"]["angle"] == pytest.approx(np.pi / 2)
+    study = namespace["study"]
+    assert study.counts() == "points: total 2, computed 2, cached 0"
+    assert "creping_force_mean" in study.impact["blade.angle"]
+    assert (tmp_path / "runs" / "angles" / "points.csv").exists()
+
+
+def test_a_study_from_python_is_the_sweep_file_s_study(tmp_path):
+    base = tmp_path / "base.toml"
+    base.write_text(small_scene_toml("reel_speed = \"14 m/s\"", "8 us"))
+    vary = {"blade.angle": ["80 deg", "90 deg"], "process.creping_ratio": [0.2, 0.4]}
+    (tmp_path / "sweep.toml").write_text(
+        'base = "base.toml"\n[vary]\n' + "".join(f'"{k}" = {json.dumps(v)}\n'
+                                                 for k, v in vary.items()))
+    done = crepe("sweep", tmp_path / "sweep.toml", "-o", tmp_path / "out", "--workers", "2")
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines()[-1] == "points: total 4, computed 4, cached 0"
+
+    again = crepe_model.study(base, tmp_path / "out", vary=vary, progress=False)
+    assert again.counts() == "points: total 4, computed 0, cached 4"  # the same four scenes
+    assert [row["process.creping_ratio"] for row in again.rows] == [0.2, 0.4, 0.2, 0.4]
+    assert {row["blade.angle"] for row in again.rows} == {"80 deg", "90 deg"}
+    assert set(again.impact) == set(vary)
+    assert all(math.isfinite(v) for v in again.impact["blade.angle"].values())
+    assert (tmp_path / "out" / "impact.md") in again.tables
+    with pytest.raises(CrepeError, match=r'\[vary\] "blade.angle" = \[\]: expected a non-empty'):
+        crepe_model.study(base, tmp_path / "never", vary={"blade.angle": []})
+    with pytest.raises(SceneError, match=r"\[blade\] angel"):
+        crepe_model.study(base, tmp_path / "never", vary={"blade.angel": ["80 deg"]})
+    assert not (tmp_path / "never").exists()

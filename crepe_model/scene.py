@@ -29,9 +29,11 @@ from crepe_model.units import (
     ANGLE,
     DIMENSIONLESS,
     describe_dimension,
+    example_unit,
     format_si,
     format_value,
     rounded_up,
+    si_unit,
     to_si,
 )
 
@@ -271,6 +273,17 @@ def _at_least(minimum: int) -> Check:
         return None if value >= minimum else f"must be an integer >= {minimum}"
 
     return check
+
+
+def _meant_with_unit(raw: object, spec: Field) -> str:
+    """For a bare number out of range that would be in range in the unit of the messages'
+    example (``angle = 90``, read as 90 rad): a hint that it was read in SI; else empty."""
+    if isinstance(raw, bool) or not isinstance(raw, numbers.Real) or spec.dimension == INTEGER:
+        return ""
+    unit = example_unit(spec.dimension)
+    if not unit or spec.check(to_si(f"{raw} {unit}", spec.dimension, "value")) is not None:
+        return ""
+    return f'; a bare number is in {si_unit(spec.dimension)}: did you mean "{raw} {unit}"?'
 
 
 @dataclass(frozen=True)
@@ -688,7 +701,7 @@ class _Loader:
         if spec.check is not None:
             reason = spec.check(value)
             if reason is not None:
-                raise self.error(table, key, reason, raw)
+                raise self.error(table, key, reason + _meant_with_unit(raw, spec), raw)
         return value
 
     def _to_int(self, table: str, key: str, raw: object) -> int:

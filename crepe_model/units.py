@@ -106,6 +106,17 @@ def si_unit(dimension: str) -> str:
     return description[2]
 
 
+def example_unit(dimension: str) -> str:
+    """The unit of the example that messages give for ``dimension`` ("deg" for an angle, "um"
+    for a length); empty if there is none."""
+    description = _lookup(dimension) if dimension != DIMENSIONLESS else None
+    if description is None:
+        return ""
+    quoted = re.search(r'"([^"]+)"', description[1])
+    match = _NUMBER_RE.match(quoted.group(1)) if quoted else None
+    return match.group(2) if match else ""
+
+
 def rounded_up(value: float, step: float) -> float:
     """``value`` rounded up to a multiple of ``step`` (float noise of 1e-9 aside): a value a
     message can suggest that is enough as printed."""

@@ -667,6 +667,17 @@ def test_an_override_replaces_the_files_alternative(tmp_path: Path, overrides: d
             load_scene(write(tmp_path, data), overrides={"web.thickness": "40 um"})
 
 
+def test_a_bare_angle_in_degrees_is_told_it_was_read_in_rad(tmp_path: Path) -> None:
+    path = write(tmp_path, FULL)
+    with pytest.raises(SceneError, match=r'angle = 90: .*in rad: did you mean "90 deg"\?'):
+        load_scene(path, overrides={"blade.angle": 90})
+    for overrides in ({"blade.angle": 200}, {"blade.angle": "200 deg"},
+                      {"web.thickness": -5}, {"numerics.particles": 1}):
+        with pytest.raises(SceneError) as info:  # no unit would make these right
+            load_scene(path, overrides=overrides)
+        assert "did you mean" not in str(info.value)
+
+
 def test_parse_override_args() -> None:
     parsed = parse_override_args(
         ["blade.angle=90 deg", 'web.length = "5 mm"', "numerics.particles=301", "x.y=0.3"]

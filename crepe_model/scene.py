@@ -457,14 +457,31 @@ def scene_from_dict(
     """Validate and resolve a raw scene dict (as parsed from TOML) into a :class:`Scene`."""
     if not isinstance(data, Mapping):
         raise SceneError(f"{source}: a scene must be a table of tables, got {format_value(data)}")
-    data = copy.deepcopy(dict(data))
+    data = plain(data)
     loader = _Loader(source)
     for key, value in (overrides or {}).items():
-        loader.apply_override(data, key, value)
+        loader.apply_override(data, key, plain(value))
     loader.drop_replaced(data)
     loader.check_structure(data)
     values = loader.convert(data)
     return loader.build_scene(values, data)
+
+
+def plain(value: object) -> object:
+    """A copy of a scene value (or a table, or a list of values) with numpy's scalars as
+    Python's (``np.float32(0.25)`` -> 0.25, ``np.int64(61)`` -> 61): a script's values from
+    numpy load, hash and store as the same numbers written in a file."""
+    if isinstance(value, Mapping):
+        return {key: plain(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [plain(item) for item in value]
+    if isinstance(value, bool | str | int | float) or value is None:
+        return value
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Real):
+        return float(value)
+    return copy.deepcopy(value)
 
 
 def resolved_dict(scene: Scene) -> dict[str, dict[str, float | int]]:

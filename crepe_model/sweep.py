@@ -46,7 +46,7 @@ from pathlib import Path
 
 from .errors import CrepeError, UserInterruptError
 from .results import writable_directory, write_atomically
-from .scene import load_scene, resolved_dict, scene_hash
+from .scene import load_scene, plain, resolved_dict, scene_hash
 
 DESIGNS = ("product", "one_at_a_time")
 """How the points are laid out: the Cartesian product, or one key at a time from the base."""
@@ -131,7 +131,8 @@ def make_sweep(base: str | Path, vary: object, tie: object = None, design: str =
     for key, values in vary.items():
         if not isinstance(values, list) or not values:
             raise CrepeError(f'{source}: [vary] "{key}" = {values!r}: expected a non-empty list')
-    sweep = Sweep(base, vary, source, check_ties(source, vary, tie or {}), design)
+    vary, tie = plain(vary), plain(tie or {})  # numpy's numbers as Python's, for the JSON
+    sweep = Sweep(base, vary, source, check_ties(source, vary, tie), design)
     for point in sweep.points():
         load_scene(base, point)  # a bad key or value is refused here, before any run
     return sweep

@@ -13,7 +13,7 @@ from conftest import crepe, creping_dict, small_scene_toml, to_toml
 
 import crepe_model
 from crepe_model.errors import CrepeError, SceneError, SimulationError
-from crepe_model.scene import scene_from_dict
+from crepe_model.scene import scene_from_dict, scene_hash
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = {"duration": "5 us"}
@@ -146,3 +146,21 @@ def test_a_study_from_python_is_the_sweep_file_s_study(tmp_path):
     with pytest.raises(SceneError, match=r"\[blade\] angel"):
         crepe_model.study(base, tmp_path / "never", vary={"blade.angel": ["80 deg"]})
     assert not (tmp_path / "never").exists()
+
+
+def test_numpy_numbers_are_taken_as_the_same_numbers(tmp_path):
+    base = tmp_path / "base.toml"
+    base.write_text(small_scene_toml("creping_ratio = 0.3", "5 us"))
+    data = creping_dict(**SHORT)
+    data["process"]["creping_ratio"] = np.float32(0.25)  # as np.linspace and friends give
+    outcome = crepe_model.run(data, {"numerics.particles": np.int64(61)}, progress=False)
+    assert outcome.scene.numerics.particles == 61
+    assert outcome.scene.process.creping_ratio == 0.25
+    same = scene_from_dict({**creping_dict(**SHORT), "process": {
+        "yankee_speed": "20 m/s", "creping_ratio": 0.25}}, overrides={"numerics.particles": 61})
+    assert outcome.summary["scene_hash"] == scene_hash(same)
+    study = crepe_model.study(base, tmp_path / "out", progress=False,
+                              vary={"numerics.particles": list(np.array([51, 61]))})
+    assert [row["numerics.particles"] for row in study.rows] == [51, 61]
+    stored = [json.loads(p.read_text()) for p in (tmp_path / "out" / "points").glob("*.json")]
+    assert sorted(r["overrides"]["numerics.particles"] for r in stored) == [51, 61]

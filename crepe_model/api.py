@@ -4,6 +4,7 @@ Sec. 3.5: stretch and initial modulus with [tensile_test]) and, if asked, save a
 exactly as ``crepe run`` does. ``crepe run``, ``crepe demo`` and the sweeps call these
 functions."""
 
+import shutil
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
@@ -11,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from .checkpoint import STOPPED_DIR
-from .errors import SceneError, SimulationError, UserInterruptError
+from .errors import CrepeError, SceneError, SimulationError, UserInterruptError
 from .scene import Scene, load_scene, scene_from_dict
 
 FAILED_DIR = "failed"
@@ -168,26 +169,56 @@ def analysed(result: Any) -> Run:
     return Run(result, analysis, summary(result, analysis))
 
 
+def checkpoint_interval(every: str | float) -> float:
+    """``checkpoint_every`` (``--checkpoint-every``) as seconds of wall time: "10 min", "30 s"
+    or a number of seconds."""
+    from .units import to_si
+
+    name = "checkpoint_every (--checkpoint-every)"
+    seconds = to_si(every, "[time]", name)
+    if not seconds > 0.0:
+        raise CrepeError(f'{name} = {every!r}: expected a positive time, e.g. "10 min"')
+    return seconds
+
+
 def run(scene: Scene | str | Path | Mapping[str, object],
         overrides: Mapping[str, object] | None = None,
         output_dir: str | Path | None = None, *, plots: bool = False,
-        progress: bool = True) -> Run:
+        progress: bool = True, resume: bool = False, checkpoint_every: str | float | None = None,
+        summary_path: str | Path | None = None) -> Run:
     """Run a scene (creping, then relaxation and the tensile test with [tensile_test]) and
     analyse it; with ``output_dir``, save it there as ``crepe run -o`` does (``plots``: and
-    draw it), a failed or stopped run's records included. ``overrides`` as in
-    :func:`as_scene`. Bad input raises :class:`~crepe_model.errors.SceneError` before anything
-    runs; a blow-up raises :class:`~crepe_model.errors.SimulationError` saying where."""
+    draw it; ``summary_path``: the summary there instead), a failed or stopped run's records
+    included. ``resume`` goes on from the newest checkpoint in ``output_dir`` (a stopped run's,
+    or ``checkpoint_every``'s: one saved that often, e.g. "10 min" of wall time, for a run
+    killed outright). ``overrides`` as in :func:`as_scene`. Bad input raises
+    :class:`~crepe_model.errors.SceneError` before anything runs; a blow-up raises
+    :class:`~crepe_model.errors.SimulationError` saying where."""
+    from .checkpoint import CHECKPOINT, PeriodicCheckpoint, find_checkpoint, load_checkpoint
     from .results import writable_directory
 
     scene = as_scene(scene, overrides)
+    if output_dir is None and (resume or checkpoint_every is not None):
+        raise CrepeError("resume and checkpoint_every need an output_dir: the checkpoints are "
+                         "kept there")
     out_dir = writable_directory(Path(output_dir)) if output_dir is not None else None
+    if summary_path is not None:
+        writable_directory(Path(summary_path).parent)
+    periodic = (PeriodicCheckpoint(out_dir / CHECKPOINT, checkpoint_interval(checkpoint_every))
+                if checkpoint_every is not None else None)
+    state = load_checkpoint(find_checkpoint(out_dir), scene) if resume else None
     bar = progress_bar(scene, Path(scene.source).stem) if progress else nullcontext(None)
     with bar as update:
         result = run_keeping_partial(scene, out_dir, progress=update,
-                                     report=report_line if progress else None)
+                                     report=report_line if progress else None, resume=state,
+                                     checkpoint=periodic)
     outcome = analysed(result)
     if out_dir is not None:
-        outcome.save(out_dir, plots)
+        outcome.save(out_dir, plots, summary_path)
+        if resume:  # the stopped run's records are superseded by the whole run
+            shutil.rmtree(out_dir / STOPPED_DIR, ignore_errors=True)
+        if resume or periodic is not None:
+            (out_dir / CHECKPOINT).unlink(missing_ok=True)
     return outcome
 
 

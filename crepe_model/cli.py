@@ -4,7 +4,6 @@ layer over the library."""
 import argparse
 import json
 import os
-import shutil
 import signal
 import sys
 import warnings
@@ -14,7 +13,6 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from .checkpoint import STOPPED_DIR
 from .errors import CrepeError, UserInterruptError
 
 STOPPED_BY = [signal.SIGINT]  # the signal that stopped the command (SIGINT or SIGTERM)
@@ -35,42 +33,13 @@ def stopped_status() -> int:
 def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
                  overrides: list[str], plots: bool, resume: bool = False,
                  checkpoint_every: str | None = None) -> dict:
-    """Load, run (with ``resume``, go on from the newest checkpoint in ``out_dir``; with
-    ``checkpoint_every``, e.g. "10 min", save one that often), analyse, save (HDF5 + summary
-    JSON), optionally plot; return the summary."""
-    from .api import analysed, progress_bar, report_line, run_keeping_partial
-    from .checkpoint import CHECKPOINT, PeriodicCheckpoint, find_checkpoint, load_checkpoint
-    from .results import writable_directory
-    from .scene import load_scene, parse_override_args
+    """``crepe run``: :func:`crepe_model.api.run` of the scene file with the ``--set``
+    overrides, saved in ``out_dir``; its summary."""
+    from .api import run
+    from .scene import parse_override_args
 
-    scene = load_scene(scene_path, parse_override_args(overrides))
-    writable_directory(out_dir)  # before the run, not after it
-    if summary_path is not None:
-        writable_directory(summary_path.parent)
-    periodic = (PeriodicCheckpoint(out_dir / CHECKPOINT, checkpoint_interval(checkpoint_every))
-                if checkpoint_every is not None else None)
-    state = load_checkpoint(find_checkpoint(out_dir), scene) if resume else None
-    with progress_bar(scene, scene_path.stem) as update:
-        result = run_keeping_partial(scene, out_dir, progress=update, report=report_line,
-                                     resume=state, checkpoint=periodic)
-    outcome = analysed(result)
-    outcome.save(out_dir, plots, summary_path)
-    if resume:  # the stopped run's records are superseded by the whole run
-        shutil.rmtree(out_dir / STOPPED_DIR, ignore_errors=True)
-    if resume or periodic is not None:
-        (out_dir / CHECKPOINT).unlink(missing_ok=True)
-    return outcome.summary
-
-
-def checkpoint_interval(text: str) -> float:
-    """``--checkpoint-every`` as seconds of wall time ("10 min", "30 s", or seconds)."""
-    from .units import to_si
-
-    seconds = to_si(text, "[time]", "--checkpoint-every")
-    if not seconds > 0.0:
-        raise CrepeError(f"--checkpoint-every = {text!r}: expected a positive time, e.g. "
-                         '"10 min"')
-    return seconds
+    return run(scene_path, parse_override_args(overrides), out_dir, plots=plots, resume=resume,
+               checkpoint_every=checkpoint_every, summary_path=summary_path).summary
 
 
 def print_summary(digest: dict, out_dir: Path) -> None:

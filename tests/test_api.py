@@ -164,3 +164,38 @@ def test_numpy_numbers_are_taken_as_the_same_numbers(tmp_path):
     assert [row["numerics.particles"] for row in study.rows] == [51, 61]
     stored = [json.loads(p.read_text()) for p in (tmp_path / "out" / "points").glob("*.json")]
     assert sorted(r["overrides"]["numerics.particles"] for r in stored) == [51, 61]
+
+
+def test_a_run_stopped_in_a_notebook_resumes_to_the_uninterrupted_records(tmp_path,
+                                                                         monkeypatch):
+    from contextlib import contextmanager
+
+    from crepe_model import api
+    from crepe_model.errors import UserInterruptError
+
+    data = creping_dict(duration="20 us")
+    whole = crepe_model.run(data, progress=False)
+
+    @contextmanager
+    def kernel_interrupt_at_chunk_40(scene, label):  # what Jupyter's stop button does
+        calls = []
+
+        def update(done, total):
+            calls.append(done)
+            if len(calls) == 40:
+                raise KeyboardInterrupt
+
+        yield update
+
+    monkeypatch.setattr(api, "progress_bar", kernel_interrupt_at_chunk_40)
+    with pytest.raises(UserInterruptError, match="goes on from there"):
+        crepe_model.run(data, output_dir=tmp_path / "out")
+    assert (tmp_path / "out" / "interrupted" / "checkpoint.pkl").is_file()
+    resumed = crepe_model.run(data, output_dir=tmp_path / "out", progress=False, resume=True)
+    assert not (tmp_path / "out" / "interrupted").exists()
+    for name in ("time", "creping_force", "final_position", "final_velocity"):
+        assert np.array_equal(getattr(resumed.result, name), getattr(whole.result, name)), name
+    with pytest.raises(CrepeError, match="resume and checkpoint_every need an output_dir"):
+        crepe_model.run(data, resume=True)
+    with pytest.raises(SceneError, match=r"checkpoint_every \(--checkpoint-every\) = "):
+        crepe_model.run(data, output_dir=tmp_path / "out", checkpoint_every="5 kg")

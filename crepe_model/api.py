@@ -132,7 +132,8 @@ def save_partial_run(error: SimulationError, out_dir: Path) -> str:
         from .checkpoint import CHECKPOINT, save_checkpoint
 
         save_checkpoint(error.state, where / CHECKPOINT)
-        told += "; the same command with --resume goes on from there"
+        told += ("; the same command with --resume goes on from there (from Python, the same "
+                 "crepe_model.run with resume=True)")
     return told
 
 

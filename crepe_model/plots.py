@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from matplotlib.animation import PillowWriter
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -306,7 +305,9 @@ def plot_energy(data: RunData, out_dir: Path) -> list[Path]:
 
 
 def animate(data: RunData, out_dir: Path, max_frames: int = 80, fps: int = 10) -> list[Path]:
-    """GIF of the web near the blade over the snapshots (fixed axes) -> ``crepe.gif``."""
+    """GIF of the web near the blade over the snapshots (fixed axes) -> ``crepe.gif``. The
+    axes, the Yankee and the blade are drawn once; each frame redraws only the web and the
+    time over them (blitting)."""
     path = Path(out_dir) / "crepe.gif"
     path.parent.mkdir(parents=True, exist_ok=True)
     indices = snapshot_indices(len(data.snapshot_time), max(int(max_frames), 1))
@@ -314,19 +315,60 @@ def animate(data: RunData, out_dir: Path, max_frames: int = 80, fps: int = 10) -
     width = 6.0
     height = min(max(width * window.aspect, 2.0), 6.0) + 0.9
     fig = _figure(width, height)
+    fig.set_dpi(90)
     ax = fig.add_subplot()
-    writer = PillowWriter(fps=fps)
-    with writer.saving(fig, str(path), dpi=90):
-        if indices.size == 0:
-            _message(ax, "no snapshots recorded")
-            writer.grab_frame()
-        else:
-            artist = WebArtist(ax, data, window, legend=True)
-            fig.tight_layout()
-            for index in indices:
-                artist.show(int(index))
-                writer.grab_frame()
+    canvas = fig.canvas
+    if indices.size == 0:
+        _message(ax, "no snapshots recorded")
+        canvas.draw()
+        frames = [np.asarray(canvas.buffer_rgba())[..., :3].copy()]
+    else:
+        artist = WebArtist(ax, data, window, legend=True)  # its web empty until shown
+        ax.set_title("t = 0.00 us", fontsize=9)  # the layout keeps room for the time
+        fig.tight_layout()
+        ax.title.set_visible(False)
+        canvas.draw()
+        background = canvas.copy_from_bbox(fig.bbox)
+        ax.title.set_visible(True)
+        moving = (artist.line, artist.bonded, artist.free, ax.title)
+        frames = []
+        for index in indices:
+            artist.show(int(index))
+            canvas.restore_region(background)
+            for item in moving:
+                ax.draw_artist(item)
+            frames.append(np.asarray(canvas.buffer_rgba())[..., :3].copy())
+    images = paletted(frames)
+    images[0].save(path, save_all=True, append_images=images[1:], duration=int(1000 / fps),
+                   loop=0)
     return [path]
+
+
+def packed_rgb(rgb: np.ndarray) -> np.ndarray:
+    """RGB (..., 3) uint8 as one 24-bit integer per pixel."""
+    rgb = rgb.astype(np.uint32)
+    return (rgb[..., 0] << 16) | (rgb[..., 1] << 8) | rgb[..., 2]
+
+
+def paletted(frames: list[np.ndarray]):
+    """GIF frames from RGB arrays, on one palette: the 256 commonest colours of every eighth
+    frame, exactly (the background stays pure white); a colour outside it takes the nearest."""
+    from PIL import Image
+
+    sample = np.stack(frames[:: max(len(frames) // 8, 1)])
+    colours, counts = np.unique(packed_rgb(sample), return_counts=True)
+    common = colours[np.argsort(counts)[::-1][:256]]
+    palette = np.stack([(common >> 16) & 255, (common >> 8) & 255, common & 255], axis=1)
+    images = []
+    for frame in frames:
+        present, inverse = np.unique(packed_rgb(frame), return_inverse=True)
+        rgb = np.stack([(present >> 16) & 255, (present >> 8) & 255, present & 255], axis=1)
+        distance = ((rgb[:, None, :].astype(np.int32) - palette[None, :, :]) ** 2).sum(axis=2)
+        index = distance.argmin(axis=1).astype(np.uint8)[inverse].reshape(frame.shape[:2])
+        image = Image.fromarray(index, mode="P")
+        image.putpalette(palette.astype(np.uint8).ravel().tolist())
+        images.append(image)
+    return images
 
 
 def plot_all(data: RunData, out_dir: Path) -> list[Path]:

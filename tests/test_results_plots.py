@@ -238,6 +238,46 @@ def test_plot_all_writes_files_and_gif(tmp_path: Path) -> None:
         assert gif.n_frames > 1
 
 
+def test_each_gif_frame_is_its_snapshot_drawn_whole(tmp_path: Path) -> None:
+    # the frames redraw only the web and the time over a background drawn once (blitting):
+    # each must be the figure drawn from scratch for that snapshot, on a white background
+    save_run(make_result(), make_analysis(), tmp_path)
+    data = load_run(tmp_path)
+    plots.animate(data, tmp_path)
+    indices = plots.snapshot_indices(len(data.snapshot_time), 80)
+    with Image.open(tmp_path / "crepe.gif") as gif:
+        assert gif.n_frames == indices.size
+        for frame in (0, indices.size // 2, indices.size - 1):
+            gif.seek(frame)
+            drawn = np.asarray(gif.convert("RGB")).astype(int)
+            whole = whole_frame(data, int(indices[frame])).astype(int)
+            assert drawn.shape == whole.shape
+            assert (drawn[2, 2] == 255).all()
+            differing = np.abs(drawn - whole).sum(axis=2) > 30  # beyond the palette's error
+            # measured: 13-18 pixels of 335 340; a time not redrawn gives 224, a background
+            # not restored 641
+            assert differing.sum() <= 60, (frame, differing.sum())
+        gif.seek(0)
+        first = np.asarray(gif.convert("RGB")).astype(int)
+        gif.seek(indices.size - 1)
+        assert (np.abs(np.asarray(gif.convert("RGB")).astype(int) - first).sum(axis=2)
+                > 30).mean() > 0.001, "the web moves"
+
+
+def whole_frame(data, index: int) -> np.ndarray:
+    """Snapshot ``index`` as the animation lays it out, drawn from scratch."""
+    window = plots.zoom_window(data)
+    fig = plots._figure(6.0, min(max(6.0 * window.aspect, 2.0), 6.0) + 0.9)
+    fig.set_dpi(90)
+    ax = fig.add_subplot()
+    artist = plots.WebArtist(ax, data, window, legend=True)
+    ax.set_title("t = 0.00 us", fontsize=9)
+    fig.tight_layout()
+    artist.show(index)
+    fig.canvas.draw()
+    return np.asarray(fig.canvas.buffer_rgba())[..., :3]
+
+
 def test_plots_handle_no_crepe_and_no_debonding(tmp_path: Path) -> None:
     result = make_result(n_snapshots=2)
     result.snapshot_bonded[:] = True

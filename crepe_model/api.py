@@ -199,9 +199,14 @@ def run(scene: Scene | str | Path | Mapping[str, object],
     from .results import writable_directory
 
     scene = as_scene(scene, overrides)
-    if output_dir is None and (resume or checkpoint_every is not None):
-        raise CrepeError("resume and checkpoint_every need an output_dir: the checkpoints are "
-                         "kept there")
+    if output_dir is None:
+        needing = [name for name, given in (("plots", plots), ("resume", resume),
+                                            ("checkpoint_every", checkpoint_every is not None),
+                                            ("summary_path", summary_path is not None)) if given]
+        if needing:
+            verb = "needs" if len(needing) == 1 else "need"
+            raise CrepeError(f"{' and '.join(needing)} {verb} an output_dir: the run's files are "
+                             "kept there (or save it later: outcome.save(DIR, plots=True))")
     out_dir = writable_directory(Path(output_dir)) if output_dir is not None else None
     if summary_path is not None:
         writable_directory(Path(summary_path).parent)

@@ -195,7 +195,9 @@ def test_a_run_stopped_in_a_notebook_resumes_to_the_uninterrupted_records(tmp_pa
     assert not (tmp_path / "out" / "interrupted").exists()
     for name in ("time", "creping_force", "final_position", "final_velocity"):
         assert np.array_equal(getattr(resumed.result, name), getattr(whole.result, name)), name
-    with pytest.raises(CrepeError, match="resume and checkpoint_every need an output_dir"):
+    with pytest.raises(CrepeError, match="^resume needs an output_dir"):
         crepe_model.run(data, resume=True)
+    with pytest.raises(CrepeError, match="^plots and summary_path need an output_dir"):
+        crepe_model.run(data, plots=True, summary_path=tmp_path / "s.json")
     with pytest.raises(SceneError, match=r"checkpoint_every \(--checkpoint-every\) = "):
         crepe_model.run(data, output_dir=tmp_path / "out", checkpoint_every="5 kg")

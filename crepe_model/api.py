@@ -301,6 +301,9 @@ def study(sweep: Any, output_dir: str | Path | None = None, *,
     stored points are written and the UserInterruptError says where."""
     from .sweep import run_sweep, write_tables
 
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise CrepeError(f"workers = {workers!r}: expected a whole number >= 1 (local worker "
+                         "processes)")
     plan = as_sweep(sweep, vary, tie, design)
     out = Path(output_dir) if output_dir is not None else Path("runs") / plan.source.stem
     bar = point_bar(len(plan.points()), plan.source.stem) if progress else nullcontext(None)

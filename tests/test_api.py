@@ -145,6 +145,9 @@ def test_a_study_from_python_is_the_sweep_file_s_study(tmp_path):
         crepe_model.study(base, tmp_path / "never", vary={"blade.angle": []})
     with pytest.raises(SceneError, match=r"\[blade\] angel"):
         crepe_model.study(base, tmp_path / "never", vary={"blade.angel": ["80 deg"]})
+    for workers in (0, "2", 1.5):
+        with pytest.raises(CrepeError, match=f"workers = {workers!r}: expected a whole number"):
+            crepe_model.study(base, tmp_path / "never", vary=vary, workers=workers)
     assert not (tmp_path / "never").exists()
 
 

@@ -24,6 +24,8 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from crepe_model.errors import SceneError
 from crepe_model.units import (
     ANGLE,
@@ -468,19 +470,15 @@ def scene_from_dict(
 
 
 def plain(value: object) -> object:
-    """A copy of a scene value (or a table, or a list of values) with numpy's scalars as
-    Python's (``np.float32(0.25)`` -> 0.25, ``np.int64(61)`` -> 61): a script's values from
-    numpy load, hash and store as the same numbers written in a file."""
+    """A copy of a scene value (or a table, or a list of values) with numpy's scalars and
+    arrays as Python's (``np.float32(0.25)`` -> 0.25, ``np.int64(61)`` -> 61, an array -> a
+    list): a script's values from numpy load, hash and store as the numbers of a file."""
     if isinstance(value, Mapping):
         return {key: plain(item) for key, item in value.items()}
+    if isinstance(value, np.ndarray | np.generic):
+        value = value.tolist()  # Python's numbers, nested lists for an array
     if isinstance(value, list | tuple):
         return [plain(item) for item in value]
-    if isinstance(value, bool | str | int | float) or value is None:
-        return value
-    if isinstance(value, numbers.Integral):
-        return int(value)
-    if isinstance(value, numbers.Real):
-        return float(value)
     return copy.deepcopy(value)
 
 

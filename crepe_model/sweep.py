@@ -126,12 +126,12 @@ def make_sweep(base: str | Path, vary: object, tie: object = None, design: str =
     if design not in DESIGNS:
         raise CrepeError(f"{source}: design = {design!r} (in the file or --design): expected "
                          f"one of {', '.join(repr(d) for d in DESIGNS)}")
+    vary, tie = plain(vary), plain(tie or {})  # numpy's arrays and numbers as Python's
     if not isinstance(vary, dict) or not vary:
         raise CrepeError(f"{source}: [vary] must map dotted scene keys to lists of values")
     for key, values in vary.items():
         if not isinstance(values, list) or not values:
             raise CrepeError(f'{source}: [vary] "{key}" = {values!r}: expected a non-empty list')
-    vary, tie = plain(vary), plain(tie or {})  # numpy's numbers as Python's, for the JSON
     sweep = Sweep(base, vary, source, check_ties(source, vary, tie), design)
     for point in sweep.points():
         load_scene(base, point)  # a bad key or value is refused here, before any run

@@ -163,7 +163,7 @@ def test_numpy_numbers_are_taken_as_the_same_numbers(tmp_path):
         "yankee_speed": "20 m/s", "creping_ratio": 0.25}}, overrides={"numerics.particles": 61})
     assert outcome.summary["scene_hash"] == scene_hash(same)
     study = crepe_model.study(base, tmp_path / "out", progress=False,
-                              vary={"numerics.particles": list(np.array([51, 61]))})
+                              vary={"numerics.particles": np.array([51, 61])})
     assert [row["numerics.particles"] for row in study.rows] == [51, 61]
     stored = [json.loads(p.read_text()) for p in (tmp_path / "out" / "points").glob("*.json")]
     assert sorted(r["overrides"]["numerics.particles"] for r in stored) == [51, 61]

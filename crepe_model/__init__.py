@@ -21,6 +21,7 @@ _EXPORTS = {  # public name -> the module that defines it (imported when first u
     "Run": "api",
     "study": "api",
     "Study": "api",
+    "compare_to_lab": "api",
     "load_scene": "scene",
     "scene_from_dict": "scene",
     "load_run": "results",

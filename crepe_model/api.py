@@ -228,6 +228,24 @@ def run(scene: Scene | str | Path | Mapping[str, object],
     return outcome
 
 
+def compare_to_lab(run: Run | str | Path, lab: str | Path | list[str | Path]) -> dict:
+    """``crepe compare``: a saved run's virtual tensile test (a Run saved to a folder, or the
+    folder or run.h5) against laboratory curves, one CSV file per specimen; the same figures
+    for both (initial modulus, stretch, end strain, peak load, inflection), the laboratory's
+    as the mean over its specimens, with the relative differences
+    (:func:`crepe_model.compare.compare`)."""
+    from .compare import compare
+    from .results import load_run
+
+    if isinstance(run, Run):
+        if run.directory is None:
+            raise CrepeError("compare_to_lab reads a saved run: give crepe_model.run an "
+                             "output_dir, or outcome.save(DIR) first")
+        run = run.directory
+    data = load_run(Path(run))
+    return compare(data.tensile, data.scene, lab)
+
+
 @dataclass
 class Study:
     """A finished parametric study: the sweep, its points (:class:`SweepOutcome`: rows,

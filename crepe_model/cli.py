@@ -145,12 +145,11 @@ def command_validate(args: argparse.Namespace) -> None:
 def command_compare(args: argparse.Namespace) -> None:
     """A run's virtual tensile test against laboratory curves (one file per specimen): the
     same figures for both, the laboratory's as the mean over its specimens."""
-    from .compare import as_json, compare
-    from .results import load_run
+    from .api import compare_to_lab
+    from .compare import as_json
 
-    run = load_run(args.run)
     writable_outputs(args.json, args.plot)
-    result = compare(run.tensile, run.scene, args.lab)
+    result = compare_to_lab(args.run, args.lab)
     scale, unit = (1e-6, "MPa") if result["load"] == "stress" else (1.0, "N/m")
     shown = {"initial_modulus": (scale, unit), "stretch": (100.0, "%"),
              "end_strain": (100.0, "%"), "peak_load": (scale, unit),

@@ -231,6 +231,29 @@ def test_compare_finds_its_own_curve_identical(tested, tmp_path):
     assert (tmp_path / "c.png").stat().st_size > 0
 
 
+def test_compare_to_lab_from_python_is_crepe_compare(tested, tmp_path):
+    import crepe_model
+    from crepe_model.api import analysed
+    from crepe_model.errors import CrepeError
+
+    outcome = analysed(tested)
+    test = tested.tensile
+    rows = [(100 * e, s / 1e6, 1) for e, s in zip(test.strain, test.stress, strict=True)]
+    lab = write_curve(tmp_path / "lab.csv", "strain [%],stress [MPa],specimen", rows)
+    with pytest.raises(CrepeError, match="reads a saved run: .*outcome.save"):
+        crepe_model.compare_to_lab(outcome, lab)
+    outcome.save(tmp_path / "run")
+    result = crepe_model.compare_to_lab(outcome, [lab])
+    assert result["load"] == "stress" and result["specimens"] == [str(lab)]
+    assert result["figures"]["stretch"]["simulation"] == pytest.approx(test.stretch)
+    for name in ("initial_modulus", "stretch", "end_strain", "peak_load"):
+        assert abs(result["figures"][name]["relative_difference"]) < 1e-9, name
+    from crepe_model.compare import as_json
+
+    by_path = crepe_model.compare_to_lab(tmp_path / "run" / "run.h5", lab)
+    assert as_json(by_path)["figures"] == as_json(result)["figures"]  # NaN as None
+
+
 def test_compare_reads_a_tension_per_width_and_stops_at_the_break(tested, tmp_path):
     from crepe_model.compare import compare
 

@@ -350,6 +350,12 @@ def packed_rgb(rgb: np.ndarray) -> np.ndarray:
     return (rgb[..., 0] << 16) | (rgb[..., 1] << 8) | rgb[..., 2]
 
 
+def unpacked_rgb(packed: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`packed_rgb`: (..., 3) int32 channels."""
+    return np.stack([(packed >> 16) & 255, (packed >> 8) & 255, packed & 255],
+                    axis=-1).astype(np.int32)
+
+
 def paletted(frames: list[np.ndarray]):
     """GIF frames from RGB arrays, on one palette: the 256 commonest colours of every eighth
     frame, exactly (the background stays pure white); a colour outside it takes the nearest."""
@@ -357,16 +363,15 @@ def paletted(frames: list[np.ndarray]):
 
     sample = np.stack(frames[:: max(len(frames) // 8, 1)])
     colours, counts = np.unique(packed_rgb(sample), return_counts=True)
-    common = colours[np.argsort(counts)[::-1][:256]]
-    palette = np.stack([(common >> 16) & 255, (common >> 8) & 255, common & 255], axis=1)
+    palette = unpacked_rgb(colours[np.argsort(counts)[::-1][:256]])
+    entries = palette.astype(np.uint8).ravel().tolist()
     images = []
     for frame in frames:
         present, inverse = np.unique(packed_rgb(frame), return_inverse=True)
-        rgb = np.stack([(present >> 16) & 255, (present >> 8) & 255, present & 255], axis=1)
-        distance = ((rgb[:, None, :].astype(np.int32) - palette[None, :, :]) ** 2).sum(axis=2)
+        distance = ((unpacked_rgb(present)[:, None, :] - palette[None, :, :]) ** 2).sum(axis=2)
         index = distance.argmin(axis=1).astype(np.uint8)[inverse].reshape(frame.shape[:2])
         image = Image.fromarray(index, mode="P")
-        image.putpalette(palette.astype(np.uint8).ravel().tolist())
+        image.putpalette(entries)
         images.append(image)
     return images
 

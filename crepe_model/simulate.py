@@ -3,7 +3,7 @@
 import time as wallclock
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -69,7 +69,6 @@ class RunResult:
     interlayer_broken_fraction: float | None = None  # [layers]: share of failed bonds (3.7)
     final_plastic: dict[str, np.ndarray] | None = None  # [web.plasticity]: state at the end
     tensile: object | None = None  # crepe_model.tensile.TensileResult when [tensile_test]
-    extras: dict = field(default_factory=dict)
 
     @property
     def particle_steps_per_second(self) -> float:

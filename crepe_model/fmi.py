@@ -6,6 +6,7 @@ InitialUnknowns, DefaultExperiment and log categories. pythonfmu's own descripti
 most of these; its binary never reads the file, so replacing it is safe.
 """
 
+import json
 import math
 from collections.abc import Callable, Iterable, MutableMapping
 from dataclasses import dataclass
@@ -191,25 +192,46 @@ class PlantModel:
 
 class GuardedSlave:
     """The FMI 2.0 rules on calls that pythonfmu leaves to the slave (mixed in before
-    pythonfmu's Fmi2Slave). pythonfmu turns any exception in a setter into fmi2Fatal, after
+    pythonfmu's Fmi2Slave). pythonfmu turns any exception in a call into fmi2Fatal, after
     which the next call crashes the host; so a value for an output, for a reference no
-    variable has or of the wrong type is ignored and logged as an error, and the next
-    doStep is discarded with the same message. A doStep is also discarded for a step size
-    that is not > 0 and for a step that starts before the end of the last one (the outputs
-    would depend on a history the master has skipped back over: it must restore a saved
-    FMU state to go back). ``clock`` is the end of the last accepted step; the slave's FMU
-    state must carry it."""
+    variable has, of the wrong type or for a fixed parameter after initialisation is ignored
+    and logged as an error, and the next doStep is discarded with the same message; so is a
+    state that fmi2SetFMUstate cannot restore (the instance keeps its own). A doStep is also
+    discarded outside Step Mode (before initialisation, after fmi2Terminate), for a step size
+    that is not > 0 and for a step that starts before the last one ended (or before the
+    experiment's start): the outputs depend on the history, so going back in time takes a
+    saved FMU state. A step that starts after the last one ended is taken with a warning.
+    ``mode`` follows FMI's states ("instantiated", "initialization", "step", "terminated");
+    subclasses call :meth:`enter_step_mode` at the end of exitInitializationMode and
+    implement ``restore_state`` for ``_get_fmu_state``'s states. ``clock`` is the end of the
+    last accepted step; the FMU state must carry it."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
+        self.mode = "instantiated"
+        self.start_time: float | None = None  # from fmi2SetupExperiment
         self.clock: float | None = None
         self.misuse = ""
-        self.allowed: dict[tuple[str, bool], frozenset[int]] = {}  # (kind, setting) -> refs
+        self.allowed: dict[tuple, frozenset[int]] = {}  # (kind, setting, mode) -> refs
+
+    def setup_experiment(self, start_time: float) -> None:
+        self.start_time = float(start_time or 0.0)
+
+    def enter_initialization_mode(self) -> None:
+        self.mode = "initialization"
+
+    def enter_step_mode(self) -> None:
+        """End of exitInitializationMode: the first step starts at the experiment's start."""
+        self.mode = "step"
+        self.clock = self.start_time
+
+    def terminate(self) -> None:
+        self.mode = "terminated"
 
     def allowed_refs(self, kind: str, setting: bool) -> frozenset[int]:
-        """The references a getter (or setter) of ``kind`` may touch, found once (the
-        variables are all registered by the first call)."""
-        key = (kind, setting)
+        """The references a getter (or setter) of ``kind`` may touch in this mode, found
+        once per mode (the variables are all registered by the first call)."""
+        key = (kind, setting, self.mode)
         if key not in self.allowed:
             self.allowed[key] = frozenset(
                 vr for vr in self.vars if not self.misused(vr, kind, "", setting))
@@ -249,6 +271,11 @@ class GuardedSlave:
         if setting and var.setter is None:
             return (f"{call}: {var.name} (valueReference {vr}) is an output; only inputs and "
                     "parameters can be set")
+        fixed = getattr(var.variability, "name", "") == "fixed"
+        if setting and fixed and self.mode in ("step", "terminated"):
+            return (f"{call}: {var.name} (valueReference {vr}) is a fixed parameter; it can be "
+                    "set only before fmi2ExitInitializationMode (fmi2Reset the instance to "
+                    "change it)")
         return None
 
     def refuse(self, problem: str) -> None:
@@ -289,18 +316,61 @@ class GuardedSlave:
         return values
 
     def step_refusal(self, current_time: float, step_size: float) -> str | None:
-        """Why this doStep must be discarded, or None (a pending refused set counts once)."""
+        """Why this doStep must be discarded, or None (a pending refused call counts once)."""
+        if self.mode != "step":
+            return (f"doStep at t = {current_time:g} s in {self.mode} mode: steps are taken "
+                    "between fmi2ExitInitializationMode and fmi2Terminate")
         if self.misuse:
             problem, self.misuse = self.misuse, ""
             return f"doStep at t = {current_time:g} s refused after an earlier call: {problem}"
         if not (math.isfinite(step_size) and step_size > 0.0):
             return (f"doStep at t = {current_time:g} s: communicationStepSize = {step_size!r} "
                     "s; it must be > 0")
-        if self.clock is not None and current_time < self.clock - 1e-9 * max(1.0, self.clock):
-            return (f"doStep at t = {current_time:g} s starts before the end of the last step "
-                    f"(t = {self.clock:g} s); to go back in time, restore a saved FMU state "
-                    "(fmi2SetFMUstate)")
+        if self.clock is not None and current_time < self.clock and not self.on_time(
+                current_time):
+            return (f"doStep at t = {current_time:g} s starts before {self.last_end()}; to "
+                    "go back in time, restore a saved FMU state (fmi2SetFMUstate)")
         return None
+
+    def on_time(self, current_time: float) -> bool:
+        return math.isclose(current_time, self.clock, rel_tol=1e-9, abs_tol=1e-9)
+
+    def last_end(self) -> str:
+        if self.clock == self.start_time:
+            return f"the experiment's start (t = {self.clock:g} s, fmi2SetupExperiment)"
+        return f"the end of the last accepted step (t = {self.clock:g} s)"
+
+    def gap_warning(self, current_time: float) -> str | None:
+        """A step that starts after the last one ended (a master going on after a discarded
+        step) is taken, with the inputs as held over the gap; this says so."""
+        if self.clock is None or current_time < self.clock or self.on_time(current_time):
+            return None
+        return (f"doStep at t = {current_time:g} s starts after {self.last_end()}: the inputs "
+                f"are taken as held over [{self.clock:g}, {current_time:g}] s")
+
+    def _set_fmu_state(self, state) -> None:
+        """fmi2SetFMUstate, all or nothing: a state this FMU cannot restore (another FMU's or
+        version's, or a damaged serialization) is refused and the instance keeps its own."""
+        saved = self._get_fmu_state()
+        try:
+            if isinstance(state, dict) and "refused" in state:
+                raise ValueError(state["refused"])
+            self.restore_state(state)
+            for var in self.vars.values():
+                var.getter()  # every variable can be read from the restored state
+        except Exception as exc:
+            self.restore_state(saved)
+            self.refuse(f"fmi2SetFMUstate: not a state of this FMU ({exc!r}); the instance "
+                        "keeps its own state")
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes):
+        """fmi2DeSerializeFMUstate; bytes that do not parse give a state that
+        fmi2SetFMUstate refuses."""
+        try:
+            return json.loads(state.decode("utf-8"))
+        except ValueError as exc:  # UnicodeDecodeError and JSONDecodeError
+            return {"refused": f"the serialized FMU state does not parse: {exc}"}
 
 
 class PlantSlave(GuardedSlave):
@@ -318,7 +388,6 @@ class PlantSlave(GuardedSlave):
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
         self.model = self.model_class()
-        self.initializing = True
         self.problem = ""
         register(self, self.variables, self.model.values, on_set=self.changed)
 
@@ -326,7 +395,7 @@ class PlantSlave(GuardedSlave):
         return range_problems(self.variables, self.model.values)
 
     def changed(self, name: str) -> None:
-        if self.initializing:
+        if self.mode != "step":
             self.model.settle()
 
     def exit_initialization_mode(self):
@@ -336,7 +405,7 @@ class PlantSlave(GuardedSlave):
         if self.problem:
             self.log(self.problem + "; every doStep is refused", Fmi2Status.error)
         self.model.settle()
-        self.initializing = False
+        self.enter_step_mode()
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         import traceback
@@ -347,6 +416,9 @@ class PlantSlave(GuardedSlave):
         if refusal:
             self.log(refusal, Fmi2Status.error)
             return False
+        gap = self.gap_warning(current_time)
+        if gap:
+            self.log(gap, Fmi2Status.warning)
         try:
             for text in self.model.step(step_size):
                 self.log(text, Fmi2Status.warning)
@@ -358,14 +430,13 @@ class PlantSlave(GuardedSlave):
         return True
 
     def _get_fmu_state(self):
-        return {"model": self.model.state(), "initializing": self.initializing,
-                "problem": self.problem, "clock": self.clock}
+        return {"model": self.model.state(), "problem": self.problem, "clock": self.clock}
 
-    def _set_fmu_state(self, state):
-        self.model.restore(state["model"])
-        self.initializing = state["initializing"]
-        self.problem = state["problem"]
-        self.clock = state["clock"]
+    def restore_state(self, state):
+        model, problem, clock = state["model"], state["problem"], state["clock"]
+        self.model.restore(model)
+        self.problem = problem
+        self.clock = clock
 
 
 def clamped_inputs(variables: Iterable[Variable],

@@ -384,9 +384,11 @@ class CrepingUnit:
 
     def delayed(self, time: float) -> list[float]:
         """Reel-side outputs of the sheet that left the blade at time - reel_delay (before
-        the first record: the first record, the steady state the run started from)."""
+        the first record: the first record, the steady state the run started from). A
+        record made at t holds from just after t, as the blade side shows it from the end of
+        that step on: the reel-side series is the blade side's, reel_delay later."""
         cutoff = time - float(self.values["reel_delay"])
-        cutoff += 1e-12 * max(1.0, abs(cutoff))  # a record at the cutoff itself counts
-        while len(self.history) > 1 and self.history[1][0] <= cutoff:
+        cutoff -= 1e-12 * max(1.0, abs(cutoff))  # a record at the cutoff itself is not seen
+        while len(self.history) > 1 and self.history[1][0] < cutoff:
             self.history.pop(0)  # superseded: no later step can see it
         return list(self.history[0][1])

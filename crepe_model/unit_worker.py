@@ -3,8 +3,9 @@
 The FMU runs inside its host's Python process. Running the numba engine there, through
 pythonfmu 0.6.9's wrapper, corrupted the host's heap (an abort at exit in about half the
 runs, measured with fmpy); the same evaluation run directly, or in table mode through the
-wrapper, never did. So live evaluations (fidelity >= 1) run in one worker process per host,
-``python -m crepe_model.unit_worker``, started at the first live evaluation and kept warm;
+wrapper, never did. So live evaluations (fidelity >= 1) run in a worker process,
+``python -m crepe_model.unit_worker``, started at the first live evaluation and kept warm
+(one per folder the package is loaded from: each load of an FMU extracts it anew);
 it reads one JSON request per line and answers one JSON line (floats round-trip exactly).
 A crash of the model can then never take the host down: the instance reports it and starts
 a new worker at the next evaluation.
@@ -22,11 +23,12 @@ PACKAGE_ROOT = str(Path(__file__).resolve().parents[1])
 
 
 class Worker:
-    """The worker process, started on first use; ``evaluate`` has unit.evaluate's
-    signature. ``last_cache`` holds the engine's numba cache hits and misses so far."""
+    """The worker processes, one per package folder, started on first use; ``evaluate`` has
+    unit.evaluate's signature. ``last_cache`` holds the engine's numba cache hits and misses
+    so far."""
 
     def __init__(self) -> None:
-        self.process: subprocess.Popen | None = None
+        self.processes: dict[str, subprocess.Popen] = {}  # package_root -> its worker
         self.lock = threading.Lock()
         self.last_cache: dict[str, int] = {}
 
@@ -39,25 +41,39 @@ class Worker:
                                 stderr=subprocess.DEVNULL, text=True, env=env,
                                 cwd=package_root)
 
+    def process_for(self, package_root: str) -> subprocess.Popen:
+        """The running worker of ``package_root``. A worker whose folder has gone (the
+        importer of an earlier FMU load deleted its extraction) reads its scene from there,
+        so it is stopped; so is one that has exited."""
+        for root, process in list(self.processes.items()):
+            if process.poll() is None and Path(root).is_dir():
+                continue
+            if process.poll() is None:
+                process.kill()
+                process.wait()
+            del self.processes[root]
+        if package_root not in self.processes:
+            self.processes[package_root] = self.start(package_root)
+        return self.processes[package_root]
+
     def evaluate(self, inputs: dict, material: dict, fidelity: int,
                  package_root: str = PACKAGE_ROOT) -> tuple[dict, bool]:
-        """unit.evaluate in the worker, started from ``package_root`` (the folder holding the
+        """unit.evaluate in the worker of ``package_root`` (the folder holding the
         crepe_model package: an FMU instance passes its own resources folder, since the
         importer may delete the folder the package was first imported from)."""
         with self.lock:
-            if self.process is None or self.process.poll() is not None:
-                self.process = self.start(package_root)
+            process = self.process_for(package_root)
             request = json.dumps({"inputs": inputs, "material": material,
                                   "fidelity": fidelity})
             try:
-                self.process.stdin.write(request + "\n")
-                self.process.stdin.flush()
-                line = self.process.stdout.readline()
+                process.stdin.write(request + "\n")
+                process.stdin.flush()
+                line = process.stdout.readline()
             except OSError:
                 line = ""
             if not line:
-                code = self.process.wait()
-                self.process = None
+                code = process.wait()
+                del self.processes[package_root]
                 raise RuntimeError(f"the live-evaluation worker stopped (exit code {code})")
         reply = json.loads(line)
         if "error" in reply:

@@ -3,7 +3,8 @@
 checks; live evaluations run in a worker process (:mod:`crepe_model.unit_worker`). Every
 call is guarded: a Python exception is logged with its traceback and turned
 into fmi2Discard (doStep) or a refused state, never into fmi2Fatal; calls FMI 2.0 does not
-allow are refused as :class:`crepe_model.fmi.GuardedSlave` says."""
+allow are refused as :class:`crepe_model.fmi.GuardedSlave` says. In Initialization Mode the
+outputs are computed when read, at the values set so far."""
 
 import traceback
 from functools import partial
@@ -48,8 +49,8 @@ class CrepingUnit(GuardedSlave, Fmi2Slave):
         self.unit = UnitModel(  # live runs in a worker process
             evaluator=partial(WORKER.evaluate, package_root=str(resources)),
             table_file=str(resources / "crepe_model" / "data" / "response_table.json"))
-        self.start_time = 0.0
-        register(self, VARIABLES, self.unit.values)
+        self.outputs_stale = True
+        register(self, VARIABLES, self.unit.values, on_set=self.changed)
 
     def report(self, messages) -> None:
         for level, text in messages:
@@ -58,21 +59,46 @@ class CrepingUnit(GuardedSlave, Fmi2Slave):
     def failed(self, where: str) -> None:
         self.log(f"{where}: {traceback.format_exc()}", Fmi2Status.error)
 
-    def setup_experiment(self, start_time: float):
-        self.start_time = float(start_time or 0.0)
+    def changed(self, name: str) -> None:
+        self.outputs_stale = True
+
+    def initialise_unit(self, where: str) -> list:
+        """The unit's parameters checked and its outputs computed at the values set so far;
+        its messages."""
+        try:
+            return self.unit.initialize(self.start_time or 0.0)
+        except Exception:
+            self.failed(where)
+            self.unit.problem = "the unit failed to initialise (see the logged traceback)"
+            return []
+
+    def settled(self) -> None:
+        """In Initialization Mode the outputs (InitialUnknowns) follow the inputs and
+        parameters set so far; the messages wait for exitInitializationMode."""
+        if self.mode == "initialization" and self.outputs_stale:
+            self.outputs_stale = False
+            self.initialise_unit("fmi2GetReal in Initialization Mode")
+
+    def get_real(self, vrs):
+        self.settled()
+        return super().get_real(vrs)
+
+    def get_integer(self, vrs):
+        self.settled()
+        return super().get_integer(vrs)
 
     def exit_initialization_mode(self):
-        try:
-            self.report(self.unit.initialize(self.start_time))
-        except Exception:
-            self.failed("exitInitializationMode")
-            self.unit.problem = "the unit failed to initialise (see the logged traceback)"
+        self.report(self.initialise_unit("exitInitializationMode"))
+        self.enter_step_mode()
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         refusal = self.step_refusal(current_time, step_size)
         if refusal:
             self.log(refusal, Fmi2Status.error)
             return False
+        gap = self.gap_warning(current_time)
+        if gap:
+            self.log(gap, Fmi2Status.warning)
         try:
             ok, messages = self.unit.step(current_time, step_size)
         except Exception:
@@ -86,6 +112,7 @@ class CrepingUnit(GuardedSlave, Fmi2Slave):
     def _get_fmu_state(self):
         return {"unit": self.unit.state(), "clock": self.clock}
 
-    def _set_fmu_state(self, state):
-        self.unit.restore(state["unit"])
-        self.clock = state["clock"]
+    def restore_state(self, state):
+        unit, clock = state["unit"], state["clock"]
+        self.unit.restore(unit)
+        self.clock = clock

@@ -192,7 +192,7 @@ def test_calls_fmi_does_not_allow_are_refused_and_the_instance_goes_on(fmu):
     host.fmu.doStep(0.0, 0.1)
     good = host.get()
     refused_step(0.1, 0.0, "communicationStepSize = 0.0 s; it must be > 0")
-    refused_step(0.05, 0.1, "starts before the end of the last step (t = 0.1 s)")
+    refused_step(0.05, 0.1, "starts before the end of the last accepted step (t = 0.1 s)")
     host.fmu.setReal([vr["creping_force"]], [1.0])  # returns fmi2OK: pythonfmu allows no Error
     assert "creping_force (valueReference" in host.messages[-1][1]
     assert "is an output; only inputs and parameters can be set" in host.messages[-1][1]
@@ -212,6 +212,106 @@ def test_calls_fmi_does_not_allow_are_refused_and_the_instance_goes_on(fmu):
     host.fmu.freeFMUstate(state)
     assert host.get() == good
     host.free()
+
+
+def test_fixed_parameters_cannot_change_after_initialisation(fmu):
+    """A fixed parameter set in Step Mode was taken (getReal read it back) while the outputs
+    kept the old material's values, and fidelity 7 failed in the worker. FMI 2.0 allows
+    fixed parameters only up to exitInitializationMode."""
+    from fmpy.fmi1 import FMICallException
+
+    host = LowLevel(fmu)
+    vr = {name: v.valueReference for name, v in host.vars.items()}
+    host.fmu.doStep(0.0, 0.1)
+    good = host.get()
+    for setter, name, value in ((host.fmu.setReal, "youngs_modulus", 2e9),
+                                (host.fmu.setInteger, "fidelity", 7)):
+        setter([vr[name]], [value])
+        assert f"{name} (valueReference {vr[name]}) is a fixed parameter" in host.messages[-1][1]
+        assert "only before fmi2ExitInitializationMode" in host.messages[-1][1]
+        with pytest.raises(FMICallException, match="discard"):
+            host.fmu.doStep(0.1, 0.1)
+    assert host.fmu.getReal([vr["youngs_modulus"]]) == [1e9]
+    assert host.fmu.getInteger([vr["fidelity"]]) == [0]
+    host.set({"yankee_speed": 20.0})  # inputs can still be set
+    host.fmu.doStep(0.1, 0.1)
+    assert host.get() == good
+    host.free()
+
+
+def test_outputs_follow_the_inputs_in_initialization_mode(fmu):
+    """The outputs are InitialUnknowns: a master iterating in Initialization Mode reads them
+    at the values set so far (they read 0 until exitInitializationMode)."""
+    reference = LowLevel(fmu, start={"yankee_speed": 30.0})
+    after_exit = reference.get()
+    reference.free()
+    host = LowLevel(fmu)  # initialised at the start values
+    at_start = host.get()
+    host.fmu.reset()
+    host.fmu.setupExperiment(startTime=0.0)
+    host.fmu.enterInitializationMode()
+    assert host.get() == at_start
+    host.set({"yankee_speed": 30.0})
+    assert host.get() == after_exit != at_start
+    host.fmu.exitInitializationMode()
+    assert host.get() == after_exit
+    host.free()
+
+
+def test_a_state_this_fmu_did_not_save_is_refused_and_the_instance_goes_on(fmu):
+    """Damaged or foreign serialized states gave fmi2Fatal, and the next call crashed the
+    host."""
+    from fmpy.fmi1 import FMICallException
+
+    host = LowLevel(fmu, start={"reel_delay": 0.3})
+    host.set({"yankee_speed": 30.0})
+    host.fmu.doStep(0.0, 0.1)
+    good = host.get()
+    serialized = host.fmu.serializeFMUstate(host.fmu.getFMUstate())
+    broken = {"bytes that do not parse": b"not json", "a cut serialization": serialized[:40],
+              "another FMU's state": b"{}",
+              "a state missing a variable": json.dumps(
+                  {"unit": {"values": {}, "cache": {}, "history": [], "problem": ""},
+                   "clock": 0.0}).encode()}
+    for what, data in broken.items():
+        state = host.fmu.deSerializeFMUstate(data)
+        host.fmu.setFMUstate(state)  # fmi2OK: pythonfmu lets it return nothing in between
+        host.fmu.freeFMUstate(state)
+        assert "fmi2SetFMUstate: not a state of this FMU" in host.messages[-1][1], what
+        assert host.get() == good, what
+        with pytest.raises(FMICallException, match="discard"):
+            host.fmu.doStep(0.1, 0.1)
+    host.fmu.doStep(0.1, 0.1)  # the instance kept its own state and goes on
+    assert host.get() == good
+    host.free()
+
+
+def test_steps_run_in_step_mode_and_from_where_the_last_one_ended(fmu):
+    """doStep before the experiment's start time or after fmi2Terminate was run as if it
+    were valid; a step over a gap (a master going on after a discarded step) is taken and
+    says so."""
+    from fmpy.fmi1 import FMICallException
+
+    host = LowLevel(fmu)
+    host.fmu.reset()
+    host.fmu.setupExperiment(startTime=5.0)
+    host.fmu.enterInitializationMode()
+    host.fmu.exitInitializationMode()
+    with pytest.raises(FMICallException, match="discard"):
+        host.fmu.doStep(0.0, 0.1)
+    assert "starts before the experiment's start (t = 5 s" in host.messages[-1][1]
+    host.fmu.doStep(5.0, 0.1)
+    good = host.get()
+    host.fmu.doStep(100.0, 0.1)
+    assert host.messages[-1][0] == 1  # fmi2Warning
+    assert ("starts after the end of the last accepted step (t = 5.1 s): the inputs are taken "
+            "as held over [5.1, 100] s") in host.messages[-1][1]
+    assert host.get() == good
+    host.fmu.terminate()
+    with pytest.raises(FMICallException, match="discard"):
+        host.fmu.doStep(100.1, 0.1)
+    assert "in terminated mode" in host.messages[-1][1]
+    host.fmu.freeInstance()
 
 
 def fmu_with_table(tmp_path, data: dict):
@@ -402,6 +502,32 @@ def test_live_evaluation_reuses_kernels_across_extractions_and_exits_cleanly(fmu
     inputs = {name: unit.BY_NAME[name].start for name in unit.INPUTS}
     response, _ = unit.evaluate(unit.quantized(inputs), unit.default_material(), unit.FAST)
     assert {force for _, _, force in runs} == {repr(response["creping_force"])}
+
+
+RELOADING_HOST = """
+import shutil, sys
+sys.path.insert(0, sys.argv[2])
+from fmpy import extract
+from fmu_hosts import LowLevel
+forces = []
+for _ in range(2):
+    folder = extract(sys.argv[1])
+    host = LowLevel(sys.argv[1], start={"fidelity": 1}, unzipdir=folder)
+    forces.append(host.get()["creping_force"])
+    host.free()
+    shutil.rmtree(folder)  # as simulate_fmu does at the end of each run
+print(*forces)
+"""
+
+
+def test_live_evaluation_works_again_after_the_first_extraction_is_deleted(fmu):
+    """A host that loads the FMU again (simulate_fmu twice) got zeros from the second load
+    on: the warm worker read its scene from the first extraction, deleted since."""
+    out = subprocess.run([sys.executable, "-c", RELOADING_HOST, fmu,
+                          str(Path(__file__).parent)], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    first, second = (float(x) for x in out.stdout.split())
+    assert first > 0 and second == first
 
 
 def test_cross_check_folder_reproduces_its_reference(fmu, tmp_path):

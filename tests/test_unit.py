@@ -132,8 +132,13 @@ def test_table_mode_refuses_material_the_table_was_not_made_for():
     assert "youngs_modulus" in model.problem and "fidelity >= 1" in model.problem
 
 
-def test_reel_side_outputs_follow_after_the_reel_delay():
-    model = initialised(reel_delay=1.0)
+@pytest.mark.parametrize(("reel_delay", "reel_change"),
+                         [(1.0, 1.1), (0.1, 0.2), (0.25, 0.3), (0.0, 0.1)])
+def test_reel_side_outputs_follow_after_the_reel_delay(reel_delay, reel_change):
+    """A setpoint changed at t = 0 shows on the blade side at the end of the first 0.1 s
+    step; the reel side is that series reel_delay later: first at the first communication
+    point after 0 + reel_delay (a delay of one step shows as one step)."""
+    model = initialised(reel_delay=reel_delay)
     first = {k: model.values[k] for k in unit.RESPONSE}
     model.values["creping_ratio"] = 0.35
     t, trace = 0.0, []
@@ -144,7 +149,8 @@ def test_reel_side_outputs_follow_after_the_reel_delay():
     changed_force = [time for time, force, _ in trace if force != first["creping_force"]]
     changed_stretch = [time for time, _, s in trace if s != first["stretch"]]
     assert changed_force[0] == pytest.approx(0.1)  # blade side: at once
-    assert changed_stretch[0] == pytest.approx(1.0)  # reel side: one reel_delay later
+    assert changed_stretch[0] == pytest.approx(reel_change)
+    assert changed_stretch == [time for time, _, _ in trace if time >= reel_change - 1e-9]
     assert len(model.history) <= 2  # records no step can see any more are dropped
 
 

@@ -87,7 +87,7 @@ def progress_bar(scene: Scene, label: str) -> Iterator[Callable[[int, int], None
     from tqdm import tqdm
 
     bar = tqdm(total=1, unit="step", desc=label, mininterval=1.0, dynamic_ncols=True)
-    n = scene.numerics.particles
+    n = scene.particle_count
     duration_us = scene.numerics.duration * 1e6
     start: list[float] = []  # (steps, elapsed) at the first update: compile time excluded
 

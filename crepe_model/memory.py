@@ -49,9 +49,8 @@ def refuse_unless_it_fits(needed: float, what: str) -> None:
 
 def system_bytes(scene: Scene) -> float:
     """An upper estimate of the particle system's memory (bytes)."""
-    layers = scene.layers.count if scene.layers is not None else 1
     sublayers = scene.web.plasticity.sublayers if scene.web.plasticity is not None else 0
-    return scene.numerics.particles * layers * (PARTICLE_BYTES + SUBLAYER_BYTES * sublayers)
+    return scene.particle_count * (PARTICLE_BYTES + SUBLAYER_BYTES * sublayers)
 
 
 def record_bytes(particles: int, records: int, snapshots: int, columns: int) -> float:
@@ -62,8 +61,7 @@ def record_bytes(particles: int, records: int, snapshots: int, columns: int) -> 
 
 def check_system_fits(scene: Scene) -> None:
     """The particle system of a creping scene, before it is built."""
-    layers = scene.layers.count if scene.layers is not None else 1
-    layered = f" x {layers} layers" if layers > 1 else ""
+    layered = f" x {scene.layer_count} layers" if scene.layer_count > 1 else ""
     refuse_unless_it_fits(system_bytes(scene),
                           f"[numerics] particles = {scene.numerics.particles}{layered}: "
                           "the particle system would")

@@ -13,13 +13,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from matplotlib import colormaps
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
 from .compare import STRESS, stop_load
-from .results import DISSIPATED_TERMS, STORED_TERMS, WORK_TERMS, RunData, energy_balance
+from .integrator import ENERGY_ROLES
+from .results import RunData, energy_balance
 from .tensile import initial_fit
 
 __all__ = [
@@ -267,6 +269,9 @@ def plot_spectrum(data: RunData, out_dir: Path) -> list[Path]:
             bottom.axvline(1.0 / (wavelength * MM), color="tab:red", ls="--", lw=1.0,
                            label=f"dominant wavelength {wavelength * MM:.3g} mm")
             bottom.legend(fontsize=8)
+        else:
+            bottom.set_title("no crepe formed: no dominant wavelength within the profile",
+                             fontsize=9)
         bottom.set_xlabel("wavenumber 1/wavelength (1/mm)")
         bottom.set_ylabel("amplitude (mm)")
         bottom.grid(alpha=0.3)
@@ -276,22 +281,28 @@ def plot_spectrum(data: RunData, out_dir: Path) -> list[Path]:
     return [_save(fig, Path(out_dir) / "spectrum.png")]
 
 
+ROLE_STYLES = {"stored": "-", "dissipated": "--", "work": ":", "internal": "-."}
+
+
 def plot_energy(data: RunData, out_dir: Path) -> list[Path]:
     """Energy ledger terms vs time and the balance residual -> ``energy.png``."""
-    fig = _figure(7.0, 6.0)
+    fig = _figure(9.0, 6.0)
     top, bottom = fig.subplots(2, 1, sharex=True)
     t = np.asarray(data.time) * US
-    styles = {**dict.fromkeys(STORED_TERMS, "-"), **dict.fromkeys(DISSIPATED_TERMS, "--"),
-              **dict.fromkeys(WORK_TERMS, ":")}
+    terms = tuple(ENERGY_ROLES)
+    colours = colormaps["tab20"].colors  # a colour of its own for each term
     for name, values in data.energies.items():
         values = np.asarray(values)
         if values.size != t.size or not np.any(values):
             continue
-        top.plot(t, values, ls=styles.get(name, "-."), lw=1.0, label=name)
+        colour = colours[terms.index(name) % len(colours)] if name in terms else "k"
+        top.plot(t, values, ls=ROLE_STYLES.get(ENERGY_ROLES.get(name), "-."), color=colour,
+                 lw=1.0, label=name)
     top.set_ylabel("energy (J)")
-    top.set_title("stored (solid), dissipated (dashed), work (dotted)", fontsize=9)
-    if top.lines:
-        top.legend(fontsize=7, ncol=2)
+    top.set_title("stored (solid), dissipated (dashed), work (dotted); internal, not in the "
+                  "balance (dash-dot)", fontsize=9)
+    if top.lines:  # beside the curves, not over them
+        top.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     residual = energy_balance(data.energies)
     if residual.size == t.size and t.size:
         bottom.plot(t, residual, color="k", lw=1.0)
@@ -406,7 +417,9 @@ def plot_tensile(data: RunData, out_dir: Path) -> list[Path]:
                     label="inflection (lowest tangent modulus)")
     top.axvline(test["stretch"] * 100.0, color="tab:red", lw=0.8,
                 label=f"stretch {test['stretch'] * 100:.3g}%")
-    top.set_ylim(0.0, 1.1 * stress.max() / 1e6)
+    # from 0, or from the residual compression the held relaxation left at zero strain
+    top.set_ylim(min(0.0, 1.1 * stress.min() / 1e6), 1.1 * stress.max() / 1e6)
+    top.axhline(0.0, color="0.6", lw=0.6)
     top.set_xlabel("strain (%)")
     top.set_ylabel("stress (MPa)")
     top.legend(fontsize=8)

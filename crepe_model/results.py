@@ -133,6 +133,17 @@ class RunData:
     final_plastic: dict[str, np.ndarray] = field(default_factory=dict)  # [web.plasticity]
     path: Path | None = None
 
+    def __repr__(self) -> str:
+        """What the run holds, in a line (the arrays are far too long to show)."""
+        parts = [f"{self.final_position.shape[0]} particles",
+                 f"{self.time.size} records to t = {self.time[-1] * 1e6:.4g} us" if self.time.size
+                 else "no records", f"{self.snapshot_time.size} snapshots",
+                 f"effects {', '.join(self.run.get('effects', [])) or 'none'}"]
+        if self.tensile:
+            parts.append("tensile test")
+        where = f"{self.path}: " if self.path is not None else ""
+        return f"RunData({where}{'; '.join(parts)})"
+
 
 # --------------------------------------------------------------------------- helpers
 
@@ -324,6 +335,8 @@ def save_run(result: RunResult, analysis: object | None, directory: Path) -> Pat
         run.attrs["effects"] = _strings(list(result.effects))
         for name, value in _run_metadata(result).items():
             run.attrs[name] = value
+        if result.interlayer_broken_fraction is not None:  # [layers]: Sec. 3.7.3
+            run.attrs["interlayer_broken_fraction"] = float(result.interlayer_broken_fraction)
     return path
 
 

@@ -34,7 +34,9 @@ from crepe_model.units import (
     example_unit,
     format_si,
     format_value,
+    rounded_down,
     rounded_up,
+    shown_length,
     si_unit,
     to_si,
 )
@@ -208,6 +210,16 @@ class Scene:
     basis_weight_variation: BasisWeightVariationSpec | None = None
     layers: LayersSpec | None = None
     source: str = field(default="<dict>", compare=False)
+
+    @property
+    def layer_count(self) -> int:
+        """Layers of the web: [layers] count, 1 without the table (Sec. 3.7.1)."""
+        return self.layers.count if self.layers is not None else 1
+
+    @property
+    def particle_count(self) -> int:
+        """Particles of the whole web: [numerics] particles in each layer."""
+        return self.numerics.particles * self.layer_count
 
     @property
     def rest_spacing(self) -> float:
@@ -712,7 +724,8 @@ class _Loader:
         if spec.dimension == INTEGER:
             value: float | int = self._to_int(table, key, raw)
         else:
-            value = to_si(raw, spec.dimension, f"[{table}] {key}", self._label((table, key)))
+            value = to_si(raw, spec.dimension, f"[{table}] {key}",
+                          self._label((*table.split("."), key)))
         if spec.check is not None:
             reason = spec.check(value)
             if reason is not None:
@@ -748,6 +761,8 @@ class _Loader:
         for table, key, spacings in RESOLVED_LENGTHS:
             if table in values:
                 self._check_resolved(table, key, spacings, values[table][key], raw, web, numerics)
+        if forming_fabric is not None:
+            self._check_wire_mark(forming_fabric, raw, web)
         basis_weight_variation = None
         if "basis_weight_variation" in values:
             if web.basis_weight is None:
@@ -804,14 +819,34 @@ class _Loader:
             return
         needed = math.ceil(spacings * web.length / length * (1.0 - _REL_TOL)) + 1
         least = rounded_up(spacings * a0, 1e-8)  # 0.01 um, enough as printed
-        shown = lambda m: f"{m * 1e6:.4g} um" if m < 1e-3 else f"{m * 1e3:.4g} mm"  # noqa: E731
         raise self.error(
             table, key,
-            f"shorter than {spacings} particle spacings (a0 = {shown(a0)}: [numerics] particles "
-            f"= {numerics.particles} over [web] length = {shown(web.length)}), too short for the "
-            f"particles to follow; give at least {shown(least)}, or particles >= {needed}",
+            f"shorter than {spacings} particle spacings (a0 = {shown_length(a0)}: [numerics] "
+            f"particles = {numerics.particles} over [web] length = {shown_length(web.length)}), "
+            f"too short for the particles to follow; give at least {shown_length(least)}, or "
+            f"particles >= {needed}",
             raw[table].get(key, length),
         )
+
+    def _check_wire_mark(self, fabric: FormingFabricSpec, raw: dict, web: WebSpec) -> None:
+        """The web can follow the wire mark (Sec. 4.2) only if its crests, of radius
+        lambda0^2 / (4 pi^2 A0), are no tighter than half the web's thickness: a tighter
+        crest folds the web through itself (the start would blow up)."""
+        if fabric.amplitude == 0.0:
+            return
+        radius = fabric.wavelength**2 / (4.0 * math.pi**2 * fabric.amplitude)
+        if radius >= 0.5 * web.thickness * (1.0 - _REL_TOL):
+            return
+        most = rounded_down(fabric.wavelength**2 / (2.0 * math.pi**2 * web.thickness), 1e-8)
+        least = rounded_up(math.pi * math.sqrt(2.0 * fabric.amplitude * web.thickness), 1e-8)
+        raise self.error(
+            "forming_fabric", "amplitude",
+            f"with wavelength = {shown_length(fabric.wavelength)} the wire mark's crests have "
+            f"a radius lambda0^2/(4 pi^2 A0) = {shown_length(radius)}, tighter than half the "
+            f"web's thickness ({shown_length(0.5 * web.thickness)}): the web cannot follow "
+            f"it; give amplitude <= {shown_length(most)}, or wavelength >= "
+            f"{shown_length(least)}", raw["forming_fabric"].get("amplitude"),
+            related=("wavelength",))
 
     def _check_blade_edge(self, blade: BladeSpec, raw: dict, web: WebSpec) -> None:
         """A blade face no longer than the sheet is thick lets the web pass over it."""

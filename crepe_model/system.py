@@ -265,7 +265,7 @@ def build_creping_system(scene: Scene) -> ParticleSystem:
     [layers], several bonded layers of which only the bottom one adheres (Sec. 3.7.1)."""
     props = web_chain(scene)
     n = props.thickness.size
-    layers = scene.layers.count if scene.layers is not None else 1
+    layers = scene.layer_count
     total = layers * n
     a0 = props.spacing
     w = props.width

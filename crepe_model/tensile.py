@@ -441,7 +441,7 @@ def quasi_static_pull(sheet: ParticleSystem, scene: Scene, stop_stress: float, d
     previous = zero_speed_curve(pulls[0], pulls[1])
     if report is not None:
         report(f"tensile test: extrapolated to zero speed from {pulls[0].speed:.3g} and "
-               f"{pulls[1].speed:.3g} m/s: stretch {previous.stretch:.4g}, initial modulus "
+               f"{pulls[1].speed:.3g} m/s: stretch {previous.stretch:.2%}, initial modulus "
                f"{previous.initial_modulus / 1e6:.4g} MPa ({pulls[0].wall_time:.1f} and "
                f"{pulls[1].wall_time:.1f} s); halving the speed until it settles")
     while True:
@@ -451,9 +451,9 @@ def quasi_static_pull(sheet: ParticleSystem, scene: Scene, stop_stress: float, d
         before = f"{pulls[-3].speed:.3g} and {fast}"
         if report is not None:
             report(f"tensile test: extrapolated to zero speed from {fast} and {slow} m/s: "
-                   f"stretch {current.stretch:.4g}, initial modulus "
+                   f"stretch {current.stretch:.2%}, initial modulus "
                    f"{current.initial_modulus / 1e6:.4g} MPa, a change of {change:.2%} against "
-                   f"{before} m/s (tolerance {tolerance:.3g}); {pulls[-1].wall_time:.1f} s for "
+                   f"{before} m/s (tolerance {tolerance:.2%}); {pulls[-1].wall_time:.1f} s for "
                    f"the {slow} m/s pull")
         if change < tolerance:
             return current, pulls[-1], change, time.perf_counter() - started
@@ -462,7 +462,8 @@ def quasi_static_pull(sheet: ParticleSystem, scene: Scene, stop_stress: float, d
                 f"tensile test: not quasi-static down to {slow} m/s: extrapolated to zero speed "
                 f"from {fast} and {slow} m/s, the stretch or the initial modulus still changed "
                 f"by {change:.1%} against {before} m/s ([tensile_test] "
-                f"quasi_static_tolerance = {tolerance:.3g}); set a pulling_speed, or a larger "
+                f"quasi_static_tolerance = {tolerance:.3g}, i.e. {tolerance:.2%}); set a "
+                "pulling_speed, or a larger "
                 "tolerance"
             )
         previous = current

@@ -123,6 +123,16 @@ def rounded_up(value: float, step: float) -> float:
     return math.ceil(value / step * (1.0 - 1e-9)) * step
 
 
+def rounded_down(value: float, step: float) -> float:
+    """``value`` rounded down to a multiple of ``step``: a most a message can suggest."""
+    return math.floor(value / step * (1.0 + 1e-9)) * step
+
+
+def shown_length(metres: float) -> str:
+    """A length as a message shows it: in um below 1 mm, else in mm."""
+    return f"{metres * 1e6:.4g} um" if metres < 1e-3 else f"{metres * 1e3:.4g} mm"
+
+
 def format_value(value: object) -> str:
     """Format a raw scene value the way it would appear in TOML."""
     if isinstance(value, bool):

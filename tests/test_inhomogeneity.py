@@ -84,7 +84,7 @@ def test_the_suggested_length_is_enough_as_printed():
     data = copy.deepcopy(CHAPTER4)
     data["web"]["length"] = "6 mm"
     data["numerics"]["particles"] = 400
-    data["forming_fabric"] = {"amplitude": "10 um", "wavelength": "60 um"}
+    data["forming_fabric"] = {"amplitude": "2 um", "wavelength": "60 um"}
     with pytest.raises(SceneError, match=r"give at least 60.16 um") as error:
         scene_from_dict(data)
     suggested = re.search(r"give at least ([\d.]+ um)", str(error.value)).group(1)
@@ -93,10 +93,27 @@ def test_the_suggested_length_is_enough_as_printed():
 
 
 def test_the_shortest_resolved_length_scales_are_accepted():
-    s = scene(forming_fabric={"amplitude": "10 um", "wavelength": "80 um"},
+    s = scene(forming_fabric={"amplitude": "5 um", "wavelength": "80 um"},
               basis_weight_variation={"ratio": 1.5, "length": "40 um"},
               adhesion={"wavelength": "80 um"})
     assert s.forming_fabric.wavelength == pytest.approx(80e-6)
+
+
+def test_a_wire_mark_tighter_than_the_web_can_bend_is_refused():
+    """Crests of radius lambda0^2/(4 pi^2 A0) below h/2 = 17.5 um blew the run up at its
+    first step (the chain folded through itself), with a message about the time step."""
+    tight = {"amplitude": "30 um", "wavelength": "80 um"}  # radius 5.4 um
+    with pytest.raises(SceneError) as error:
+        scene(forming_fabric=tight)
+    message = str(error.value)
+    for fragment in ('[forming_fabric] amplitude = "30 um"', "radius", "= 5.404 um",
+                     "half the web's thickness (17.5 um)", "amplitude <= 9.26 um",
+                     "wavelength >= 144 um"):
+        assert fragment in message
+    for suggestion in ({"amplitude": "9.26 um"}, {"wavelength": "144 um"}):  # enough as printed
+        run = run_scene(scene(forming_fabric=tight | suggestion,
+                              numerics=CHAPTER4["numerics"] | {"duration": "3 us"}))
+        assert np.isfinite(run.final_position).all()
 
 
 def test_a_wire_mark_reaching_into_the_blade_is_refused():

@@ -200,6 +200,15 @@ def test_weak_bonds_explode_the_sheet(strong_and_weak):
     assert summary(strong, None)["explosive_bulk"] is False
 
 
+def test_the_saved_run_keeps_the_share_of_failed_bonds(strong_and_weak, tmp_path):
+    from crepe_model.results import load_run, save_run
+
+    weak = strong_and_weak[1]
+    data = load_run(save_run(weak, None, tmp_path))
+    assert data.run["interlayer_broken_fraction"] == weak.interlayer_broken_fraction
+    assert "interlayer_bonds" in repr(data) and len(repr(data)) < 400  # not the arrays
+
+
 def test_snapshots_draw_each_layer_apart():
     from crepe_model.plots import chains_apart
 

@@ -627,6 +627,9 @@ def test_override_string_forms() -> None:
         ({"layers.count": 1}, ["[layers] count", ">= 2"]),
         ({"web.plasticity.yield": 1}, ["[web.plasticity] yield", "unknown key"]),
         ({"blade.angle": "200 deg"}, ["override blade.angle", '"200 deg"', "(0, 180) deg"]),
+        ({"web.plasticity.plastic_modulus": "100 MPa", "web.plasticity.yield_stress": "10 m"},
+         # a nested table's unit error names its override too
+         ["override web.plasticity.yield_stress", '"10 m"', "expected a pressure"]),
         ({"process.reel_speed": 10.0, "process.creping_ratio": 0.3},
          ["override process.reel_speed", "not both", "implies reel_speed = 14 m/s"]),
     ],

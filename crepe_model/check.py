@@ -49,7 +49,7 @@ def check_scene(scene: Scene, calibration_steps: int = CALIBRATION_STEPS) -> Sce
     """Build the scene's system, choose its step, and time ``calibration_steps`` of it."""
     numerics = scene.numerics
     system = build_creping_system(scene)
-    dt, limit = choose_time_step(system, numerics.time_step)
+    dt, limit = choose_time_step(system, numerics.time_step, scene.source)
     automatic, automatic_reason = automatic_step(system)
     steps = steps_per(numerics.duration, dt)
     records, snapshots = recorder_sizes(steps, steps_per(numerics.record_interval, dt),
@@ -124,8 +124,7 @@ def format_check(scene: Scene, check: SceneCheck) -> str:
         f"particles: {check.particles} (a0 = {check.spacing * 1e6:.4g} um, h/a0 = "
         f"{h / check.spacing:.3g}){coarseness(scene, check.spacing)}",
         f"time step: {check.time_step:.4g} s ({given}); stability limit "
-        f"{check.limit.limit:.4g} s, set {check.limit.direction} at particle "
-        f"{check.limit.particle}{automatic}",
+        f"{check.limit.limit:.4g} s, set {check.limit.where}{automatic}",
         f"steps: {check.steps} over {scene.numerics.duration:.4g} s, "
         f"{check.steps * check.particles:.3g} particle-steps",
         f"memory: {mebibytes(check.system_bytes)} for the system and "

@@ -211,7 +211,9 @@ def command_sweep(args: argparse.Namespace) -> int:
         print(path)
     for point, message in done.outcome.failed:
         sets = " ".join(f'--set "{key}={value}"' for key, value in point.items())
-        print(f"error: point {json.dumps(point)} failed: {message}\n  to look at it alone: "
+        named = f"point {json.dumps(point)}"
+        message = message.replace(f" ({named})", "")  # the line starts with it
+        print(f"error: {named} failed: {message}\n  to look at it alone: "
               f"crepe run {plan.base} {sets} -o {out / 'failed_point'}", file=sys.stderr)
     print(done.counts())
     return 2 if done.outcome.failed else 0

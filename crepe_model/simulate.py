@@ -117,7 +117,7 @@ def blow_up_message(system: ParticleSystem, clock: Clock, dt: float, limit: Step
         f"numerical blow-up at step {step} (t = {step * dt:.6g} s): particle {particle} at "
         f"({pos[0]:.4g}, {pos[1]:.4g}) m reached velocity ({vel[0]:.4g}, {vel[1]:.4g}) m/s, "
         f"beyond {clock.speed_limit:.3g} m/s. time_step = {dt:.4g} s against a stability "
-        f"limit of {limit.limit:.4g} s ({limit.direction}); reduce time_step, or check the "
+        f"limit of {limit.limit:.4g} s (set {limit.where}); reduce time_step, or check the "
         f"contact stiffnesses and critical distances"
     )
 
@@ -351,7 +351,7 @@ def creping_stage(scene: Scene, progress: Callable[[int, int], None] | None = No
     while True:
         if state is None:
             system = build_creping_system(scene)
-            dt, limit = choose_time_step(system, numerics.time_step)
+            dt, limit = choose_time_step(system, numerics.time_step, scene.source)
             state = start_run(system, scene, numerics.duration, dt * 0.5**restarts, limit,
                               numerics.record_interval, numerics.snapshot_interval,
                               until_debonded=scene.tensile_test is not None,

@@ -30,11 +30,29 @@ SAFETY = 0.7
 
 @dataclass(frozen=True)
 class StepLimit:
-    """The stability limit (s), the direction that sets it and the particle where it is set."""
+    """The stability limit (s), the direction that sets it, the particle where it is set and
+    the element that sets it there (a key of SET_BY)."""
 
     limit: float
     direction: str
     particle: int
+    element: str = ""
+
+    @property
+    def where(self) -> str:
+        """Where and by what the limit is set, for messages."""
+        by = f", by the {self.element} ({SET_BY[self.element]})" if self.element else ""
+        return f"{self.direction} at particle {self.particle}{by}"
+
+
+SET_BY = {  # element -> the scene keys that set its stiffness (or damping)
+    "axial links": "[web] youngs_modulus and the spacing a0 = length / (particles - 1)",
+    "bending triples": "[web] youngs_modulus, thickness and the spacing a0",
+    "cohesive zone": "[adhesive] strength and critical_separation",
+    "self-contact": "[self_contact] stiffness and critical_distance",
+    "inter-layer bonds": "[layers] bond_stiffness",
+    "viscous damping": "[web] viscosity",
+}
 
 
 def critical_step(stiffness: np.ndarray, damping: np.ndarray, mass: np.ndarray) -> np.ndarray:
@@ -53,34 +71,37 @@ triple grows as (a0/l)^3 (its dashpots as a0/l) as its arms shorten."""
 def stability_limit(system: ParticleSystem, compression: float = 1.0) -> StepLimit:
     """The largest stable explicit time step, for links shortened to ``compression`` a0."""
     n = system.particles.mass.size
-    along_k, along_c = axial_stiffness_rows(system.axial, n)
-    across_k = np.zeros(n)
-    across_c = np.zeros(n)
+    zero = np.zeros(n)
+    axial_k, axial_c = axial_stiffness_rows(system.axial, n)
+    # element -> (stiffness along, stiffness across); the damping rows are summed apart
+    parts = {"axial links": (axial_k, zero)}
+    along_c, across_c = axial_c, zero
     if system.bending is not None:
-        across_k, across_c = bending_stiffness_rows(system.bending, system.spacing, n)
-        across_k = across_k / compression**3
-        across_c = across_c / compression
+        bending_k, bending_c = bending_stiffness_rows(system.bending, system.spacing, n)
+        parts["bending triples"] = (zero, bending_k / compression**3)
+        across_c = bending_c / compression
     if system.cohesive is not None:
         rows = cohesive_stiffness_rows(system.cohesive, n)
-        along_k = along_k + rows
-        across_k = across_k + rows
+        parts["cohesive zone"] = (rows, rows)
     if system.self_contact is not None:
-        across_k = across_k + self_contact_stiffness_rows(system.self_contact, n)
+        parts["self-contact"] = (zero, self_contact_stiffness_rows(system.self_contact, n))
     if system.bonds is not None:
         rows = interlayer_stiffness_rows(system.bonds, system.particles.pos)
-        along_k = along_k + rows
-        across_k = across_k + rows
+        parts["inter-layer bonds"] = (rows, rows)
     mass = system.particles.mass
     if system.background is not None:
         along_c = along_c + system.background.rate * mass
         across_c = across_c + system.background.rate * mass
     best = StepLimit(np.inf, "", -1)
-    for direction, k, c in (("along the sheet", along_k, along_c),
-                            ("across the sheet", across_k, across_c)):
+    for side, direction, c in ((0, "along the sheet", along_c), (1, "across the sheet", across_c)):
+        k = sum(part[side] for part in parts.values())
         steps = critical_step(k, c, mass)
         i = int(np.argmin(steps))
         if steps[i] < best.limit:
-            best = StepLimit(float(steps[i]), direction, i)
+            stiffest = max(parts, key=lambda name: parts[name][side][i])
+            damped = c[i] > 2.0 * np.sqrt(k[i] * mass[i])  # zeta > 1: 2 m / C sets it
+            best = StepLimit(float(steps[i]), direction, i,
+                             "viscous damping" if damped else stiffest)
     return best
 
 
@@ -99,16 +120,17 @@ def automatic_step(system: ParticleSystem) -> tuple[float, str]:
     return dt, reason
 
 
-def choose_time_step(system: ParticleSystem, requested: float | None) -> tuple[float, StepLimit]:
-    """The step to run: SAFETY x limit for ``None`` ("auto"), else ``requested`` if stable."""
+def choose_time_step(system: ParticleSystem, requested: float | None,
+                     source: str = "") -> tuple[float, StepLimit]:
+    """The step to run: SAFETY x limit for ``None`` ("auto"), else ``requested`` if stable
+    (a SimulationError naming the scene file ``source`` if not)."""
     limit = stability_limit(system)
     if requested is None:
         return automatic_step(system)[0], limit
     if requested > limit.limit:
         raise SimulationError(
-            f"[numerics] time_step = {requested:.4g} s is above the stability limit "
-            f"{limit.limit:.4g} s of this scene (set {limit.direction} at particle "
-            f"{limit.particle}); use a step below the limit or time_step = \"auto\" "
-            f"({SAFETY} x limit)"
+            f"{source + ': ' if source else ''}[numerics] time_step = {requested:.4g} s is "
+            f"above the stability limit {limit.limit:.4g} s of this scene (set {limit.where}); "
+            f"use a step below the limit or time_step = \"auto\" ({SAFETY} x limit)"
         )
     return requested, limit

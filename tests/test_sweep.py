@@ -113,7 +113,8 @@ def test_a_failing_point_does_not_stop_the_others(tmp_path):
     first = crepe("sweep", str(sweep), "-o", str(out), "--workers", "2")
     assert first.returncode == 2
     assert last_line(first) == "points: total 4, computed 2, cached 0, failed 2"
-    assert first.stderr.count("failed: [numerics] time_step") == 2
+    base = tmp_path / "base.toml"  # the refusal names the scene file
+    assert first.stderr.count(f"failed: {base}: [numerics] time_step = 1e-06 s") == 2
     assert "Traceback" not in first.stderr
     # each failure says how to run that point alone; the command given reproduces it
     rerun = next(line for line in first.stderr.splitlines() if "to look at it alone" in line)

@@ -447,3 +447,27 @@ def write_tables(sweep: Sweep, outcome: SweepOutcome, out_dir: Path) -> list[Pat
     if series:  # some key takes more than one value
         written.append(plot_trends(series, out_dir / "trends.png"))
     return written
+
+
+def read_points(sweep_dir: Path) -> list[dict[str, str]]:
+    """The points of a finished sweep, as its points.csv holds them (strings), one or more."""
+    path = Path(sweep_dir) / "points.csv"
+    if not path.is_file():
+        raise CrepeError(f"{sweep_dir}: not a finished sweep (no points.csv; make one with "
+                         "`crepe sweep SWEEP.toml -o DIR`)")
+    with path.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        raise CrepeError(f"{path}: no points")
+    return rows
+
+
+def cell_number(row: dict[str, str], column: str, path: Path) -> float:
+    """A points.csv cell as a float (NaN for an empty cell: no wavelength found)."""
+    text = row[column]
+    if text in ("", "None", None):
+        return math.nan
+    try:
+        return float(text)
+    except ValueError:
+        raise CrepeError(f"{path}: {column} = {text!r} is not a number") from None

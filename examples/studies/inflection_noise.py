@@ -13,7 +13,7 @@ import sys
 
 import numpy as np
 
-from crepe_model.cli import run_command
+from crepe_model.cli import count, run_command
 from crepe_model.compare import Curve, binned
 from crepe_model.tensile import inflection_strain
 
@@ -45,10 +45,17 @@ def found(modulus, noise: float, draws: int) -> np.ndarray:
     return np.array([inflection_strain(curve.strain, curve.load) for curve in curves])
 
 
+def parser() -> argparse.ArgumentParser:
+    """The command line."""
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--draws", type=count(1), default=40,
+                   help="noise draws per curve and noise level (an integer >= 1; default 40)")
+    return p
+
+
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--draws", type=int, default=40)
-    args = parser.parse_args()
+    args = parser().parse_args()
     for name, modulus in MODULI.items():
         print(name)
         for noise in NOISES:

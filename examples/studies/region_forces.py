@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from crepe_model.cli import run_command
+from crepe_model.errors import CrepeError
 from crepe_model.results import load_run
 
 
@@ -33,13 +34,23 @@ def region_means(s: np.ndarray, force: np.ndarray, length: float, offset: float,
     return rows
 
 
+def parser() -> argparse.ArgumentParser:
+    """The command line."""
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("run_dir", type=Path,
+                   help="the results folder of a crepe run of a scene with "
+                        "[basis_weight_variation] (or its run.h5)")
+    return p
+
+
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("run_dir", type=Path)
-    run = load_run(parser.parse_args().run_dir)
+    run_dir = parser().parse_args().run_dir
+    run = load_run(run_dir)
     variation = run.scene.get("basis_weight_variation")
     if variation is None:
-        raise SystemExit("error: the run's scene has no [basis_weight_variation]")
+        raise CrepeError(f"{run_dir}: the run's scene has no [basis_weight_variation]; run "
+                         "one that has, e.g. examples/scenes/fig4_10_basis_weight.toml")
     s_tip = run.scene["process"]["yankee_speed"] * run.time - run.scene["blade"]["initial_gap"]
     force = run.observables["creping_force"]
     for name, s in (("at the blade tip", s_tip),

@@ -11,12 +11,13 @@ to runs/table5_1/grades.md. docs/validation.md has the numbers.
 """
 
 import argparse
-import csv
 import math
 import sys
 from pathlib import Path
 
 from crepe_model.cli import run_command
+from crepe_model.errors import CrepeError
+from crepe_model.sweep import cell_number, read_points
 from crepe_model.units import to_si
 
 LABORATORY = {  # Table 5.1: (mean, standard deviation) over ten specimens; basis weight g/m^2
@@ -31,11 +32,7 @@ LABORATORY = {  # Table 5.1: (mean, standard deviation) over ten specimens; basi
 }
 SHOWN = {"stretch": (100.0, "%"), "initial_modulus": (1e-6, "MPa"), "wavelength": (1e6, "um")}
 """Summary key: (factor from SI to the table's unit, unit)."""
-
-
-def number(text: str) -> float:
-    """A CSV cell as a float (NaN for an empty cell: no wavelength found)."""
-    return float(text) if text not in ("", "None") else math.nan
+GRADES_SWEEP = "examples/sweeps/table5_1_grades.toml"
 
 
 def ranks(values: list[float]) -> list[float]:
@@ -64,23 +61,48 @@ def spearman(a: list[float], b: list[float]) -> float:
     return cov / spread if spread > 0 else math.nan
 
 
-def simulated(sweep_dir: Path) -> dict[float, dict[str, float]]:
-    """The sweep's points by basis weight (g/m^2)."""
-    rows = list(csv.DictReader((sweep_dir / "points.csv").open()))
+def check_columns(path: Path, columns: list[str]) -> None:
+    """Refuse a points.csv that does not vary the basis weight or lacks a SHOWN output."""
     key = "web.basis_weight"
-    return {round(to_si(row[key], "[mass]/[length]**2", key) * 1e3, 3): row for row in rows}
+    if key not in columns:
+        varied = ", ".join(column for column in columns if "." in column) or "no scene key"
+        raise CrepeError(f"{path}: the sweep does not vary {key} (it varies {varied}); run "
+                         f"{GRADES_SWEEP} into it")
+    missing = [column for column in SHOWN if column not in columns]
+    if missing:
+        raise CrepeError(f"{path}: no column {missing[0]} (no tensile test); run "
+                         f"{GRADES_SWEEP} into it")
+
+
+def simulated(sweep_dir: Path) -> dict[float, dict[str, float]]:
+    """The sweep's SHOWN outputs (SI) by basis weight (g/m^2), one for each grade."""
+    path = sweep_dir / "points.csv"
+    rows = read_points(sweep_dir)
+    check_columns(path, list(rows[0]))
+    key = "web.basis_weight"
+    points = {round(to_si(row[key], "[mass]/[length]**2", key, str(path)) * 1e3, 3):
+              {column: cell_number(row, column, path) for column in SHOWN} for row in rows}
+    missing = [g for g, lab in LABORATORY.items() if lab["basis_weight"] not in points]
+    if missing:
+        raise CrepeError(f"{path} has no point for {', '.join(missing)} (basis weights "
+                         f"{', '.join(str(LABORATORY[g]['basis_weight']) for g in missing)} "
+                         f"g/m^2); run {GRADES_SWEEP} into it")
+    return points
+
+
+def parser() -> argparse.ArgumentParser:
+    """The command line."""
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("sweep_dir", type=Path,
+                   help=f"the output folder of {GRADES_SWEEP} (with points.csv)")
+    return p
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("sweep_dir", type=Path)
-    args = parser.parse_args()
+    args = parser().parse_args()
     points = simulated(args.sweep_dir)
     grades = sorted(LABORATORY, key=lambda g: LABORATORY[g]["basis_weight"])
-    missing = [g for g in grades if LABORATORY[g]["basis_weight"] not in points]
-    if missing:
-        raise SystemExit(f"error: {args.sweep_dir}/points.csv has no point for {missing}; "
-                         "run examples/sweeps/table5_1_grades.toml into it")
     header = "| grade | BW (g/m^2) | " + " | ".join(
         f"{key} lab ({unit}) | {key} model" for key, (_, unit) in SHOWN.items()) + " |"
     lines = [header, "|---|---|" + "---|---|" * len(SHOWN)]
@@ -91,7 +113,7 @@ def main() -> None:
         cells = [grade, f"{lab['basis_weight']:g}"]
         for key, (factor, _) in SHOWN.items():
             mean, std = lab[key]
-            model = number(row[key]) * factor
+            model = row[key] * factor
             series[key][0].append(mean)
             series[key][1].append(model)
             cells += [f"{mean:.4g} +- {std:.3g}", f"{model:.4g}"]

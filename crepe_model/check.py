@@ -83,8 +83,8 @@ def resolved_lines(scene: Scene) -> list[str]:
                 dimension = fields[key].dimension
                 shown = value if dimension in (INTEGER, "") else format_si(value, dimension)
                 lines.append(f"  {key} = {shown}")
-            if name == "numerics" and scene.numerics.time_step is None:
-                lines.append('  time_step = "auto"')
+            lines += [f'  {key} = "auto"' for key, field in fields.items()
+                      if field.auto and key not in content]  # None in the scene: "auto"
     return lines
 
 

@@ -64,6 +64,17 @@ def test_check_reports_the_step_the_effects_and_the_cost():
     assert "angle = 1.39626 rad (80 deg)" in report
     assert 'time_step = "auto"' in report
     assert "fits" in report
+    assert "set across the sheet at particle" in report and ", by the " in report
+
+
+def test_check_shows_every_automatic_key_as_auto():
+    from crepe_model.check import resolved_lines
+
+    data = creping_dict()
+    data["web"]["plasticity"] = {"plastic_modulus": "10 MPa", "yield_stress": "1 MPa"}
+    data["tensile_test"] = {}
+    lines = resolved_lines(scene_from_dict(data))
+    assert '  pulling_speed = "auto"' in lines and '  time_step = "auto"' in lines
 
 
 def test_check_remarks_on_particles_further_apart_than_the_web_is_thick():

@@ -73,7 +73,8 @@ VARIABLES: tuple[Variable, ...] = (
              "(reel side)", "Pa", "MPa", nominal=5e6),
     Variable("model_status", "output", "0 computed at these inputs, 1 interpolated, "
              "2 inputs clamped to the valid range (table mode: to the table's window), 3 no "
-             "crepe formed", integer=True),
+             "crepe formed, 4 refused: a parameter is not allowed (see the log), no outputs "
+             "until reset", minimum=0, maximum=4, integer=True),
 )
 BY_NAME = {v.name: v for v in VARIABLES}
 INPUTS = tuple(v.name for v in VARIABLES if v.causality == "input")
@@ -83,7 +84,7 @@ BLADE_SIDE = ("creping_force", "creping_force_peak")
 REEL_SIDE = ("crepe_wavelength", "crepe_amplitude", "stretch", "initial_modulus")
 RESPONSE = BLADE_SIDE + REEL_SIDE
 
-COMPUTED, INTERPOLATED, CLAMPED, NO_CREPE = 0, 1, 2, 3
+COMPUTED, INTERPOLATED, CLAMPED, NO_CREPE, REFUSED = 0, 1, 2, 3, 4
 
 RESOLUTION = {  # live fidelities run the model once per cell of this grid (SI)
     "yankee_speed": 5.0 / MIN_PER_S,  # 5 m/min
@@ -338,11 +339,16 @@ class CrepingUnit:
             check_parameters(self.values)
             self.check_table_material()
         except UnitInputError as exc:
-            self.problem = str(exc)
+            self.refuse(str(exc))
             return [("error", self.problem + "; every doStep is refused until reset")]
         self.problem = ""
         _, messages = self.step(time, 0.0)
         return messages
+
+    def refuse(self, problem: str) -> None:
+        """Refuse every step until reset, for ``problem``; the outputs say so (REFUSED)."""
+        self.problem = problem
+        self.values["model_status"] = REFUSED
 
     def check_table_material(self) -> None:
         if int(self.values["fidelity"]) != TABLE:

@@ -69,7 +69,7 @@ class CrepingUnit(GuardedSlave, Fmi2Slave):
             return self.unit.initialize(self.start_time or 0.0)
         except Exception:
             self.failed(where)
-            self.unit.problem = "the unit failed to initialise (see the logged traceback)"
+            self.unit.refuse("the unit failed to initialise (see the logged traceback)")
             return []
 
     def settled(self) -> None:

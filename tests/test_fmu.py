@@ -426,6 +426,7 @@ def test_bad_parameter_is_reported_and_refused_until_reset(fmu):
 
     host = LowLevel(fmu, start={"yield_stress": -5.0})
     assert any(status == 3 and "yield_stress" in text for status, text in host.messages)
+    assert host.get()["model_status"] == unit.REFUSED  # not 0, "computed"
     with pytest.raises(FMICallException, match="discard"):
         host.fmu.doStep(0.0, 0.1)
     host.fmu.reset()

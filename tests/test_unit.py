@@ -123,6 +123,7 @@ def test_bad_parameters_refuse_every_step_until_reset():
     model.values["fidelity"] = 7
     model.initialize(0.0)
     assert "fidelity = 7" in model.problem and "[0, 3]" in model.problem
+    assert model.values["model_status"] == unit.REFUSED  # the outputs say it too
 
 
 def test_table_mode_refuses_material_the_table_was_not_made_for():

@@ -366,17 +366,18 @@ def command_unit_table(args: argparse.Namespace) -> None:
           f"{table['point_wall_time']:.0f} s of runs")
 
 
-def stored_rows(path: str, check: Callable[[list], list]) -> list[dict]:
+def stored_rows(path: str, check: Callable[[list], list], given_as: str = "--rows") -> list[dict]:
     """The particle runs an earlier study wrote to ``path`` (JSON), passed through ``check``
-    (ValueError naming the first row it cannot use); CrepeError naming --rows otherwise."""
+    (ValueError naming the first row it cannot use); CrepeError naming the argument
+    ``given_as`` and the file otherwise."""
     try:
         return check(json.loads(Path(path).read_text()))
     except (UnicodeDecodeError, json.JSONDecodeError, AttributeError, TypeError) as exc:
-        raise CrepeError(f"--rows {path}: not the JSON of a study ({exc})") from None
+        raise CrepeError(f"{given_as} {path}: not the JSON of a study ({exc})") from None
     except ValueError as exc:
-        raise CrepeError(f"--rows {path}: {exc}") from None
+        raise CrepeError(f"{given_as} {path}: {exc}") from None
     except OSError as exc:
-        raise CrepeError(f"--rows {path}: cannot read it ({exc.strerror})") from None
+        raise CrepeError(f"{given_as} {path}: cannot read it ({exc.strerror})") from None
 
 
 def command_unit_accuracy(args: argparse.Namespace) -> None:

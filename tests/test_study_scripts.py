@@ -115,7 +115,7 @@ def test_model_roughness_refuses_rows_that_are_not_a_report(tmp_path, text, word
     rows = tmp_path / "rows.json"
     rows.write_text(text)
     line = error_line(study("model_roughness", rows, TABLE))
-    assert str(rows) in line and words in line
+    assert line.startswith(f"error: rows {rows}: ") and words in line
 
 
 @pytest.mark.parametrize("name", ["work_precision", "table5_1_grades"])

@@ -64,7 +64,7 @@ def main() -> None:
         table = load_table(args.table)
     except ValueError as exc:
         raise CrepeError(f"table {exc}") from None
-    runs = stored_rows(args.rows, lambda rows: reused_model_rows(rows, table))
+    runs = stored_rows(args.rows, lambda rows: reused_model_rows(rows, table), "rows")
     rows = [r for r in runs if "response" in r]
     if not rows:
         raise CrepeError(f"{args.rows}: every model run in it failed; none to shift")

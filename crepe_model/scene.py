@@ -613,16 +613,21 @@ class _Loader:
     # ---- overrides
 
     def apply_override(self, data: dict, dotted: object, value: object) -> None:
-        """Set ``data[table][key] = value`` for ``dotted = "table.key"``."""
+        """Set ``data[table][key] = value`` for ``dotted = "table.key"``; an optional table
+        set to true is switched on with its defaults, set to false left out."""
         if not isinstance(dotted, str) or not all(part.strip() for part in dotted.split(".")):
             raise SceneError(f"{self.source}: override {dotted!r}: expected a key 'table.key'")
         path = tuple(part.strip() for part in dotted.split("."))
         self.overridden[path] = dotted
+        if isinstance(value, bool) and ".".join(path) in SCHEMA:
+            self.switch_table(data, path, value)
+            return
         if len(path) == 1:
             if not isinstance(value, Mapping):
                 raise SceneError(
                     f"{self.source}: override {dotted} = {format_value(value)}: a table name "
-                    "needs a table value (e.g. {}); use 'table.key' to set one key"
+                    "needs a table value (e.g. {}, or true to switch it on with its defaults, "
+                    "false to leave it out); use 'table.key' to set one key"
                 )
             target = data.setdefault(path[0], {})
             if not isinstance(target, dict):
@@ -638,6 +643,22 @@ class _Loader:
                     f"{self.source}: override {dotted}: {where} is a value, not a table"
                 )
         node[path[-1]] = copy.deepcopy(value)
+
+    def switch_table(self, data: dict, path: tuple[str, ...], on: bool) -> None:
+        """An optional table (an effect) switched on (true: as given, or with its defaults)
+        or off (false: left out, whatever the file gives)."""
+        name = ".".join(path)
+        if SCHEMA[name].required:
+            raise self.error(name, None, "is required; it cannot be left out", on)
+        parent = data
+        for part in path[:-1]:
+            parent = parent.setdefault(part, {})
+            if not isinstance(parent, dict):
+                raise self.error(part, None, "is not a table, cannot override it")
+        if on:
+            parent.setdefault(path[-1], {})
+        else:
+            parent.pop(path[-1], None)
 
     def drop_replaced(self, data: dict) -> None:
         """An override of one of two alternative ways to give a quantity replaces the file's

@@ -409,6 +409,10 @@ def impact_markdown(sweep: Sweep, pairs: dict[str, dict[str, list[float]]]) -> s
     design = ("each parameter alone, the others at the base scene's values"
               if sweep.design == "one_at_a_time"
               else "the Cartesian product of the parameters' values")
+    if not outputs:
+        return (f"Design: {design}.\n\nNo impact factors: they need a varied key that takes "
+                "two or more numbers (a minimum and a maximum), and two points that differ "
+                "only in it, with the outputs computed at both.\n")
     return (f"Design: {design}.\n\n"
             "Impact factors (relative change of the output over relative change of the "
             "parameter, minimum to maximum; Table 2.1), mean over the pairs of points that "

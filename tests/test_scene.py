@@ -615,12 +615,27 @@ def test_override_string_forms() -> None:
     assert scene.blade.friction == 0.0
 
 
+def test_an_override_switches_an_optional_table_on_or_off(tmp_path: Path) -> None:
+    """``--set self_contact=false`` leaves a table of the file out (the effect off),
+    ``=true`` switches it on with its defaults: effects toggled without editing the file."""
+    path = write(tmp_path, FULL)
+    with_contact = load_scene(path)
+    assert with_contact.self_contact is not None
+    assert load_scene(path, overrides={"self_contact": False}).self_contact is None
+    assert load_scene(path, overrides={"self_contact": False, "self_contact.stiffness": 5.0}
+                      ).self_contact.stiffness == 5.0  # in the order given
+    on = scene_from_dict(MINIMAL, overrides={"self_contact": True})
+    assert on.self_contact.critical_distance == pytest.approx(on.web.thickness / 50)
+    with pytest.raises(SceneError, match=r"\(override blade\): \[blade\] = false: is required"):
+        load_scene(path, overrides={"blade": False})
+
+
 @pytest.mark.parametrize(
     ("overrides", "fragments"),
     [
         ({"blade.anlge": "90 deg"}, ["override blade.anlge", "[blade] anlge", "allowed keys"]),
         ({"blad.angle": "90 deg"}, ["[blad]", "unknown table"]),
-        ({"blade": "90 deg"}, ["override blade", "table"]),
+        ({"blade": "90 deg"}, ["override blade", "table", "true to switch it on"]),
         ({"": 1}, ["override ''"]),
         ({"blade..angle": 1}, ["override 'blade..angle'"]),
         ({"blade.angle.x": 1}, ["blade.angle", "not a table"]),

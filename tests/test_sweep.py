@@ -384,3 +384,20 @@ def test_keys_given_one_value_are_settings_not_trends(tmp_path):
     (label, x, y), = series["blade.angle"]["creping_force_mean"]
     assert label == "base" and y == [800.0, 900.0]
     assert x == pytest.approx([1.3962634, 1.5707963])
+
+
+def test_a_sweep_switching_an_effect_on_and_off_runs_both_scenes(tmp_path):
+    """[vary] "self_contact" = [false, true]: the effect left out of one scene and in the
+    other (an override of a table to false or true); no numbers, so no impact factors, and
+    impact.md says why instead of an empty table."""
+    make_sweep(tmp_path, duration="3 us")
+    path = tmp_path / "toggle.toml"
+    path.write_text('base = "base.toml"\n[vary]\n"self_contact" = [false, true]\n')
+    done = crepe("sweep", str(path), "-o", str(tmp_path / "out"), "--workers", "1")
+    assert done.returncode == 0, done.stderr
+    assert last_line(done) == "points: total 2, computed 2, cached 0"
+    rows = (tmp_path / "out" / "points.csv").read_text().splitlines()
+    effects = {row.split(",")[1]: "self_contact" in row for row in rows[1:]}
+    assert effects == {"False": False, "True": True}
+    impact = (tmp_path / "out" / "impact.md").read_text()
+    assert "No impact factors: they need a varied key that takes two or more numbers" in impact

@@ -37,14 +37,16 @@ class Run:
 
     def save(self, directory: str | Path, plots: bool = False,
              summary_path: str | Path | None = None) -> Path:
-        """Write ``run.h5`` and ``summary.json`` (or ``summary_path``) to ``directory``, and
-        with ``plots`` the figures and the animation of ``crepe plot``; the folder."""
+        """Write ``run.h5`` and ``summary.json`` to ``directory`` (and the summary to
+        ``summary_path`` too), and with ``plots`` the figures and the animation of ``crepe
+        plot``; the folder."""
         from .results import load_run, save_run, writable_directory, write_summary
 
         directory = writable_directory(Path(directory))
         h5 = save_run(self.result, self.analysis, directory)
-        write_summary(self.summary, Path(summary_path) if summary_path else
-                      directory / "summary.json")
+        write_summary(self.summary, directory / "summary.json")
+        if summary_path:
+            write_summary(self.summary, Path(summary_path))
         if plots:
             from .plots import plot_all
 
@@ -189,14 +191,14 @@ def run(scene: Scene | str | Path | Mapping[str, object],
         summary_path: str | Path | None = None) -> Run:
     """Run a scene (creping, then relaxation and the tensile test with [tensile_test]) and
     analyse it; with ``output_dir``, save it there as ``crepe run -o`` does (``plots``: and
-    draw it; ``summary_path``: the summary there instead), a failed or stopped run's records
+    draw it; ``summary_path``: the summary there too), a failed or stopped run's records
     included. ``resume`` goes on from the newest checkpoint in ``output_dir`` (a stopped run's,
     or ``checkpoint_every``'s: one saved that often, e.g. "10 min" of wall time, for a run
     killed outright). ``overrides`` as in :func:`as_scene`. Bad input raises
     :class:`~crepe_model.errors.SceneError` before anything runs; a blow-up raises
     :class:`~crepe_model.errors.SimulationError` saying where."""
     from .checkpoint import CHECKPOINT, PeriodicCheckpoint, find_checkpoint, load_checkpoint
-    from .results import writable_directory
+    from .results import writable_directory, writable_file
 
     scene = as_scene(scene, overrides)
     if output_dir is None:
@@ -209,7 +211,7 @@ def run(scene: Scene | str | Path | Mapping[str, object],
                              "kept there (or save it later: outcome.save(DIR, plots=True))")
     out_dir = writable_directory(Path(output_dir)) if output_dir is not None else None
     if summary_path is not None:
-        writable_directory(Path(summary_path).parent)
+        writable_file(Path(summary_path), "summary_path")
     periodic = (PeriodicCheckpoint(out_dir / CHECKPOINT, checkpoint_interval(checkpoint_every))
                 if checkpoint_every is not None else None)
     state = load_checkpoint(find_checkpoint(out_dir), scene) if resume else None

@@ -52,6 +52,7 @@ def print_summary(digest: dict, out_dir: Path) -> None:
 
 def command_run(args: argparse.Namespace) -> None:
     out = Path(args.output) if args.output else Path("runs") / Path(args.scene).stem
+    writable_outputs(("--summary", args.summary))
     digest = run_and_save(Path(args.scene), out, Path(args.summary) if args.summary else None,
                           args.set, plots=args.plots, resume=args.resume,
                           checkpoint_every=args.checkpoint_every)
@@ -84,13 +85,22 @@ def command_plot(args: argparse.Namespace) -> None:
         print(path)
 
 
-def writable_outputs(*files: str | None) -> None:
-    """Check, before anything is computed, that the given output files can be written."""
-    from .results import writable_directory
+def writable_outputs(*options: tuple[str, str | None]) -> None:
+    """Check, before anything is computed, that the output files given as (option, file)
+    can be written, and that a ``--plot`` file is of a format the figures can be saved in."""
+    from .results import writable_file
 
-    for name in files:
+    for given_as, name in options:
         if name:
-            writable_directory(Path(name).parent)
+            writable_file(Path(name), given_as)
+        if name and given_as == "--plot":
+            from matplotlib.backend_bases import FigureCanvasBase
+
+            formats = FigureCanvasBase.get_supported_filetypes()
+            if Path(name).suffix.lstrip(".").lower() not in formats:
+                raise CrepeError(f"--plot {name}: cannot draw a figure in a "
+                                 f"{Path(name).suffix or 'file without an extension'}; give "
+                                 f"one of .{', .'.join(sorted(formats))}")
 
 
 def parse_params(items: list[str]) -> dict[str, str]:
@@ -105,11 +115,14 @@ def parse_params(items: list[str]) -> dict[str, str]:
     return params
 
 
-def command_validate(args: argparse.Namespace) -> None:
-    from .validation import run_validation
+def command_validate(args: argparse.Namespace) -> int:
+    from .validation import PLOTTED_CASES, run_validation
 
     params = parse_params(args.param)
-    writable_outputs(args.json, args.plot)
+    if args.plot and args.case not in PLOTTED_CASES:
+        raise CrepeError(f"--plot: the {args.case} case has no curve to plot (only "
+                         f"{', '.join(PLOTTED_CASES)})")
+    writable_outputs(("--json", args.json), ("--plot", args.plot))
     bars = []  # the bar starts with the first progress: a refused case draws none
 
     def update(done: int, total: int) -> None:
@@ -135,11 +148,10 @@ def command_validate(args: argparse.Namespace) -> None:
     if args.json:
         Path(args.json).write_text(json.dumps(data, indent=2))
     if args.plot:
-        if "load" not in report.details:
-            raise CrepeError(f"--plot: the {report.case} case has no curve to plot")
         from .plots import plot_cantilever
 
         print(plot_cantilever(report.details, report.reference, Path(args.plot)))
+    return 0 if report.passed else 1
 
 
 def command_compare(args: argparse.Namespace) -> None:
@@ -148,7 +160,7 @@ def command_compare(args: argparse.Namespace) -> None:
     from .api import compare_to_lab
     from .compare import as_json
 
-    writable_outputs(args.json, args.plot)
+    writable_outputs(("--json", args.json), ("--plot", args.plot))
     result = compare_to_lab(args.run, args.lab)
     scale, unit = (1e-6, "MPa") if result["load"] == "stress" else (1.0, "N/m")
     shown = {"initial_modulus": (scale, unit), "stretch": (100.0, "%"),
@@ -390,7 +402,7 @@ def command_unit_accuracy(args: argparse.Namespace) -> None:
         command = f"crepe unit accuracy --rows {args.rows} -o {args.output}"
         live_rows = stored_rows(args.rows, lambda rows: reused_live_rows(rows, OFF_GRID))
     output = Path(args.output)
-    writable_outputs(args.output)
+    writable_outputs(("-o", args.output))
     rows = accuracy_study(workers=args.workers, live_rows=live_rows)
     output.with_suffix(".json").write_text(json.dumps(rows, indent=1))  # every run, in full
     text = accuracy_markdown(rows, command, reused_from=args.rows)
@@ -420,7 +432,7 @@ def command_unit_table_error(args: argparse.Namespace) -> None:
     command = " ".join(["crepe unit table-error", *([args.table] if args.table else []),
                         "-o", args.output])
     output = Path(args.output)
-    writable_outputs(args.output)
+    writable_outputs(("-o", args.output))
     if args.rows:
         command += f" --rows {args.rows}"
         rows = stored_rows(args.rows, lambda rows: reused_model_rows(rows, table))
@@ -523,7 +535,8 @@ def parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run a scene file")
     run.add_argument("scene")
     run.add_argument("-o", "--output", help="results directory (default runs/<scene name>)")
-    run.add_argument("--summary", help="also write the summary JSON here")
+    run.add_argument("--summary", help="also write the summary JSON to this file (DIR keeps "
+                                       "its summary.json)")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help='override a scene value, e.g. --set "blade.angle=90 deg"')
     run.add_argument("--plots", action="store_true", help="write the plots too")

@@ -148,19 +148,32 @@ class RunData:
 # --------------------------------------------------------------------------- helpers
 
 
-def writable_directory(path: Path) -> Path:
+def writable_directory(path: Path, given_as: str = "") -> Path:
     """Create ``path`` (and its parents) and check that files can be written in it, before
-    anything is computed for it; a CrepeError naming the directory and the reason if not."""
+    anything is computed for it; a CrepeError naming the option it was ``given_as``, the
+    directory and the reason if not."""
     path = Path(path)
+    named = f"{given_as} {path}" if given_as else str(path)
     if path.exists() and not path.is_dir():
-        raise CrepeError(f"{path}: is a file, not a directory for results; choose another")
+        raise CrepeError(f"{named}: is a file, not a directory for results; choose another")
     try:
         path.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=path):
             pass
     except OSError as error:
-        raise CrepeError(f"{path}: cannot write results here ({error.strerror or error}); "
+        raise CrepeError(f"{named}: cannot write results here ({error.strerror or error}); "
                          "choose another directory") from None
+    return path
+
+
+def writable_file(path: Path, given_as: str = "") -> Path:
+    """Check, before anything is computed, that the file ``path`` can be written (its folder
+    made); a CrepeError naming the option it was ``given_as`` if not."""
+    path = Path(path)
+    if path.is_dir():
+        named = f"{given_as} {path}" if given_as else str(path)
+        raise CrepeError(f"{named}: is a directory; give a file name (in it, for instance)")
+    writable_directory(path.parent, given_as)
     return path
 
 

@@ -409,6 +409,9 @@ def validate_cantilever(params: dict[str, float], progress: Progress = None) -> 
     )
 
 
+PLOTTED_CASES = ("cantilever",)
+"""The cases with a curve for ``crepe validate --plot`` (Fig. B.2)."""
+
 CASES: dict[str, tuple[Callable[[dict, Progress], ValidationReport], dict[str, Parameter]]] = {
     "max-force": (validate_max_force, MAX_FORCE_PARAMETERS),
     "buckle-delamination": (validate_buckle_delamination, BUCKLE_PARAMETERS),

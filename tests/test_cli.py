@@ -110,6 +110,45 @@ def test_an_unwritable_summary_or_json_file_is_refused_before_computing(tmp_path
     assert "measured" not in done.stdout
 
 
+@pytest.mark.parametrize("argv, words", [
+    (["validate", "cantilever", "--param", "particles=21", "--plot", "B2.txt"],
+     ["--plot B2.txt: cannot draw a figure in a .txt", ".png"]),
+    (["validate", "max-force", "--plot", "curve.png"],
+     ["--plot: the max-force case has no curve to plot (only cantilever)"]),
+    (["validate", "max-force", "--json", "."], ["--json .: is a directory"]),
+    (["run", "SCENE", "-o", "OUT", "--summary", "."], ["--summary .: is a directory"]),
+])
+def test_output_files_that_cannot_be_written_are_refused_by_option_before_computing(
+        tmp_path, argv, words):
+    """They ran the case first, then failed with a traceback (a figure format matplotlib does
+    not know) or a bare errno (a directory given for a file)."""
+    scene = tmp_path / "good.toml"
+    scene.write_text(small_scene_toml("creping_ratio = 0.3"))
+    places = {"SCENE": str(scene), "OUT": str(tmp_path / "out")}
+    done = crepe(*[places.get(arg, arg) for arg in argv])
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1
+    assert "measured" not in done.stdout and not (tmp_path / "out").exists()
+    for word in words:
+        assert word in done.stderr
+
+
+def test_summary_goes_to_the_folder_and_to_the_file_given(tmp_path):
+    scene = tmp_path / "good.toml"
+    scene.write_text(small_scene_toml("creping_ratio = 0.3"))
+    done = crepe("run", str(scene), "-o", str(tmp_path / "out"), "--summary",
+                 str(tmp_path / "s.json"))
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "out" / "summary.json").read_text() == (tmp_path / "s.json").read_text()
+
+
+def test_a_failed_validation_exits_1():
+    """FAIL exited 0, so a script or CI could not tell (3 particles: far from eq. 2.23)."""
+    done = crepe("validate", "max-force", "--param", "particles=3")
+    assert done.returncode == 1, done.stderr
+    assert done.stdout.splitlines()[0].endswith(": FAIL")
+
+
 @pytest.mark.parametrize("overrides, words", [
     (["numerics.particles=1000000000"], ["particles = 1000000000", "GiB"]),
     (["numerics.duration=1000 s", "numerics.snapshot_interval=1 ns"],

@@ -10,6 +10,7 @@ import warnings
 from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
+from typing import NoReturn
 
 from tqdm import tqdm
 
@@ -474,8 +475,10 @@ def validation_parameters_help() -> str:
 
 
 class Parser(argparse.ArgumentParser):
-    """An argument parser whose epilog may be made only when the help is shown
-    (``epilog_source``), so that building the parser imports nothing heavy."""
+    """An argument parser whose errors are one line, as every user error is (``error: ...``,
+    status 2, pointing to ``--help`` for the usage), and whose epilog may be made only when
+    the help is shown (``epilog_source``), so that building the parser imports nothing
+    heavy. The study scripts use it too."""
 
     def __init__(self, *args, epilog_source: Callable[[], str] | None = None, **kwargs) -> None:
         super().__init__(*args, **kwargs)
@@ -485,6 +488,9 @@ class Parser(argparse.ArgumentParser):
         if self.epilog_source:
             self.epilog = self.epilog_source()
         return super().format_help()
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"error: {message} (see {self.prog} --help)\n")
 
 
 def count(minimum: int) -> Callable[[str], int]:

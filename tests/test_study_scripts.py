@@ -36,16 +36,12 @@ def study(name: str, *args) -> subprocess.CompletedProcess:
 
 def error_line(done: subprocess.CompletedProcess) -> str:
     """The error of a refused study: status 2, nothing computed, no traceback, and one line
-    ``error: ...`` (argparse's ``SCRIPT: error: argument ...`` under its usage, as ``crepe``
-    prints it)."""
+    ``error: ...`` (an argument's too, as ``crepe`` prints it)."""
     assert done.returncode == 2, done.stderr
     assert "Traceback" not in done.stderr and done.stdout == ""
-    *usage, line = done.stderr.splitlines()
-    if usage:
-        assert usage[0].startswith("usage: ") and ": error: argument " in line, done.stderr
-    else:
-        assert line.startswith("error: ")
-    return line
+    lines = done.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), done.stderr
+    return lines[0]
 
 
 def load_study(name: str):

@@ -13,7 +13,7 @@ import sys
 
 import numpy as np
 
-from crepe_model.cli import count, run_command
+from crepe_model.cli import Parser, count, run_command
 from crepe_model.compare import Curve, binned
 from crepe_model.tensile import inflection_strain
 
@@ -47,7 +47,7 @@ def found(modulus, noise: float, draws: int) -> np.ndarray:
 
 def parser() -> argparse.ArgumentParser:
     """The command line."""
-    p = argparse.ArgumentParser(description=__doc__,
+    p = Parser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--draws", type=count(1), default=40,
                    help="noise draws per curve and noise level (an integer >= 1; default 40)")

@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 
-from crepe_model.cli import count, run_command, stored_rows
+from crepe_model.cli import Parser, count, run_command, stored_rows
 from crepe_model.errors import CrepeError
 from crepe_model.response_table import COMPARED, evaluate_point, load_table, reused_model_rows
 
@@ -43,7 +43,7 @@ def shifted(inputs: dict[str, float], window: dict[str, tuple[float, float]], sh
 
 def parser() -> argparse.ArgumentParser:
     """The command line."""
-    p = argparse.ArgumentParser(description=__doc__,
+    p = Parser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("rows", help="the JSON of a crepe unit table-error report (its model runs)")
     p.add_argument("table", help="the response table of that report, whose window sets the "

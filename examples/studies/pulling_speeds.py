@@ -21,7 +21,7 @@ import sys
 
 import numpy as np
 
-from crepe_model.cli import run_command
+from crepe_model.cli import Parser, run_command
 from crepe_model.errors import CrepeError
 from crepe_model.scene import Scene, load_scene, parse_override_args
 
@@ -70,7 +70,7 @@ def check_pullable(scene: Scene, path: str) -> None:
 
 def parser() -> argparse.ArgumentParser:
     """The command line."""
-    p = argparse.ArgumentParser(description=__doc__,
+    p = Parser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("scene", help="a scene file with [web.plasticity] and [tensile_test], "
                                  "without [layers]")

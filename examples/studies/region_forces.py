@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from crepe_model.cli import run_command
+from crepe_model.cli import Parser, run_command
 from crepe_model.errors import CrepeError
 from crepe_model.results import load_run
 
@@ -36,7 +36,7 @@ def region_means(s: np.ndarray, force: np.ndarray, length: float, offset: float,
 
 def parser() -> argparse.ArgumentParser:
     """The command line."""
-    p = argparse.ArgumentParser(description=__doc__,
+    p = Parser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run_dir", type=Path,
                    help="the results folder of a crepe run of a scene with "

@@ -15,7 +15,7 @@ import math
 import sys
 from pathlib import Path
 
-from crepe_model.cli import run_command
+from crepe_model.cli import Parser, run_command
 from crepe_model.errors import CrepeError
 from crepe_model.sweep import cell_number, read_points
 from crepe_model.units import to_si
@@ -92,7 +92,7 @@ def simulated(sweep_dir: Path) -> dict[float, dict[str, float]]:
 
 def parser() -> argparse.ArgumentParser:
     """The command line."""
-    p = argparse.ArgumentParser(description=__doc__,
+    p = Parser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("sweep_dir", type=Path,
                    help=f"the output folder of {GRADES_SWEEP} (with points.csv)")

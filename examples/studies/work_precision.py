@@ -12,7 +12,7 @@ import math
 import sys
 from pathlib import Path
 
-from crepe_model.cli import run_command
+from crepe_model.cli import Parser, run_command
 from crepe_model.errors import CrepeError
 from crepe_model.scene import INTEGER, SCHEMA
 from crepe_model.sweep import cell_number, read_points
@@ -52,7 +52,7 @@ def resolution_points(sweep_dir: Path, key: str) -> list[dict]:
 
 def parser() -> argparse.ArgumentParser:
     """The command line."""
-    p = argparse.ArgumentParser(description=__doc__,
+    p = Parser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("sweep_dir", type=Path,
                    help="the output folder of a finished crepe sweep (with points.csv)")

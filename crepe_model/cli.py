@@ -3,6 +3,7 @@ layer over the library."""
 
 import argparse
 import json
+import math
 import os
 import signal
 import sys
@@ -171,11 +172,17 @@ def command_compare(args: argparse.Namespace) -> None:
     over = f"the mean of {count} specimens" if count > 1 else "one specimen"
     print(f"{'':17s} {'simulation':>11s} {'laboratory':>11s} {'lab std':>9s} {'n':>3s} "
           f"{'difference':>10s}  (laboratory: {over})")
+    def cell(value: float, spec: str, width: int) -> str:
+        return f"{value:{spec}}" if math.isfinite(value) else f"{'-':>{width}s}"
+
     for name, row in result["figures"].items():
         factor, shown_unit = shown[name]
-        print(f"{name:17s} {row['simulation'] * factor:11.4g} {row['laboratory'] * factor:11.4g} "
-              f"{row['laboratory_std'] * factor:9.3g} {row['specimens']:3d} "
-              f"{row['relative_difference']:+10.1%}  {shown_unit}")
+        print(f"{name:17s} {cell(row['simulation'] * factor, '11.4g', 11)} "
+              f"{cell(row['laboratory'] * factor, '11.4g', 11)} "
+              f"{cell(row['laboratory_std'] * factor, '9.3g', 9)} {row['specimens']:3d} "
+              f"{cell(row['relative_difference'], '+10.1%', 10)}  {shown_unit}")
+    print("- : not found (a curve that never reaches the stop load has no stretch; one "
+          "specimen, no std)")
     print(f"stop load {result['stop_load'] * scale:.4g} {unit} (stop_stress_ratio x yield_stress"
           f"{'' if result['load'] == 'stress' else ' x thickness'}): the stretch of both curves "
           "is their strain at that load; end_strain is the strain at the highest load")

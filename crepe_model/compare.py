@@ -1,10 +1,12 @@
 """A virtual tensile test next to a laboratory one (Sec. 5.2, Table 5.1, Fig. 5.4).
 
-The laboratory curve is a CSV file: a header row, then one row per sample. The first two
-columns are the strain and the load, each header naming its unit in brackets or parentheses:
-``strain [%]`` (or ``[1]``, ``(mm/mm)``) and either a stress, ``stress [MPa]``, or a tension
-per width, ``tension [N/m]``, the unit tissue tests report (ISO 12625). Against a tension the
-simulated stress F/(w h) is compared as the tension F/w = stress x h. Further columns are
+The laboratory curve is a CSV file: a header row, then one row per sample. The strain and the
+load are the columns so named (the first header holding "strain" or "elongation", the first
+holding "stress" or "tension", else "load" or "force"; without such names, the first two
+columns), each header naming its unit in brackets or parentheses: ``strain [%]`` (or
+``[1]``, ``(mm/mm)``) and either a stress, ``stress [MPa]``, or a tension per width,
+``tension [N/m]``, the unit tissue tests report (ISO 12625). Against a tension the
+simulated stress F/(w h) is compared as the tension F/w = stress x h. Other columns are
 ignored. Rows after the highest load (the break) are left out.
 
 The file may be what a tensile tester or a spreadsheet exports: UTF-8 (with or without a
@@ -122,29 +124,52 @@ def lab_number(cell: str, decimal_comma: bool) -> float:
     return float(cell.replace(",", ".") if decimal_comma else cell)
 
 
+STRAIN_NAMES = (("strain", "elongation"),)
+LOAD_NAMES = (("stress", "tension"), ("load", "force"))
+"""The words that name the strain and the load columns, in order of preference."""
+
+
+def column_index(header: list[str], names: tuple[tuple[str, ...], ...], fallback: int) -> int:
+    """The first column whose name holds one of the words of the first group of ``names``
+    that any column holds; ``fallback`` if none does."""
+    titles = [cell.split("[")[0].split("(")[0].lower() for cell in header]
+    for words in names:
+        for index, title in enumerate(titles):
+            if any(word in title for word in words):
+                return index
+    return fallback
+
+
 def read_lab_curve(path: str | Path) -> Curve:
     """The laboratory curve of a CSV file (module docstring), in SI, up to its highest load."""
     path = Path(path)
+    if path.is_dir():
+        raise CrepeError(f"{path}: is a directory; give the laboratory's CSV files")
     rows, decimal_comma = lab_rows(path)
     if len(rows) < 2 or len(rows[0]) < 2:
         raise CrepeError(f"{path}: expected a header row 'strain [unit], stress [unit]' and "
                          "rows of numbers")
-    strain_factor, _ = column_unit(path, rows[0][0], (DIMENSIONLESS,))
-    load_factor, dimension = column_unit(path, rows[0][1], (STRESS, TENSION))
+    columns = (column_index(rows[0], STRAIN_NAMES, 0), column_index(rows[0], LOAD_NAMES, 1))
+    strain_factor, _ = column_unit(path, rows[0][columns[0]], (DIMENSIONLESS,))
+    load_factor, dimension = column_unit(path, rows[0][columns[1]], (STRESS, TENSION))
     values = []
     for number, row in enumerate(rows[1:], start=2):
+        cells = [row[c] if c < len(row) else "" for c in columns]
         try:
-            strain, load = lab_number(row[0], decimal_comma), lab_number(row[1], decimal_comma)
-        except (ValueError, IndexError):
-            raise CrepeError(f"{path}: row {number}: {row[:2]!r} is not two numbers") from None
+            strain, load = (lab_number(cell, decimal_comma) for cell in cells)
+        except ValueError:
+            raise CrepeError(f"{path}: row {number}: {cells!r} is not two numbers") from None
         if not (math.isfinite(strain) and math.isfinite(load)):
-            raise CrepeError(f"{path}: row {number}: {row[:2]!r} is not finite")
+            raise CrepeError(f"{path}: row {number}: {cells!r} is not finite")
         values.append((strain * strain_factor, load * load_factor))
     data = np.array(values)
     if data.shape[0] < 9:
         raise CrepeError(f"{path}: {data.shape[0]} samples; a curve needs at least 9")
     peak = int(np.argmax(data[:, 1]))
     data = data[: peak + 1]
+    if data[-1, 1] <= 0.0:
+        raise CrepeError(f"{path}: the load ({rows[0][columns[1]]}) never rises above zero; "
+                         "a tensile curve pulls")
     if np.any(np.diff(data[:, 0]) < 0.0):
         raise CrepeError(f"{path}: the strain must not decrease up to the highest load")
     return Curve(data[:, 0], data[:, 1], dimension)
@@ -195,7 +220,12 @@ def figures(curve: Curve, stop: float, inflection: float | None = None) -> Curve
 
 
 def read_specimens(paths: Sequence[str | Path]) -> list[Curve]:
-    """The laboratory curves of one grade's specimens, all in one kind of load."""
+    """The laboratory curves of one grade's specimens, all in one kind of load, each file
+    once."""
+    seen = [Path(path).resolve() for path in paths]
+    for path, resolved in zip(paths, seen, strict=True):
+        if seen.count(resolved) > 1:
+            raise CrepeError(f"{path}: given more than once; each file is one specimen")
     curves = [read_lab_curve(path) for path in paths]
     for path, curve in zip(paths, curves, strict=True):
         if curve.dimension != curves[0].dimension:

@@ -484,7 +484,9 @@ def plot_comparison(comparison: dict, path: Path) -> Path:
     ax.set_xlabel("strain (%)")
     ax.set_ylabel(f"{'stress' if stress else 'tension'} ({unit})")
     ax.set_xlim(left=0.0)
-    ax.set_ylim(bottom=0.0)
+    lowest = min(float(np.min(curve.load)) for _, _, curve, _ in curves) * scale
+    ax.set_ylim(bottom=min(0.0, 1.1 * lowest))  # a held sheet starts in compression
+    ax.axhline(0.0, color="0.6", lw=0.6)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     return _save(fig, Path(path))

@@ -393,6 +393,9 @@ def test_the_inflection_is_the_first_minimum_of_the_modulus_of_a_clean_curve():
      "neither a stress (e.g. MPa) nor a tension per width"),
     ("strain [%],stress [MPa]", [(0.1 * k, k) for k in range(9)] + [("x", 1)], "row 11"),
     ("strain [%],stress [MPa]", [(0.1 * k, k) for k in range(5)], "at least 9"),
+    # all in compression: least squares on it failed with a LinAlgError traceback
+    ("strain [%],stress [MPa]", [(0.1 * k, -1.0 - k) for k in range(10)],
+     "the load (stress [MPa]) never rises above zero"),
 ])
 def test_compare_refuses_a_bad_lab_file(tmp_path, header, rows, message):
     from crepe_model.compare import read_lab_curve
@@ -402,6 +405,29 @@ def test_compare_refuses_a_bad_lab_file(tmp_path, header, rows, message):
     lab.write_text(header + "\n" + "\n".join(",".join(map(str, row)) for row in rows) + "\n")
     with pytest.raises(CrepeError, match=re.escape(message)):
         read_lab_curve(lab)
+
+
+def test_compare_takes_the_columns_by_their_names(tmp_path):
+    """A tester's export with time and force first was read as strain = time: the first two
+    columns were taken whatever their names."""
+    from crepe_model.compare import read_lab_curve
+
+    lab = tmp_path / "lab.csv"
+    lab.write_text("time [s],strain [%],force [N],stress [MPa],comment\n" + "".join(
+        f"{k},{0.5 * k},{2 * k},{0.1 * k * k},ok\n" for k in range(12)))
+    curve = read_lab_curve(lab)
+    np.testing.assert_allclose(curve.strain, [0.005 * k for k in range(12)])
+    np.testing.assert_allclose(curve.load, [1e5 * k * k for k in range(12)])
+
+
+def test_compare_refuses_a_specimen_given_twice(tmp_path):
+    from crepe_model.compare import read_specimens
+    from crepe_model.errors import CrepeError
+
+    lab = tmp_path / "lab.csv"
+    lab.write_text("strain [%],stress [MPa]\n" + "".join(f"{k},{k}\n" for k in range(12)))
+    with pytest.raises(CrepeError, match="given more than once; each file is one specimen"):
+        read_specimens([lab, tmp_path / "." / "lab.csv"])
 
 
 SPREADSHEET_EXPORTS = {

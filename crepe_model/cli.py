@@ -264,18 +264,20 @@ UNIT_DIMENSIONS = {"m/s": "[length]/[time]", "1": "", "rad": "angle", "N/m": "[m
                    "Pa.s": "[mass]/[length]/[time]", "s": "[time]", "": ""}
 
 
-def unit_settings(items: list[str]) -> dict[str, float]:
-    """``NAME=VALUE`` settings of CrepingUnit inputs and parameters, converted to SI."""
+def unit_settings(items: list[str], allowed: tuple[str, ...] | None = None,
+                  what: str = "an input or parameter of the unit") -> dict[str, float]:
+    """``NAME=VALUE`` settings of CrepingUnit inputs and parameters (or of the ``allowed``
+    ones, ``what`` they are), converted to SI."""
     from .scene import parse_override_args
     from .unit import BY_NAME
     from .units import to_si
 
+    known = allowed or tuple(v for v, x in BY_NAME.items() if x.causality != "output")
     values = {}
     for name, raw in parse_override_args(items, "--set", "NAME=VALUE").items():
         variable = BY_NAME.get(name)
-        if variable is None or variable.causality == "output":
-            known = ", ".join(v for v, x in BY_NAME.items() if x.causality != "output")
-            raise CrepeError(f"--set {name}: not an input or parameter of the unit ({known})")
+        if name not in known:
+            raise CrepeError(f"--set {name}: not {what} ({', '.join(known)})")
         values[name] = to_si(raw, UNIT_DIMENSIONS[variable.unit], name, "--set")
         if variable.integer:
             if values[name] != int(values[name]):
@@ -291,12 +293,8 @@ def table_material_settings(items: list[str]) -> dict[str, float]:
     from .fmi import start_values
     from .unit import MATERIAL, VARIABLES, UnitInputError, check_parameters, default_material
 
-    settings = unit_settings(items)
-    other = sorted(set(settings) - set(MATERIAL))
-    if other:
-        raise CrepeError(f"--set {other[0]}: a response table covers every input and is made "
-                         f"for one material; only material parameters can be set "
-                         f"({', '.join(MATERIAL)})")
+    settings = unit_settings(items, MATERIAL, "a material parameter: a response table covers "
+                             "every input and is made for one material")
     material = default_material() | settings
     try:
         check_parameters(start_values(VARIABLES) | material)
@@ -345,18 +343,25 @@ def is_number(text: str) -> bool:
 
 
 def command_unit_eval(args: argparse.Namespace) -> None:
-    """Evaluate the CrepingUnit once at the given inputs, as the FMU would; print JSON."""
-    from .unit import BY_NAME, CrepingUnit
+    """Evaluate the CrepingUnit once at the given inputs, as the FMU would; print JSON, with
+    the inputs the outputs were computed at (clamped into the valid range, as warned)."""
+    from .unit import BY_NAME, CrepingUnit, UnitInputError, check_inputs, check_parameters
 
     unit = CrepingUnit()
     unit.values.update(unit_settings(args.set))
+    try:  # the unit's own checks, before its FMU wording (doStep, reset) is added
+        check_parameters(unit.values)
+        unit.check_table_material()
+        used, _ = check_inputs(unit.values, unit.window())
+    except UnitInputError as exc:
+        raise CrepeError(f"--set: {exc}") from None
     messages = unit.initialize(0.0)
     errors = [text for level, text in messages if level == "error"]
     for text in (text for level, text in messages if level != "error"):
         print(f"warning: {text}", file=sys.stderr)
     if errors:
         raise CrepeError(errors[0])
-    print(json.dumps({name: unit.values[name] for name, v in BY_NAME.items()}, indent=1))
+    print(json.dumps({name: used.get(name, unit.values[name]) for name in BY_NAME}, indent=1))
 
 
 def command_unit_table(args: argparse.Namespace) -> None:
@@ -479,6 +484,20 @@ def validation_parameters_help() -> str:
     from .validation import parameters_help
 
     return parameters_help()
+
+
+def unit_settings_help() -> str:
+    """The CrepingUnit's inputs and parameters, for ``crepe unit eval --help``."""
+    from .unit import VARIABLES
+
+    lines = ["inputs and parameters (NAME=VALUE: a bare number in the SI unit in "
+             'parentheses, or a value with its unit, e.g. "yankee_speed=1500 m/min"):']
+    for v in VARIABLES:
+        if v.causality != "output":
+            unit = f", {v.unit}" if v.unit else ""
+            lines.append(f"  {v.name} ({v.causality}{unit}): {v.shown(v.start)}, valid "
+                         f"{v.shown(v.minimum)} to {v.shown(v.maximum)}; {v.description}")
+    return "\n".join(lines)
 
 
 class Parser(argparse.ArgumentParser):
@@ -609,15 +628,20 @@ def parser() -> argparse.ArgumentParser:
     bench.set_defaults(func=command_bench)
     unit = sub.add_parser("unit", help="the CrepingUnit (the FMU's model) without an FMU")
     unit_sub = unit.add_subparsers(dest="unit_command", required=True)
-    evaluate = unit_sub.add_parser("eval", help="outputs at one setpoint, as JSON")
+    evaluate = unit_sub.add_parser("eval", help="outputs at one setpoint, as JSON",
+                                   epilog_source=unit_settings_help,
+                                   formatter_class=argparse.RawDescriptionHelpFormatter)
     evaluate.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                           help='an input or parameter, e.g. --set "yankee_speed=1500 m/min" '
                                "--set fidelity=1")
     evaluate.set_defaults(func=command_unit_eval)
     table = unit_sub.add_parser("table", help="build the response table of fidelity 0")
     table.add_argument("-o", "--output", default="runs/response_table/response_table.json",
-                       help="the table file (the FMU's: crepe_model/data/response_table.json)")
-    table.add_argument("--fidelity", type=int, default=1, choices=(1, 2, 3))
+                       help="the table file (default runs/response_table/response_table.json; "
+                            "build_fmu.py --table FILE ships it)")
+    table.add_argument("--fidelity", type=int, default=2, choices=(1, 2, 3),
+                       help="fidelity of the particle runs at the nodes (default 2, standard, "
+                            "as the packaged table)")
     table.add_argument("--workers", type=count(1), default=os.cpu_count() or 1)
     table.add_argument("--work-dir", default="runs/response_table",
                        help="where finished grid points are kept (resumable)")

@@ -59,7 +59,7 @@ class Variable:
     def shown(self, value: float) -> str:
         """``value`` (SI) as a user reads it: in the display unit, if there is one."""
         if not self.display_unit:
-            return f"{value:.6g} {self.unit}".rstrip()
+            return f"{value:.6g} {self.unit if self.unit != '1' else ''}".rstrip()
         return f"{value * UNITS[self.unit][1][self.display_unit]:.6g} {self.display_unit}"
 
 

@@ -222,13 +222,15 @@ def check_parameters(values: dict[str, float | int]) -> None:
         value = values[name]
         if not (isinstance(value, int | float) and math.isfinite(value)
                 and v.minimum <= value <= v.maximum):
-            unit = f" {v.unit}" if v.unit else ""
-            raise UnitInputError(f"parameter {name} = {value!r}{unit} is outside its allowed "
-                                 f"range [{v.minimum:g}, {v.maximum:g}]{unit}")
+            given = v.shown(value) if isinstance(value, int | float) else repr(value)
+            raise UnitInputError(f"parameter {name} = {given} is outside its allowed range "
+                                 f"[{v.shown(v.minimum)}, {v.shown(v.maximum)}]")
     if values["plastic_modulus"] > values["youngs_modulus"]:
+        shown = {name: BY_NAME[name].shown(values[name])
+                 for name in ("plastic_modulus", "youngs_modulus")}
         raise UnitInputError(
-            f"parameter plastic_modulus = {values['plastic_modulus']:g} Pa exceeds "
-            f"youngs_modulus = {values['youngs_modulus']:g} Pa (E2 <= E1 is required)")
+            f"parameter plastic_modulus = {shown['plastic_modulus']} exceeds youngs_modulus = "
+            f"{shown['youngs_modulus']} (E2 <= E1 is required)")
 
 
 def check_inputs(values: dict[str, float], window: dict[str, tuple[float, float]] | None = None
@@ -242,7 +244,7 @@ def check_inputs(values: dict[str, float], window: dict[str, tuple[float, float]
         physical, allowed = PHYSICAL[name]
         v = BY_NAME[name]
         if not (math.isfinite(value) and physical(value)):
-            raise UnitInputError(f"input {name} = {value!r} {v.unit} is not physical: the "
+            raise UnitInputError(f"input {name} = {v.shown(value)} is not physical: the "
                                  f"model needs {allowed}")
         low, high = window[name] if window else (v.minimum, v.maximum)
         inside = min(max(value, low, v.minimum), high, v.maximum)
@@ -251,9 +253,9 @@ def check_inputs(values: dict[str, float], window: dict[str, tuple[float, float]
             if not covers_valid_range(name, low, high):
                 where = ("the response table's window (fidelity 0; fidelity >= 1 runs the "
                          "particle model over the valid range)")
-            warnings.append(f"input {name} = {value:.6g} {v.unit} is outside {where} "
-                            f"[{max(low, v.minimum):.6g}, {min(high, v.maximum):.6g}] {v.unit}; "
-                            f"clamped to {inside:.6g}")
+            warnings.append(f"input {name} = {v.shown(value)} is outside {where} "
+                            f"[{v.shown(max(low, v.minimum))}, {v.shown(min(high, v.maximum))}]"
+                            f"; clamped to {v.shown(inside)}")
         clamped[name] = inside
     return clamped, warnings
 

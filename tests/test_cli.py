@@ -264,7 +264,8 @@ def test_unit_eval_prints_the_fmu_outputs_in_si():
 
 
 @pytest.mark.parametrize("setting, words", [
-    ("yankee_speed=-3 m/s", ["yankee_speed", "-3.0", "> 0 m/s"]),
+    ("yankee_speed=-3 m/s", ["--set: input yankee_speed = -180 m/min is not physical",
+                             "> 0 m/s"]),
     ("thickness=3", ["thickness", "not an input or parameter"]),
     ("creping_angle=90 kg", ["creping_angle", "angle"]),
     ("fidelity=9", ["fidelity", "[0, 3]"]),
@@ -274,6 +275,18 @@ def test_unit_eval_bad_setting_exits_2_with_one_line(setting, words):
                           setting], capture_output=True, text=True)
     assert out.returncode == 2 and "Traceback" not in out.stderr
     assert all(w in out.stderr for w in words), out.stderr
+    assert "doStep" not in out.stderr and "reset" not in out.stderr  # no FMU wording here
+
+
+def test_unit_eval_shows_the_inputs_it_computed_at():
+    """18 (kg/m2, meant as g/m2) was clamped to 25 g/m2 with a warning, but the JSON showed
+    18 next to outputs computed at 0.025."""
+    out = subprocess.run([sys.executable, "-m", "crepe_model.cli", "unit", "eval", "--set",
+                          "basis_weight=18"], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["basis_weight"] == 0.025
+    assert ("warning: input basis_weight = 18000 g/m2 is outside the valid range "
+            "[15 g/m2, 25 g/m2]; clamped to 25 g/m2") in out.stderr
 
 
 def test_a_failed_run_keeps_what_it_computed(tmp_path):

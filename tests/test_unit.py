@@ -69,7 +69,8 @@ def test_impossible_inputs_refuse_the_step_and_keep_the_outputs(name, value):
     ok, messages = model.step(0.0, 0.1)
     assert not ok
     level, text = messages[-1]
-    assert level == "error" and name in text and repr(value) in text
+    # the value as a user reads it, in its display unit
+    assert level == "error" and f"{name} = {unit.BY_NAME[name].shown(value)}" in text
     assert all(model.values[k] == before[k] for k in unit.RESPONSE)
     model.values[name] = before[name]  # usable again with a good value
     assert model.step(0.1, 0.1)[0]
@@ -363,7 +364,7 @@ def test_a_unit_starts_with_the_material_of_its_table(tmp_path):
 
 
 @pytest.mark.parametrize("option, value, words", [
-    ("--set", "fidelity=2", ["--set fidelity", "only material parameters", "youngs_modulus"]),
+    ("--set", "fidelity=2", ["--set fidelity", "not a material parameter", "youngs_modulus"]),
     ("--set", "plastic_modulus=2 GPa", ["plastic_modulus", "E2 <= E1"]),
     ("--set", "yield_stress=5 kg", ["yield_stress", "5 kg"]),
     ("--axis", "creping_angle=60, 80 deg", ["--axis", "creping_angle = [60 deg, 80 deg]",
@@ -419,7 +420,7 @@ def test_table_mode_clamps_inputs_to_the_tables_window(tmp_path):
     ok, messages = model.step(0.0, 0.1)
     assert ok and model.values["model_status"] == unit.CLAMPED
     assert any(level == "warning" and "creping_angle" in text and "table's window" in text
-               and "clamped to 1.48353" in text for level, text in messages), messages
+               and "clamped to 85 deg" in text for level, text in messages), messages
     edge = {name: model.values[name] for name in unit.INPUTS} | {"creping_angle": high}
     expected, _ = window.interpolate(edge)
     assert {name: model.values[name] for name in unit.BLADE_SIDE} == {

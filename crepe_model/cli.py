@@ -140,13 +140,17 @@ def command_validate(args: argparse.Namespace) -> int:
         for bar in bars:
             bar.close()
     data = report.as_dict()
-    print(f"{report.case}: measured {report.measured:.5g}, reference {report.reference:.5g}, "
-          f"relative error {report.relative_error:.2%} (tolerance {report.tolerance:.0%}): "
-          f"{'PASS' if report.passed else 'FAIL'}")
+    unit = f" {report.unit}" if report.unit else ""
+    print(f"{report.case}: measured {report.measured:.5g}{unit}, reference "
+          f"{report.reference:.5g}{unit}, relative error {report.relative_error:.2%} "
+          f"(tolerance {report.tolerance:.0%}): {'PASS' if report.passed else 'FAIL'}")
+    print(f"  ({report.quantity})")
     for key, value in data.items():
-        shown = ("case", "measured", "reference", "relative_error", "passed", "tolerance")
+        shown = ("case", "quantity", "unit", "measured", "reference", "relative_error",
+                 "passed", "tolerance", "units")
         if key not in shown and not isinstance(value, list):
-            print(f"  {key}: {value}")
+            detail_unit = report.detail_units.get(key)
+            print(f"  {key}: {value}{' ' + detail_unit if detail_unit else ''}")
     if args.json:
         Path(args.json).write_text(json.dumps(data, indent=2))
     if args.plot:

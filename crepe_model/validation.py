@@ -43,6 +43,9 @@ class ValidationReport:
     reference: float
     tolerance: float
     details: dict = field(default_factory=dict)
+    quantity: str = ""  # what is measured, e.g. "first-stage maximum creping force"
+    unit: str = ""  # its unit (SI), "" for a ratio
+    detail_units: dict = field(default_factory=dict)  # detail key -> its unit (SI)
 
     @property
     def relative_error(self) -> float:
@@ -57,9 +60,10 @@ class ValidationReport:
     def as_dict(self) -> dict:
         """JSON form: measured, reference, relative_error, passed, and the details."""
         return {
-            "case": self.case, "measured": self.measured, "reference": self.reference,
+            "case": self.case, "quantity": self.quantity, "unit": self.unit,
+            "measured": self.measured, "reference": self.reference,
             "relative_error": self.relative_error, "tolerance": self.tolerance,
-            "passed": self.passed, **self.details,
+            "passed": self.passed, **self.details, "units": self.detail_units,
         }
 
 
@@ -73,6 +77,7 @@ class Parameter:
     unit: str = ""
     integer: bool = False
     low_included: bool = False
+    meaning: str = ""  # for a ratio: of what, e.g. "b0 / h"
 
     def allowed(self) -> str:
         """The allowed values, as in "an integer >= 3" or "in (0, 180) deg"."""
@@ -157,14 +162,19 @@ def validate_max_force(params: dict[str, float], progress: Progress = None) -> V
          "inertia_term": maximum_creping_force(*args, alpha=1.0)
          - maximum_creping_force(*args, alpha=0.0),
          "wall_time": result.wall_time},
+        "first-stage maximum creping force F_m (eq. 2.23)", "N/m",
+        {"adhesion_term": "N/m", "inertia_term": "N/m", "wall_time": "s"},
     )
 
 
 BUCKLE_PARAMETERS = {
     # Fig. A.2: eps0 0.02, b0 = 10 h, L0 = 100 h, G_IC = 0.8 Gamma0, G_IIC = 10 G_IC
-    "strain": Parameter(0.02, 0.0, 1.0), "half_width": Parameter(10.0),
-    "length": Parameter(100.0), "particles": Parameter(501, 3, integer=True, low_included=True),
-    "mode_I": Parameter(0.8), "mode_ratio": Parameter(10.0),
+    "strain": Parameter(0.02, 0.0, 1.0, meaning="the film's misfit strain eps0"),
+    "half_width": Parameter(10.0, meaning="b0 / h, the initial delamination's half-width"),
+    "length": Parameter(100.0, meaning="L0 / h"),
+    "particles": Parameter(501, 3, integer=True, low_included=True),
+    "mode_I": Parameter(0.8, meaning="G_IC / Gamma0, Gamma0 the film's energy release rate"),
+    "mode_ratio": Parameter(10.0, meaning="G_IIC / G_IC"),
 }
 FILM = {"thickness": 50e-6, "youngs_modulus": 1e9, "density": 1000.0}
 
@@ -283,6 +293,9 @@ def validate_buckle_delamination(params: dict[str, float],
              measured / deflection_reference(p["strain"], h, front) - 1.0),
          "residual_kinetic_fraction": float(kinetic[-1] / max(kinetic.max(), 1e-300)),
          "wall_time": result.wall_time, "particles": int(p["particles"])},
+        "maximum deflection of the buckle over the thickness, zeta/h (Appendix A)", "h",
+        {"half_width_initial": "h", "half_width_failed_bonds": "h",
+         "half_width_damage_front": "h", "half_width_effective": "h", "wall_time": "s"},
     )
 
 
@@ -296,7 +309,8 @@ CANTILEVER_PARAMETERS = {
     "particles": Parameter(201, 3, integer=True, low_included=True),
     "sublayers": Parameter(20, 2, integer=True, low_included=True),
     "density": Parameter(3000.0, unit="kg/m3"), "max_deflection": Parameter(0.6e-3, unit="m"),
-    "increments": Parameter(60, 1, integer=True, low_included=True), "hold": Parameter(1.5),
+    "increments": Parameter(60, 1, integer=True, low_included=True),
+    "hold": Parameter(1.5, meaning="periods of the first mode each increment is held"),
 }
 
 
@@ -318,13 +332,13 @@ def check_cantilever_sampling(p: dict[str, float]) -> None:
             "cannot exceed the elastic one")
     rise = p["max_deflection"] / p["increments"]
     elastic = ELASTIC_FIT * yield_deflection(p)
-    if rise >= elastic:
+    if rise >= elastic * (1.0 - 1e-6):  # a first step at the edge leaves none to fit
         raise CrepeError(
             f"validate cantilever: increments = {p['increments']:g} deflects the tip "
             f"{rise * 1e3:.4g} mm a step (max_deflection / increments), past the elastic range the "
             f"slope is fitted in ({ELASTIC_FIT:g} x the yield deflection 2 sigma_y L^2 / (3 E1 h) "
             f"= {elastic * 1e3:.4g} mm); give increments >= "
-            f"{math.floor(p['max_deflection'] / elastic) + 1}")
+            f"{math.floor(p['max_deflection'] / elastic * (1.0 + 1e-6)) + 1}")
 
 
 def cantilever_system(p: dict[str, float]) -> tuple[ParticleSystem, float]:
@@ -406,6 +420,9 @@ def validate_cantilever(params: dict[str, float], progress: Progress = None) -> 
          "load_at_max_over_elastic": float(load[-1] / (stiffness * deflection[-1])),
          "deflection": deflection.tolist(), "load": load.tolist(), "wall_time": wall,
          "time_step": dt},
+        "elastic tip stiffness per width P/delta (P = 3 E I delta / L^3, Appendix B)",
+        "N/m^2", {"yield_deflection": "m", "deflection": "m", "load": "N/m", "wall_time": "s",
+                  "time_step": "s"},
     )
 
 
@@ -425,7 +442,8 @@ def parameters_help() -> str:
              '"yankee_speed=1200 m/min"):']
     for case, (_, parameters) in CASES.items():
         lines.append(f"  {case}:")
-        lines += [f"    {name} = {p.default:g} ({p.allowed()})" for name, p in parameters.items()]
+        lines += [f"    {name} = {p.default:g} ({p.allowed()}"
+                  f"{'; ' + p.meaning if p.meaning else ''})" for name, p in parameters.items()]
     return "\n".join(lines)
 
 

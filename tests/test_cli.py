@@ -142,6 +142,18 @@ def test_summary_goes_to_the_folder_and_to_the_file_given(tmp_path):
     assert (tmp_path / "out" / "summary.json").read_text() == (tmp_path / "s.json").read_text()
 
 
+def test_validation_results_carry_their_units(tmp_path):
+    """measured 1436.7 (of what, in what?) was all the report said."""
+    done = crepe("validate", "max-force", "--param", "particles=3", "--json",
+                 str(tmp_path / "v.json"))
+    first, second = done.stdout.splitlines()[:2]
+    assert re.match(r"max-force: measured [\d.]+ N/m, reference 1535.5 N/m, ", first)
+    assert second == "  (first-stage maximum creping force F_m (eq. 2.23))"
+    assert "  adhesion_term: 1414.213562373095 N/m" in done.stdout.splitlines()
+    report = json.loads((tmp_path / "v.json").read_text())
+    assert report["unit"] == "N/m" and report["units"]["inertia_term"] == "N/m"
+
+
 def test_a_failed_validation_exits_1():
     """FAIL exited 0, so a script or CI could not tell (3 particles: far from eq. 2.23)."""
     done = crepe("validate", "max-force", "--param", "particles=3")

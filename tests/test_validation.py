@@ -114,6 +114,9 @@ def test_buckle_delamination_other_mode_mixities(mode_ratio):
     # elastic slope was NaN
     ("cantilever", {"increments": 5.0}, ["increments = 5", "0.12 mm a step", "0.08333 mm",
                                          "increments >= 8"]),
+    # a first step exactly at the edge of the fit (5 mm / 60 = 0.08333 mm) gave NaN too
+    ("cantilever", {"max_deflection": 5e-3, "increments": 60.0},
+     ["increments = 60", "0.08333 mm a step", "increments >= 61"]),
 ])
 def test_a_parameter_out_of_range_is_refused_with_its_range(case, params, words):
     # each of these ran before it was checked, into a ZeroDivisionError, a NumPy error, an

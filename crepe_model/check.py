@@ -100,7 +100,7 @@ THESIS_RESOLUTION = (1.25, 3.0)
 def coarseness(scene: Scene, spacing: float) -> str:
     """A remark on a web whose particles are further apart than it is thick, or ""."""
     web = scene.web
-    if spacing <= web.thickness:
+    if spacing <= web.thickness * (1.0 + 1e-9):  # a0 = h as given, float noise aside
         return ""
     needed = math.ceil(web.length / web.thickness * (1.0 - 1e-9)) + 1
     low, high = THESIS_RESOLUTION

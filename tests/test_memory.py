@@ -86,6 +86,13 @@ def test_check_remarks_on_particles_further_apart_than_the_web_is_thick():
                     "scenes (h/a0 1.25-3): folds a few h across are not resolved; particles >= 41 "
                     "for a0 <= h")
     assert "coarser" not in format_check(fine, check_scene(fine, calibration_steps=10))
+    # h = 40 um (3.9999999999999996e-05 m) and a0 = 2 mm / 50 = 4e-05 m: a0 = h as given,
+    # the particles the remark asks for; it still remarked
+    data = creping_dict(particles=51)
+    data["web"]["thickness"] = "40 um"
+    edge = scene_from_dict(data)
+    assert edge.web.thickness < edge.rest_spacing
+    assert "coarser" not in format_check(edge, check_scene(edge, calibration_steps=10))
 
 
 def test_check_refuses_a_given_step_above_the_limit(tmp_path):

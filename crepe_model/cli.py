@@ -113,6 +113,9 @@ def parse_params(items: list[str]) -> dict[str, str]:
         if not sep or not key.strip() or not value.strip():
             raise CrepeError(f"--param {item!r}: expected KEY=VALUE, e.g. "
                              '"yankee_speed=1200 m/min" or yankee_speed=20 (m/s)')
+        if key.strip() in params:
+            raise CrepeError(f"--param {key.strip()}: given twice; give it once (the last one "
+                             f"was {item!r})")
         params[key.strip()] = value.strip()
     return params
 
@@ -259,8 +262,9 @@ def command_bench(args: argparse.Namespace) -> None:
         print("    " + ", ".join(f"{name} {cost:.1f}" for name, cost in case.effects.items()))
     ratio = rows["with self-contact"] / rows["without self-contact"]
     print(f"self-contact costs {ratio:.2f}x per particle-step")
-    print("(indented: each force effect timed alone on the state the best run left, and the "
-          "rest of the step: particle update with the walls, reel and records)")
+    print("(indented, in ns/particle-step: each force effect timed alone on the state the best "
+          "run left, and the rest of the step: particle update with the walls, reel and "
+          "records; n = sublayers of the elasto-plastic web)")
 
 
 UNIT_DIMENSIONS = {"m/s": "[length]/[time]", "1": "", "rad": "angle", "N/m": "[mass]/[time]**2",
@@ -628,7 +632,8 @@ def parser() -> argparse.ArgumentParser:
     sweep.set_defaults(func=command_sweep)
     bench = sub.add_parser("bench", help="benchmark the engine on the Fig. 2.10 scene")
     bench.add_argument("--duration", default="200 us", help='simulated time (default "200 us")')
-    bench.add_argument("--repeat", type=count(1), default=3, help="runs per case (best is kept)")
+    bench.add_argument("--repeat", type=count(1), default=3,
+                       help="runs per case, the best kept (default 3)")
     bench.set_defaults(func=command_bench)
     unit = sub.add_parser("unit", help="the CrepingUnit (the FMU's model) without an FMU")
     unit_sub = unit.add_subparsers(dest="unit_command", required=True)

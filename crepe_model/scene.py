@@ -541,6 +541,9 @@ def parse_override_args(items: Iterable[str], option: str = "--set",
         key = key.strip()
         if not sep or not key:
             raise SceneError(f"{option} {item!r}: expected {form}")
+        if key in overrides:
+            raise SceneError(f"{option} {key}: given twice; give it once (the last one was "
+                             f"{item!r})")
         raw = raw.strip()
         try:
             overrides[key] = tomllib.loads(f"v = {raw}")["v"]

@@ -154,6 +154,12 @@ def test_validation_results_carry_their_units(tmp_path):
     assert report["unit"] == "N/m" and report["units"]["inertia_term"] == "N/m"
 
 
+def test_a_parameter_given_twice_is_refused():
+    done = crepe("validate", "max-force", "--param", "particles=31", "--param", "particles=41")
+    assert done.returncode == 2 and "--param particles: given twice" in done.stderr
+    assert "measured" not in done.stdout
+
+
 def test_a_failed_validation_exits_1():
     """FAIL exited 0, so a script or CI could not tell (3 particles: far from eq. 2.23)."""
     done = crepe("validate", "max-force", "--param", "particles=3")

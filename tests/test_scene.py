@@ -708,6 +708,9 @@ def test_parse_override_args() -> None:
     }
     with pytest.raises(SceneError, match="table.key=value"):
         parse_override_args(["blade.angle"])
+    # the last of two silently won
+    with pytest.raises(SceneError, match=r"--set blade.angle: given twice; give it once"):
+        parse_override_args(["blade.angle=80 deg", "blade.angle = 90 deg"])
 
 
 # --------------------------------------------------------------------------- hash

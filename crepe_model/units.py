@@ -70,6 +70,8 @@ _DESCRIPTIONS: dict[str, tuple[str, str, str]] = {
 _NUMBER_RE = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*(.*?)\s*$")
 # "m2" -> "m**2", "cm3" -> "cm**3" (unit part only, so "1e3" is untouched)
 _BARE_POWER_RE = re.compile(r"(?<=[A-Za-zµμ])([23])(?![\d.])")
+_PER_LENGTH_RE = re.compile(r"/\s*(\d+(?:\.\d+)?)\s*([A-Za-zµμ]+)\b(?!\s*\))")
+"""A divisor with a number, as testers write a tension per strip width: N/15mm, N/50 mm."""
 _REPLACEMENTS = {"²": "**2", "³": "**3", "·": "*", "⋅": "*", "×": "*"}
 
 
@@ -155,7 +157,23 @@ def format_si(value: float, dimension: str) -> str:
 def _normalise_unit(unit: str) -> str:
     for old, new in _REPLACEMENTS.items():
         unit = unit.replace(old, new)
+    unit = _PER_LENGTH_RE.sub(r"/(\1 \2)", unit)  # N/15mm: per 15 mm, not (N/15) mm
     return _BARE_POWER_RE.sub(r"**\1", unit)
+
+
+def _quantity(magnitude: float, unit: str):
+    """``magnitude`` in ``unit``; a unit with a number in it (N/(50 mm)) as an expression."""
+    try:
+        return ureg.Quantity(magnitude, unit)
+    except pint.UndefinedUnitError:
+        raise
+    except Exception:
+        if not re.search(r"\d", unit.replace("**2", "").replace("**3", "")):
+            raise
+        quantity = magnitude * ureg.parse_expression(unit)
+        if not isinstance(quantity, pint.Quantity):
+            raise
+        return quantity
 
 
 def to_si(value: object, dimension: str, key: str, source: str | None = None) -> float:
@@ -198,7 +216,7 @@ def _parse_string(text: str, dimension: str, expected: str) -> float:
     if not unit:
         return magnitude  # a unit-less numeric string is a plain SI number
     try:
-        quantity = ureg.Quantity(magnitude, unit)
+        quantity = _quantity(magnitude, unit)
     except pint.UndefinedUnitError:
         raise _ConversionError(f"unknown unit {unit_text!r}; expected {expected}") from None
     except Exception:  # pint raises assorted errors on malformed unit expressions

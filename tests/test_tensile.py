@@ -420,6 +420,20 @@ def test_compare_takes_the_columns_by_their_names(tmp_path):
     np.testing.assert_allclose(curve.load, [1e5 * k * k for k in range(12)])
 
 
+@pytest.mark.parametrize("unit", ["N/15mm", "N/(15 mm)", "N/15 mm"])
+def test_compare_reads_a_tension_per_strip_width(tmp_path, unit):
+    """Testers report the tension of a 15 mm strip as N/15mm; it was refused as neither a
+    stress nor a tension per width."""
+    from crepe_model.compare import TENSION, read_lab_curve
+
+    lab = tmp_path / "lab.csv"
+    lab.write_text(f"strain [%],tension [{unit}]\n" + "".join(
+        f"{k},{0.3 * k}\n" for k in range(12)))
+    curve = read_lab_curve(lab)
+    assert curve.dimension == TENSION
+    np.testing.assert_allclose(curve.load, [0.3 * k / 0.015 for k in range(12)])
+
+
 def test_compare_refuses_a_specimen_given_twice(tmp_path):
     from crepe_model.compare import read_specimens
     from crepe_model.errors import CrepeError

@@ -103,6 +103,8 @@ class Parameter:
 
     def problem(self, value: float) -> str | None:
         """Why ``value`` is refused, or None."""
+        if not math.isfinite(value):
+            return f"must be a finite number {self.allowed()}"
         above = value >= self.low if self.low_included else value > self.low
         if (above and value < self.high) and not (self.integer and value != int(value)):
             return None
@@ -465,6 +467,10 @@ def run_validation(case: str, params: dict[str, float | str],
         value = parameters[name].read(name, raw) if isinstance(raw, str) else float(raw)
         problem = parameters[name].problem(value)
         if problem:
-            raise CrepeError(f"validate {case}: --param {name}={value:g} {problem}")
+            unit = parameters[name].unit
+            converted = (f" ({value:g} {unit})" if isinstance(raw, str) and unit
+                         and raw.strip() != f"{value:g}" else "")
+            shown = raw.strip() if converted else f"{value:g}"
+            raise CrepeError(f"validate {case}: --param {name}={shown}{converted} {problem}")
         values[name] = value
     return function(values, progress)

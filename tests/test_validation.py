@@ -114,6 +114,9 @@ def test_buckle_delamination_other_mode_mixities(mode_ratio):
     # elastic slope was NaN
     ("cantilever", {"increments": 5.0}, ["increments = 5", "0.12 mm a step", "0.08333 mm",
                                          "increments >= 8"]),
+    # "must be > 0 m/s" for inf; a converted angle showed only the converted number
+    ("max-force", {"yankee_speed": "inf"}, ["yankee_speed=inf must be a finite number > 0"]),
+    ("max-force", {"angle": "3.2 rad"}, ["angle=3.2 rad (183.346 deg) must be in (0, 180)"]),
     # a first step exactly at the edge of the fit (5 mm / 60 = 0.08333 mm) gave NaN too
     ("cantilever", {"max_deflection": 5e-3, "increments": 60.0},
      ["increments = 60", "0.08333 mm a step", "increments >= 61"]),

@@ -91,20 +91,23 @@ def progress_bar(scene: Scene, label: str) -> Iterator[Callable[[int, int], None
     bar = tqdm(total=1, unit="step", desc=label, mininterval=1.0, dynamic_ncols=True)
     n = scene.particle_count
     duration_us = scene.numerics.duration * 1e6
-    start: list[float] = []  # (steps, elapsed) at the first update: compile time excluded
+    start: list[float] = []  # (steps, elapsed, steps planned) at the first update
 
     def update(done: int, total: int) -> None:
-        bar.total = total
         elapsed = bar.format_dict["elapsed"]
-        if not start:
-            start.extend((done, elapsed))
+        if not start:  # compile time excluded from the rate
+            start.extend((done, elapsed, total))
         span = elapsed - start[1]
         rate = (done - start[0]) * n / span if span > 0 else 0.0
+        early = total < start[2]  # creping ended before the duration: the whole web debonded
+        bar.total = total
         bar.set_postfix_str(
-            f"t={done / total * duration_us:.1f}/{duration_us:.0f} us, "
-            f"{rate:.3g} particle-steps/s", refresh=False,
-        )
+            f"t={done / start[2] * duration_us:.1f}/{duration_us:.0f} us"
+            f"{', the whole web debonded' if early else ''}, {rate:.3g} particle-steps/s",
+            refresh=False)
         bar.update(done - bar.n)
+        if done >= total:  # the creping stage is done: the tensile test reports in lines
+            bar.close()
 
     try:
         yield update

@@ -260,6 +260,8 @@ def drive(state: RunState, progress: Callable[[int, int], None] | None = None,
                 progress(int(clock.step[0]), state.n_steps)
             if checkpoint is not None:
                 checkpoint(state)
+        if progress is not None and int(clock.step[0]) < state.n_steps:
+            progress(int(clock.step[0]), int(clock.step[0]))  # done early: the web debonded
     except (SimulationError, KeyboardInterrupt) as caught:
         # what was recorded up to the failure or the stop is kept, for the user to look at
         state.wall_time += wallclock.perf_counter() - started

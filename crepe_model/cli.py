@@ -251,7 +251,10 @@ def command_bench(args: argparse.Namespace) -> None:
     particle-step (the best of --repeat runs, as the machine's other load only ever slows a
     run down), compile time, and where a step goes."""
     from .bench import bench_scenes, run_case
+    from .units import to_si
 
+    if not to_si(args.duration, "[time]", "--duration") > 0.0:
+        raise CrepeError(f"--duration {args.duration}: must be > 0 s")
     rows = {}
     for label, scene in bench_scenes(args.duration).items():
         case = run_case(label, scene, args.repeat)

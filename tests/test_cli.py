@@ -154,6 +154,16 @@ def test_validation_results_carry_their_units(tmp_path):
     assert report["unit"] == "N/m" and report["units"]["inertia_term"] == "N/m"
 
 
+@pytest.mark.parametrize("duration, words", [
+    ("5 m", ['--duration = "5 m": expected a time']), ("-1 us", ["--duration -1 us: must be > 0"]),
+])
+def test_bench_names_its_duration_option(duration, words):
+    """A bad --duration was reported as the demo scene's [numerics] duration override."""
+    done = crepe("bench", "--duration", duration, "--repeat", "1")
+    assert done.returncode == 2 and all(w in done.stderr for w in words), done.stderr
+    assert "demo.toml" not in done.stderr
+
+
 def test_a_parameter_given_twice_is_refused():
     done = crepe("validate", "max-force", "--param", "particles=31", "--param", "particles=41")
     assert done.returncode == 2 and "--param particles: given twice" in done.stderr

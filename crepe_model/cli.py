@@ -89,20 +89,26 @@ def command_plot(args: argparse.Namespace) -> None:
 
 def writable_outputs(*options: tuple[str, str | None]) -> None:
     """Check, before anything is computed, that the output files given as (option, file)
-    can be written, and that a ``--plot`` file is of a format the figures can be saved in."""
+    can be written."""
     from .results import writable_file
 
     for given_as, name in options:
         if name:
             writable_file(Path(name), given_as)
-        if name and given_as == "--plot":
-            from matplotlib.backend_bases import FigureCanvasBase
 
-            formats = FigureCanvasBase.get_supported_filetypes()
-            if Path(name).suffix.lstrip(".").lower() not in formats:
-                raise CrepeError(f"--plot {name}: cannot draw a figure in a "
-                                 f"{Path(name).suffix or 'file without an extension'}; give "
-                                 f"one of .{', .'.join(sorted(formats))}")
+
+def drawable(name: str | None, given_as: str = "--plot") -> None:
+    """Check, before anything is computed, that a figure can be saved in the format of the
+    file ``name`` (its extension)."""
+    if not name:
+        return
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if Path(name).suffix.lstrip(".").lower() not in formats:
+        raise CrepeError(f"{given_as} {name}: cannot draw a figure in a "
+                         f"{Path(name).suffix or 'file without an extension'}; give one of "
+                         f".{', .'.join(sorted(formats))}")
 
 
 def parse_params(items: list[str]) -> dict[str, str]:
@@ -128,6 +134,7 @@ def command_validate(args: argparse.Namespace) -> int:
         raise CrepeError(f"--plot: the {args.case} case has no curve to plot (only "
                          f"{', '.join(PLOTTED_CASES)})")
     writable_outputs(("--json", args.json), ("--plot", args.plot))
+    drawable(args.plot)
     bars = []  # the bar starts with the first progress: a refused case draws none
 
     def update(done: int, total: int) -> None:
@@ -170,6 +177,7 @@ def command_compare(args: argparse.Namespace) -> None:
     from .compare import as_json
 
     writable_outputs(("--json", args.json), ("--plot", args.plot))
+    drawable(args.plot)
     result = compare_to_lab(args.run, args.lab)
     scale, unit = (1e-6, "MPa") if result["load"] == "stress" else (1.0, "N/m")
     shown = {"initial_modulus": (scale, unit), "stretch": (100.0, "%"),

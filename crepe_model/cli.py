@@ -364,23 +364,21 @@ def is_number(text: str) -> bool:
 def command_unit_eval(args: argparse.Namespace) -> None:
     """Evaluate the CrepingUnit once at the given inputs, as the FMU would; print JSON, with
     the inputs the outputs were computed at (clamped into the valid range, as warned)."""
-    from .unit import BY_NAME, CrepingUnit, UnitInputError, check_inputs, check_parameters
+    from .unit import BY_NAME, CrepingUnit, UnitInputError
 
     unit = CrepingUnit()
     unit.values.update(unit_settings(args.set))
-    try:  # the unit's own checks, before its FMU wording (doStep, reset) is added
-        check_parameters(unit.values)
-        unit.check_table_material()
-        used, _ = check_inputs(unit.values, unit.window())
+    try:
+        messages = unit.initialize(0.0)
     except UnitInputError as exc:
         raise CrepeError(f"--set: {exc}") from None
-    messages = unit.initialize(0.0)
     errors = [text for level, text in messages if level == "error"]
     for text in (text for level, text in messages if level != "error"):
         print(f"warning: {text}", file=sys.stderr)
     if errors:
         raise CrepeError(errors[0])
-    print(json.dumps({name: used.get(name, unit.values[name]) for name in BY_NAME}, indent=1))
+    print(json.dumps({name: unit.inputs.get(name, unit.values[name]) for name in BY_NAME},
+                     indent=1))
 
 
 def command_unit_table(args: argparse.Namespace) -> None:

@@ -214,6 +214,12 @@ class GuardedSlave:
         self.misuse = ""
         self.allowed: dict[tuple, frozenset[int]] = {}  # (kind, setting, mode) -> refs
 
+    def log(self, msg: str, status=None, category: str | None = None, debug=None) -> None:
+        """Log ``msg`` as written: FMI 2.0 hands the message to the logger as a printf
+        format, so a percent sign ("150 %", a traceback) is escaped."""
+        kwargs = {} if status is None else {"status": status}
+        super().log(msg.replace("%", "%%"), category=category, **kwargs)
+
     def setup_experiment(self, start_time: float) -> None:
         self.start_time = float(start_time or 0.0)
 

@@ -110,12 +110,12 @@ def covers_valid_range(name: str, low: float, high: float) -> bool:
     return in_range(v.minimum, low, high) and in_range(v.maximum, low, high)
 
 
-PHYSICAL = {  # outside these the inputs mean nothing: the step is discarded
-    "yankee_speed": (lambda x: x > 0.0, "> 0 m/s"),
-    "creping_ratio": (lambda x: 0.0 <= x < 1.0, "in [0, 1)"),
-    "creping_angle": (lambda x: 0.0 < x < math.pi, "in (0, pi) rad, i.e. (0, 180) deg"),
+PHYSICAL = {  # outside these the inputs mean nothing: the step is discarded (display units)
+    "yankee_speed": (lambda x: x > 0.0, "> 0 m/min"),
+    "creping_ratio": (lambda x: 0.0 <= x < 1.0, "in [0 %, 100 %)"),
+    "creping_angle": (lambda x: 0.0 < x < math.pi, "in (0, 180) deg"),
     "adhesion_energy": (lambda x: x > 0.0, "> 0 N/m"),
-    "basis_weight": (lambda x: x > 0.0, "> 0 kg/m2"),
+    "basis_weight": (lambda x: x > 0.0, "> 0 g/m2"),
 }
 
 NO_CREPE_AMPLITUDE = 0.25
@@ -245,7 +245,7 @@ def check_inputs(values: dict[str, float], window: dict[str, tuple[float, float]
         v = BY_NAME[name]
         if not (math.isfinite(value) and physical(value)):
             raise UnitInputError(f"input {name} = {v.shown(value)} is not physical: the "
-                                 f"model needs {allowed}")
+                                 f"model needs a value {allowed}")
         low, high = window[name] if window else (v.minimum, v.maximum)
         inside = min(max(value, low, v.minimum), high, v.maximum)
         if inside != value:
@@ -268,8 +268,9 @@ def quantized(inputs: dict[str, float]) -> dict[str, float]:
 class CrepingUnit:
     """The unit's state: values of every variable, the live-result cache and the reel
     delay line. ``initialize`` after setting parameters, then ``step`` per communication
-    step. Every method returns its messages as ``(level, text)``, level in
-    {"warning", "error"}; nothing raises for bad user input."""
+    step. Both return their messages as ``(level, text)``, level in {"warning", "error"};
+    a parameter or input they cannot take raises UnitInputError, which the FMU and the CLI
+    word for their users."""
 
     def __init__(self, evaluator: Callable | None = None, table_file: str | None = None) -> None:
         from .response_table import table_material
@@ -280,9 +281,10 @@ class CrepingUnit:
         self.values: dict[str, float | int] = start_values(VARIABLES) | table_material(table_file)
         self.cache: dict[str, list] = {}  # key of (quantized inputs, material, fidelity)
         self.history: list[list] = []  # [time, reel-side outputs] at each change, in order
-        self.problem = ""  # a parameter error: every step is refused until reset
+        self.problem = ""  # a parameter error: every step is refused until initialised again
         self.table = None
         self.last_interpolation: tuple = (None, {}, False)  # (inputs, response, formed)
+        self.inputs: dict[str, float] = {}  # the clamped inputs of the last step
 
     # ------------------------------------------------------------------ state
     def state(self) -> dict:
@@ -335,14 +337,16 @@ class CrepingUnit:
         return self.loaded_table().window if int(self.values["fidelity"]) == TABLE else None
 
     def initialize(self, time: float) -> list[tuple[str, str]]:
-        """Check the parameters and compute the outputs at the start values."""
+        """Check the parameters and compute the outputs at the start values. A parameter
+        error refuses the unit (see :meth:`refuse`) and raises UnitInputError, as does an
+        input error (the unit is not refused for that)."""
         self.history = []
         try:
             check_parameters(self.values)
             self.check_table_material()
         except UnitInputError as exc:
             self.refuse(str(exc))
-            return [("error", self.problem + "; every doStep is refused until reset")]
+            raise
         self.problem = ""
         _, messages = self.step(time, 0.0)
         return messages
@@ -366,14 +370,13 @@ class CrepingUnit:
                     f"particle model at other material parameters")
 
     def step(self, time: float, step_size: float) -> tuple[bool, list[tuple[str, str]]]:
-        """Outputs at time + step_size for the inputs held over the step. False (with an
-        error message) when the inputs are impossible; the outputs then keep their values."""
+        """Outputs at time + step_size for the inputs held over the step. UnitInputError when
+        the unit is refused or the inputs are impossible, False (with an error message) when
+        a live run fails; the outputs then keep their values."""
         if self.problem:
-            return False, [("error", self.problem + "; reset the instance")]
-        try:
-            inputs, warnings = check_inputs(self.values, self.window())
-        except UnitInputError as exc:
-            return False, [("error", f"{exc}; step at t = {time:g} s refused")]
+            raise UnitInputError(self.problem)
+        inputs, warnings = check_inputs(self.values, self.window())
+        self.inputs = inputs
         messages = [("warning", w) for w in warnings]
         try:
             response, status = self.response(inputs)

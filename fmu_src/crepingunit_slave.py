@@ -16,7 +16,7 @@ from pythonfmu.enums import Fmi2Status
 
 import crepe_model.response_table  # noqa: F401 (imported now: see resources_folder)
 from crepe_model.fmi import GuardedSlave, register
-from crepe_model.unit import VARIABLES
+from crepe_model.unit import VARIABLES, UnitInputError
 from crepe_model.unit import CrepingUnit as UnitModel
 from crepe_model.unit_worker import WORKER
 
@@ -65,8 +65,13 @@ class CrepingUnit(GuardedSlave, Fmi2Slave):
     def initialise_unit(self, where: str) -> list:
         """The unit's parameters checked and its outputs computed at the values set so far;
         its messages."""
+        start = self.start_time or 0.0
         try:
-            return self.unit.initialize(self.start_time or 0.0)
+            return self.unit.initialize(start)
+        except UnitInputError as exc:
+            if self.unit.problem:
+                return [("error", f"{exc}; every doStep is refused until reset")]
+            return [("error", f"{exc}; step at t = {start:g} s refused")]
         except Exception:
             self.failed(where)
             self.unit.refuse("the unit failed to initialise (see the logged traceback)")
@@ -99,8 +104,14 @@ class CrepingUnit(GuardedSlave, Fmi2Slave):
         gap = self.gap_warning(current_time)
         if gap:
             self.log(gap, Fmi2Status.warning)
+        if self.unit.problem:
+            self.log(f"{self.unit.problem}; reset the instance", Fmi2Status.error)
+            return False
         try:
             ok, messages = self.unit.step(current_time, step_size)
+        except UnitInputError as exc:
+            self.log(f"{exc}; step at t = {current_time:g} s refused", Fmi2Status.error)
+            return False
         except Exception:
             self.failed(f"doStep at t = {current_time:g} s")
             return False

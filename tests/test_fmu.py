@@ -425,14 +425,27 @@ def test_bad_parameter_is_reported_and_refused_until_reset(fmu):
     from fmpy.fmi1 import FMICallException
 
     host = LowLevel(fmu, start={"yield_stress": -5.0})
-    assert any(status == 3 and "yield_stress" in text for status, text in host.messages)
+    assert any(status == 3 and "yield_stress" in text
+               and text.endswith("; every doStep is refused until reset")
+               for status, text in host.messages), host.messages
     assert host.get()["model_status"] == unit.REFUSED  # not 0, "computed"
     with pytest.raises(FMICallException, match="discard"):
         host.fmu.doStep(0.0, 0.1)
+    assert "yield_stress" in host.messages[-1][1]
+    assert host.messages[-1][1].endswith("; reset the instance")
     host.fmu.reset()
     host.initialise({})
     host.fmu.doStep(0.0, 0.1)  # accepted again
     assert host.get()["creping_force"] > 0
+    host.set({"creping_ratio": 1.5})  # an impossible input refuses that step only
+    with pytest.raises(FMICallException, match="discard"):
+        host.fmu.doStep(0.1, 0.1)
+    status, text = host.messages[-1]  # a percent sign arrives as written (printf-escaped)
+    assert status == 3, text
+    assert ("creping_ratio = 150 % is not physical: the model needs a value in [0 %, 100 %); "
+            "step at t = 0.1 s refused") in text
+    host.set({"creping_ratio": 0.2})
+    host.fmu.doStep(0.1, 0.1)
     host.free()
 
 

@@ -23,7 +23,7 @@ from crepe_model.response_table import (
     stored_point_path,
     table_path,
 )
-from crepe_model.unit import CrepingUnit
+from crepe_model.unit import CrepingUnit, UnitInputError
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 
@@ -66,11 +66,10 @@ def test_impossible_inputs_refuse_the_step_and_keep_the_outputs(name, value):
     model = initialised()
     before = dict(model.values)
     model.values[name] = value
-    ok, messages = model.step(0.0, 0.1)
-    assert not ok
-    level, text = messages[-1]
+    with pytest.raises(UnitInputError) as refusal:
+        model.step(0.0, 0.1)
     # the value as a user reads it, in its display unit
-    assert level == "error" and f"{name} = {unit.BY_NAME[name].shown(value)}" in text
+    assert f"{name} = {unit.BY_NAME[name].shown(value)}" in str(refusal.value)
     assert all(model.values[k] == before[k] for k in unit.RESPONSE)
     model.values[name] = before[name]  # usable again with a good value
     assert model.step(0.1, 0.1)[0]
@@ -116,13 +115,15 @@ def test_outside_the_valid_box_is_clamped_warned_and_flagged():
 def test_bad_parameters_refuse_every_step_until_reset():
     model = CrepingUnit()
     model.values["plastic_modulus"] = 2e9  # above E1
-    messages = model.initialize(0.0)
-    assert model.problem and "plastic_modulus" in messages[0][1]
-    ok, messages = model.step(0.0, 0.1)
-    assert not ok and "plastic_modulus" in messages[0][1]
+    with pytest.raises(UnitInputError, match="plastic_modulus"):
+        model.initialize(0.0)
+    assert "plastic_modulus" in model.problem
+    with pytest.raises(UnitInputError, match="plastic_modulus"):
+        model.step(0.0, 0.1)
     model = CrepingUnit()
     model.values["fidelity"] = 7
-    model.initialize(0.0)
+    with pytest.raises(UnitInputError):
+        model.initialize(0.0)
     assert "fidelity = 7" in model.problem and "[0, 3]" in model.problem
     assert model.values["model_status"] == unit.REFUSED  # the outputs say it too
 
@@ -130,7 +131,8 @@ def test_bad_parameters_refuse_every_step_until_reset():
 def test_table_mode_refuses_material_the_table_was_not_made_for():
     model = CrepingUnit()
     model.values["youngs_modulus"] = 5e8
-    model.initialize(0.0)
+    with pytest.raises(UnitInputError):
+        model.initialize(0.0)
     assert "youngs_modulus" in model.problem and "fidelity >= 1" in model.problem
 
 

@@ -23,6 +23,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT))
 
+from crepe_model.cli import Parser  # noqa: E402
 from crepe_model.fmi import model_description  # noqa: E402
 from crepe_model.response_table import (  # noqa: E402
     TABLE_FILE,
@@ -223,7 +224,7 @@ def argument_problem(args: argparse.Namespace) -> str | None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = Parser(description=__doc__.splitlines()[0])
     parser.add_argument("--dest", default=str(ROOT / "dist"), help="output folder (dist/)")
     parser.add_argument("--only", nargs="*", help="build only these FMUs (by model name)")
     parser.add_argument("--cross-check", metavar="DIR",
@@ -234,8 +235,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     problem = argument_problem(args)
     if problem:
-        print(f"build_fmu.py: error: {problem}", file=sys.stderr)
-        return 2
+        parser.error(problem)  # one line on stderr, exit status 2
     for spec in FMUS:
         if args.only and spec.name not in args.only:
             continue

@@ -34,6 +34,7 @@ import csv
 import math
 import re
 import statistics
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,6 +49,10 @@ STRESS = "[mass]/[length]/[time]**2"
 TENSION = "[mass]/[time]**2"
 LAB_BINS = 100
 """Strain bins the laboratory curve is averaged into before its slopes are taken."""
+PERCENT = 0.01
+FRACTION_HINT = 0.01
+"""A strain column in % that breaks below this strain (1 %) probably holds fractions:
+creped tissue stretches 10-40 % before it breaks."""
 
 _HEADER = re.compile(r"^\s*(.*?)\s*[\[(]\s*(.*?)\s*[\])]\s*$")
 
@@ -172,6 +177,11 @@ def read_lab_curve(path: str | Path) -> Curve:
                          "a tensile curve pulls")
     if np.any(np.diff(data[:, 0]) < 0.0):
         raise CrepeError(f"{path}: the strain must not decrease up to the highest load")
+    if math.isclose(strain_factor, PERCENT) and data[-1, 0] < FRACTION_HINT:
+        warnings.warn(f"{path}: column {rows[0][columns[0]]!r} reaches only "
+                      f"{100 * data[-1, 0]:.3g} % at the highest load; if it holds fractions "
+                      f"({data[-1, 0] * 100:.3g} meaning {data[-1, 0] * 1e4:.3g} %), name its "
+                      "unit [1]", stacklevel=2)
     return Curve(data[:, 0], data[:, 1], dimension)
 
 

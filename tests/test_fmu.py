@@ -388,9 +388,12 @@ def test_build_fmu_refuses_a_table_unfit_to_ship(tmp_path, capsys):
     data["material"]["plastic_modulus"] = 5e9
     table = tmp_path / "table.json"
     table.write_text(json.dumps(data))
-    assert build_fmu.main(["--dest", str(tmp_path / "dist"), "--table", str(table)]) == 2
+    with pytest.raises(SystemExit) as exit_status:
+        build_fmu.main(["--dest", str(tmp_path / "dist"), "--table", str(table)])
+    assert exit_status.value.code == 2
     error = capsys.readouterr().err
-    assert "--table" in error and "plastic_modulus" in error and "E2 <= E1" in error
+    assert error.startswith("error: --table") and error.count("\n") == 1  # one line
+    assert "plastic_modulus" in error and "E2 <= E1" in error
     assert not (tmp_path / "dist").exists()
 
 

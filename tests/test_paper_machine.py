@@ -125,6 +125,7 @@ def test_fmus_older_than_their_sources_are_kept_with_a_warning(fmu_dir, tmp_path
     (["--duration", "10", "--step", "0.3"], ["not a whole number of 0.3 s steps"]),
     (["--duration", "0.2"], ["falls on step 0 of 2", "more steps"]),
     (["-o", "{tmp}/file/out"], ["--output {tmp}/file/out: cannot write there"]),
+    (["--step", "fast"], ["argument --step: invalid float value: 'fast'"]),
 ])
 def test_a_bad_command_line_is_refused_before_any_fmu_is_loaded(tmp_path, capsys, argv, words):
     # a negative duration and a zero step ended in a ValueError or a ZeroDivisionError
@@ -135,6 +136,7 @@ def test_a_bad_command_line_is_refused_before_any_fmu_is_loaded(tmp_path, capsys
         pm.main(out + args + ["--fmu-dir", str(tmp_path / "no_fmus")])
     assert stopped.value.code == 2
     error = capsys.readouterr().err
+    assert error.startswith("error: ") and error.count("\n") == 1, error  # one line
     for word in words:
         assert word.format(tmp=tmp_path) in error
     assert not (tmp_path / "no_fmus").exists()  # nothing was built

@@ -434,6 +434,26 @@ def test_compare_reads_a_tension_per_strip_width(tmp_path, unit):
     np.testing.assert_allclose(curve.load, [0.3 * k / 0.015 for k in range(12)])
 
 
+def test_compare_warns_of_fractions_under_a_percent_header(tmp_path):
+    """A spreadsheet's strain in fractions (0.33 for 33 %) under 'strain [%]' was read as
+    0.33 %, a hundred times too small, without a word."""
+    import warnings
+
+    from crepe_model.compare import read_lab_curve
+
+    lab = tmp_path / "lab.csv"
+    rows = "".join(f"{0.03 * k},{k}\n" for k in range(12))
+    lab.write_text("strain [%],stress [MPa]\n" + rows)
+    with pytest.warns(UserWarning, match=re.escape(
+            "reaches only 0.33 % at the highest load; if it holds fractions (0.33 meaning "
+            "33 %), name its unit [1]")):
+        read_lab_curve(lab)
+    lab.write_text("strain [1],stress [MPa]\n" + rows)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert read_lab_curve(lab).strain[-1] == pytest.approx(0.33)
+
+
 def test_compare_refuses_a_specimen_given_twice(tmp_path):
     from crepe_model.compare import read_specimens
     from crepe_model.errors import CrepeError

@@ -744,8 +744,16 @@ def argument_problem(args: argparse.Namespace, scenario: Scenario) -> str | None
     return None
 
 
+class Parser(argparse.ArgumentParser):
+    """Errors in one line, as crepe_model.cli.Parser words them. This master does not
+    import crepe_model: the FMUs it loads bring their own copy into the process."""
+
+    def error(self, message: str):
+        self.exit(2, f"error: {message} (see {self.prog} --help)\n")
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = Parser(description=__doc__.splitlines()[0])
     parser.add_argument("-o", "--output", default=str(ROOT / "runs" / "paper_machine"),
                         help="output folder (runs/paper_machine)")
     parser.add_argument("--duration", type=float, default=3600.0, help="simulated s (3600)")
@@ -761,7 +769,7 @@ def main(argv: list[str] | None = None) -> int:
     scenario = Scenario(args.duration, args.step)
     problem = argument_problem(args, scenario)
     if problem:
-        parser.error(problem)  # the usage and the problem on stderr, exit status 2
+        parser.error(problem)  # one line on stderr, exit status 2
     fmu_dir = ensure_fmus(Path(args.fmu_dir), args.rebuild)
     if args.write_osp:
         print(write_osp(OSP_FILE, fmu_dir, scenario))

@@ -142,6 +142,65 @@ def test_a_bad_command_line_is_refused_before_any_fmu_is_loaded(tmp_path, capsys
     assert not (tmp_path / "no_fmus").exists()  # nothing was built
 
 
+def test_only_the_missing_fmus_are_built(fmu_dir, tmp_path, capsys):
+    """A missing FMU is built alone: the user's own CrepingUnit.fmu (e.g. one built with
+    ``build_fmu.py --table``) is kept (all four used to be rebuilt)."""
+    import shutil
+
+    copy = tmp_path / "fmus"
+    shutil.copytree(fmu_dir, copy)
+    (copy / "SprayBoom.fmu").unlink()
+    own = copy / "CrepingUnit.fmu"
+    own.write_bytes(own.read_bytes() + b"\0")  # a different build, still a zip
+    before = {fmu.name: fmu.read_bytes() for fmu in copy.glob("*.fmu")}
+    pm.ensure_fmus(copy)
+    assert capsys.readouterr().out == f"building {copy / 'SprayBoom.fmu'}\n"
+    after = {fmu.name: fmu.read_bytes() for fmu in copy.glob("*.fmu")}
+    assert "SprayBoom.fmu" in after
+    assert {name: data for name, data in after.items() if name != "SprayBoom.fmu"} == before
+
+
+@pytest.mark.parametrize("case", ["fmu dir is a file", "corrupt FMU", "FMU of another model"])
+def test_unusable_fmus_are_one_line_errors(fmu_dir, tmp_path, case):
+    """A --fmu-dir that is a regular file (FileExistsError from build_fmu.build) and an
+    FMU that is not one (zipfile.BadZipFile from fmpy) were tracebacks with exit status 1."""
+    import shutil
+
+    if case == "fmu dir is a file":
+        where = tmp_path / "afile"
+        where.write_text("not a folder")
+        words = [f"--fmu-dir {where}: not a folder"]
+    else:
+        where = tmp_path / "fmus"
+        shutil.copytree(fmu_dir, where)
+        if case == "corrupt FMU":
+            (where / "CrepingUnit.fmu").write_text("not a zip file")
+        else:
+            shutil.copyfile(where / "SprayBoom.fmu", where / "CrepingUnit.fmu")
+        words = [f"--fmu-dir {where}: ", "CrepingUnit.fmu"]
+    command = [sys.executable, str(EXAMPLE / "paper_machine.py"), "--duration", "10",
+               "--no-plots", "--fmu-dir", str(where), "-o", str(tmp_path / "out")]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stdout + done.stderr
+    assert done.stderr.startswith("error: ") and done.stderr.count("\n") == 1, done.stderr
+    for word in words:
+        assert word in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_help_describes_the_whole_first_paragraph(capsys):
+    """--help gave the docstring's first line, cut off mid-sentence ("... FMUs (the
+    Yankee")."""
+    with pytest.raises(SystemExit) as stopped:
+        pm.main(["--help"])
+    assert stopped.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    first = pm.__doc__.split("\n\n")[0]
+    assert " ".join(first.split()) in text
+    assert first.rstrip().endswith(".")  # a whole sentence
+    assert "run through a grade change" in text
+
+
 @pytest.mark.parametrize("model", PLANT)
 def test_plant_fmu_validates(fmu_dir, model):
     from fmpy.validation import validate_fmu
@@ -201,6 +260,43 @@ def test_pi_anti_windup():
     assert out < 0.4
     # without anti-windup the integral would be 0.5 * 0.1 * 1000 s = 50
     assert integral < 0.25
+
+
+@pytest.mark.parametrize("error, limit", [(-0.1, 0.15), (0.1, 0.40)])
+def test_pi_saturates_at_the_limit_whatever_the_step(error, limit):
+    """When one step's Ki e dt alone would carry the output past a limit, the integral is
+    clamped so that the output sits at the limit (it was left unchanged: with dt = 20 s the
+    output stayed at base + Kp e for ever, with dt = 1 s it reached the limit)."""
+    c = unit_module("pm_controller")
+    base, kp, ki, lo, hi = 0.2, 0.3, 0.1, 0.15, 0.40
+    ends = []
+    for dt in (1.0, 20.0):
+        integral, out = 0.0, None
+        for _ in range(round(200 / dt)):
+            integral, out = c.pi_step(integral, error, base, dt, kp, ki, lo, hi)
+        ends.append((integral, out))
+    np.testing.assert_allclose(ends[0], ends[1], rtol=0, atol=1e-15)
+    assert ends[1][1] == pytest.approx(limit, abs=1e-15)
+    assert ends[1][0] == pytest.approx(limit - base - kp * error, abs=1e-15)
+    # the integral never moves against the error to reach the limit: with the P part alone
+    # past the limit it stays where it was
+    integral, out = c.pi_step(0.01, 10 * error, base, 20.0, kp, ki, lo, hi)
+    assert out == limit and (integral - 0.01) * error >= 0
+
+
+def test_stretch_controller_fmu_end_state_does_not_depend_on_the_step(fmu_dir):
+    """The tester's case through the FMU: h = 1 s ended at 0.1500 / -0.0200, h = 20 s at
+    0.1700 / 0.0000."""
+    from fmpy import simulate_fmu
+
+    pm.pin_crepe_model()
+    ends = []
+    for h in (1.0, 20.0):
+        r = simulate_fmu(str(fmu_dir / "StretchController.fmu"), stop_time=200, step_size=h,
+                         output_interval=h, start_values={
+                             "stretch": 0.5, "stretch_target": 0.4, "creping_ratio_base": 0.2})
+        ends.append((r["creping_ratio_setpoint"][-1], r["integral"][-1]))
+    np.testing.assert_allclose(ends, [(0.15, -0.02)] * 2, rtol=0, atol=1e-12)
 
 
 def test_plant_fmu_rollback_and_bad_input(fmu_dir, tmp_path):
@@ -359,8 +455,49 @@ def test_the_run_is_told_in_figures(fmpy_run):
     stretch, force = fmpy_run["creping.stretch"], fmpy_run["creping.creping_force"]
     assert lines[0].startswith(f"stretch {100 * stretch[0]:.1f}% at the start")
     assert [line.split(":")[0] for line in lines[1:-1]] == [e.label for e in pm.EVENTS]
-    assert all("back within 0.1% after" in line for line in lines[1:-1])
+    # events 36 s apart: the first two recoveries (39-46 s in the one-hour run) are not done
+    # when the next event starts, the last is (the summary claimed all three)
+    error = np.abs(fmpy_run["creping.stretch"] - fmpy_run["controller.stretch_target"])
+    ends = [at(fmpy_run, event_time(e.signal)) - 1 for e in pm.EVENTS[1:]] + [SHORT.steps]
+    recovered = [bool(error[k] < 0.001) for k in ends]
+    assert recovered == [False, False, True]
+    for line, back in zip(lines[1:-1], recovered, strict=True):
+        assert ("back within 0.1% after" in line) == back, line
+        assert ("not back within 0.1% before the next event" in line) == (not back), line
     assert lines[-1].startswith(f"creping force {force[0]:.0f} -> {force[-1]:.0f} N/m")
+
+
+def synthetic_run(stretch_error) -> pm.Result:
+    """A Result of SHORT with the stretch ``stretch_error(t)`` above a 40 % target."""
+    t = SHORT.times()
+    columns = {"creping.stretch": 0.40 + stretch_error(t),
+               "controller.stretch_target": np.full(t.size, 0.40),
+               "controller.creping_ratio_setpoint": np.full(t.size, 0.2),
+               "creping.creping_force": np.full(t.size, 900.0),
+               "creping.model_status": np.ones(t.size)}
+    return pm.Result("synthetic", t, list(columns), np.column_stack(list(columns.values())),
+                     0.0)
+
+
+def test_the_summary_does_not_report_recoveries_that_did_not_happen():
+    """An error still outside 0.1 % when the next event starts was reported as "back within
+    0.1% after <the time to the next event>"; never within 0.2 % read "after never"."""
+    events = [event_time(e.signal) for e in pm.EVENTS]  # 12, 48, 84 s
+    lines = pm.what_happened(synthetic_run(lambda t: np.full(t.size, 0.005)))
+    assert "never within 0.2% of the target" in lines[0] and "after never" not in lines[0]
+    assert all("back within 0.1% after" not in line for line in lines[1:-1]), lines
+    assert all("not back within 0.1% before the next event" in line for line in lines[1:-2])
+    assert "not back within 0.1% by the end of the run" in lines[-2]
+
+    def error(t):  # off by 1 % after each event; back at once only after the second
+        e = np.where(t >= events[0], 0.01, 0.0)
+        return np.where((t >= events[1] + 10) & (t < events[2]), 0.0, e)
+
+    lines = pm.what_happened(synthetic_run(error))
+    assert "within 0.2% of the target after 0.0 s" in lines[0]
+    assert "not back within 0.1% before the next event" in lines[1]
+    assert "back within 0.1% after 10 s" in lines[2]
+    assert "not back within 0.1% by the end of the run" in lines[3]
 
 
 # ----------------------------------------------------------------------------- masters

@@ -1,6 +1,9 @@
 """A Modelica-free paper-machine co-simulation: four FMI 2.0 co-simulation FMUs (the Yankee
 and reel drive, the adhesive spray boom, the CrepingUnit and a PI stretch controller) run
-through a grade change by either of two masters over the same system and scenario:
+through a grade change by either of two masters, fmpy or libcosim, over the same system and
+scenario.
+
+The two masters:
 
 - ``fmpy``: a Jacobi (parallel) fixed-step loop in this file over fmpy's FMU2Slave
   instances: every unit steps over [t, t+h] with its inputs from the outputs at t;
@@ -14,7 +17,7 @@ Usage::
         [--master fmpy|libcosim|both] [--fmu-dir DIR] [--rebuild]
     python examples/paper_machine/paper_machine.py --write-osp   # regenerate the XML
 
-The FMUs are built with ``build_fmu.py`` into ``dist/`` when missing. Writes
+The FMUs missing from ``dist/`` are built with ``build_fmu.py``. Writes
 ``DIR/paper_machine_<master>.csv`` (every signal, SI units), ``DIR/setpoints_<master>.png``
 and ``DIR/outputs_<master>.png``, and prints the wall time.
 """
@@ -173,22 +176,21 @@ def newer_source(fmu: Path) -> Path | None:
 
 
 def ensure_fmus(fmu_dir: Path = DIST, rebuild: bool = False) -> Path:
-    """Build the system's FMUs with build_fmu.py into ``fmu_dir`` when one is missing (all
-    of them: they should carry the same version of crepe_model). FMUs older than a file they
-    are built from are used as they are, with a warning: they may be a user's own build
-    (``build_fmu.py --table``), which a rebuild would replace."""
+    """Build the system's FMUs that are missing from ``fmu_dir`` (all of them with
+    ``rebuild``) with build_fmu.py. The others, and FMUs older than a file they are built
+    from (with a warning), are used as they are: they may be a user's own build
+    (``build_fmu.py --only CrepingUnit --table``), which a rebuild would replace."""
     fmu_dir = Path(fmu_dir)
     wanted = [u.model for u in UNITS]
-    paths = [fmu_dir / f"{name}.fmu" for name in wanted]
-    if rebuild or not all(path.exists() for path in paths):
+    missing = [name for name in wanted if rebuild or not (fmu_dir / f"{name}.fmu").exists()]
+    if missing:
         sys.path.insert(0, str(ROOT))
         import build_fmu
 
         for spec in build_fmu.FMUS:
-            if spec.name in wanted:
+            if spec.name in missing:
                 print(f"building {build_fmu.build(spec, fmu_dir)}")
-        return fmu_dir
-    for path in paths:
+    for path in (fmu_dir / f"{name}.fmu" for name in wanted if name not in missing):
         source = newer_source(path)
         if source is not None:
             print(f"warning: {path} is older than {source.relative_to(ROOT)}; --rebuild builds "
@@ -706,16 +708,17 @@ def what_happened(result: Result) -> list[str]:
     ratio = result["controller.creping_ratio_setpoint"]
     force, status = result["creping.creping_force"], result["creping.model_status"]
     inside = np.abs(error) < 0.002
-    reached = f"{t[np.argmax(inside)]:.1f} s" if inside.any() else "never"
-    lines = [f"stretch {100 * result['creping.stretch'][0]:.1f}% at the start, within 0.2% of "
-             f"the target after {reached}"]
+    reached = (f"within 0.2% of the target after {t[np.argmax(inside)]:.1f} s" if inside.any()
+               else "never within 0.2% of the target")
+    lines = [f"stretch {100 * result['creping.stretch'][0]:.1f}% at the start, {reached}"]
     starts = [int(np.searchsorted(t, e.at * t[-1])) for e in EVENTS] + [last + 1]
     for event, k0, k1 in zip(EVENTS, starts[:-1], starts[1:], strict=True):
         phase = error[k0:k1]
         j = int(np.argmax(np.abs(phase)))
         outside = np.nonzero(np.abs(phase) >= 0.001)[0]
-        if outside.size and k0 + outside[-1] == last:
-            back = "not back within 0.1%"
+        if outside.size and outside[-1] == phase.size - 1:  # still outside at the phase's end
+            back = ("not back within 0.1% by the end of the run" if k1 > last
+                    else "not back within 0.1% before the next event")
         else:
             back = (f"back within 0.1% after "
                     f"{t[k0 + outside[-1] + 1] - t[k0] if outside.size else 0.0:.0f} s")
@@ -741,6 +744,31 @@ def argument_problem(args: argparse.Namespace, scenario: Scenario) -> str | None
         Path(args.output).mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         return f"--output {args.output}: cannot write there ({exc.strerror})"
+    if Path(args.fmu_dir).exists() and not Path(args.fmu_dir).is_dir():
+        return f"--fmu-dir {args.fmu_dir}: not a folder"
+    return None
+
+
+def fmu_problem(fmu_dir: Path) -> str | None:
+    """What keeps the FMUs in ``fmu_dir`` from making the system (None: nothing)."""
+    from fmpy import read_model_description
+
+    paths = fmu_paths(fmu_dir)
+    for unit in UNITS:
+        path = paths[unit.instance]
+        try:
+            model = read_model_description(str(path)).modelName
+        except Exception as exc:  # fmpy raises BadZipFile, KeyError, XML errors, ...
+            return f"{path.name} is not a readable FMU ({type(exc).__name__}: {exc})"
+        if model != unit.model:
+            return f"{path.name} is the model {model!r}, not {unit.model}"
+    try:
+        check_system(ports(fmu_dir))
+    except KeyError as exc:
+        signal = str(exc.args[0])
+        return f"{paths[split(signal)[0]].name} has no variable {split(signal)[1]!r}"
+    except ValueError as exc:
+        return f"the FMUs do not make the system: {exc}"
     return None
 
 
@@ -753,7 +781,7 @@ class Parser(argparse.ArgumentParser):
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = Parser(description=__doc__.splitlines()[0])
+    parser = Parser(description=" ".join(__doc__.split("\n\n")[0].split()))
     parser.add_argument("-o", "--output", default=str(ROOT / "runs" / "paper_machine"),
                         help="output folder (runs/paper_machine)")
     parser.add_argument("--duration", type=float, default=3600.0, help="simulated s (3600)")
@@ -770,7 +798,14 @@ def main(argv: list[str] | None = None) -> int:
     problem = argument_problem(args, scenario)
     if problem:
         parser.error(problem)  # one line on stderr, exit status 2
-    fmu_dir = ensure_fmus(Path(args.fmu_dir), args.rebuild)
+    try:
+        fmu_dir = ensure_fmus(Path(args.fmu_dir), args.rebuild)
+    except OSError as exc:
+        parser.error(f"--fmu-dir {args.fmu_dir}: cannot build the FMUs there "
+                     f"({exc.strerror or exc})")
+    problem = fmu_problem(fmu_dir)
+    if problem:
+        parser.error(f"--fmu-dir {args.fmu_dir}: {problem}")
     if args.write_osp:
         print(write_osp(OSP_FILE, fmu_dir, scenario))
         return 0

@@ -8,12 +8,13 @@ master sampled at the start of the step)::
     u  = creping_ratio_base + proportional_gain * e + I
     creping_ratio_setpoint = clamp(u, ratio_min, ratio_max)
 
-Anti-windup: the integral does not grow while the output is saturated in the direction the
-error pushes it (conditional integration), and it is kept within
-``[ratio_min - base, ratio_max - base]``. The output is updated at the end of each step (a
-sampled controller): it holds over the next step, so the loop through the creping unit has
-no algebraic loop. At initialisation the integral is 0 and the output is the base ratio
-(clamped).
+Anti-windup (clamping): where the step's integration would carry the output past a limit in
+the direction the error pushes it, the integral moves only as far as puts the output at that
+limit (never against the error), so the state at a limit does not depend on the step size;
+it is kept within ``[ratio_min - base, ratio_max - base]``. The output is updated at the end
+of each step (a sampled controller): it holds over the next step, so the loop through the
+creping unit has no algebraic loop. At initialisation the integral is 0 and the output is
+the base ratio (clamped).
 """
 
 
@@ -49,11 +50,13 @@ VARIABLES: tuple[Variable, ...] = (
 
 def pi_step(integral: float, error: float, base: float, dt: float, kp: float, ki: float,
             lo: float, hi: float) -> tuple[float, float]:
-    """(integral, output) after dt with the error held, with conditional integration."""
+    """(integral, output) after dt with the error held; the integral is clamped where the
+    output reaches a limit the error pushes it towards."""
     candidate = integral + ki * error * dt
-    raw = base + kp * error + candidate
-    if not ((raw > hi and error > 0.0) or (raw < lo and error < 0.0)):
-        integral = candidate
+    if error > 0.0:  # up to the integral that puts the output at hi, never down
+        integral = min(candidate, max(integral, hi - base - kp * error))
+    elif error < 0.0:  # down to the integral that puts the output at lo, never up
+        integral = max(candidate, min(integral, lo - base - kp * error))
     integral = min(max(integral, lo - base), hi - base)
     return integral, min(max(base + kp * error + integral, lo), hi)
 

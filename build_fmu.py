@@ -11,6 +11,7 @@ table was made for.
 
 import argparse
 import importlib.util
+import os
 import re
 import shutil
 import sys
@@ -145,7 +146,7 @@ CROSS_CHECK_INPUTS = (
     (2.0, 20.0, 0.20, 80.0, 25.0, 0.020),
     (4.0, 26.7, 0.25, 80.0, 40.0, 0.018),  # ramps
     (6.0, 26.7, 0.25, 88.0, 40.0, 0.018),
-    (8.0, 55.0, 0.25, 88.0, 40.0, 0.018),  # above 3000 m/min: clamped, model_status 2
+    (8.0, 55.0, 0.25, 88.0, 40.0, 0.018),  # above 3000 m/min from 7.65 s: clamped
     (10.0, 55.0, 0.25, 88.0, 40.0, 0.018),
 )
 
@@ -194,8 +195,10 @@ CROSS_CHECK_README = """# CrepingUnit cross-check (FMI 2.0 co-simulation, linux6
 
 Written by `python build_fmu.py --cross-check cross-check` (crepe_model). The FMU runs in
 table mode (`fidelity = 0`, the default): its outputs interpolate the response table
-shipped inside it. `CrepingUnit_in.csv` ramps and steps the five inputs; from t = 8 s the
-Yankee speed (55 m/s) is above the valid range and is clamped (`model_status` 2).
+shipped inside it. `CrepingUnit_in.csv` ramps and steps the five inputs. From t = 6 s the
+Yankee speed ramps from 26.7 to 55 m/s, reached at t = 8 s (fmpy interpolates the input
+linearly); past 50 m/s, from t = 7.65 s, it is above the valid range and is clamped
+(`model_status` 2 from the output at t = 7.8 s on).
 `CrepingUnit_ref.csv` is the fmpy result with the options of `CrepingUnit_ref.opt`.
 Simulated with: fmpy `simulate_fmu(fmu, start_time, stop_time, step_size, output_interval =
 step_size, input = CrepingUnit_in.csv)`; the FMU needs a Python host with numpy (see the
@@ -206,27 +209,41 @@ crepe_model README, "FMU").
 def argument_problem(args: argparse.Namespace) -> str | None:
     """What is wrong with the arguments, before anything is built (None: nothing)."""
     names = [spec.name for spec in FMUS]
+    if args.only == []:
+        return f"--only: name at least one FMU ({', '.join(names)})"
     unknown = [name for name in args.only or [] if name not in names]
     if unknown:
         return f"--only {unknown[0]}: no such FMU; choose from {', '.join(names)}"
+    for option, given in (("--table", args.table), ("--cross-check", args.cross_check)):
+        if given and args.only and "CrepingUnit" not in args.only:
+            return f"{option} {given}: is for the CrepingUnit, which --only leaves out"
     if args.table:
         try:
             check_table(args.table)
         except ValueError as exc:
             return f"--table {exc}"
     for option, folder in (("--dest", args.dest), ("--cross-check", args.cross_check)):
-        try:
-            if folder:
-                Path(folder).mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            return f"{option} {folder}: cannot write there ({exc.strerror})"
+        problem = folder and unwritable(Path(folder))
+        if problem:
+            return f"{option} {folder}: cannot write there ({problem})"
+    return None
+
+
+def unwritable(folder: Path) -> str | None:
+    """Why ``folder`` cannot be made or written to (None: it can), creating nothing."""
+    existing = next(p for p in (folder, *folder.parents) if p.exists())
+    if not existing.is_dir():
+        return f"{existing} is not a folder"
+    if not os.access(existing, os.W_OK | os.X_OK):
+        return f"{existing}: permission denied"
     return None
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = Parser(description=__doc__.splitlines()[0])
     parser.add_argument("--dest", default=str(ROOT / "dist"), help="output folder (dist/)")
-    parser.add_argument("--only", nargs="*", help="build only these FMUs (by model name)")
+    parser.add_argument("--only", nargs="*", action="extend", metavar="NAME",
+                        help="build only these FMUs (by model name; may be repeated)")
     parser.add_argument("--cross-check", metavar="DIR",
                         help="also write the CrepingUnit's fmi-cross-check files under DIR")
     parser.add_argument("--table", metavar="FILE",

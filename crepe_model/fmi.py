@@ -56,11 +56,28 @@ class Variable:
     def initial(self) -> str | None:
         return "calculated" if self.causality == "output" else None
 
-    def shown(self, value: float) -> str:
-        """``value`` (SI) as a user reads it: in the display unit, if there is one."""
+    def as_set(self, value: float, digits: int = 6) -> str:
+        """``value`` in the variable's FMI unit (SI), as a master sets it."""
+        return f"{value:.{digits}g} {self.unit if self.unit != '1' else ''}".rstrip()
+
+    def shown(self, value: float, digits: int = 6) -> str:
+        """``value`` (SI) as a user reads it, to ``digits`` significant digits: in the
+        display unit, if there is one."""
         if not self.display_unit:
-            return f"{value:.6g} {self.unit if self.unit != '1' else ''}".rstrip()
-        return f"{value * UNITS[self.unit][1][self.display_unit]:.6g} {self.display_unit}"
+            return self.as_set(value, digits)
+        scale = UNITS[self.unit][1][self.display_unit]
+        return f"{value * scale:.{digits}g} {self.display_unit}"
+
+    def shown_beside(self, value: float, other: float) -> tuple[str, str]:
+        """``value`` and ``other`` shown with the fewest digits (at least 6) that tell them
+        apart, as a clamped value and its bound must be."""
+        digits = next((d for d in range(6, 17) if self.shown(value, d) != self.shown(other, d)),
+                      17)
+        return self.shown(value, digits), self.shown(other, digits)
+
+    def range_text(self) -> str:
+        """The declared range as a user reads it, "[low, high]" with units."""
+        return f"[{self.shown(self.minimum)}, {self.shown(self.maximum)}]"
 
 
 def start_values(variables: Iterable[Variable]) -> dict[str, float | int]:
@@ -160,8 +177,8 @@ def model_description(generated: str, variables: list[Variable], description: st
 
 def range_problems(variables: Iterable[Variable], values: MutableMapping) -> list[str]:
     """A message for each parameter outside its declared range (or not finite)."""
-    return [f"parameter {v.name} = {values[v.name]!r} {v.unit} is outside its range "
-            f"[{v.minimum:g}, {v.maximum:g}] {v.unit}" for v in variables
+    return [f"parameter {v.name} = {v.shown(float(values[v.name]))} is outside its range "
+            f"{v.range_text()}" for v in variables
             if v.causality == "parameter" and not (
                 math.isfinite(float(values[v.name]))
                 and v.minimum <= float(values[v.name]) <= v.maximum)]
@@ -455,9 +472,10 @@ def clamped_inputs(variables: Iterable[Variable],
             continue
         value = float(values[v.name])
         if not math.isfinite(value):
-            raise ValueError(f"input {v.name} = {value!r} {v.unit} is not finite")
+            raise ValueError(f"input {v.name} = {v.shown(value)} is not finite")
         out[v.name] = min(max(value, v.minimum), v.maximum)
         if out[v.name] != value:
-            warnings.append(f"input {v.name} = {value:.6g} {v.unit} is outside its range "
-                            f"[{v.minimum:.6g}, {v.maximum:.6g}] {v.unit}; clamped")
+            given, bound = v.shown_beside(value, out[v.name])
+            warnings.append(f"input {v.name} = {given} is outside its range "
+                            f"{v.range_text()}; clamped to {bound}")
     return out, warnings

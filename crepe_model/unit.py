@@ -71,10 +71,12 @@ VARIABLES: tuple[Variable, ...] = (
              "0.3 sigma_y (reel side)", "1", "%", nominal=0.3),
     Variable("initial_modulus", "output", "initial tensile modulus of the creped sheet "
              "(reel side)", "Pa", "MPa", nominal=5e6),
-    Variable("model_status", "output", "0 computed at these inputs, 1 interpolated, "
-             "2 inputs clamped to the valid range (table mode: to the table's window), 3 no "
-             "crepe formed, 4 refused: a parameter is not allowed (see the log), no outputs "
-             "until reset", minimum=0, maximum=4, integer=True),
+    Variable("model_status", "output", "of the blade-side outputs (the reel side follows "
+             "reel_delay later): 0 computed at these inputs, 1 interpolated, 2 inputs clamped "
+             "to the valid range (table mode: to the table's window), 3 no crepe formed, "
+             "4 refused (see the log): a parameter is not allowed, no outputs until reset; or "
+             "a start input is impossible, no outputs until a step with possible inputs",
+             minimum=0, maximum=4, integer=True),
 )
 BY_NAME = {v.name: v for v in VARIABLES}
 INPUTS = tuple(v.name for v in VARIABLES if v.causality == "input")
@@ -224,7 +226,7 @@ def check_parameters(values: dict[str, float | int]) -> None:
                 and v.minimum <= value <= v.maximum):
             given = v.shown(value) if isinstance(value, int | float) else repr(value)
             raise UnitInputError(f"parameter {name} = {given} is outside its allowed range "
-                                 f"[{v.shown(v.minimum)}, {v.shown(v.maximum)}]")
+                                 f"{v.range_text()}")
     if values["plastic_modulus"] > values["youngs_modulus"]:
         shown = {name: BY_NAME[name].shown(values[name])
                  for name in ("plastic_modulus", "youngs_modulus")}
@@ -234,28 +236,32 @@ def check_parameters(values: dict[str, float | int]) -> None:
 
 
 def check_inputs(values: dict[str, float], window: dict[str, tuple[float, float]] | None = None
-                 ) -> tuple[dict[str, float], list[str]]:
+                 ) -> tuple[dict[str, float], dict[str, str]]:
     """Inputs clamped to the valid box, or to the part of it a response table covers
-    (``window``: (lowest, highest) of each input), and a warning per clamped input. Raises
-    UnitInputError for a non-finite or physically impossible value."""
-    clamped, warnings = {}, []
+    (``window``: (lowest, highest) of each input), and a warning per clamped input (by
+    name). Raises UnitInputError for a non-finite or physically impossible value."""
+    clamped, warnings = {}, {}
     for name in INPUTS:
         value = float(values[name])
         physical, allowed = PHYSICAL[name]
         v = BY_NAME[name]
         if not (math.isfinite(value) and physical(value)):
-            raise UnitInputError(f"input {name} = {v.shown(value)} is not physical: the "
-                                 f"model needs a value {allowed}")
+            given = v.shown(value)
+            if v.display_unit:  # a value set in the display unit shows as a huge one
+                given += f" (set as {v.as_set(value)})"
+            raise UnitInputError(f"input {name} = {given} is not physical: the model needs a "
+                                 f"value {allowed}")
         low, high = window[name] if window else (v.minimum, v.maximum)
-        inside = min(max(value, low, v.minimum), high, v.maximum)
-        if inside != value:
+        low, high = max(low, v.minimum), min(high, v.maximum)
+        inside = min(max(value, low), high)
+        if not in_range(value, low, high):  # a rounding step beyond an end is that end
             where = "the valid range"
             if not covers_valid_range(name, low, high):
                 where = ("the response table's window (fidelity 0; fidelity >= 1 runs the "
                          "particle model over the valid range)")
-            warnings.append(f"input {name} = {v.shown(value)} is outside {where} "
-                            f"[{v.shown(max(low, v.minimum))}, {v.shown(min(high, v.maximum))}]"
-                            f"; clamped to {v.shown(inside)}")
+            given, bound = v.shown_beside(value, inside)
+            warnings[name] = (f"input {name} = {given} is outside {where} "
+                              f"[{v.shown(low)}, {v.shown(high)}]; clamped to {bound}")
         clamped[name] = inside
     return clamped, warnings
 
@@ -285,12 +291,14 @@ class CrepingUnit:
         self.table = None
         self.last_interpolation: tuple = (None, {}, False)  # (inputs, response, formed)
         self.inputs: dict[str, float] = {}  # the clamped inputs of the last step
+        self.clamped: list[str] = []  # the inputs clamped at the last step (warned of)
 
     # ------------------------------------------------------------------ state
     def state(self) -> dict:
         """Everything needed to resume (a JSON-ready deep copy)."""
         return copy.deepcopy({"values": self.values, "cache": self.cache,
-                              "history": self.history, "problem": self.problem})
+                              "history": self.history, "problem": self.problem,
+                              "clamped": self.clamped})
 
     def restore(self, state: dict) -> None:
         """Resume from :meth:`state` (``values`` is updated in place: the FMI getters and
@@ -301,6 +309,7 @@ class CrepingUnit:
         self.cache = state["cache"]
         self.history = state["history"]
         self.problem = state["problem"]
+        self.clamped = state["clamped"]
 
     # ------------------------------------------------------------------ evaluation
     def material(self) -> dict[str, float]:
@@ -340,7 +349,7 @@ class CrepingUnit:
         """Check the parameters and compute the outputs at the start values. A parameter
         error refuses the unit (see :meth:`refuse`) and raises UnitInputError, as does an
         input error (the unit is not refused for that)."""
-        self.history = []
+        self.history, self.clamped = [], []
         try:
             check_parameters(self.values)
             self.check_table_material()
@@ -348,7 +357,11 @@ class CrepingUnit:
             self.refuse(str(exc))
             raise
         self.problem = ""
-        _, messages = self.step(time, 0.0)
+        try:
+            _, messages = self.step(time, 0.0)
+        except UnitInputError:
+            self.values["model_status"] = REFUSED  # no outputs yet: not "computed"
+            raise
         return messages
 
     def refuse(self, problem: str) -> None:
@@ -377,12 +390,17 @@ class CrepingUnit:
             raise UnitInputError(self.problem)
         inputs, warnings = check_inputs(self.values, self.window())
         self.inputs = inputs
-        messages = [("warning", w) for w in warnings]
+        # warned when an input becomes clamped; model_status says so at every step
+        messages = [("warning", text) for name, text in warnings.items()
+                    if name not in self.clamped]
+        self.clamped = sorted(warnings)
         try:
             response, status = self.response(inputs)
         except Exception:  # a failed live run: reported with its traceback, state kept
-            return False, [("error", "the particle model failed at "
-                            f"{inputs}:\n{traceback.format_exc()}")]
+            setpoint = ", ".join(f"{name} = {BY_NAME[name].shown(value)}"
+                                 for name, value in inputs.items())
+            return False, [("error", f"the particle model failed at {setpoint}; step at "
+                            f"t = {time:g} s refused:\n{traceback.format_exc()}")]
         if warnings and status != NO_CREPE:
             status = CLAMPED
         self.values.update({name: response[name] for name in BLADE_SIDE})

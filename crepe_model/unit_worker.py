@@ -11,15 +11,20 @@ A crash of the model can then never take the host down: the instance reports it 
 a new worker at the next evaluation.
 """
 
+import ctypes
 import json
 import os
+import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import traceback
 from pathlib import Path
 
 PACKAGE_ROOT = str(Path(__file__).resolve().parents[1])
+HOST_PID = "CREPE_UNIT_HOST_PID"
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 class Worker:
@@ -36,10 +41,13 @@ class Worker:
         env = dict(os.environ)
         env["PYTHONPATH"] = os.pathsep.join(p for p in (package_root, env.get("PYTHONPATH"))
                                             if p)
-        return subprocess.Popen([sys.executable, "-m", "crepe_model.unit_worker"],
-                                stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                stderr=subprocess.DEVNULL, text=True, env=env,
-                                cwd=package_root)
+        env[HOST_PID] = str(os.getpid())
+        errors = tempfile.TemporaryFile("w+")  # read back if the worker dies
+        process = subprocess.Popen([sys.executable, "-m", "crepe_model.unit_worker"],
+                                   stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                   stderr=errors, text=True, env=env, cwd=package_root)
+        process.errors = errors
+        return process
 
     def process_for(self, package_root: str) -> subprocess.Popen:
         """The running worker of ``package_root``. A worker whose folder has gone (the
@@ -74,7 +82,8 @@ class Worker:
             if not line:
                 code = process.wait()
                 del self.processes[package_root]
-                raise RuntimeError(f"the live-evaluation worker stopped (exit code {code})")
+                raise RuntimeError(f"the live-evaluation worker stopped (exit code {code})"
+                                   + last_words(process.errors))
         reply = json.loads(line)
         if "error" in reply:
             raise RuntimeError(f"live evaluation failed in the worker:\n{reply['error']}")
@@ -82,11 +91,32 @@ class Worker:
         return reply["response"], reply["formed"]
 
 
+def last_words(errors, characters: int = 2000) -> str:
+    """The end of what a stopped worker wrote to its stderr (empty if nothing)."""
+    errors.seek(0)
+    text = errors.read()[-characters:].strip()
+    return f"; its last output:\n{text}" if text else ""
+
+
 WORKER = Worker()
+
+
+def die_with_host() -> None:
+    """Have the kernel stop this worker when its host process dies (Linux): a killed
+    master must not leave a live evaluation running for minutes. Exits if the host is
+    already gone."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    except (OSError, AttributeError):  # not Linux: the worker ends when stdin closes
+        return
+    if str(os.getppid()) != os.environ.get(HOST_PID, str(os.getppid())):
+        os._exit(1)
 
 
 def serve() -> None:
     """The worker's loop: requests on stdin, replies on the original stdout."""
+    die_with_host()
     replies = os.fdopen(os.dup(sys.stdout.fileno()), "w")
     sys.stdout = sys.stderr  # nothing else may write into the reply stream
     from . import integrator

@@ -401,6 +401,12 @@ def test_build_fmu_refuses_a_table_unfit_to_ship(tmp_path, capsys):
     (["--only", "CrepingUnit", "Nope"], ["--only Nope: no such FMU", "SprayBoom"]),
     (["--dest", "{tmp}/file/dist"], ["--dest {tmp}/file/dist: cannot write there"]),
     (["--cross-check", "{tmp}/file/cc"], ["--cross-check {tmp}/file/cc: cannot write there"]),
+    # these were ignored: --only alone built all four, the last --only won, and the
+    # CrepingUnit's options were dropped when --only left it out
+    (["--only"], ["--only: name at least one FMU"]),
+    (["--only", "SprayBoom", "--only", "Nope"], ["--only Nope: no such FMU"]),
+    (["--only", "SprayBoom", "--table", "t.json"], ["--table t.json: is for the CrepingUnit"]),
+    (["--only", "SprayBoom", "--cross-check", "x"], ["--cross-check x: is for the CrepingUnit"]),
 ])
 def test_build_fmu_refuses_bad_arguments_before_building(tmp_path, capsys, argv, words):
     # an unknown --only name built nothing and said nothing; an unwritable --dest stopped
@@ -408,10 +414,14 @@ def test_build_fmu_refuses_bad_arguments_before_building(tmp_path, capsys, argv,
     (tmp_path / "file").write_text("a file, not a folder")
     args = [a.format(tmp=tmp_path) for a in argv]
     dest = [] if "--dest" in args else ["--dest", str(tmp_path / "dist")]
-    assert build_fmu_module().main(dest + args) == 2
+    with pytest.raises(SystemExit) as exit_status:
+        build_fmu_module().main(dest + args)
+    assert exit_status.value.code == 2
     error = capsys.readouterr().err
+    assert error.startswith("error: ") and error.count("\n") == 1  # one line
     for word in words:
         assert word.format(tmp=tmp_path) in error
+    assert not (tmp_path / "dist").exists()
 
 
 def test_input_outside_the_valid_box_is_clamped_with_a_warning(fmu):
@@ -445,8 +455,8 @@ def test_bad_parameter_is_reported_and_refused_until_reset(fmu):
         host.fmu.doStep(0.1, 0.1)
     status, text = host.messages[-1]  # a percent sign arrives as written (printf-escaped)
     assert status == 3, text
-    assert ("creping_ratio = 150 % is not physical: the model needs a value in [0 %, 100 %); "
-            "step at t = 0.1 s refused") in text
+    assert ("creping_ratio = 150 % (set as 1.5) is not physical: the model needs a value in "
+            "[0 %, 100 %); step at t = 0.1 s refused") in text
     host.set({"creping_ratio": 0.2})
     host.fmu.doStep(0.1, 0.1)
     host.free()
@@ -547,6 +557,14 @@ def test_live_evaluation_works_again_after_the_first_extraction_is_deleted(fmu):
     assert first > 0 and second == first
 
 
+def test_build_fmu_takes_every_only_given(tmp_path):
+    built = build_fmu_module().main(["--dest", str(tmp_path), "--only", "SprayBoom",
+                                     "--only", "StretchController"])
+    assert built == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["SprayBoom.fmu",
+                                                          "StretchController.fmu"]
+
+
 def test_cross_check_folder_reproduces_its_reference(fmu, tmp_path):
     """The committed fmi-cross-check files, re-simulated with a freshly built FMU, pass
     fmpy's result validation (no signal outside the band around the reference)."""
@@ -567,3 +585,6 @@ def test_cross_check_folder_reproduces_its_reference(fmu, tmp_path):
     assert validate_result(result, reference, stop_time=10.0) == 0
     assert set(reference.dtype.names) == {"time", *fmu_hosts.OUTPUTS, "model_status"}
     assert {int(s) for s in reference["model_status"]} >= {unit.CLAMPED}
+    first_clamped = reference["time"][reference["model_status"] == unit.CLAMPED][0]
+    assert f"`model_status` 2 from the output at t = {first_clamped:g} s on" in (
+        folder / "README.md").read_text().replace("\n", " ")

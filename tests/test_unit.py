@@ -3,6 +3,7 @@ response table and its provenance, and live evaluation."""
 
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -73,6 +74,51 @@ def test_impossible_inputs_refuse_the_step_and_keep_the_outputs(name, value):
     assert all(model.values[k] == before[k] for k in unit.RESPONSE)
     model.values[name] = before[name]  # usable again with a good value
     assert model.step(0.1, 0.1)[0]
+
+
+def test_an_impossible_start_input_is_refused_and_the_status_says_so():
+    """The start outputs read 0 with model_status 0, "computed", after an impossible start
+    input; an angle set in degrees was shown as 4583.66 deg with no hint of the unit."""
+    model = CrepingUnit()
+    model.values["creping_angle"] = 80.0  # degrees where radians are due
+    with pytest.raises(UnitInputError, match=re.escape(
+            "creping_angle = 4583.66 deg (set as 80 rad) is not physical")):
+        model.initialize(0.0)
+    assert model.values["model_status"] == unit.REFUSED and not model.problem
+    model.values["creping_angle"] = math.radians(80.0)
+    assert model.step(0.0, 0.1)[0]  # usable with a possible input
+    assert model.values["model_status"] in (unit.INTERPOLATED, unit.NO_CREPE)
+
+
+def test_a_clamp_warning_shows_the_value_apart_from_its_bound():
+    """0.4000001 was shown as "40 % is outside [15 %, 40 %]; clamped to 40 %"."""
+    model = CrepingUnit()
+    model.values["creping_ratio"] = 0.4000001
+    (level, text), = model.initialize(0.0)
+    assert level == "warning" and "creping_ratio = 40.00001 % is outside" in text
+    assert text.endswith("; clamped to 40 %")
+    model.values["creping_ratio"] = 0.4 * (1 + 1e-15)  # a rounding step over, as drives send
+    assert model.step(0.0, 0.1) == (True, [])
+    assert model.inputs["creping_ratio"] == 0.4
+
+
+def test_a_held_clamped_input_is_warned_of_once():
+    """A 120 s plant run with an input held outside the window logged 2471 warnings, one
+    per step; model_status flags every clamped step, the log the change."""
+    model = initialised()
+    model.values["yankee_speed"] = 60.0  # above 3000 m/min
+    warned = [model.step(0.1 * k, 0.1) for k in range(5)]
+    assert [len(messages) for _, messages in warned] == [1, 0, 0, 0, 0]
+    assert model.values["model_status"] == unit.CLAMPED
+    model.values["yankee_speed"] = 25.0  # back inside: no warning, and clamped again later
+    assert model.step(0.5, 0.1) == (True, [])
+    model.values["yankee_speed"] = 60.0
+    assert len(model.step(0.6, 0.1)[1]) == 1
+    saved = model.state()  # the FMU state carries what was warned of
+    model.values["yankee_speed"] = 25.0
+    model.step(0.7, 0.1)
+    model.restore(saved)
+    assert model.step(0.8, 0.1)[1] == []
 
 
 def formed_node() -> dict[str, float]:
@@ -418,11 +464,12 @@ def test_table_mode_clamps_inputs_to_the_tables_window(tmp_path):
     assert (math.degrees(low), math.degrees(high)) == pytest.approx((70.0, 85.0))
     model = CrepingUnit(table_file=str(path))
     model.values["creping_angle"] = math.radians(95.0)  # inside the valid box, not the window
-    assert not [m for m in model.initialize(0.0) if m[0] == "error"]
-    ok, messages = model.step(0.0, 0.1)
-    assert ok and model.values["model_status"] == unit.CLAMPED
+    messages = model.initialize(0.0)
+    assert not [m for m in messages if m[0] == "error"]
     assert any(level == "warning" and "creping_angle" in text and "table's window" in text
                and "clamped to 85 deg" in text for level, text in messages), messages
+    ok, messages = model.step(0.0, 0.1)
+    assert ok and model.values["model_status"] == unit.CLAMPED
     edge = {name: model.values[name] for name in unit.INPUTS} | {"creping_angle": high}
     expected, _ = window.interpolate(edge)
     assert {name: model.values[name] for name in unit.BLADE_SIDE} == {
@@ -580,3 +627,58 @@ def test_the_shipped_window_table_ships_and_names_its_window():
     assert "operating window: yankee_speed 1100 m/min to 1700 m/min" in provenance(table)
     low, high = table.window["yankee_speed"]
     assert low <= 1200 / 60 and 1600 / 60 <= high  # the speed change of the scenario
+
+
+ORPHANING_HOST = """
+import json, sys, time
+from crepe_model import unit
+from crepe_model.unit_worker import WORKER
+process = WORKER.process_for(sys.argv[1])
+inputs = {name: unit.BY_NAME[name].start for name in unit.INPUTS}
+process.stdin.write(json.dumps({"inputs": unit.quantized(inputs),
+                                "material": unit.default_material(),
+                                "fidelity": unit.REFERENCE}) + "\\n")
+process.stdin.flush()
+print(process.pid, flush=True)
+time.sleep(600)
+"""
+
+
+def test_a_killed_host_takes_its_busy_worker_with_it():
+    """A master killed during a live evaluation left the worker computing for minutes."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from crepe_model.unit_worker import PACKAGE_ROOT
+
+    host = subprocess.Popen([sys.executable, "-c", ORPHANING_HOST, PACKAGE_ROOT],
+                            stdout=subprocess.PIPE, text=True)
+    worker = int(host.stdout.readline())
+    time.sleep(3.0)  # the worker is importing or already running the engine
+    host.send_signal(signal.SIGKILL)
+    host.wait()
+    deadline = time.monotonic() + 10.0  # a fidelity-3 evaluation takes minutes
+    while time.monotonic() < deadline:
+        try:
+            os.kill(worker, 0)
+        except ProcessLookupError:
+            return
+        time.sleep(0.2)
+    os.kill(worker, signal.SIGKILL)
+    pytest.fail(f"the worker {worker} kept running after its host was killed")
+
+
+def test_a_worker_that_dies_says_what_it_last_wrote(tmp_path):
+    from crepe_model.unit_worker import Worker
+
+    package = tmp_path / "crepe_model"
+    package.mkdir()
+    (package / "__init__.py").write_text("raise ImportError('a broken copy of the package')")
+    inputs = {name: unit.BY_NAME[name].start for name in unit.INPUTS}
+    with pytest.raises(RuntimeError, match="(?s)worker stopped.*its last output:.*a broken "
+                       "copy of the package"):
+        Worker().evaluate(inputs, unit.default_material(), unit.FAST,
+                          package_root=str(tmp_path))

@@ -361,6 +361,8 @@ def load_run(path: Path) -> RunData:
     """Read a run written by :func:`save_run`; ``path`` is the file or its directory."""
     given = Path(path)
     path = given / RUN_FILE if given.is_dir() else given
+    if not given.exists():
+        raise CrepeError(f"{given}: no such run folder or file")
     if not path.is_file():
         raise CrepeError(f"{given}: no {RUN_FILE} here (make one with 'crepe run SCENE -o DIR')")
     try:

@@ -132,8 +132,8 @@ def collapse_message(system: ParticleSystem, clock: Clock, dt: float) -> str:
              "stress" if system.plastic is not None else "the web is too soft for the load")
     return (
         f"web collapsed at step {step} (t = {step * dt:.6g} s): link {link} between particles "
-        f"{i} and {j} is {length / rest:.0%} of its rest length {rest:.4g} m (the limit is "
-        f"{COLLAPSE:.0%}); {cause}, or the time step is too large"
+        f"{i} and {j} is {length / rest:.3%} of its rest length {rest:.4g} m (it may not be "
+        f"shorter than {COLLAPSE:.0%}); {cause}, or the time step is too large"
     )
 
 

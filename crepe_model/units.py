@@ -73,6 +73,8 @@ _BARE_POWER_RE = re.compile(r"(?<=[A-Za-zµμ])([23])(?![\d.])")
 _PER_LENGTH_RE = re.compile(r"/\s*(\d+(?:\.\d+)?)\s*([A-Za-zµμ]+)\b(?!\s*\))")
 """A divisor with a number, as testers write a tension per strip width: N/15mm, N/50 mm."""
 _REPLACEMENTS = {"²": "**2", "³": "**3", "·": "*", "⋅": "*", "×": "*"}
+_UNIT_TEXT_RE = re.compile(r"^(?:1|[A-Za-zµμ%°(][\wµμ%°²³·⋅×*/^()\s.-]*)$")
+"""What a unit may be written with: no second number in front, no sums, no '=' or ','."""
 
 
 def _dimensionality(dimension: str) -> object:
@@ -212,6 +214,12 @@ def _parse_string(text: str, dimension: str, expected: str) -> float:
         raise _ConversionError(f'cannot read it as "<number> <unit>"; expected {expected}')
     magnitude = float(match.group(1))
     unit_text = match.group(2)
+    if re.match(r"[,.]\d", unit_text):
+        raise _ConversionError(f"write the decimal with a point ("
+                               f"\"{match.group(1)}.{unit_text[1:]}\"); expected {expected}")
+    if unit_text and not _UNIT_TEXT_RE.match(unit_text):
+        raise _ConversionError(f'cannot read it as "<number> <unit>" (one number, then its '
+                               f"unit); expected {expected}")
     unit = _normalise_unit(unit_text)
     if not unit:
         return magnitude  # a unit-less numeric string is a plain SI number
@@ -223,11 +231,16 @@ def _parse_string(text: str, dimension: str, expected: str) -> float:
         raise _ConversionError(
             f"cannot parse the unit {unit_text!r}; expected {expected}"
         ) from None
-    try:
+    base = quantity.to_base_units()
+    try:  # pint takes angles for dimensionless: an angle must be in radians to the power 1
         if dimension == ANGLE:
-            return float(quantity.to("radian").magnitude)
+            if base.units != ureg.radian:
+                raise pint.DimensionalityError(quantity.units, "radian")
+            return float(base.magnitude)
         if dimension == DIMENSIONLESS:
-            return float(quantity.to("dimensionless").magnitude)
+            if base.units != ureg.dimensionless:
+                raise pint.DimensionalityError(quantity.units, "dimensionless")
+            return float(base.magnitude)
         if quantity.dimensionality != _dimensionality(dimension):
             raise pint.DimensionalityError(quantity.units, dimension)
         return float(quantity.to_base_units().magnitude)

@@ -158,6 +158,16 @@ def test_save_load_round_trip(tmp_path: Path) -> None:
         assert {"tip", "direction", "normal", "edge_length"} <= set(f["blade"].attrs)
 
 
+def test_load_run_tells_a_missing_folder_from_one_without_a_run(tmp_path: Path) -> None:
+    # `crepe plot nonexist` said "no run.h5 here", as if the folder existed
+    from crepe_model.errors import CrepeError
+
+    with pytest.raises(CrepeError, match="nope: no such run folder or file$"):
+        load_run(tmp_path / "nope")
+    with pytest.raises(CrepeError, match="no run.h5 here"):
+        load_run(tmp_path)
+
+
 def test_atomic_write_leaves_no_temp_files(tmp_path: Path) -> None:
     save_run(make_result(), make_analysis(), tmp_path)
     save_run(make_result(), make_analysis(crepe=False), tmp_path)  # overwrite in place

@@ -145,7 +145,12 @@ def test_error_hierarchy() -> None:
         (0.3, "", 0.3),
         (7, "[length]", 7.0),
         ("85 deg", "angle", math.radians(85)),
+        ("85°", "angle", math.radians(85)),
+        ("1.2 rad", "angle", 1.2),
         (1.2, "angle", 1.2),
+        ("0.3 1", "", 0.3),
+        ("150 N/15mm", "[mass]/[time]**2", 1e4),
+        ("5 s^-1", "1/[time]", 5.0),
     ],
 )
 def test_to_si_converts(value: object, dimension: str, expected: float) -> None:
@@ -166,6 +171,15 @@ def test_to_si_converts(value: object, dimension: str, expected: float) -> None:
         ([1, 2], "[length]", "expected a length"),
         (float("nan"), "[length]", "finite"),
         (float("inf"), "[time]", "finite"),
+        # these were read as something else without a word: 5 mm, 30 mm, 1.396 deg, 240 deg,
+        # 45.8 deg, 0.349 and 0.297
+        ("1,5 mm", "[length]", 'write the decimal with a point ("1.5 mm")'),
+        ("10 mm + 2 mm", "[length]", "one number, then its unit"),
+        ("80 deg deg", "angle", "expected an angle"),
+        ("80 deg=3", "angle", "one number, then its unit"),
+        ("80 %", "angle", "expected an angle"),
+        ("20 deg", "", "expected a dimensionless number"),
+        ("17 deg", "", "got 'deg'"),
     ],
 )
 def test_to_si_refuses(value: object, dimension: str, fragment: str) -> None:

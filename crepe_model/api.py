@@ -81,14 +81,20 @@ def as_scene(scene: Scene | str | Path | Mapping[str, object],
                      f"{type(scene).__name__}")
 
 
+BAR_DELAY = 2.0
+"""Seconds before a run's progress bar shows: the refusals that come from building the
+system (an unstable time step, the records' memory) come first, alone."""
+
+
 @contextmanager
 def progress_bar(scene: Scene, label: str) -> Iterator[Callable[[int, int], None]]:
     """A tqdm bar over steps (simulated time, particle-steps per second, ETA): yields the
     ``progress`` callback for :func:`~crepe_model.simulate.run_scene`. A run refused before its
-    first step leaves no empty bar behind."""
+    first step leaves no empty bar behind: the bar shows from BAR_DELAY on."""
     from tqdm import tqdm
 
-    bar = tqdm(total=1, unit="step", desc=label, mininterval=1.0, dynamic_ncols=True)
+    bar = tqdm(total=1, unit="step", desc=label, mininterval=1.0, dynamic_ncols=True,
+               delay=BAR_DELAY)
     n = scene.particle_count
     duration_us = scene.numerics.duration * 1e6
     start: list[float] = []  # (steps, elapsed, steps planned) at the first update

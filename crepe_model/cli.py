@@ -270,12 +270,22 @@ def command_bench(args: argparse.Namespace) -> None:
         print(f"{label:22s} {case.ns_per_particle_step:6.1f} ns/particle-step  ({case.steps} "
               f"steps x {case.particles} particles in {case.wall_time:.2f} s; compile/load "
               f"{case.compile_time:.2f} s)")
-        print("    " + ", ".join(f"{name} {cost:.1f}" for name, cost in case.effects.items()))
+        print("    " + ", ".join(effect_cost(name, cost) for name, cost in case.effects.items()))
     ratio = rows["with self-contact"] / rows["without self-contact"]
     print(f"self-contact costs {ratio:.2f}x per particle-step")
     print("(indented, in ns/particle-step: each force effect timed alone on the state the best "
           "run left, and the rest of the step: particle update with the walls, reel and "
           "records; n = sublayers of the elasto-plastic web)")
+
+
+def effect_cost(name: str, cost: float) -> str:
+    """One part of a step's cost as bench prints it. The rest of the step is the whole
+    step's cost less the effects timed alone; timing noise can make that negative."""
+    from .bench import REST
+
+    if name == REST and cost < 0.0:
+        return f"{name} ~0 (the effects timed alone took {-cost:.1f} more than the step: noise)"
+    return f"{name} {cost:.1f}"
 
 
 UNIT_DIMENSIONS = {"m/s": "[length]/[time]", "1": "", "rad": "angle", "N/m": "[mass]/[time]**2",
@@ -639,7 +649,8 @@ def parser() -> argparse.ArgumentParser:
                        help="list the points, stored or to run, with the creping time of "
                             "those to run (calibrated as crepe check does); run nothing")
     sweep.set_defaults(func=command_sweep)
-    bench = sub.add_parser("bench", help="benchmark the engine on the Fig. 2.10 scene")
+    bench = sub.add_parser("bench", help="benchmark the engine on the Fig. 2.10 scene (with "
+                           "and without self-contact) and the Fig. 3.7 elasto-plastic one")
     bench.add_argument("--duration", default="200 us", help='simulated time (default "200 us")')
     bench.add_argument("--repeat", type=count(1), default=3,
                        help="runs per case, the best kept (default 3)")
@@ -733,6 +744,9 @@ def run_command(command: Callable[[], int | None]) -> int:
     except CrepeError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader went away (crepe check | head): nothing to say
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no flush error
+        return 141
     except OSError as error:  # a file the user named that cannot be read or written
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -364,3 +364,23 @@ def test_bench_says_where_a_step_goes_for_the_effects_each_case_runs():
     for costs in breakdown.values():
         assert all(float(cost) > 0 for name, cost in costs.items() if name != "rest of the step")
     assert lines[-2].startswith("self-contact costs ")
+
+
+def test_a_reader_that_goes_away_ends_the_command_quietly(tmp_path):
+    """`crepe check SCENE | head -3` ended with "error: [Errno 32] Broken pipe"."""
+    scene = tmp_path / "scene.toml"
+    scene.write_text(small_scene_toml())
+    writer = subprocess.Popen([sys.executable, "-m", "crepe_model.cli", "check", str(scene)],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    writer.stdout.close()  # the reader is gone before the first line
+    assert writer.wait() == 141  # 128 + SIGPIPE, as a shell tool would end
+    assert writer.stderr.read() == b""
+
+
+def test_bench_shows_a_negative_rest_of_the_step_as_noise():
+    from crepe_model.bench import REST
+    from crepe_model.cli import effect_cost
+
+    assert effect_cost("axial", 3.21) == "axial 3.2"
+    assert effect_cost(REST, -2.2) == (f"{REST} ~0 (the effects timed alone took 2.2 more than "
+                                       "the step: noise)")

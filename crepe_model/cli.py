@@ -275,7 +275,8 @@ def command_bench(args: argparse.Namespace) -> None:
     print(f"self-contact costs {ratio:.2f}x per particle-step")
     print("(indented, in ns/particle-step: each force effect timed alone on the state the best "
           "run left, and the rest of the step: particle update with the walls, reel and "
-          "records; n = sublayers of the elasto-plastic web)")
+          "records, ~0 where the effects timed alone took as long as the whole step: timing "
+          "noise; n = sublayers of the elasto-plastic web)")
 
 
 def effect_cost(name: str, cost: float) -> str:
@@ -284,7 +285,7 @@ def effect_cost(name: str, cost: float) -> str:
     from .bench import REST
 
     if name == REST and cost < 0.0:
-        return f"{name} ~0 (the effects timed alone took {-cost:.1f} more than the step: noise)"
+        return f"{name} ~0"
     return f"{name} {cost:.1f}"
 
 

@@ -382,5 +382,4 @@ def test_bench_shows_a_negative_rest_of_the_step_as_noise():
     from crepe_model.cli import effect_cost
 
     assert effect_cost("axial", 3.21) == "axial 3.2"
-    assert effect_cost(REST, -2.2) == (f"{REST} ~0 (the effects timed alone took 2.2 more than "
-                                       "the step: noise)")
+    assert effect_cost(REST, -2.2) == f"{REST} ~0"

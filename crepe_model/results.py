@@ -464,6 +464,7 @@ def summary(result: RunResult, analysis: object | None) -> dict[str, Any]:
     wavelength = values.get("wavelength", math.nan)
     values["amplitude_to_wavelength"] = (
         values.get("amplitude", math.nan) / wavelength if wavelength else math.nan)
+    values["crepe_periods"] = crepe_periods(fields.get("profile_s"), wavelength)
     if result.tensile is not None:
         values.update(
             stretch=float(result.tensile.stretch),
@@ -478,6 +479,18 @@ def summary(result: RunResult, analysis: object | None) -> dict[str, Any]:
             quasi_static_change=float(result.tensile.quasi_static_change),
         )
     return _json_safe(values)
+
+
+SURE_PERIODS = 2.0
+"""Periods of its wavelength a final profile should hold for the wavelength to be sure (the
+FFT peak is searched down to 1.5)."""
+
+
+def crepe_periods(profile_s: np.ndarray | None, wavelength: float) -> float:
+    """How many periods of ``wavelength`` the final crepe profile holds (nan if none)."""
+    if profile_s is None or len(profile_s) < 2 or not wavelength or math.isnan(wavelength):
+        return math.nan
+    return float(profile_s[-1] - profile_s[0]) / wavelength
 
 
 SUMMARY_UNITS = {  # the headline numbers of a run: summary key -> (display unit, per SI unit)
@@ -514,6 +527,10 @@ def headline(digest: Mapping[str, Any]) -> list[str]:
         else:
             shown = str(value).lower()
         lines.append(f"  {key:28s} {shown}")
+    periods = digest.get("crepe_periods")
+    if periods is not None and periods < SURE_PERIODS:
+        lines.append(f"  note: the final profile holds {periods:.2g} periods of this wavelength; "
+                     "a longer web or run makes it surer")
     return lines
 
 

@@ -320,3 +320,17 @@ def test_with_real_analysis(tmp_path: Path) -> None:
     json.dumps(values, allow_nan=False)
     assert values["creping_force_max"] == pytest.approx(analysis.creping_force_max)
     assert all(p.stat().st_size > 0 for p in plots.plot_all(data, tmp_path / "figures"))
+
+
+def test_summary_counts_the_periods_the_profile_holds_and_warns_below_two() -> None:
+    """A 2.3 mm profile holding one fold gave "wavelength 1.528 mm" without a word."""
+    from crepe_model.results import crepe_periods, headline
+
+    assert crepe_periods(np.linspace(0.0, 3e-3, 31), 1e-3) == pytest.approx(3.0)
+    assert math.isnan(crepe_periods(np.linspace(0.0, 3e-3, 31), math.nan))
+    assert math.isnan(crepe_periods(None, 1e-3))
+    short = headline({"wavelength": 1.528e-3, "crepe_periods": 2.3 / 1.528})
+    assert short[-1] == ("  note: the final profile holds 1.5 periods of this wavelength; a "
+                         "longer web or run makes it surer")
+    assert not any("note" in line for line in headline({"wavelength": 1e-3,
+                                                         "crepe_periods": 3.0}))

@@ -17,6 +17,7 @@ from matplotlib import colormaps
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.patches import Polygon
 
 from .compare import STRESS, stop_load
@@ -502,6 +503,10 @@ def plot_impact(impacts: dict[str, dict[str, float]], path: Path) -> Path:
     for k, output in enumerate(outputs):
         heights = [100.0 * impacts[key].get(output, np.nan) for key in keys]
         ax.bar(np.arange(len(keys)) + k * width, heights, width, label=output)
+        for x, height in zip(np.arange(len(keys)) + k * width, heights, strict=True):
+            if np.isnan(height):  # no pair of points for it: not an impact of 0
+                ax.text(x, 0.0, "n/a", rotation=90, fontsize=6, ha="center", va="bottom",
+                        color="0.4")
     ax.axhline(0.0, color="k", lw=0.6)
     ax.set_xticks(np.arange(len(keys)) + 0.4 - width / 2)
     ax.set_xticklabels(keys, fontsize=8)
@@ -515,6 +520,11 @@ TREND_UNITS = {"wavelength": (1e3, "mm"), "amplitude": (1e6, "um"),
                "creping_force_mean": (1.0, "N/m"), "stretch": (100.0, "%"),
                "initial_modulus": (1e-6, "MPa")}
 """Sweep outputs: factor from SI to the plotted unit, and the unit."""
+
+
+TREND_AXIS_UNITS = {"rad": (np.degrees(1.0), "deg"), "Pa": (1e-6, "MPa"), "m": (1e3, "mm"),
+                    "m/s": (60.0, "m/min"), "kg/m^2": (1e3, "g/m^2"), "s": (1e6, "us")}
+"""Varied keys' SI units: factor to the unit the trends are drawn in, and that unit."""
 
 
 def key_unit(key: str) -> str:
@@ -537,22 +547,27 @@ def plot_trends(series: dict[str, dict[str, list[tuple[str, list[float], list[fl
     keys = list(series)
     outputs = [o for o in TREND_UNITS if any(o in series[k] for k in keys)]
     fig = _figure(3.2 * max(len(keys), 1), 2.4 * max(len(outputs), 1))
-    for row, output in enumerate(outputs):
-        factor, unit = TREND_UNITS[output]
-        for column, key in enumerate(keys):
+    for column, key in enumerate(keys):
+        # one colour per combination of the other keys down the column, and one legend
+        labels = list(dict.fromkeys(label for lines in series[key].values()
+                                    for label, _, _ in lines))
+        colours = {label: f"C{i % 10}" for i, label in enumerate(labels)}
+        x_factor, x_unit = TREND_AXIS_UNITS.get(key_unit(key), (1.0, key_unit(key)))
+        for row, output in enumerate(outputs):
+            factor, unit = TREND_UNITS[output]
             ax = fig.add_subplot(len(outputs), len(keys), row * len(keys) + column + 1)
-            x_unit = key_unit(key)
-            x_factor, x_unit = (np.degrees(1.0), "deg") if x_unit == "rad" else (1.0, x_unit)
             for label, x, y in series[key].get(output, []):
                 ax.plot([x_factor * v for v in x], [factor * v for v in y], "o-", ms=3, lw=1,
-                        label=label)
+                        color=colours[label])
             if row == len(outputs) - 1:
                 ax.set_xlabel(f"{key} ({x_unit})", fontsize=7)
             if column == 0:
                 ax.set_ylabel(f"{output} ({unit})", fontsize=7)
+            ax.ticklabel_format(axis="x", useOffset=False, style="plain")
             ax.tick_params(labelsize=6)
             ax.grid(alpha=0.3)
-            if row == 0 and len(series[key].get(output, [])) > 1:
-                ax.legend(fontsize=5)
+            if row == 0 and len(labels) > 1:
+                ax.legend([Line2D([], [], color=colours[label], marker="o", ms=3, lw=1)
+                           for label in labels], labels, fontsize=5)
     fig.tight_layout()
     return _save(fig, Path(path))

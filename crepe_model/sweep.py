@@ -36,9 +36,12 @@ import dataclasses
 import itertools
 import json
 import math
+import os
 import signal
 import statistics
 import tomllib
+import uuid
+import warnings
 from collections.abc import Callable
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -46,13 +49,17 @@ from pathlib import Path
 
 from .errors import CrepeError, UserInterruptError
 from .results import writable_directory, write_atomically
-from .scene import load_scene, plain, resolved_dict, scene_hash
+from .scene import SCHEMA, load_scene, plain, resolved_dict, scene_hash
 
 DESIGNS = ("product", "one_at_a_time")
 """How the points are laid out: the Cartesian product, or one key at a time from the base."""
 
 OUTPUTS = ("wavelength", "amplitude", "creping_force_mean", "stretch", "initial_modulus")
 """Summary keys whose impact factors are tabulated (those a run produced)."""
+
+WORKER_DIED = ("its worker process died (killed from outside, or out of memory), and again "
+               "when it was run once more")
+"""The failure of a point lost with its worker twice."""
 
 
 @dataclass(frozen=True)
@@ -106,6 +113,10 @@ def load_sweep(path: str | Path, design: str | None = None) -> Sweep:
     except tomllib.TOMLDecodeError as exc:
         raise CrepeError(f"{path}: invalid TOML: {exc}") from None
     unknown = sorted(set(data) - {"base", "vary", "tie", "design"})
+    if "base" not in data and set(data) & set(SCHEMA):
+        raise CrepeError(f"{path}: a scene file, not a sweep file (it has {sorted(data)}); a "
+                         'sweep file names its base scene, base = "scene.toml", and lists '
+                         'values under [vary], e.g. "blade.angle" = ["80 deg", "90 deg"]')
     if unknown:
         raise CrepeError(f"{path}: unknown key(s) {unknown}; a sweep has base, [vary], "
                          "optionally [tie.KEY] tables and design")
@@ -130,12 +141,45 @@ def make_sweep(base: str | Path, vary: object, tie: object = None, design: str =
     if not isinstance(vary, dict) or not vary:
         raise CrepeError(f"{source}: [vary] must map dotted scene keys to lists of values")
     for key, values in vary.items():
-        if not isinstance(values, list) or not values:
-            raise CrepeError(f'{source}: [vary] "{key}" = {values!r}: expected a non-empty list')
+        check_vary_list(source, key, values)
     sweep = Sweep(base, vary, source, check_ties(source, vary, tie), design)
+    for key, values in vary.items():  # a bad key or value is refused here, before any run
+        for i, value in enumerate(values):
+            checked_scene(sweep, sweep.setting(key, i), f'[vary] "{key}" = {value!r}')
     for point in sweep.points():
-        load_scene(base, point)  # a bad key or value is refused here, before any run
+        checked_scene(sweep, point, f"[vary] point {json.dumps(point)}")
     return sweep
+
+
+def check_vary_list(source: Path, key: str, values: object) -> None:
+    """A [vary] entry: a non-empty list of values, none listed twice (a quoted dotted key;
+    unquoted, TOML reads it as a table)."""
+    if isinstance(values, dict):
+        dotted, node = [key], values
+        while isinstance(node, dict) and node:  # web.plasticity.plastic_modulus: two tables
+            dotted.append(next(iter(node)))
+            node = node[dotted[-1]]
+        name = ".".join(dotted)
+        raise CrepeError(f'{source}: [vary] {name} = ...: quote a dotted key, "{name}" = '
+                         f'[...] (unquoted, TOML reads it as a table [vary.{key}])')
+    if not isinstance(values, list) or not values:
+        raise CrepeError(f'{source}: [vary] "{key}" = {values!r}: expected a non-empty list')
+    seen: set[str] = set()
+    for value in values:
+        if json.dumps(value) in seen:
+            raise CrepeError(f'{source}: [vary] "{key}": the value {value!r} is listed twice; '
+                             "give each value once")
+        seen.add(json.dumps(value))
+
+
+def checked_scene(sweep: Sweep, overrides: dict, named: str) -> None:
+    """Load the base scene with ``overrides``; a refusal names the sweep file and the
+    [vary] entry (``named``) it comes from."""
+    try:
+        load_scene(sweep.base, overrides)
+    except CrepeError as error:
+        where = f"{sweep.source}: " if sweep.source != sweep.base else ""
+        raise CrepeError(f"{where}{named}: {error}") from None
 
 
 def check_ties(path: Path, vary: dict[str, list], tie) -> dict[str, dict[str, list]]:
@@ -185,12 +229,15 @@ class SweepOutcome:
         return self.computed + self.cached + len(self.failed)
 
 
-def start_worker(workers: int) -> None:
+def start_worker(workers: int, host_pid: int) -> None:
     """A local worker process: its share of the cores for the tensile pulls; Ctrl-C is the
     parent's to handle (it stops the workers), so a worker does not print a traceback, and
-    SIGTERM ends a worker at once (the CLI's own handler is not inherited)."""
+    SIGTERM ends a worker at once (the CLI's own handler is not inherited); it dies with the
+    sweep's process ``host_pid``."""
+    from .children import die_with_parent
     from .tensile import share_pull_threads
 
+    die_with_parent(host_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     share_pull_threads(workers)
@@ -238,7 +285,7 @@ def worker_pool(workers: int, scheduler: str | None):
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     pool = ProcessPoolExecutor(max_workers=workers, initializer=start_worker,
-                               initargs=(workers,))
+                               initargs=(workers, os.getpid()))
     try:
         yield pool.submit, as_completed
     except KeyboardInterrupt:
@@ -254,49 +301,101 @@ def planned_points(sweep: Sweep, points_dir: Path) -> tuple[list[tuple[str, dict
     todo, done = [], {}
     for point in sweep.points():
         key = scene_hash(load_scene(sweep.base, point))
-        stored = points_dir / f"{key}.json"
-        if stored.exists():
-            done[key] = json.loads(stored.read_text())
+        record = stored_point(points_dir / f"{key}.json")
+        if record is not None:
+            done[key] = record
         elif all(key != k for k, _ in todo):  # two points may resolve to one scene
             todo.append((key, point))
     return todo, done
 
 
+def stored_point(path: Path) -> dict | None:
+    """A stored point's record (overrides and summary), or None if there is none; a damaged
+    one (not whole JSON, or without them) is warned about and computed again."""
+    if not path.exists():
+        return None
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        problem = f"unreadable ({error})"
+    else:
+        if (isinstance(record, dict) and isinstance(record.get("overrides"), dict)
+                and isinstance(record.get("summary"), dict)):
+            return record
+        problem = "without its overrides and summary"
+    warnings.warn(f"{path}: a damaged stored point, {problem}: computing it again",
+                  stacklevel=2)
+    return None
+
+
 def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, scheduler: str | None = None,
               progress: Callable[[int, int], None] | None = None) -> SweepOutcome:
     """Run every point not stored yet; store each as it finishes (the output directory is
-    checked to be writable first: no point is computed for nothing)."""
+    checked to be writable first: no point is computed for nothing). Points lost with a
+    worker process that died are run once more, then counted as failed."""
     points_dir = writable_directory(Path(out_dir) / "points")
     todo, done = planned_points(sweep, points_dir)
-    failed = []
+    failed: list[tuple[dict, str]] = []
     cached = len(done)
     total = cached + len(todo)
+
+    def stored(key: str, record: dict) -> None:
+        write_atomically(points_dir / f"{key}.json", json.dumps(record, indent=1))
+        done[key] = record
+        if progress is not None:
+            progress(len(done), total)
+
     if progress is not None:
         progress(cached, total)
-    if todo:
-        try:
-            with worker_pool(workers, scheduler) as (submit, completed):
-                futures = {submit(run_point, str(sweep.base), point): (key, point)
-                           for key, point in todo}
-                for future in completed(futures):
-                    key, point = futures[future]
-                    try:
-                        record = {"overrides": point, "summary": future.result()}
-                    except CrepeError as error:
-                        failed.append((point, str(error)))
-                        continue
-                    write_atomically(points_dir / f"{key}.json", json.dumps(record, indent=1))
-                    done[key] = record
-                    if progress is not None:
-                        progress(len(done), total)
-        except KeyboardInterrupt:
-            error = UserInterruptError(
-                f"sweep interrupted: {len(done)} of {total} points are stored in {points_dir}; "
-                "the same command resumes without computing them again")
-            error.partial = SweepOutcome(stored_rows(sweep, done), len(done) - cached, cached,
-                                         failed)
-            raise error from None
-    return SweepOutcome(stored_rows(sweep, done), len(todo) - len(failed), cached, failed)
+    try:
+        lost = compute_points(sweep, todo, workers, scheduler, stored, failed)
+        if lost:
+            warnings.warn(f"a sweep worker process died: running its {len(lost)} lost "
+                          "point(s) once more", stacklevel=2)
+            lost = compute_points(sweep, lost, workers, scheduler, stored, failed)
+        failed += [(point, WORKER_DIED) for _, point in lost]
+    except KeyboardInterrupt:
+        error = UserInterruptError(
+            f"sweep interrupted: {len(done)} of {total} points are stored in {points_dir}; "
+            "the same command resumes without computing them again")
+        error.partial = SweepOutcome(stored_rows(sweep, done), len(done) - cached, cached,
+                                     failed)
+        raise error from None
+    return SweepOutcome(stored_rows(sweep, done), len(done) - cached, cached, failed)
+
+
+def compute_points(sweep: Sweep, todo: list[tuple[str, dict]], workers: int,
+                   scheduler: str | None, stored: Callable[[str, dict], None],
+                   failed: list[tuple[dict, str]]) -> list[tuple[str, dict]]:
+    """Run the points ``todo`` (scene hash, overrides) in one pool: ``stored`` gets each
+    finished one, ``failed`` each one refused; return those lost with a worker that died."""
+    lost: list[tuple[str, dict]] = []
+    if not todo:
+        return lost
+    with worker_pool(workers, scheduler) as (submit, completed):
+        base = str(sweep.base.absolute())  # a Dask worker may run elsewhere
+        futures = {submit(run_point, base, point): (key, point) for key, point in todo}
+        for future in completed(futures):
+            key, point = futures[future]
+            try:
+                summary = future.result()
+            except CrepeError as error:
+                failed.append((point, str(error)))
+            except Exception as error:
+                if not worker_died(error):
+                    raise
+                lost.append((key, point))
+            else:
+                stored(key, {"overrides": point, "summary": summary})
+    return lost
+
+
+def worker_died(error: Exception) -> bool:
+    """Whether a point's error is the death of the process running it (a local pool broken,
+    a Dask worker killed), not the point's own."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    return isinstance(error, BrokenProcessPool) or type(error).__name__ == "KilledWorker"
 
 
 def stored_rows(sweep: Sweep, done: dict) -> list[dict]:
@@ -320,27 +419,45 @@ def parameter_value(sweep: Sweep, point: dict, key: str) -> float:
     node = resolved_dict(load_scene(sweep.base, point))
     for part in key.split("."):
         node = node.get(part) if isinstance(node, dict) else None
-    return float(node) if isinstance(node, int | float) else math.nan
+    number = isinstance(node, int | float) and not isinstance(node, bool)
+    return float(node) if number else math.nan
+
+
+def varied_range(sweep: Sweep, key: str) -> tuple[float, float]:
+    """The SI minimum and maximum of a varied key's own values (not the base scene's: it
+    may lie outside them); NaN if one is not a number."""
+    values = [parameter_value(sweep, sweep.setting(key, i), key)
+              for i in range(len(sweep.vary[key]))]
+    if not all(math.isfinite(v) for v in values):
+        return math.nan, math.nan
+    return min(values), max(values)
+
+
+def zero_minimum_keys(sweep: Sweep) -> list[str]:
+    """The varied keys whose minimum is 0: their relative change is undefined, so they have
+    no impact factor."""
+    return [key for key in sweep.vary if varied_range(sweep, key)[0] == 0.0
+            and varied_range(sweep, key)[1] != 0.0]
 
 
 def impact_pairs(sweep: Sweep, rows: list[dict]) -> dict[str, dict[str, list[float]]]:
     """Per varied key and output, the impact of every pair of points that differ only in
-    that key: d(output)/output over d(param)/param, min to max (Table 2.1)."""
+    that key: d(output)/output over d(param)/param, min to max of the key's values (Table
+    2.1). Keys with a minimum of 0 (:func:`zero_minimum_keys`) have none."""
     table: dict[str, dict[str, list[float]]] = {}
     for key in sweep.vary:
-        values = {row["point"]: parameter_value(sweep, row_overrides(sweep, row), key)
-                  for row in rows}
-        low, high = min(values.values()), max(values.values())
+        low, high = varied_range(sweep, key)
         if not (math.isfinite(low) and math.isfinite(high)) or high == low or low == 0.0:
             continue
         others = [k for k in sweep.vary if k != key]
         groups: dict[tuple, dict[str, dict]] = {}
         for row in rows:
+            value = parameter_value(sweep, row_overrides(sweep, row), key)
             # a key a point leaves at the base scene's value counts as one more value
             group = groups.setdefault(tuple(json.dumps(row.get(k)) for k in others), {})
-            if values[row["point"]] == low:
+            if value == low:
                 group["low"] = row
-            elif values[row["point"]] == high:
+            elif value == high:
                 group["high"] = row
         table[key] = {}
         for output in OUTPUTS:
@@ -390,18 +507,31 @@ def impact_factors(sweep: Sweep, rows: list[dict]) -> dict[str, dict[str, float]
             for key, outputs in impact_pairs(sweep, rows).items()}
 
 
+UNDEFINED = "undefined (from 0)"
+"""impact.md's cell for a key whose minimum is 0."""
+
+FIGURES = ("impact.png", "trends.png")
+"""The sweep's figures: one a run does not draw is removed, not left from an earlier run."""
+
+
 def impact_markdown(sweep: Sweep, pairs: dict[str, dict[str, list[float]]]) -> str:
     """impact.md: the mean over the pairs (the thesis's number), then the median and how
-    many pairs are positive (how settled its sign is)."""
+    many pairs are positive (how settled its sign is); a key whose minimum is 0 has a row
+    saying its impact is undefined."""
     outputs = [o for o in OUTPUTS if any(o in v for v in pairs.values())]
     header = ["| parameter | " + " | ".join(outputs) + " |", "|---|" + "---|" * len(outputs)]
+    undefined = zero_minimum_keys(sweep)
+    zero_note = (f"\n{UNDEFINED}: {', '.join(undefined)} start(s) at 0, so the relative "
+                 "change of the parameter ((max - min) / min) is not defined; see trends.png "
+                 "for how the outputs move with it.\n" if undefined else "")
 
     def table(cell) -> list[str]:
         return header + [
             f"| {sweep.label(key)} | "
             + " | ".join(cell(row[o]) if o in row else "-" for o in outputs) + " |"
             for key, row in pairs.items()
-        ]
+        ] + [f"| {sweep.label(key)} | " + " | ".join([UNDEFINED] * len(outputs)) + " |"
+             for key in undefined]
 
     mean = table(lambda r: f"{100 * sum(r) / len(r):.1f}%")
     median = table(lambda r: f"{100 * statistics.median(r):.1f}% "
@@ -412,45 +542,106 @@ def impact_markdown(sweep: Sweep, pairs: dict[str, dict[str, list[float]]]) -> s
     if not outputs:
         return (f"Design: {design}.\n\nNo impact factors: they need a varied key that takes "
                 "two or more numbers (a minimum and a maximum), and two points that differ "
-                "only in it, with the outputs computed at both.\n")
+                "only in it, with the outputs computed at both; so no impact.png either.\n"
+                + zero_note)
     return (f"Design: {design}.\n\n"
             "Impact factors (relative change of the output over relative change of the "
             "parameter, minimum to maximum; Table 2.1), mean over the pairs of points that "
             "differ only in the parameter\n\n" + "\n".join(mean)
             + "\n\nMedian over the pairs (positive pairs / pairs)\n\n" + "\n".join(median)
-            + "\n")
+            + "\n" + zero_note)
 
 
-def write_tables(sweep: Sweep, outcome: SweepOutcome, out_dir: Path) -> list[Path]:
-    """points.csv, points.parquet, impact.md, impact.png and trends.png in ``out_dir``."""
-    out_dir = Path(out_dir)
-    overrides = sweep.override_keys()
-    columns = sorted({k for row in outcome.rows for k in row},
-                     key=lambda k: (k not in ("point", *overrides), k))
-    flat = [{k: (json.dumps(v) if isinstance(v, list | dict) else v) for k, v in row.items()}
-            for row in outcome.rows]
-    csv_path = out_dir / "points.csv"
-    with csv_path.open("w", newline="") as f:
+def table_columns(sweep: Sweep, rows: list[dict]) -> list[str]:
+    """points.csv's columns: the point, its varied and tied keys, then the outputs by name."""
+    leading = ["point", *sweep.override_keys()]
+    return leading + sorted({k for row in rows for k in row} - set(leading))
+
+
+def write_csv(path: Path, columns: list[str], flat: list[dict]) -> None:
+    """points.csv: a row per point."""
+    with path.open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=columns)
         writer.writeheader()
         writer.writerows(flat)
+
+
+def si_columns(sweep: Sweep, rows: list[dict]) -> dict[str, list[float | None]]:
+    """points.parquet's numeric columns of the varied and tied keys: ``"KEY [SI unit]"``
+    (``[-]`` for a plain number) to the value at each row, for keys that are numbers."""
+    from .plots import key_unit
+
+    columns = {}
+    for key in sweep.override_keys():
+        values = [parameter_value(sweep, row_overrides(sweep, row), key) for row in rows]
+        if any(math.isfinite(v) for v in values):
+            columns[f"{key} [{key_unit(key)}]"] = [v if math.isfinite(v) else None
+                                                   for v in values]
+    return columns
+
+
+def write_parquet(path: Path, sweep: Sweep, rows: list[dict], columns: list[str],
+                  flat: list[dict]) -> None:
+    """points.parquet: points.csv's columns (the varied and tied keys as given, as text),
+    with the keys' SI numbers after them (:func:`si_columns`)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    parquet_path = out_dir / "points.parquet"
-    pq.write_table(pa.table({c: [str(r[c]) if c in r and (isinstance(r[c], str) or c in overrides)
-                                 else r.get(c) for r in flat] for c in columns}), parquet_path)
-    pairs = impact_pairs(sweep, outcome.rows)
-    md_path = out_dir / "impact.md"
-    md_path.write_text(impact_markdown(sweep, pairs))
+    overrides = sweep.override_keys()
+    data = {c: [str(r[c]) if c in r and (isinstance(r[c], str) or c in overrides)
+                else r.get(c) for r in flat] for c in columns}
+    split = 1 + len(overrides)
+    ordered = dict(list(data.items())[:split]) | si_columns(sweep, rows) \
+        | dict(list(data.items())[split:])
+    pq.write_table(pa.table(ordered), path)
+
+
+def write_tables(sweep: Sweep, outcome: SweepOutcome, out_dir: Path) -> list[Path]:
+    """points.csv, points.parquet, impact.md, impact.png (if there are impact factors) and
+    trends.png (if there are trends) in ``out_dir``, moved into place together; a figure
+    this run does not draw is removed."""
     from .plots import plot_impact, plot_trends
 
-    written = [csv_path, parquet_path, md_path,
-               plot_impact(impact_factors(sweep, outcome.rows), out_dir / "impact.png")]
-    series = trend_series(sweep, outcome.rows)
-    if series:  # some key takes more than one value
-        written.append(plot_trends(series, out_dir / "trends.png"))
-    return written
+    rows = outcome.rows
+    columns = table_columns(sweep, rows)
+    flat = [{k: (json.dumps(v) if isinstance(v, list | dict) else v) for k, v in row.items()}
+            for row in rows]
+    pairs = impact_pairs(sweep, rows)
+    writers: dict[str, Callable[[Path], object]] = {
+        "points.csv": lambda path: write_csv(path, columns, flat),
+        "points.parquet": lambda path: write_parquet(path, sweep, rows, columns, flat),
+        "impact.md": lambda path: path.write_text(impact_markdown(sweep, pairs)),
+    }
+    impacts = impact_factors(sweep, rows)
+    if any(impacts.values()):
+        # a key starting at 0 keeps its place, named, without a bar
+        named = impacts | {f"{key}: {UNDEFINED}": {} for key in zero_minimum_keys(sweep)}
+        writers["impact.png"] = lambda path: plot_impact(named, path)
+    series = trend_series(sweep, rows)
+    if any(series.values()):  # some key takes more than one value, with outputs
+        writers["trends.png"] = lambda path: plot_trends(series, path)
+    return write_together(Path(out_dir), writers)
+
+
+def write_together(out_dir: Path, writers: dict[str, Callable[[Path], object]]) -> list[Path]:
+    """Have each writer make its file (by name) at a temporary path in ``out_dir``, then move
+    them all into place: a stop while they are made leaves the earlier set whole. The
+    sweep's figures not made this time are removed."""
+    made: dict[Path, Path] = {}
+    try:
+        for name, write in writers.items():
+            target = out_dir / name
+            made[target] = out_dir / f".{target.stem}.{uuid.uuid4().hex[:8]}.tmp{target.suffix}"
+            write(made[target])
+        for target, tmp in made.items():
+            os.replace(tmp, target)
+    finally:
+        for tmp in made.values():
+            tmp.unlink(missing_ok=True)
+    for name in FIGURES:
+        if name not in writers:
+            (out_dir / name).unlink(missing_ok=True)
+    return list(made)
 
 
 def read_points(sweep_dir: Path) -> list[dict[str, str]]:

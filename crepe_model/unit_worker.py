@@ -11,10 +11,8 @@ A crash of the model can then never take the host down: the instance reports it 
 a new worker at the next evaluation.
 """
 
-import ctypes
 import json
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -22,9 +20,10 @@ import threading
 import traceback
 from pathlib import Path
 
+from .children import die_with_parent
+
 PACKAGE_ROOT = str(Path(__file__).resolve().parents[1])
 HOST_PID = "CREPE_UNIT_HOST_PID"
-PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 class Worker:
@@ -101,22 +100,10 @@ def last_words(errors, characters: int = 2000) -> str:
 WORKER = Worker()
 
 
-def die_with_host() -> None:
-    """Have the kernel stop this worker when its host process dies (Linux): a killed
-    master must not leave a live evaluation running for minutes. Exits if the host is
-    already gone."""
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
-    except (OSError, AttributeError):  # not Linux: the worker ends when stdin closes
-        return
-    if str(os.getppid()) != os.environ.get(HOST_PID, str(os.getppid())):
-        os._exit(1)
-
-
 def serve() -> None:
-    """The worker's loop: requests on stdin, replies on the original stdout."""
-    die_with_host()
+    """The worker's loop: requests on stdin, replies on the original stdout. It dies with
+    its host: a master killed during a live evaluation must not leave it running."""
+    die_with_parent(int(os.environ.get(HOST_PID, os.getppid())))
     replies = os.fdopen(os.dup(sys.stdout.fileno()), "w")
     sys.stdout = sys.stderr  # nothing else may write into the reply stream
     from . import integrator

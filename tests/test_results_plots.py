@@ -334,3 +334,34 @@ def test_summary_counts_the_periods_the_profile_holds_and_warns_below_two() -> N
                          "longer web or run makes it surer")
     assert not any("note" in line for line in headline({"wavelength": 1e-3,
                                                          "crepe_periods": 3.0}))
+
+
+def drawn(monkeypatch, draw) -> object:
+    """The figure a plots function draws (instead of saving it)."""
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig) or path)
+    draw()
+    return figures[0]
+
+
+def test_trends_keep_a_colour_per_combination_and_name_them_all(monkeypatch) -> None:
+    """trends.png coloured each panel on its own (blue meant another combination in another
+    row), labelled only the top row's lines, and drew Young's modulus in Pa with an offset."""
+    series = {"web.youngs_modulus": {
+        "wavelength": [("blade.angle = 80 deg", [1e9, 2e9], [1e-3, 2e-3])],
+        "creping_force_mean": [("blade.angle = 85 deg", [1e9, 2e9], [500.0, 600.0]),
+                               ("blade.angle = 80 deg", [1e9, 2e9], [400.0, 450.0])]}}
+    fig = drawn(monkeypatch, lambda: plots.plot_trends(series, Path("trends.png")))
+    top, bottom = fig.axes
+    colour = {line.get_color() for line in top.lines}
+    assert colour == {bottom.lines[1].get_color()} != {bottom.lines[0].get_color()}
+    assert [t.get_text() for t in top.get_legend().get_texts()] == [
+        "blade.angle = 80 deg", "blade.angle = 85 deg"]
+    assert bottom.get_xlabel() == "web.youngs_modulus (MPa)"
+    assert list(bottom.lines[0].get_xdata()) == [1000.0, 2000.0]
+
+
+def test_impact_marks_a_missing_pair_apart_from_an_impact_of_zero(monkeypatch) -> None:
+    impacts = {"blade.angle": {"wavelength": 0.0, "stretch": 0.5}, "web.length": {"stretch": 0.2}}
+    fig = drawn(monkeypatch, lambda: plots.plot_impact(impacts, Path("impact.png")))
+    assert [t.get_text() for t in fig.axes[0].texts] == ["n/a"]  # web.length's wavelength

@@ -1,5 +1,6 @@
 """Parametric sweeps: local processes, a real Dask scheduler and worker, resuming."""
 
+import contextlib
 import json
 import os
 import re
@@ -401,3 +402,262 @@ def test_a_sweep_switching_an_effect_on_and_off_runs_both_scenes(tmp_path):
     assert effects == {"False": False, "True": True}
     impact = (tmp_path / "out" / "impact.md").read_text()
     assert "No impact factors: they need a varied key that takes two or more numbers" in impact
+
+
+def failing_sweep(tmp_path: Path) -> Path:
+    """A sweep whose every point is refused (1 us and 2 us are far above the stability limit)."""
+    sweep = make_sweep(tmp_path)
+    sweep.write_text('base = "base.toml"\n[vary]\n"numerics.time_step" = ["1 us", "2 us"]\n')
+    return sweep
+
+
+def test_a_sweep_where_every_point_fails_lists_them_and_writes_the_tables(tmp_path):
+    out = tmp_path / "out"
+    done = crepe("sweep", failing_sweep(tmp_path), "-o", out, "--workers", "2")
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+    assert last_line(done) == "points: total 2, computed 0, cached 0, failed 2"
+    assert done.stderr.count("failed: ") == 2
+    assert (out / "points.csv").read_text().splitlines() == ["point,numerics.time_step"]
+    assert "No impact factors" in (out / "impact.md").read_text()
+
+
+def test_a_dask_worker_started_elsewhere_finds_the_base_scene(tmp_path, dask_cluster):
+    study = tmp_path / "study"  # the worker runs in tmp_path: base.toml is not there
+    study.mkdir()
+    make_sweep(study)
+    done = crepe("sweep", "sweep.toml", "-o", "out", "--scheduler", dask_cluster, cwd=study,
+                 timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert last_line(done) == "points: total 4, computed 4, cached 0"
+
+
+def session_processes(leader: int, children_only: bool = False) -> list[int]:
+    """The live (not zombie) processes of the session ``leader`` started, but the leader;
+    with ``children_only``, its direct children (the local sweep's workers)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit() or int(entry.name) == leader:
+            continue
+        try:
+            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            if os.getsid(int(entry.name)) != leader or fields[0] == "Z":
+                continue
+        except (OSError, IndexError):  # gone meanwhile
+            continue
+        if not children_only or int(fields[1]) == leader:
+            found.append(int(entry.name))
+    return found
+
+
+def start_sweep_with_workers(sweep: Path, out: Path, workers: int = 2) -> subprocess.Popen:
+    """A local sweep in a session of its own, once its worker processes are running."""
+    proc = start_crepe("sweep", sweep, "-o", out, "--workers", str(workers),
+                       start_new_session=True)
+    deadline = time.time() + 60
+    while len(session_processes(proc.pid, children_only=True)) < workers:
+        assert time.time() < deadline and proc.poll() is None, "no workers started"
+        time.sleep(0.02)
+    return proc
+
+
+def test_a_killed_local_worker_loses_no_point(tmp_path):
+    sweep = make_sweep(tmp_path, duration="40 us")
+    proc = start_sweep_with_workers(sweep, tmp_path / "out")
+    try:
+        time.sleep(0.3)
+        os.kill(session_processes(proc.pid, children_only=True)[0], signal.SIGKILL)
+        stdout, stderr = proc.communicate(timeout=300)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 0, stderr
+    assert "Traceback" not in stderr
+    assert "a sweep worker process died: running its" in stderr
+    assert stdout.strip().splitlines()[-1] == "points: total 4, computed 4, cached 0"
+    assert len((tmp_path / "out" / "points.csv").read_text().splitlines()) == 5
+
+
+def die_at_once(base: str, overrides: dict) -> dict:
+    """A point whose worker process is killed while it runs it."""
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def test_a_point_whose_worker_dies_twice_is_counted_as_failed(tmp_path, monkeypatch):
+    from crepe_model import sweep as sweep_module
+
+    monkeypatch.setattr(sweep_module, "run_point", die_at_once)
+    plan = sweep_module.load_sweep(failing_sweep(tmp_path))
+    with pytest.warns(UserWarning, match="running its 2 lost point"):
+        outcome = sweep_module.run_sweep(plan, tmp_path / "out", workers=2)
+    assert (outcome.computed, outcome.cached, outcome.rows) == (0, 0, [])
+    assert [message for _, message in outcome.failed] == [sweep_module.WORKER_DIED] * 2
+
+
+def test_a_killed_sweep_leaves_no_worker_behind(tmp_path):
+    sweep = make_sweep(tmp_path, duration="40 us")
+    proc = start_sweep_with_workers(sweep, tmp_path / "out")
+    try:
+        proc.kill()
+        proc.wait(timeout=60)  # its workers hold its pipes open: do not read to their end
+        deadline = time.time() + 10
+        while session_processes(proc.pid) and time.time() < deadline:
+            time.sleep(0.05)
+        assert not session_processes(proc.pid), "the workers outlived the sweep"
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+
+
+def test_a_damaged_stored_point_is_warned_about_and_computed_again(tmp_path):
+    from crepe_model.scene import load_scene, scene_hash
+    from crepe_model.sweep import load_sweep, planned_points
+
+    sweep = load_sweep(make_sweep(tmp_path))
+    points = tmp_path / "out" / "points"
+    points.mkdir(parents=True)
+    damaged = [points / f"{scene_hash(load_scene(sweep.base, point))}.json"
+               for point in sweep.points()[:2]]
+    damaged[0].write_text("")
+    damaged[1].write_text('{"overrides": {}}')
+    with pytest.warns(UserWarning) as caught:
+        todo, done = planned_points(sweep, points)
+    assert (len(todo), done) == (4, {})
+    messages = [str(w.message) for w in caught]
+    assert [m.split(": ")[0] for m in messages] == [str(path) for path in damaged]
+    assert all("damaged stored point" in m and "computing it again" in m for m in messages)
+
+
+@pytest.mark.parametrize("vary, message", [
+    ('"blade.angle" = ["80 deg", "80 deg", "85 deg"]',
+     """[vary] "blade.angle": the value '80 deg' is listed twice"""),
+    ('blade.angle = ["80 deg", "85 deg"]',
+     '[vary] blade.angle = ...: quote a dotted key, "blade.angle" = [...]'),
+    ('"blades.angle" = ["80 deg"]',
+     """sweep.toml: [vary] "blades.angle" = '80 deg': """),
+])
+def test_a_bad_vary_entry_is_named(tmp_path, vary, message):
+    sweep = make_sweep(tmp_path)
+    sweep.write_text(f'base = "base.toml"\n[vary]\n{vary}\n')
+    done = crepe("sweep", sweep, "-o", tmp_path / "out", "--dry-run")
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert len(done.stderr.splitlines()) == 1 and message in done.stderr, done.stderr
+
+
+def test_a_scene_file_given_as_a_sweep_is_named_so(tmp_path):
+    make_sweep(tmp_path)
+    done = crepe("sweep", tmp_path / "base.toml", "-o", tmp_path / "out")
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert "base.toml: a scene file, not a sweep file" in done.stderr
+    assert "unknown key" not in done.stderr
+
+
+def synthetic_rows(sweep, output=None) -> list[dict]:
+    """A points-table row per point, its wavelength the product of its resolved creping ratio
+    and blade angle (each key alone has impact 1), or ``output(point)``."""
+    from crepe_model.scene import load_scene, resolved_dict, scene_hash
+
+    rows = []
+    for point in sweep.points():
+        resolved = resolved_dict(load_scene(sweep.base, point))
+        value = (output(point) if output else
+                 resolved["process"]["creping_ratio"] * resolved["blade"]["angle"])
+        rows.append({"point": scene_hash(load_scene(sweep.base, point)), **point,
+                     "wavelength": value})
+    return rows
+
+
+def write_sweep(tmp_path: Path, vary: str, design: str = "product"):
+    """A loaded sweep over the small scene (creping ratio 0.3, 85 deg) with this [vary]."""
+    from crepe_model.sweep import load_sweep
+
+    make_sweep(tmp_path)
+    path = tmp_path / "study.toml"
+    path.write_text(f'base = "base.toml"\ndesign = "{design}"\n[vary]\n{vary}\n')
+    return load_sweep(path)
+
+
+def test_one_at_a_time_pairs_the_keys_own_values_when_the_base_lies_outside(tmp_path):
+    from crepe_model.sweep import impact_pairs
+
+    # the base's creping ratio 0.3 is above both varied values
+    sweep = write_sweep(tmp_path, '"process.creping_ratio" = [0.1, 0.2]\n'
+                                  '"blade.angle" = ["80 deg", "90 deg"]', "one_at_a_time")
+    pairs = impact_pairs(sweep, synthetic_rows(sweep))
+    assert pairs["process.creping_ratio"]["wavelength"] == pytest.approx([1.0])
+    assert pairs["blade.angle"]["wavelength"] == pytest.approx([1.0])
+
+
+def test_a_key_starting_at_zero_gets_an_undefined_impact_row(tmp_path):
+    from crepe_model.sweep import SweepOutcome, write_tables
+
+    sweep = write_sweep(tmp_path, '"blade.friction" = [0.0, 0.3]\n'
+                                  '"blade.angle" = ["80 deg", "90 deg"]')
+    (tmp_path / "out").mkdir()
+    write_tables(sweep, SweepOutcome(synthetic_rows(sweep), 0, 4), tmp_path / "out")
+    impact = (tmp_path / "out" / "impact.md").read_text()
+    assert "| blade.friction | undefined (from 0) |" in impact
+    assert "blade.friction start(s) at 0, so the relative change" in impact
+    assert "| blade.angle | 100.0% |" in impact
+
+
+def test_tables_are_replaced_together_and_stale_figures_removed(tmp_path, monkeypatch):
+    from crepe_model import plots
+    from crepe_model.sweep import SweepOutcome, write_tables
+
+    sweep = write_sweep(tmp_path, '"blade.angle" = ["80 deg", "90 deg"]')
+    out = tmp_path / "out"
+    out.mkdir()
+    write_tables(sweep, SweepOutcome(synthetic_rows(sweep), 0, 2), out)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert set(before) == {"points.csv", "points.parquet", "impact.md", "impact.png",
+                           "trends.png"}
+
+    def interrupted(*args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(plots, "plot_trends", interrupted)  # a Ctrl-C while they are made
+    other = write_sweep(tmp_path, '"blade.angle" = ["70 deg", "90 deg"]')
+    with pytest.raises(KeyboardInterrupt):
+        write_tables(other, SweepOutcome(synthetic_rows(other), 0, 2), out)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # the earlier set, whole
+    monkeypatch.undo()
+    single = write_sweep(tmp_path, '"blade.angle" = ["80 deg"]')
+    written = write_tables(single, SweepOutcome(synthetic_rows(single), 0, 1), out)
+    assert not (out / "trends.png").exists()  # one value: no trends, none left from before
+    assert sorted(p.name for p in out.iterdir()) == sorted(p.name for p in written)
+
+
+def test_no_impact_factors_draw_no_empty_impact_figure(tmp_path):
+    import warnings
+
+    from crepe_model.sweep import SweepOutcome, write_tables
+
+    sweep = write_sweep(tmp_path, '"blade.angle" = ["80 deg", "90 deg"]')
+    rows = [{k: v for k, v in row.items() if k != "wavelength"}  # no crepe found
+            for row in synthetic_rows(sweep)]
+    (tmp_path / "out").mkdir()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        write_tables(sweep, SweepOutcome(rows, 0, 2), tmp_path / "out")
+    assert not (tmp_path / "out" / "impact.png").exists()
+    assert "so no impact.png either" in (tmp_path / "out" / "impact.md").read_text()
+
+
+def test_points_parquet_has_the_varied_keys_in_si_units(tmp_path):
+    import pyarrow.parquet as pq
+
+    from crepe_model.sweep import SweepOutcome, write_tables
+
+    sweep = write_sweep(tmp_path, '"blade.angle" = ["80 deg", "90 deg"]\n'
+                                  '"process.creping_ratio" = [0.2, 0.3]\n'
+                                  '"numerics.time_step" = ["auto"]')
+    (tmp_path / "out").mkdir()
+    write_tables(sweep, SweepOutcome(synthetic_rows(sweep), 0, 4), tmp_path / "out")
+    table = pq.read_table(tmp_path / "out" / "points.parquet")
+    assert table.column_names[:6] == ["point", "blade.angle", "process.creping_ratio",
+                                      "numerics.time_step", "blade.angle [rad]",
+                                      "process.creping_ratio [-]"]
+    data = table.to_pydict()
+    assert data["blade.angle"][0] == "80 deg"
+    assert data["blade.angle [rad]"] == pytest.approx([1.3962634] * 2 + [1.5707963] * 2)
+    assert data["process.creping_ratio [-]"] == pytest.approx([0.2, 0.3] * 2)

@@ -177,9 +177,9 @@ def checked_scene(sweep: Sweep, overrides: dict, named: str) -> None:
     [vary] entry (``named``) it comes from."""
     try:
         load_scene(sweep.base, overrides)
-    except CrepeError as error:
+    except CrepeError as error:  # SceneError stays SceneError
         where = f"{sweep.source}: " if sweep.source != sweep.base else ""
-        raise CrepeError(f"{where}{named}: {error}") from None
+        raise type(error)(f"{where}{named}: {error}") from None
 
 
 def check_ties(path: Path, vary: dict[str, list], tie) -> dict[str, dict[str, list]]:

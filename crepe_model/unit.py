@@ -348,7 +348,8 @@ class CrepingUnit:
     def initialize(self, time: float) -> list[tuple[str, str]]:
         """Check the parameters and compute the outputs at the start values. A parameter
         error refuses the unit (see :meth:`refuse`) and raises UnitInputError, as does an
-        input error (the unit is not refused for that)."""
+        input error (the unit is not refused for that; model_status reads REFUSED until a
+        step with possible inputs)."""
         self.history, self.clamped = [], []
         try:
             check_parameters(self.values)

@@ -4,10 +4,12 @@ Sec. 3.5: stretch and initial modulus with [tensile_test]) and, if asked, save a
 exactly as ``crepe run`` does. ``crepe run``, ``crepe demo`` and the sweeps call these
 functions."""
 
+import numbers
+import os
 import shutil
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager, nullcontext
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +31,7 @@ class Run:
     analysis: Any  # crepe_model.analysis.CrepeAnalysis
     summary: dict[str, Any]
     directory: Path | None = None
+    overrides: dict[str, Any] = field(default_factory=dict)  # as given to run()
 
     @property
     def scene(self) -> Scene:
@@ -57,8 +60,10 @@ class Run:
     def __repr__(self) -> str:
         from .results import headline
 
+        changed = f" with {self.overrides}" if self.overrides else ""
         where = f", saved in {self.directory}" if self.directory else ""
-        return "\n".join([f"Run of {self.scene.source}{where}", *headline(self.summary)])
+        return "\n".join([f"Run of {self.scene.source}{changed}{where}",
+                          *headline(self.summary)])
 
 
 def as_scene(scene: Scene | str | Path | Mapping[str, object],
@@ -66,6 +71,9 @@ def as_scene(scene: Scene | str | Path | Mapping[str, object],
     """A scene from a TOML file, a scene dict (the file's tables) or a loaded Scene, with
     ``overrides`` (dotted keys, numbers in SI or strings with a unit: ``{"blade.angle":
     "90 deg"}``) applied to a file or dict."""
+    if overrides is not None and not isinstance(overrides, Mapping):
+        raise SceneError(f"overrides = {overrides!r}: expected a mapping of dotted scene keys "
+                         'to values, e.g. {"blade.angle": "90 deg"}')
     if isinstance(scene, Scene):
         if overrides:
             raise SceneError(
@@ -193,6 +201,16 @@ def checkpoint_interval(every: str | float) -> float:
     return seconds
 
 
+def check_run_arguments(output_dir: object, progress: object) -> None:
+    """CrepeError naming an argument of run() or study() that is not of its kind."""
+    import numpy as np
+
+    if output_dir is not None and not isinstance(output_dir, str | os.PathLike):
+        raise CrepeError(f"output_dir = {output_dir!r}: expected a folder path (str or Path)")
+    if not isinstance(progress, bool | np.bool_):
+        raise CrepeError(f"progress = {progress!r}: expected True or False")
+
+
 def run(scene: Scene | str | Path | Mapping[str, object],
         overrides: Mapping[str, object] | None = None,
         output_dir: str | Path | None = None, *, plots: bool = False,
@@ -210,6 +228,7 @@ def run(scene: Scene | str | Path | Mapping[str, object],
     from .results import writable_directory, writable_file
 
     scene = as_scene(scene, overrides)
+    check_run_arguments(output_dir, progress)
     if output_dir is None:
         needing = [name for name, given in (("plots", plots), ("resume", resume),
                                             ("checkpoint_every", checkpoint_every is not None),
@@ -230,6 +249,7 @@ def run(scene: Scene | str | Path | Mapping[str, object],
                                      report=report_line if progress else None, resume=state,
                                      checkpoint=periodic)
     outcome = analysed(result)
+    outcome.overrides = dict(overrides or {})
     if out_dir is not None:
         outcome.save(out_dir, plots, summary_path)
         if resume:  # the stopped run's records are superseded by the whole run
@@ -330,9 +350,11 @@ def study(sweep: Any, output_dir: str | Path | None = None, *,
     stored points are written and the UserInterruptError says where."""
     from .sweep import run_sweep, write_tables
 
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+    if isinstance(workers, bool) or not isinstance(workers, numbers.Integral) or workers < 1:
         raise CrepeError(f"workers = {workers!r}: expected a whole number >= 1 (local worker "
                          "processes)")
+    workers = int(workers)
+    check_run_arguments(output_dir, progress)
     plan = as_sweep(sweep, vary, tie, design)
     out = Path(output_dir) if output_dir is not None else Path("runs") / plan.source.stem
     bar = point_bar(len(plan.points()), plan.source.stem) if progress else nullcontext(None)

@@ -40,8 +40,8 @@ class SceneCheck:
 
     @property
     def creping_wall_time(self) -> float:
-        """s: the creping stage at the calibrated cost (at most: with [tensile_test] it ends
-        when the whole web has debonded)."""
+        """s: the creping stage at the calibrated cost (at most: it ends when the whole web
+        has debonded)."""
         return self.particle_step_cost * self.particles * self.steps
 
 
@@ -118,7 +118,7 @@ def format_check(scene: Scene, check: SceneCheck) -> str:
     tensile = ("; the tensile test comes on top and is not estimated here (with pulling_speed "
                "\"auto\" three or more pulls; docs/validation.md gives measured times)"
                if scene.tensile_test is not None else "")
-    ends = ", at most: it ends when the whole web has debonded" if scene.tensile_test else ""
+    ends = ", at most: it ends when the whole web has debonded"
     lines = [
         f"effects: {', '.join(check.effects)}",
         f"particles: {check.particles} (a0 = {check.spacing * 1e6:.4g} um, h/a0 = "

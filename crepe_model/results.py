@@ -510,6 +510,9 @@ SUMMARY_UNITS = {  # the headline numbers of a run: summary key -> (display unit
 
 
 CREPE_SHAPE = ("wavelength", "amplitude", "amplitude_to_wavelength")  # None: no crepe formed
+NO_WAVELENGTH = "none (no crepe wavelength in the final profile)"
+"""How the summary shows a crepe shape it has none of: no crepe formed, or the spectrum still
+rises at the longest wave the profile can tell (1.5 periods)."""
 
 
 def headline(digest: Mapping[str, Any]) -> list[str]:
@@ -521,7 +524,7 @@ def headline(digest: Mapping[str, Any]) -> list[str]:
             continue
         value = digest[key]
         if value is None:
-            shown = "none (no crepe formed)" if key in CREPE_SHAPE else "none"
+            shown = NO_WAVELENGTH if key in CREPE_SHAPE else "none"
         elif isinstance(value, float):
             shown = f"{value * scale:.4g} {unit}".rstrip()
         else:

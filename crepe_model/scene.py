@@ -272,8 +272,22 @@ def _unit_interval(value: float) -> str | None:
     return None if 0 <= value < 1 else "must be in [0, 1)"
 
 
-def _at_least_one(value: float) -> str | None:
-    return None if value >= 1 else "must be >= 1 (the high region's basis weight over the low's)"
+BASIS_WEIGHT_RATIO_MAX = 10.0
+"""Largest BW2/BW1: beyond it the low region holds almost no fibres (the thesis's ratios are
+1-3), and h = BW + 20 um gives it a density near 0 and a stiff, light, unstable web."""
+
+
+def _basis_weight_ratio(value: float) -> str | None:
+    if 1.0 <= value <= BASIS_WEIGHT_RATIO_MAX:
+        return None
+    return (f"must be in [1, {BASIS_WEIGHT_RATIO_MAX:g}] (the high region's basis weight over "
+            "the low's; beyond that the low region has almost no fibres)")
+
+
+def _phase(value: float) -> str | None:
+    if abs(value) <= 2.0 * math.pi:
+        return None
+    return f"must be within [-360, 360] deg (got {math.degrees(value):.6g} deg)"
 
 
 def _angle(value: float) -> str | None:
@@ -351,7 +365,7 @@ SCHEMA: dict[str, Table] = {
     "adhesive.variation": Table(
         fields={
             "wavelength": Field(LENGTH, REQUIRED, _positive),  # lambda_a of eq. 4.1
-            "phase": Field(ANGLE, 0.0),
+            "phase": Field(ANGLE, 0.0, _phase),
         },
     ),
     "blade": Table(
@@ -391,12 +405,12 @@ SCHEMA: dict[str, Table] = {
         fields={
             "amplitude": Field(LENGTH, REQUIRED, _non_negative),  # A0
             "wavelength": Field(LENGTH, REQUIRED, _positive),  # lambda0
-            "phase": Field(ANGLE, 0.0),
+            "phase": Field(ANGLE, 0.0, _phase),
         },
     ),
     "basis_weight_variation": Table(
         fields={
-            "ratio": Field(DIMENSIONLESS, REQUIRED, _at_least_one),  # BW2 / BW1
+            "ratio": Field(DIMENSIONLESS, REQUIRED, _basis_weight_ratio),  # BW2 / BW1
             "length": Field(LENGTH, REQUIRED, _positive),  # l, each region
             "offset": Field(LENGTH, 0.0, _non_negative),
         },
@@ -645,6 +659,9 @@ class _Loader:
                 raise SceneError(
                     f"{self.source}: override {dotted}: {where} is a value, not a table"
                 )
+        if isinstance(value, Mapping) and isinstance(node.get(path[-1]), dict):
+            node[path[-1]].update(copy.deepcopy(dict(value)))  # a table: merged, as at the top
+            return
         node[path[-1]] = copy.deepcopy(value)
 
     def switch_table(self, data: dict, path: tuple[str, ...], on: bool) -> None:
@@ -863,13 +880,18 @@ class _Loader:
             return
         most = rounded_down(fabric.wavelength**2 / (2.0 * math.pi**2 * web.thickness), 1e-8)
         least = rounded_up(math.pi * math.sqrt(2.0 * fabric.amplitude * web.thickness), 1e-8)
+        bare = [key for key in ("amplitude", "wavelength")
+                if isinstance(raw["forming_fabric"].get(key), numbers.Real)
+                and not isinstance(raw["forming_fabric"].get(key), bool)]
+        read_as = (f" ({' and '.join(bare)} given as a bare number: read in m, e.g. "
+                   '"10 um" for 10 um)' if bare else "")
         raise self.error(
             "forming_fabric", "amplitude",
             f"with wavelength = {shown_length(fabric.wavelength)} the wire mark's crests have "
             f"a radius lambda0^2/(4 pi^2 A0) = {shown_length(radius)}, tighter than half the "
             f"web's thickness ({shown_length(0.5 * web.thickness)}): the web cannot follow "
             f"it; give amplitude <= {shown_length(most)}, or wavelength >= "
-            f"{shown_length(least)}", raw["forming_fabric"].get("amplitude"),
+            f"{shown_length(least)}{read_as}", raw["forming_fabric"].get("amplitude"),
             related=("wavelength",))
 
     def _check_blade_edge(self, blade: BladeSpec, raw: dict, web: WebSpec) -> None:

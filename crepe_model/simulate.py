@@ -337,8 +337,9 @@ def creping_stage(scene: Scene, progress: Callable[[int, int], None] | None = No
                   resume: RunState | None = None,
                   checkpoint: Callable[[RunState], None] | None = None) -> RunState:
     """Run the creping stage of a scene, or drive on a stopped one (``resume``), to its end;
-    the state it ends in (``checkpoint``: see :func:`drive`). With [tensile_test], creping
-    ends when the whole web has debonded (or at the duration).
+    the state it ends in (``checkpoint``: see :func:`drive`). Creping ends when the whole web
+    has debonded (or at the duration): after that the loose tail only flaps, and the final
+    profile would be its, not the crepe's.
 
     The automatic step is SAFETY x the limit of the initial state, but the self-contact
     barrier (2.12) stiffens as e^(d_c/d_s)/d_s^2 when folds are pressed together: a run that
@@ -356,7 +357,7 @@ def creping_stage(scene: Scene, progress: Callable[[int, int], None] | None = No
             dt, limit = choose_time_step(system, numerics.time_step, scene.source)
             state = start_run(system, scene, numerics.duration, dt * 0.5**restarts, limit,
                               numerics.record_interval, numerics.snapshot_interval,
-                              until_debonded=scene.tensile_test is not None,
+                              until_debonded=True,
                               restarts=restarts)
         try:
             drive(state, progress, checkpoint)

@@ -47,6 +47,8 @@ def test_a_scene_dict_runs_saved_and_plotted_and_reads_back(tmp_path):
     np.testing.assert_array_equal(data.observables["creping_force"],
                                   outcome.result.creping_force)
     assert "creping_force_mean" in repr(outcome) and str(tmp_path / "out") in repr(outcome)
+    other = crepe_model.run(creping_dict(**SHORT), {"blade.angle": "85 deg"}, progress=False)
+    assert repr(other).splitlines()[0] == "Run of <dict> with {'blade.angle': '85 deg'}"
 
 
 def test_a_run_can_be_saved_afterwards(tmp_path):
@@ -70,6 +72,14 @@ def test_bad_input_is_refused_before_anything_runs(tmp_path):
     unwritable.write_text("not a folder")
     with pytest.raises(CrepeError, match="is a file, not a directory for results"):
         crepe_model.run(creping_dict(**SHORT), output_dir=unwritable)
+    # these gave an AttributeError, a TypeError from pathlib, and a progress bar
+    for overrides in ([("blade.angle", "80 deg")], "blade.angle=80 deg"):
+        with pytest.raises(SceneError, match=r"overrides = .*: expected a mapping of dotted"):
+            crepe_model.run(creping_dict(**SHORT), overrides)
+    with pytest.raises(CrepeError, match=r"output_dir = 5: expected a folder path"):
+        crepe_model.run(creping_dict(**SHORT), output_dir=5)
+    with pytest.raises(CrepeError, match=r"progress = 'no': expected True or False"):
+        crepe_model.run(creping_dict(**SHORT), progress="no")
 
 
 def test_a_failed_run_keeps_its_records_in_the_output_folder(tmp_path):
@@ -162,7 +172,7 @@ def test_numpy_numbers_are_taken_as_the_same_numbers(tmp_path):
     same = scene_from_dict({**creping_dict(**SHORT), "process": {
         "yankee_speed": "20 m/s", "creping_ratio": 0.25}}, overrides={"numerics.particles": 61})
     assert outcome.summary["scene_hash"] == scene_hash(same)
-    study = crepe_model.study(base, tmp_path / "out", progress=False,
+    study = crepe_model.study(base, tmp_path / "out", progress=False, workers=np.int64(1),
                               vary={"numerics.particles": np.array([51, 61])})
     assert [row["numerics.particles"] for row in study.rows] == [51, 61]
     stored = [json.loads(p.read_text()) for p in (tmp_path / "out" / "points").glob("*.json")]

@@ -120,3 +120,16 @@ def test_the_records_do_not_depend_on_how_the_loop_is_chunked(monkeypatch):
     assert np.array_equal(stepwise.snapshot_position, whole.snapshot_position)
     for name, column in whole.energies.items():
         assert np.array_equal(stepwise.energies[name], column), name
+
+
+def test_a_run_without_tensile_test_ends_when_the_whole_web_has_debonded():
+    """Without [tensile_test] the run went on to its duration after the web had left the
+    Yankee; the loose tail then reshaped the final profile (a wire-mark scene's wavelength
+    went from 0.78 mm at full debonding to 3.6 mm 4 us later)."""
+    data = creping_dict(duration="400 us", record_interval="1 us")
+    data["web"]["length"] = "1 mm"
+    data["numerics"]["particles"] = 51
+    with pytest.warns(UserWarning, match="duration"):  # longer than the web takes to pass
+        result = run_scene(scene_from_dict(data))  # 1 mm at 20 m/s: debonded within ~60 us
+    assert result.time[-1] < 200e-6
+    assert result.delamination_length[-1] >= 1e-3  # all of the web

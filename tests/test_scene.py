@@ -741,3 +741,34 @@ def test_scene_hash(tmp_path: Path) -> None:
     assert scene_hash(changed) != digest
     changed = load_scene(write(tmp_path, FULL), overrides={"numerics.seed": 8})
     assert scene_hash(changed) != digest
+
+
+SCENES = Path(__file__).resolve().parents[1] / "examples" / "scenes"
+
+
+def test_a_nested_table_override_merges_as_a_top_level_one_does():
+    """{"adhesive.variation": {"phase": ...}} replaced the table (wavelength then missing),
+    while {"basis_weight_variation": {...}} merged."""
+    scene = load_scene(SCENES / "fig4_14_adhesion.toml",
+                       {"adhesive.variation": {"phase": "90 deg"}})
+    assert scene.adhesive.variation.phase == pytest.approx(math.pi / 2)
+    assert scene.adhesive.variation.wavelength == pytest.approx(200e-6)
+
+
+@pytest.mark.parametrize("scene, override, words", [
+    # read as 90 rad (116.6 deg after wrapping) without a word; -1000 deg was taken
+    ("fig4_4_forming_fabric", {"forming_fabric.phase": 90},
+     'must be within [-360, 360] deg (got 5156.62 deg); a bare number is in rad: did you mean '
+     '"90 deg"?'),
+    ("fig4_14_adhesion", {"adhesive.variation.phase": "-1000 deg"},
+     "must be within [-360, 360] deg (got -1000 deg)"),
+    # a low region of 0.03 g/m2 was taken, then refused for the time step "by the viscosity"
+    ("fig4_10_basis_weight", {"basis_weight_variation.ratio": 1000}, "must be in [1, 10]"),
+    ("fig4_4_forming_fabric", {"forming_fabric.amplitude": 10},
+     '(amplitude given as a bare number: read in m, e.g. "10 um" for 10 um)'),
+])
+def test_inhomogeneity_values_out_of_reason_are_refused_by_name(scene, override, words):
+    with pytest.raises(SceneError) as refusal:
+        load_scene(SCENES / f"{scene}.toml", override)
+    assert words in str(refusal.value)
+    assert next(iter(override)).split(".")[-1] in str(refusal.value)

@@ -109,8 +109,8 @@ def progress_bar(scene: Scene, label: str) -> Iterator[Callable[[int, int], None
 
     def update(done: int, total: int) -> None:
         elapsed = bar.format_dict["elapsed"]
-        if not start:  # compile time excluded from the rate
-            start.extend((done, elapsed, total))
+        if not start or total > start[2]:  # compile time excluded from the rate; a run
+            start[:] = (done, elapsed, total)  # restarted at a smaller step starts again
         span = elapsed - start[1]
         rate = (done - start[0]) * n / span if span > 0 else 0.0
         early = total < start[2]  # creping ended before the duration: the whole web debonded
@@ -134,14 +134,16 @@ def save_partial_run(error: SimulationError, out_dir: Path) -> str:
     """Write what a failed or interrupted run computed to ``out_dir/failed`` or
     ``out_dir/interrupted`` (a good ``run.h5`` already in ``out_dir`` is left alone), with
     its summary and the message; say where it is. An interrupted run's records are sound, so
-    they are analysed (profile, wavelength) as far as they go; a failed run's are not."""
+    they are analysed (profile, wavelength) as far as they go, and so are those of a run whose
+    tensile test failed after creping; a run that failed while creping is not analysed (its
+    last records may hold the blow-up)."""
     from .analysis import analyse
     from .results import save_run, summary, write_summary
 
     stopped = isinstance(error, UserInterruptError)
     where = out_dir / (STOPPED_DIR if stopped else FAILED_DIR)
     where.mkdir(parents=True, exist_ok=True)
-    analysis = analyse(error.partial) if stopped else None
+    analysis = analyse(error.partial) if stopped or error.creping_complete else None
     h5 = save_run(error.partial, analysis, where)
     note = {"interrupted": str(error)} if stopped else {"error": str(error)}
     write_summary(summary(error.partial, analysis) | note, where / "summary.json")
@@ -185,8 +187,29 @@ def analysed(result: Any) -> Run:
     from .analysis import analyse
     from .results import summary
 
+    warn_of_penetration(result)
     analysis = analyse(result)
     return Run(result, analysis, summary(result, analysis))
+
+
+PENETRATION_WARNING = 0.5
+"""Deepest blade penetration, in web thicknesses, a run passes without a warning (the stock
+scenes stay below 1e-3 h)."""
+
+
+def warn_of_penetration(result: Any) -> None:
+    """A warning when the web went into the blade by more than PENETRATION_WARNING h: the
+    penalty contact (eq. 2.11) is too soft for the web, and the force is not the blade's."""
+    import warnings
+
+    h = result.scene.web.thickness
+    if result.max_blade_penetration > PENETRATION_WARNING * h:
+        warnings.warn(
+            f"the web went {result.max_blade_penetration * 1e6:.3g} um "
+            f"({result.max_blade_penetration / h:.2g} h) into the blade: [blade] "
+            f"contact_stiffness = {result.scene.blade.contact_stiffness:.3g} N/m is too soft "
+            "for this web (the default is 1000 k_a); the creping force is not to be trusted",
+            stacklevel=2)
 
 
 def checkpoint_interval(every: str | float) -> float:

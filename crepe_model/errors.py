@@ -15,9 +15,12 @@ class SceneError(CrepeError):
 
 class SimulationError(CrepeError):
     """The simulation failed numerically (blow-up, unstable time step, ...). ``partial`` is
-    the ``RunResult`` of what was computed up to the failure, where there was a run."""
+    the ``RunResult`` of what was computed up to the failure, where there was a run;
+    ``creping_complete`` says the failure came after the creping stage had finished (in the
+    tensile test), so that its records are sound."""
 
     partial = None
+    creping_complete = False
 
 
 class InstabilityError(SimulationError):

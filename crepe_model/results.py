@@ -465,6 +465,8 @@ def summary(result: RunResult, analysis: object | None) -> dict[str, Any]:
     values["amplitude_to_wavelength"] = (
         values.get("amplitude", math.nan) / wavelength if wavelength else math.nan)
     values["crepe_periods"] = crepe_periods(fields.get("profile_s"), wavelength)
+    values["crepe_formed"] = crepe_formed(values.get("amplitude", math.nan),
+                                          float(scene.web.thickness))
     if result.tensile is not None:
         values.update(
             stretch=float(result.tensile.stretch),
@@ -491,6 +493,14 @@ def crepe_periods(profile_s: np.ndarray | None, wavelength: float) -> float:
     if profile_s is None or len(profile_s) < 2 or not wavelength or math.isnan(wavelength):
         return math.nan
     return float(profile_s[-1] - profile_s[0]) / wavelength
+
+
+def crepe_formed(amplitude: float, thickness: float) -> bool:
+    """Whether the profile holds a crepe: an amplitude of at least NO_CREPE_AMPLITUDE of the
+    web's thickness (the CrepingUnit's criterion); a smaller one is noise on a flat sheet."""
+    from .unit import NO_CREPE_AMPLITUDE
+
+    return bool(math.isfinite(amplitude) and amplitude >= NO_CREPE_AMPLITUDE * thickness)
 
 
 SUMMARY_UNITS = {  # the headline numbers of a run: summary key -> (display unit, per SI unit)
@@ -530,6 +540,9 @@ def headline(digest: Mapping[str, Any]) -> list[str]:
         else:
             shown = str(value).lower()
         lines.append(f"  {key:28s} {shown}")
+    if digest.get("wavelength") is not None and digest.get("crepe_formed") is False:
+        lines.append("  note: the amplitude is below a quarter of the web's thickness: that "
+                     "is noise on a flat sheet, not a crepe (crepe_formed false)")
     periods = digest.get("crepe_periods")
     if periods is not None and periods < SURE_PERIODS:
         lines.append(f"  note: the final profile holds {periods:.2g} periods of this wavelength; "

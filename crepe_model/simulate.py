@@ -24,11 +24,15 @@ from .integrator import (
     steps_per,
 )
 from .memory import check_records_fit, check_system_fits
-from .scene import Scene
+from .scene import NumericsSpec, Scene
 from .system import ParticleSystem, build_creping_system
 from .timestep import StepLimit, choose_time_step, stability_limit
 
 CHUNKS = 200  # progress updates per run; each chunk runs thousands of steps in compiled code
+FIRST_CHUNK_PARTICLE_STEPS = 20_000_000
+"""Most particle-steps of a run's first chunk, before its cost is measured (1-2 s at the
+engine's speed): a very long run's 1/CHUNKS would not answer Ctrl-C for minutes. Runs of
+fewer than CHUNKS x this many particle-steps (hours) are not affected."""
 CHUNK_SECONDS = 0.5
 """Longest wall time of a chunk (s): a long run's chunks are cut down to this, so Ctrl-C and
 the progress bar are heard from within about half a second. The records do not depend on it."""
@@ -228,8 +232,24 @@ def start_run(
                       system.plastic, system.bonds, acc)
     integrator.snapshot(recorder, clock, system.particles, system.cohesive)
     return RunState(system, scene, recorder, clock, acc, duration, n_steps, limit,
-                    until_debonded, max(n_steps // CHUNKS, 1), compile_time=compile_time,
+                    until_debonded, first_chunk(n_steps, n), compile_time=compile_time,
                     restarts=restarts)
+
+
+def warn_of_records_below_the_step(numerics: NumericsSpec, dt: float, source: str) -> None:
+    """A record interval shorter than the step records every step: the force records are
+    then per-step peaks, not interval means (creping_force_max changes meaning)."""
+    if numerics.record_interval < dt * (1.0 - 1e-9):
+        warnings.warn(f"{source}: [numerics] record_interval = {numerics.record_interval:.4g} "
+                      f"s is shorter than the time step {dt:.4g} s: every step is recorded, "
+                      "and the force records are single steps, not interval means",
+                      stacklevel=2)
+
+
+def first_chunk(n_steps: int, particles: int) -> int:
+    """Steps of a run's first chunk: 1/CHUNKS of the run, at most
+    FIRST_CHUNK_PARTICLE_STEPS."""
+    return max(min(n_steps // CHUNKS, FIRST_CHUNK_PARTICLE_STEPS // max(particles, 1)), 1)
 
 
 def drive(state: RunState, progress: Callable[[int, int], None] | None = None,
@@ -355,6 +375,7 @@ def creping_stage(scene: Scene, progress: Callable[[int, int], None] | None = No
         if state is None:
             system = build_creping_system(scene)
             dt, limit = choose_time_step(system, numerics.time_step, scene.source)
+            warn_of_records_below_the_step(numerics, dt, scene.source)
             state = start_run(system, scene, numerics.duration, dt * 0.5**restarts, limit,
                               numerics.record_interval, numerics.snapshot_interval,
                               until_debonded=True,
@@ -403,5 +424,6 @@ def run_scene(scene: Scene, progress: Callable[[int, int], None] | None = None,
                     f"{result.time[-1]:.6g} s), the tensile test is not")
                 error.state = state  # creping finished: a resumed run tests it again
             error.partial = result  # the creped sheet, without its tensile test
+            error.creping_complete = True
             raise error from None
     return result

@@ -13,6 +13,7 @@ speed from crossing more than a quarter of the self-contact distance per step. A
 energy balance breaks down is stopped (:mod:`crepe_model.simulate`).
 """
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +27,9 @@ from .errors import SimulationError
 from .system import ParticleSystem
 
 SAFETY = 0.7
+NEAR_LIMIT = 0.8
+"""A given step above this fraction of the initial stability limit is warned about: on the
+Fig. 2.10 scene 0.88 x the limit blew up at 7 us, 0.74 x (the thesis's 1 ns) ran through."""
 
 
 @dataclass(frozen=True)
@@ -133,4 +137,11 @@ def choose_time_step(system: ParticleSystem, requested: float | None,
             f"above the stability limit {limit.limit:.4g} s of this scene (set {limit.where}); "
             f"use a step below the limit or time_step = \"auto\" ({SAFETY} x limit)"
         )
+    if requested > NEAR_LIMIT * limit.limit:
+        warnings.warn(
+            f"{source + ': ' if source else ''}[numerics] time_step = {requested:.4g} s is "
+            f"{requested / limit.limit:.0%} of the stability limit {limit.limit:.4g} s of the "
+            f"initial state: links shortened at the blade lower it as the crepe forms, and a "
+            f"run this close to it can go unstable (\"auto\" takes {SAFETY} x limit)",
+            stacklevel=2)
     return requested, limit

@@ -114,7 +114,7 @@ mode_II_energy = 100
 [blade]
 angle = "85 deg"
 [process]
-yankee_speed = "20 m/s"
+yankee_speed = "{yankee_speed}"
 {process_extra}
 [numerics]
 particles = 51
@@ -124,10 +124,12 @@ duration = "{duration}"
 
 
 def small_scene_toml(process_extra: str = "", duration: str = "5 us",
-                     numerics_extra: str = "") -> str:
-    """A 51-particle scene file (1 mm web) for the command-line and sweep tests."""
+                     numerics_extra: str = "", yankee_speed: str = "20 m/s") -> str:
+    """A 51-particle scene file (1 mm web) for the command-line and sweep tests. A run ends
+    when the whole web has debonded, about when it has passed the blade (50 us at 20 m/s): a
+    test that needs a longer run gives a slower Yankee."""
     return SMALL_SCENE_TOML.format(process_extra=process_extra, duration=duration,
-                                   numerics_extra=numerics_extra)
+                                   numerics_extra=numerics_extra, yankee_speed=yankee_speed)
 
 
 @pytest.fixture

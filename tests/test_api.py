@@ -214,3 +214,55 @@ def test_a_run_stopped_in_a_notebook_resumes_to_the_uninterrupted_records(tmp_pa
         crepe_model.run(data, plots=True, summary_path=tmp_path / "s.json")
     with pytest.raises(SceneError, match=r"checkpoint_every \(--checkpoint-every\) = "):
         crepe_model.run(data, output_dir=tmp_path / "out", checkpoint_every="5 kg")
+
+
+def test_a_failed_tensile_test_keeps_the_creping_results_in_the_summary(tmp_path, monkeypatch):
+    """The summary of a run whose tensile test failed after creping had all its creping
+    figures null, although the README promises "the creping run without its test"."""
+    import crepe_model.tensile
+
+    def failing_test(*args, **kwargs):
+        raise SimulationError("tensile test: the stop stress was not reached")
+
+    monkeypatch.setattr(crepe_model.tensile, "tensile_test", failing_test)
+    data = creping_dict(duration="10 us")
+    data["web"]["plasticity"] = {"plastic_modulus": "20 MPa", "yield_stress": "10 MPa"}
+    data["tensile_test"] = {}
+    with pytest.raises(SimulationError, match="stop stress was not reached"):
+        crepe_model.run(data, output_dir=tmp_path / "out", progress=False)
+    failed = json.loads((tmp_path / "out" / "failed" / "summary.json").read_text())
+    assert "stop stress was not reached" in failed["error"]
+    assert failed["creping_force_mean"] > 0 and failed["first_contact_time"] > 0
+    assert "stretch" not in failed
+
+
+def test_the_progress_bar_follows_a_restart_at_a_smaller_step(monkeypatch, capsys):
+    """After an automatic-step restart the bar showed t = 25.5/20 us, then 40/20 us."""
+    from crepe_model import api
+
+    monkeypatch.setattr(api, "BAR_DELAY", 0.0)
+    scene = scene_from_dict(creping_dict(duration="20 us"))
+    with api.progress_bar(scene, "restart") as update:
+        update(1000, 20000)
+        update(10000, 20000)
+        update(30000, 40000)  # restarted at half the step: 30000 of 40000 steps is 15 us
+    shown = capsys.readouterr().err.split("\r")[-1]  # the bar as it was left
+    assert "t=15.0/20 us" in shown and "30000/40000" in shown, shown
+
+
+def test_a_very_long_run_starts_with_a_chunk_that_answers_ctrl_c_soon():
+    """A 0.2 s run's first chunk was 1e6 steps (minutes), so Ctrl-C and SIGTERM waited."""
+    from crepe_model.simulate import CHUNKS, FIRST_CHUNK_PARTICLE_STEPS, first_chunk
+
+    assert first_chunk(300_000, 201) == 300_000 // CHUNKS  # ordinary runs as before
+    assert first_chunk(200_000_000, 601) == FIRST_CHUNK_PARTICLE_STEPS // 601
+    assert first_chunk(10, 601) == 1
+
+
+def test_a_web_that_goes_into_the_blade_is_warned_about():
+    """contact_stiffness = 1e-6 let the web 7 thicknesses into the blade without a word."""
+    data = creping_dict(duration="20 us")
+    data["blade"]["contact_stiffness"] = 1e-6
+    with pytest.warns(UserWarning, match=r"into the blade: \[blade\] contact_stiffness"):
+        outcome = crepe_model.run(data, progress=False)
+    assert outcome.summary["max_blade_penetration"] > 0.5 * 50e-6

@@ -133,3 +133,23 @@ def test_a_run_without_tensile_test_ends_when_the_whole_web_has_debonded():
         result = run_scene(scene_from_dict(data))  # 1 mm at 20 m/s: debonded within ~60 us
     assert result.time[-1] < 200e-6
     assert result.delamination_length[-1] >= 1e-3  # all of the web
+
+
+def test_a_given_step_close_to_the_limit_is_warned_about():
+    """0.88 x the limit was taken in silence and blew up 7 us into the Fig. 2.10 scene."""
+    from crepe_model.timestep import NEAR_LIMIT, choose_time_step, stability_limit
+
+    system = build_creping_system(scene_from_dict(creping_dict()))
+    limit = stability_limit(system).limit
+    with pytest.warns(UserWarning, match=r"is 90% of the stability limit .* can go unstable"):
+        choose_time_step(system, 0.9 * limit, "scene.toml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert choose_time_step(system, 0.99 * NEAR_LIMIT * limit)[0] < limit
+
+
+def test_a_record_interval_below_the_step_is_warned_about():
+    """1e-15 s was taken in silence: every step recorded, creping_force_max a per-step peak."""
+    with pytest.warns(UserWarning, match=r"record_interval = 1e-15 s is shorter than the time"):
+        run_scene(scene_from_dict(creping_dict(duration="0.2 us", record_interval=1e-15,
+                                               snapshot_interval="0.1 us")))

@@ -55,7 +55,7 @@ def test_tables_resolve_round_trip_and_leave_uniform_hashes_alone():
 
 @pytest.mark.parametrize(("tables", "fragments"), [
     ({"basis_weight_variation": {"ratio": 0.5, "length": "2 mm"}},
-     ["[basis_weight_variation] ratio", "0.5", ">= 1"]),
+     ["[basis_weight_variation] ratio", "0.5", "must be in [1, 10]"]),
     ({"basis_weight_variation": {"ratio": 1.5}}, ["[basis_weight_variation] length", "missing"]),
     ({"forming_fabric": {"amplitude": "-1 um", "wavelength": "200 um"}},
      ["[forming_fabric] amplitude", ">= 0"]),

@@ -145,7 +145,7 @@ def assert_same_summary(got: Path, expected: Path) -> None:
 def test_crepe_run_interrupted_saves_what_it_computed(tmp_path, stop, status):
     """Ctrl-C, or SIGTERM as a batch scheduler sends it at its time limit."""
     scene = tmp_path / "long.toml"
-    scene.write_text(small_scene_toml(duration="20 ms"))
+    scene.write_text(small_scene_toml(duration="20 ms", yankee_speed="0.02 m/s"))
     out = tmp_path / "out"
     out.mkdir()
     (out / "run.h5").write_bytes(b"an earlier good run")
@@ -171,7 +171,8 @@ def group_alive(pgid: int) -> bool:
 
 
 def test_an_interrupted_sweep_stops_its_workers_and_resumes(tmp_path):
-    (tmp_path / "base.toml").write_text(small_scene_toml("creping_ratio = 0.3"))
+    (tmp_path / "base.toml").write_text(small_scene_toml("creping_ratio = 0.3",
+                                                         yankee_speed="0.02 m/s"))
     sweep = tmp_path / "sweep.toml"  # one short point, which finishes; three long ones
     sweep.write_text('base = "base.toml"\n[vary]\n'
                      '"numerics.duration" = ["8 us", "20 ms"]\n'
@@ -284,7 +285,7 @@ def test_a_checkpoint_is_refused_for_another_scene_other_code_or_a_bad_file(tmp_
 def unstopped(tmp_path) -> tuple[Path, Path]:
     """A 2 ms scene (a few seconds) and the results directory of its unstopped run."""
     scene = tmp_path / "scene.toml"
-    scene.write_text(small_scene_toml(duration="2 ms"))
+    scene.write_text(small_scene_toml(duration="2 ms", yankee_speed="0.2 m/s"))
     whole = crepe("run", scene, "-o", tmp_path / "whole")
     assert whole.returncode == 0, whole.stderr
     return scene, tmp_path / "whole"

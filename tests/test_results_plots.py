@@ -365,3 +365,15 @@ def test_impact_marks_a_missing_pair_apart_from_an_impact_of_zero(monkeypatch) -
     impacts = {"blade.angle": {"wavelength": 0.0, "stretch": 0.5}, "web.length": {"stretch": 0.2}}
     fig = drawn(monkeypatch, lambda: plots.plot_impact(impacts, Path("impact.png")))
     assert [t.get_text() for t in fig.axes[0].texts] == ["n/a"]  # web.length's wavelength
+
+
+def test_a_wavelength_of_noise_is_not_called_a_crepe() -> None:
+    """At creping ratio 0 a 0.35 um ripple (1% of h) was reported as a 0.427 mm crepe."""
+    from crepe_model.results import crepe_formed, headline
+
+    assert not crepe_formed(0.35e-6, 30e-6) and crepe_formed(10e-6, 30e-6)
+    assert not crepe_formed(math.nan, 30e-6)
+    lines = headline({"wavelength": 0.427e-3, "amplitude": 0.35e-6, "crepe_formed": False})
+    assert lines[-1].startswith("  note: the amplitude is below a quarter of the web's")
+    assert not any("note" in line for line in headline(
+        {"wavelength": 1e-3, "amplitude": 1e-4, "crepe_formed": True}))

@@ -283,9 +283,10 @@ def test_a_checkpoint_is_refused_for_another_scene_other_code_or_a_bad_file(tmp_
 
 @pytest.fixture
 def unstopped(tmp_path) -> tuple[Path, Path]:
-    """A 2 ms scene (a few seconds) and the results directory of its unstopped run."""
+    """A 6 ms scene (a few seconds: the progress bar shows from 2 s on) and the results
+    directory of its unstopped run."""
     scene = tmp_path / "scene.toml"
-    scene.write_text(small_scene_toml(duration="2 ms", yankee_speed="0.2 m/s"))
+    scene.write_text(small_scene_toml(duration="6 ms", yankee_speed="0.1 m/s"))
     whole = crepe("run", scene, "-o", tmp_path / "whole")
     assert whole.returncode == 0, whole.stderr
     return scene, tmp_path / "whole"

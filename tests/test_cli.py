@@ -72,7 +72,7 @@ def test_run_writes_results_and_summary(tmp_path):
     assert printed["creping_force_mean"] == [f"{digest['creping_force_mean']:.4g}", "N/m"]
     assert printed["delamination_length_max"] == [
         f"{digest['delamination_length_max'] * 1e3:.4g}", "mm"]
-    assert printed["wavelength"] == (["none", "(no", "crepe", "formed)"]
+    assert printed["wavelength"] == ("none (no crepe wavelength in the final profile)".split()
                                      if digest["wavelength"] is None
                                      else [f"{digest['wavelength'] * 1e3:.4g}", "mm"])
     assert (out / "run.h5").exists()

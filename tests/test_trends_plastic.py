@@ -1,6 +1,7 @@
 """Trends of Chapter 3 (Figs. 3.3-3.4, 3.7-3.8) on the Fig. 3.7 scene (80 deg). Trends the
 model does not reproduce are strict xfails carrying the measured numbers."""
 
+import math
 import tomllib
 from pathlib import Path
 
@@ -41,11 +42,23 @@ def tensile_runs():
     }
 
 
+def shortest_wavelength(analysis) -> float:
+    """The crepe wavelength, or, where the spectrum still rises at the longest wave the
+    profile resolves (a fold too long for it: nan), that longest wave, 2/3 of the profile."""
+    if not math.isnan(analysis.wavelength):
+        return analysis.wavelength
+    assert math.isnan(analysis.amplitude)  # nan with it: no shape was fitted
+    return (analysis.profile_s[-1] - analysis.profile_s[0]) / 1.5
+
+
 def test_lower_plastic_modulus_lowers_force_and_wavelength(by_plastic_modulus):
-    # Figs. 3.3-3.4; measured: 1283 -> 1184 N/m and 1.33 -> 0.56 mm for E2 = E1 -> 0.1 E1
+    # Figs. 3.3-3.4; measured for E2 = E1 -> 0.1 E1 at full debonding: 1283 -> 1184 N/m, and
+    # one elastic fold too long for the 3.1 mm profile (spectrum peak near 2.3 mm, 0.96 mm
+    # high; longer than the 2.07 mm it resolves) -> 0.63 mm. (Run on past full debonding, to
+    # 300 us, the loose tail gave 1.33 -> 0.56 mm.)
     elastic, plastic = by_plastic_modulus["1 GPa"], by_plastic_modulus["100 MPa"]
     assert plastic.first_stage_force_max < elastic.first_stage_force_max
-    assert plastic.wavelength < elastic.wavelength
+    assert plastic.wavelength < shortest_wavelength(elastic)
 
 
 def test_higher_creping_ratio_raises_stretch_and_lowers_modulus(tensile_runs):

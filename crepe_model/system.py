@@ -238,9 +238,8 @@ def check_clear_of_blade(scene: Scene, rest: np.ndarray, n: int) -> None:
 
 def warn_about_the_duration(scene: Scene) -> None:
     """Warn when the run ends before the web's leading end reaches the blade tip (nothing is
-    creped), or, without [tensile_test] (which ends the run when the web has debonded), goes
-    on after its trailing end has passed the tip: from then on there is no web on the Yankee
-    to crepe, and the creping force is that of the loose tail."""
+    creped). A run does not go on after the web has left the Yankee: it ends when the whole
+    web has debonded (:func:`crepe_model.simulate.creping_stage`)."""
     gap, speed = scene.blade.initial_gap, scene.process.yankee_speed
     duration = scene.numerics.duration
     us = lambda seconds: f"{seconds * 1e6:.4g} us"  # noqa: E731
@@ -251,13 +250,6 @@ def warn_about_the_duration(scene: Scene) -> None:
             f"blade only at t = initial_gap / yankee_speed = {us(gap / speed)}, not before the "
             f"end of the run ({run}), so nothing is creped; give initial_gap < "
             f"{speed * duration * 1e6:.4g} um or a longer duration", stacklevel=2)
-    fed = (scene.web.length + gap) / speed
-    if scene.tensile_test is None and duration > fed:
-        warnings.warn(
-            f"{scene.source}: {run}: the web's trailing end passes the blade at t = ([web] "
-            f"length + initial_gap) / yankee_speed = {us(fed)}; after that there is no web on "
-            f"the Yankee to crepe and the creping force is that of its loose tail; give "
-            f"duration <= {us(fed)} or a longer web", stacklevel=2)
 
 
 def build_creping_system(scene: Scene) -> ParticleSystem:

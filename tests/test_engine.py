@@ -74,18 +74,16 @@ def test_unsafe_time_step_is_refused_before_running(small_scene):
         run_scene(scene_from_dict(data))
 
 
-def test_a_duration_that_creps_nothing_or_runs_out_of_web_is_warned_about():
+def test_a_duration_that_creps_nothing_is_warned_about():
     # 20 m/s for 2 us: the leading end travels 40 um, the default gap 2 a0
     with pytest.warns(UserWarning, match=r"initial_gap = 40 um: the web reaches the blade only "
                       r"at t = initial_gap / yankee_speed = 2 us, .* nothing is creped"):
         build_creping_system(scene_from_dict(creping_dict(duration="2 us")))
-    # ... and one that goes on after the whole 2 mm web has passed the blade, at 102 us
-    with pytest.warns(UserWarning, match=r"duration = 110 us: the web's trailing end passes "
-                      r"the blade at t = .* = 102 us; .* loose tail"):
-        build_creping_system(scene_from_dict(creping_dict(duration="110 us")))
+    # a duration past the web's passing (102 us for 2 mm) is no longer warned about: the run
+    # ends when the whole web has debonded
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        for duration in ("2.1 us", "100 us"):
+        for duration in ("2.1 us", "100 us", "110 us"):
             build_creping_system(scene_from_dict(creping_dict(duration=duration)))
 
 
@@ -129,8 +127,7 @@ def test_a_run_without_tensile_test_ends_when_the_whole_web_has_debonded():
     data = creping_dict(duration="400 us", record_interval="1 us")
     data["web"]["length"] = "1 mm"
     data["numerics"]["particles"] = 51
-    with pytest.warns(UserWarning, match="duration"):  # longer than the web takes to pass
-        result = run_scene(scene_from_dict(data))  # 1 mm at 20 m/s: debonded within ~60 us
+    result = run_scene(scene_from_dict(data))  # 1 mm at 20 m/s: debonded within ~60 us
     assert result.time[-1] < 200e-6
     assert result.delamination_length[-1] >= 1e-3  # all of the web
 

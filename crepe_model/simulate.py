@@ -32,7 +32,7 @@ CHUNKS = 200  # progress updates per run; each chunk runs thousands of steps in 
 FIRST_CHUNK_PARTICLE_STEPS = 20_000_000
 """Most particle-steps of a run's first chunk, before its cost is measured (1-2 s at the
 engine's speed): a very long run's 1/CHUNKS would not answer Ctrl-C for minutes. Runs of
-fewer than CHUNKS x this many particle-steps (hours) are not affected."""
+fewer than CHUNKS x this many particle-steps (about five minutes) are not affected."""
 CHUNK_SECONDS = 0.5
 """Longest wall time of a chunk (s): a long run's chunks are cut down to this, so Ctrl-C and
 the progress bar are heard from within about half a second. The records do not depend on it."""

@@ -6,10 +6,11 @@ records, and the creping stage's wall time extrapolated from a short calibration
 import math
 from dataclasses import dataclass
 
+from .errors import SimulationError
 from .integrator import RECORDED_SERIES, recorder_sizes, steps_per
 from .memory import available_memory, fits, record_bytes, system_bytes
 from .scene import INTEGER, SCHEMA, Scene, resolved_dict
-from .simulate import run_system
+from .simulate import AUTO_RESTARTS, run_system
 from .system import build_creping_system
 from .timestep import StepLimit, automatic_step, choose_time_step
 from .units import format_si
@@ -35,8 +36,9 @@ class SceneCheck:
     record_bytes: float
     available_bytes: float
     calibration_steps: int
-    particle_step_cost: float  # s, measured on the calibration run
+    particle_step_cost: float  # s, measured on the calibration run (NaN if it failed)
     compile_time: float  # s, of the calibration run (0 with a warm cache)
+    failure: SimulationError | None = None  # how the calibration run failed, if it did
 
     @property
     def creping_wall_time(self) -> float:
@@ -56,17 +58,33 @@ def check_scene(scene: Scene, calibration_steps: int = CALIBRATION_STEPS) -> Sce
                                         steps_per(numerics.snapshot_interval, dt))
     n = system.particles.mass.size
     calibration = min(calibration_steps, steps)
-    run = run_system(system, scene, calibration * dt, dt, limit, calibration * dt,
-                     calibration * dt)
+    failure, cost, compile_time = None, math.nan, 0.0
+    try:
+        run = run_system(system, scene, calibration * dt, dt, limit, calibration * dt,
+                         calibration * dt)
+    except SimulationError as error:  # the run itself would fail (or restart) the same way
+        failure = error
+    else:
+        calibration, cost = run.steps, run.wall_time / max(run.steps * n, 1)
+        compile_time = run.compile_time
     return SceneCheck(
         effects=system.effects, particles=n, spacing=scene.rest_spacing,
         time_step=dt, time_step_given=numerics.time_step is not None, automatic_step=automatic,
         automatic_reason=automatic_reason,
         limit=limit, steps=steps, system_bytes=system_bytes(scene),
         record_bytes=record_bytes(n, records, snapshots, RECORDED_SERIES),
-        available_bytes=available_memory(), calibration_steps=run.steps,
-        particle_step_cost=run.wall_time / max(run.steps * n, 1), compile_time=run.compile_time,
+        available_bytes=available_memory(), calibration_steps=calibration,
+        particle_step_cost=cost, compile_time=compile_time, failure=failure,
     )
+
+
+def calibration_failure(check: SceneCheck) -> str:
+    """What the failed calibration run means for the run: a given step fails the same way;
+    "auto" restarts at half the step (:func:`crepe_model.simulate.creping_stage`)."""
+    if check.time_step_given:
+        return f"the run will fail the same way: {check.failure}"
+    return (f"{check.failure}; the run restarts at half the automatic step, up to "
+            f"{AUTO_RESTARTS} times")
 
 
 def resolved_lines(scene: Scene) -> list[str]:
@@ -119,6 +137,13 @@ def format_check(scene: Scene, check: SceneCheck) -> str:
                "\"auto\" three or more pulls; docs/validation.md gives measured times)"
                if scene.tensile_test is not None else "")
     ends = ", at most: it ends when the whole web has debonded"
+    cost = (f"cost: {check.particle_step_cost * 1e9:.3g} ns per particle-step over "
+            f"{check.calibration_steps} calibration steps (compile {check.compile_time:.1f} s): "
+            f"creping about {check.creping_wall_time:.3g} s{ends} (the first steps' cost: "
+            f"folding and self-contact change it later){tensile}")
+    if check.failure is not None:
+        cost = (f"cost: not measured: the calibration run of {check.calibration_steps} steps "
+                "went wrong (below)")
     lines = [
         f"effects: {', '.join(check.effects)}",
         f"particles: {check.particles} (a0 = {check.spacing * 1e6:.4g} um, h/a0 = "
@@ -130,10 +155,7 @@ def format_check(scene: Scene, check: SceneCheck) -> str:
         f"memory: {mebibytes(check.system_bytes)} for the system and "
         f"{mebibytes(check.record_bytes)} for the records, of "
         f"{mebibytes(check.available_bytes)} available ({'fits' if room else 'does NOT fit'})",
-        f"cost: {check.particle_step_cost * 1e9:.3g} ns per particle-step over "
-        f"{check.calibration_steps} calibration steps (compile {check.compile_time:.1f} s): "
-        f"creping about {check.creping_wall_time:.3g} s{ends} (the first steps' cost: folding "
-        f"and self-contact change it later){tensile}",
+        cost,
         "the resolved scene (SI, every default filled in):",
     ]
     return "\n".join(lines + [f"  {line}" for line in resolved_lines(scene)])

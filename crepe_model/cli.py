@@ -15,7 +15,7 @@ from typing import NoReturn
 
 from tqdm import tqdm
 
-from .errors import CrepeError, UserInterruptError
+from .errors import CrepeError, SimulationError, UserInterruptError
 
 STOPPED_BY = [signal.SIGINT]  # the signal that stopped the command (SIGINT or SIGTERM)
 
@@ -63,11 +63,17 @@ def command_run(args: argparse.Namespace) -> None:
 
 def command_check(args: argparse.Namespace) -> None:
     """What a scene will run and cost, before running it."""
-    from .check import check_scene, format_check
+    from .check import calibration_failure, check_scene, format_check
     from .scene import load_scene, parse_override_args
 
     scene = load_scene(args.scene, parse_override_args(args.set))
-    print(format_check(scene, check_scene(scene, args.calibration_steps)))
+    check = check_scene(scene, args.calibration_steps)
+    print(format_check(scene, check), flush=True)
+    if check.failure is None:
+        return
+    if check.time_step_given:
+        raise SimulationError(calibration_failure(check))
+    warnings.warn(calibration_failure(check), RuntimeWarning, stacklevel=1)
 
 
 def command_demo(args: argparse.Namespace) -> None:
@@ -213,21 +219,27 @@ def command_compare(args: argparse.Namespace) -> None:
 def dry_run(sweep, out: Path) -> int:
     """What a sweep would run: each distinct scene, stored or to run, and the creping time of
     those to run from a calibration run of each (``crepe check``); nothing is written."""
-    from .check import check_scene
+    from .check import calibration_failure, check_scene
     from .scene import load_scene
     from .sweep import planned_points
 
     todo, done = planned_points(sweep, out / "points")
-    creping = 0.0
+    creping, failed = 0.0, 0
     for key, point in todo:
         check = check_scene(load_scene(sweep.base, point))
+        if check.failure is not None:
+            failed += 1
+            print(f"to run  {key}  {json.dumps(point)}  calibration run failed: "
+                  f"{calibration_failure(check)}")
+            continue
         creping += check.creping_wall_time
         print(f"to run  {key}  {json.dumps(point)}  creping about {check.creping_wall_time:.3g} s")
     for key, record in done.items():
         print(f"stored  {key}  {json.dumps(record['overrides'])}")
     tensile = ("; the tensile tests are not estimated"
                if load_scene(sweep.base).tensile_test is not None else "")
-    print(f"creping of the points to run: about {creping:.3g} s of one core{tensile}")
+    unknown = f" ({failed} not estimated: their calibration run failed)" if failed else ""
+    print(f"creping of the points to run: about {creping:.3g} s of one core{unknown}{tensile}")
     print(f"points: total {len(todo) + len(done)}, to compute {len(todo)}, cached {len(done)}")
     return 0
 

@@ -303,6 +303,17 @@ def _at_least(minimum: int) -> Check:
     return check
 
 
+SUBLAYERS_MAX = 1000
+
+
+def _sublayers(value: float) -> str | None:
+    if 2 <= value <= SUBLAYERS_MAX:
+        return None
+    return (f"must be an integer in [2, {SUBLAYERS_MAX}] (the thesis takes 20; the sublayer "
+            "stresses of eqs. 3.2-3.6 converge long before, and each adds a stress update to "
+            "every link and step)")
+
+
 def _meant_with_unit(raw: object, spec: Field) -> str:
     """For a bare number out of range that would be in range in the unit of the messages'
     example (``angle = 90``, read as 90 rad): a hint that it was read in SI; else empty."""
@@ -350,7 +361,7 @@ SCHEMA: dict[str, Table] = {
         fields={
             "plastic_modulus": Field(PRESSURE, REQUIRED, _non_negative),  # <= youngs_modulus
             "yield_stress": Field(PRESSURE, REQUIRED, _positive),
-            "sublayers": Field(INTEGER, 20, _at_least(2)),
+            "sublayers": Field(INTEGER, 20, _sublayers),
         },
     ),
     "adhesive": Table(
@@ -448,6 +459,41 @@ _INT_RE = re.compile(r"^\s*[+-]?\d+\s*$")
 
 
 # --------------------------------------------------------------------------- public API
+
+
+PULL_PARTICLE_STEPS_MAX = 1e12
+"""A given pulling speed whose pull would take more particle-steps than this (hours to days
+at tens of ns each) is refused: it is almost always a lab speed (mm/min) typed in."""
+
+
+def pull_speed_problem(speed: float, stop_stress_ratio: float, web: WebSpec, particles: int,
+                       creping_ratio: float) -> str | None:
+    """Why a given tensile-test pulling speed cannot give a tensile test, or None. Too fast:
+    the stress wave a grip at speed V sends into a straight stretch of the sheet, sqrt(E rho)
+    V (rho c V, c = sqrt(E/rho)), reaches the stop stress by itself. Too slow: the pull, about
+    (creping ratio + stop strain) x L0 long, on steps no longer than the axial limit a0/c,
+    would take more than PULL_PARTICLE_STEPS_MAX particle-steps."""
+    stop_stress = stop_stress_ratio * web.plasticity.yield_stress
+    impedance = math.sqrt(web.youngs_modulus * web.density)
+    fastest = stop_stress / impedance
+    if speed >= fastest:
+        return (f"must be below {fastest:.3g} m/s: at {speed:.3g} m/s the stress wave the grip "
+                "sends into a straight stretch of the sheet, sqrt(E rho) V, already reaches the "
+                f"stop stress ({stop_stress / 1e6:.3g} MPa): an impact, not a tensile test. "
+                'pulling_speed = "auto" finds a quasi-static speed')
+    wave_speed = math.sqrt(web.youngs_modulus / web.density)
+    spacing = web.length / (particles - 1)
+    travel = (creping_ratio + stop_stress / web.youngs_modulus) * web.length
+    particle_steps = particles * travel / speed * wave_speed / spacing
+    if particle_steps <= PULL_PARTICLE_STEPS_MAX:
+        return None
+    slowest = speed * particle_steps / PULL_PARTICLE_STEPS_MAX
+    return (f"too slow: a pull of about {travel * 1e3:.3g} mm at {speed:.3g} m/s would take "
+            f"at least {particle_steps:.2g} particle-steps (on steps no longer than the axial "
+            f"limit a0/c = {spacing / wave_speed:.3g} s), more than the "
+            f"{PULL_PARTICLE_STEPS_MAX:.0e} a test may take (11 h at 40 ns each); give at least "
+            f"{slowest:.3g} m/s. The simulated sheet is quasi-static at m/s speeds, far above "
+            'a lab tester\'s mm/min: pulling_speed = "auto" shows it')
 
 
 def sheet_from_basis_weight(basis_weight):
@@ -833,7 +879,8 @@ class _Loader:
                     "tensile_test", None,
                     "needs [web.plasticity]: the test stops at stop_stress_ratio x yield_stress",
                 )
-            tensile_test = TensileTestSpec(**values["tensile_test"])
+            tensile_test = self._tensile_test(values["tensile_test"], raw["tensile_test"], web,
+                                              numerics, process)
         layers = None
         if "layers" in values:
             layers = self._layers(values["layers"], web, axial_stiffness, tensile_test)
@@ -1027,6 +1074,25 @@ class _Loader:
                 raw["plastic_modulus"], related=("youngs_modulus",),
             )
         return PlasticitySpec(**v)
+
+    def _tensile_test(self, v: dict, raw: dict, web: WebSpec, numerics: NumericsSpec,
+                      process: ProcessSpec) -> TensileTestSpec:
+        """The test must be able to end: a perfectly plastic web (E2 = 0) carries no more than
+        sigma_y; and a given pulling speed must be a tensile test (:func:`pull_speed_problem`)."""
+        plasticity = web.plasticity
+        if plasticity.plastic_modulus == 0.0 and v["stop_stress_ratio"] >= 1.0:
+            raise self.error(
+                "tensile_test", "stop_stress_ratio",
+                "must be < 1 with [web.plasticity] plastic_modulus = 0: a perfectly plastic "
+                "web carries no more than the yield stress, so the test could never stop",
+                raw.get("stop_stress_ratio", v["stop_stress_ratio"]),
+            )
+        if v["pulling_speed"] is not None:
+            problem = pull_speed_problem(v["pulling_speed"], v["stop_stress_ratio"], web,
+                                         numerics.particles, process.creping_ratio or 0.0)
+            if problem:
+                raise self.error("tensile_test", "pulling_speed", problem, raw["pulling_speed"])
+        return TensileTestSpec(**v)
 
     def _layers(self, v: dict, web: WebSpec, axial_stiffness: float,
                 tensile_test: TensileTestSpec | None) -> LayersSpec:

@@ -13,7 +13,7 @@ from .effects.bending import apply_bending
 from .effects.interlayer import broken_fraction
 from .effects.plasticity import apply_plastic_axial, apply_plastic_bending, state_arrays
 from .effects.self_contact import apply_self_contact, grown
-from .energy import energy_balance_error
+from .energy import energy_balance, energy_balance_error, energy_balance_scale
 from .errors import InstabilityError, SimulationError, UserInterruptError
 from .integrator import (
     ENERGY_COLUMNS,
@@ -149,7 +149,8 @@ reaching the blow-up speed."""
 
 def check_energy(recorder, system: ParticleSystem, clock: Clock, dt: float,
                  limit: StepLimit) -> None:
-    """Stop the run when its energy balance has broken down, saying where and why."""
+    """Stop the run when its energy balance has broken down, saying when (the first record
+    past the guard), where (the shortest link and its particles) and why."""
     rows = int(recorder.count[0])
     if rows < 2:
         return
@@ -157,21 +158,26 @@ def check_energy(recorder, system: ParticleSystem, clock: Clock, dt: float,
     error = energy_balance_error(energies)
     if error <= ENERGY_GUARD:
         return
+    residual = np.abs(energy_balance(energies)) / energy_balance_scale(energies)
+    broken = float(recorder.time[int(np.argmax(residual > ENERGY_GUARD))])
     pos = system.particles.pos
-    ratios = np.hypot(*(pos[system.axial.second] - pos[system.axial.first]).T) / (
-        system.axial.rest_length)
+    first, second = system.axial.first, system.axial.second
+    ratios = np.hypot(*(pos[second] - pos[first]).T) / system.axial.rest_length
     shortest = int(np.argmin(ratios))
     ratio = float(ratios[shortest])
+    i, j = int(first[shortest]), int(second[shortest])
     lowered = ""
     if ratio < 1.0:
         compressed = stability_limit(system, ratio).limit
         lowered = (f"; links that short would bring the limit down to {compressed:.4g} s (the "
                    "bending stiffness grows as (a0/l)^3 and its dashpots as a0/l)")
     raise InstabilityError(
-        f"energy balance broken by t = {clock.time[0]:.6g} s: the residual is {error:.0%} of "
-        f"the work done, so the explicit step (time_step = {dt:.4g} s, {dt / limit.limit:.0%} "
-        f"of the stability limit {limit.limit:.4g} s of the undeformed web) has become "
-        f"unstable somewhere; the shortest link, {shortest}, is at {ratio:.0%} of its rest "
+        f"energy balance broken at step {round(broken / dt)} (t = {broken:.6g} s, the first "
+        f"record past {ENERGY_GUARD:.0%}; stopped at t = {clock.time[0]:.6g} s): the residual "
+        f"reached {error:.0%} of the work done, so the explicit step (time_step = {dt:.4g} s, "
+        f"{dt / limit.limit:.0%} of the stability limit {limit.limit:.4g} s of the undeformed "
+        f"web) has become unstable somewhere; the shortest link, {shortest} between particles "
+        f"{i} and {j} (at ({pos[i, 0]:.4g}, {pos[i, 1]:.4g}) m), is at {ratio:.0%} of its rest "
         f"length{lowered}. Reduce time_step (time_step = \"auto\" restarts at half the step "
         f"when this happens, up to {AUTO_RESTARTS} times)"
     )

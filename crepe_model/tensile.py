@@ -30,6 +30,7 @@ import copy
 import os
 import threading
 import time
+import warnings
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -266,6 +267,20 @@ def relax(sheet: ParticleSystem, scene: Scene, chunk: float, dt, limit) -> tuple
     return kinetic / max(peak, 1e-300), elapsed
 
 
+def warn_unless_at_rest(residual: float, relaxation: float, dt: float, source: str) -> None:
+    """A sheet still moving after its relaxation is pulled with that motion in its curve."""
+    if residual <= RELAXED:
+        return
+    chunk = relaxation / MAX_RELAXATIONS
+    short = (f"; it is shorter than the step, {dt:.3g} s, so nothing relaxed" if chunk < dt
+             else "")
+    warnings.warn(
+        f"{source}: the creped sheet was not at rest after {relaxation:.3g} s of relaxation (its "
+        f"kinetic energy was {residual:.2g} of its peak, above {RELAXED:g}); the test pulls it "
+        f"moving. Raise [tensile_test] relaxation_time ({chunk:.3g} s, repeated "
+        f"{MAX_RELAXATIONS} times){short}", RuntimeWarning, stacklevel=2)
+
+
 PULL_THREADS = "CREPE_MODEL_PULL_THREADS"
 """Environment variable: how many threads the automatic test's first three pulls share
 (default: the cores this process may use, at most 2: the slowest pull on one, the other two
@@ -491,6 +506,7 @@ def relaxed_sheet(system: ParticleSystem, scene: Scene) -> RelaxedSheet:
     # a quasi-static test of its own: the automatic step, not the creping one
     dt, limit = choose_time_step(sheet, None)
     residual, relaxation = relax(sheet, scene, scene.tensile_test.relaxation_time, dt, limit)
+    warn_unless_at_rest(residual, relaxation, dt, scene.source)
     sheet.particles.pos[:] = turn_onto_x(sheet.particles.pos)
     sheet.particles.vel[:] = 0.0
     sheet.particles.free[[0, -1]] = 0

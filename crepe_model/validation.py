@@ -24,7 +24,7 @@ from .effects.plasticity import make_plasticity
 from .effects.relaxation import BackgroundDamping
 from .errors import CrepeError
 from .integrator import Particles
-from .scene import Scene, scene_from_dict
+from .scene import SUBLAYERS_MAX, Scene, scene_from_dict
 from .simulate import internal_forces, run_scene, run_system
 from .system import ChainProperties, ParticleSystem, chain_elements
 from .timestep import choose_time_step, stability_limit
@@ -86,6 +86,8 @@ class Parameter:
         if self.high == math.inf:
             return f"{kind}{'>=' if self.low_included else '>'} {self.low:g}{unit}"
         opening = "[" if self.low_included else "("
+        if self.integer:  # the largest integer below high is allowed
+            return f"{kind}in {opening}{self.low:g}, {math.ceil(self.high) - 1:g}]{unit}"
         return f"{kind}in {opening}{self.low:g}, {self.high:g}){unit}"
 
     def read(self, name: str, raw: str) -> float:
@@ -309,7 +311,7 @@ CANTILEVER_PARAMETERS = {
     "plastic_modulus": Parameter(2e9, unit="Pa", low_included=True),  # <= youngs_modulus
     "yield_stress": Parameter(10e6, unit="Pa"),
     "particles": Parameter(201, 3, integer=True, low_included=True),
-    "sublayers": Parameter(20, 2, integer=True, low_included=True),
+    "sublayers": Parameter(20, 2, SUBLAYERS_MAX + 1, integer=True, low_included=True),
     "density": Parameter(3000.0, unit="kg/m3"), "max_deflection": Parameter(0.6e-3, unit="m"),
     "increments": Parameter(60, 1, integer=True, low_included=True),
     "hold": Parameter(1.5, meaning="periods of the first mode each increment is held"),

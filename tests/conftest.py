@@ -171,6 +171,20 @@ def _toml_value(value: object) -> str:
     return repr(value)
 
 
+def unstable_plastic_dict() -> dict:
+    """A soft plastic web (creping_dict's, 20 us) at 0.95 x the stability limit of its rest
+    geometry: it goes unstable once yielded links have shortened (test_plasticity)."""
+    from crepe_model.scene import scene_from_dict
+    from crepe_model.system import build_creping_system
+    from crepe_model.timestep import stability_limit
+
+    data = creping_dict(duration="20 us")
+    data["web"]["plasticity"] = {"plastic_modulus": "20 MPa", "yield_stress": "5 MPa"}
+    limit = stability_limit(build_creping_system(scene_from_dict(data))).limit
+    data["numerics"]["time_step"] = 0.95 * limit
+    return data
+
+
 def to_toml(data: dict) -> str:
     """Minimal TOML writer for tables of scalars (one level of sub-tables)."""
     lines: list[str] = []

@@ -266,3 +266,31 @@ def test_a_web_that_goes_into_the_blade_is_warned_about():
     with pytest.warns(UserWarning, match=r"into the blade: \[blade\] contact_stiffness"):
         outcome = crepe_model.run(data, progress=False)
     assert outcome.summary["max_blade_penetration"] > 0.5 * 50e-6
+
+
+def test_a_run_refused_before_its_first_step_shows_no_progress_bar(tmp_path):
+    """The bar drew an empty 0/1 line above a refusal that came from building the system."""
+    from conftest import crepe, small_scene_toml
+
+    path = tmp_path / "fast.toml"
+    path.write_text(small_scene_toml(numerics_extra='time_step = "1 us"'))
+    done = crepe("run", path, "-o", tmp_path / "out")
+    assert done.returncode == 2 and "stability limit" in done.stderr
+    assert "step/s" not in done.stderr and "0/1" not in done.stderr, done.stderr
+
+
+def test_the_collapse_message_shows_a_link_far_below_one_percent():
+    """A link at 0.4% of its rest length was shown as "0%" of it."""
+    from crepe_model.integrator import Clock
+    from crepe_model.simulate import collapse_message
+    from crepe_model.system import build_creping_system
+
+    system = build_creping_system(scene_from_dict(creping_dict()))
+    i, j = int(system.axial.first[7]), int(system.axial.second[7])
+    rest = float(system.axial.rest_length[7])
+    shift = system.particles.pos[j] - system.particles.pos[i]
+    system.particles.pos[j:] -= shift * (1.0 - 0.004 * rest / np.hypot(*shift))
+    clock = Clock(1e-9, np.zeros(1), np.zeros(1, np.int64), np.array([7, 1234]), 1e3, 1.0)
+    message = collapse_message(system, clock, 1e-9)
+    assert message.startswith("web collapsed at step 1234 (t = 1.234e-06 s): link 7 between "
+                              f"particles {i} and {j} is 0.400% of its rest length")

@@ -6,7 +6,7 @@ import subprocess
 import sys
 
 import pytest
-from conftest import crepe, creping_dict, small_scene_toml, to_toml
+from conftest import crepe, small_scene_toml, to_toml
 
 from crepe_model.cli import main
 
@@ -319,14 +319,9 @@ def test_unit_eval_shows_the_inputs_it_computed_at():
 
 def test_a_failed_run_keeps_what_it_computed(tmp_path):
     # the plastic scene of test_plasticity that goes unstable once yielded links shorten
-    from crepe_model.scene import scene_from_dict
-    from crepe_model.system import build_creping_system
-    from crepe_model.timestep import stability_limit
+    from conftest import unstable_plastic_dict
 
-    data = creping_dict(duration="20 us")
-    data["web"]["plasticity"] = {"plastic_modulus": "20 MPa", "yield_stress": "5 MPa"}
-    limit = stability_limit(build_creping_system(scene_from_dict(data))).limit
-    data["numerics"]["time_step"] = 0.95 * limit
+    data = unstable_plastic_dict()
     path = tmp_path / "soft.toml"
     path.write_text(to_toml(data))
     out = tmp_path / "out"
@@ -339,7 +334,7 @@ def test_a_failed_run_keeps_what_it_computed(tmp_path):
     assert (out / "run.h5").read_bytes() == b"an earlier good run"
     failed = json.loads((out / "failed" / "summary.json").read_text())
     assert "energy balance broken" in failed["error"]
-    assert 0 < failed["steps"] < round(20e-6 / (0.95 * limit))
+    assert 0 < failed["steps"] < round(20e-6 / data["numerics"]["time_step"])
     plotted = crepe("plot", str(out / "failed"))
     assert plotted.returncode == 0, plotted.stderr
     assert (out / "failed" / "snapshots.png").stat().st_size > 0

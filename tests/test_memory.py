@@ -125,3 +125,42 @@ def test_check_says_what_sets_the_automatic_step():
     elastic = scene_from_dict({k: v for k, v in creping_dict().items() if k != "self_contact"})
     report = format_check(elastic, check_scene(elastic, calibration_steps=10))
     assert f'("auto": {SAFETY} x the limit)' in report
+
+
+def unstable_plastic_scene(tmp_path, step_given: bool = True) -> Path:
+    from conftest import to_toml, unstable_plastic_dict
+
+    data = unstable_plastic_dict()
+    if not step_given:
+        data["numerics"]["time_step"] = "auto"
+    path = tmp_path / "unstable.toml"
+    path.write_text(to_toml(data))
+    return path
+
+
+def test_check_reports_a_calibration_run_that_goes_unstable(tmp_path):
+    # it printed nothing but the instability: not the step, the memory or the scene
+    from conftest import crepe
+
+    done = crepe("check", unstable_plastic_scene(tmp_path))
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert "time step: " in done.stdout and "the resolved scene" in done.stdout
+    assert "cost: not measured: the calibration run of 7916 steps went wrong" in done.stdout
+    assert "error: the run will fail the same way: energy balance broken" in done.stderr
+
+
+def test_check_warns_that_an_automatic_step_restarts_after_an_unstable_calibration(
+        tmp_path, monkeypatch, capsys):
+    from crepe_model import check
+    from crepe_model.cli import main
+    from crepe_model.errors import InstabilityError
+
+    def unstable(*args, **kwargs):
+        raise InstabilityError("numerical blow-up at step 7")
+
+    monkeypatch.setattr(check, "run_system", unstable)
+    assert main(["check", str(unstable_plastic_scene(tmp_path, step_given=False))]) == 0
+    shown = capsys.readouterr()
+    assert "cost: not measured" in shown.out
+    assert ("numerical blow-up at step 7; the run restarts at half the automatic step, up to 3 "
+            "times") in shown.err

@@ -5,7 +5,7 @@ import re
 
 import numpy as np
 import pytest
-from conftest import creping_dict
+from conftest import creping_dict, unstable_plastic_dict
 
 from crepe_model.effects import ledger
 from crepe_model.effects.axial import make_axial_links
@@ -20,8 +20,6 @@ from crepe_model.errors import SimulationError
 from crepe_model.results import energy_balance_error
 from crepe_model.scene import scene_from_dict
 from crepe_model.simulate import run_scene
-from crepe_model.system import build_creping_system
-from crepe_model.timestep import stability_limit
 
 E1, E2, SY = 1e9, 1e8, 3e7
 H = E1 * E2 / (E1 - E2)
@@ -123,11 +121,9 @@ def test_e2_equal_e1_reproduces_the_elastic_engine(elastic_and_equal_moduli):
 
 
 def test_unstable_plastic_step_is_stopped_by_the_energy_guard():
-    data = creping_dict(duration="20 us")
-    data["web"]["plasticity"] = {"plastic_modulus": "20 MPa", "yield_stress": "5 MPa"}
-    limit = stability_limit(build_creping_system(scene_from_dict(data))).limit
     # below the limit of the rest geometry, but unstable once yielded links have shortened
-    data["numerics"]["time_step"] = 0.95 * limit
+    data = unstable_plastic_dict()
+    limit = data["numerics"]["time_step"] / 0.95
     with pytest.raises(SimulationError, match="energy balance broken .* shortest link") as info:
         run_scene(scene_from_dict(data))
     # the message says why: the step against the rest limit, and the limit of links that short
@@ -135,6 +131,15 @@ def test_unstable_plastic_step_is_stopped_by_the_energy_guard():
     assert f"95% of the stability limit {limit:.4g} s of the undeformed web" in message
     lowered = float(re.search(r"bring the limit down to (\S+) s", message).group(1))
     assert lowered < 0.95 * limit
+    # when: the first record past the guard, its step, and where the run stopped after it
+    found = re.search(r"broken at step (\d+) \(t = (\S+) s, the first record past 5%; "
+                      r"stopped at t = (\S+) s\)", message)
+    step, broken, stopped = int(found.group(1)), float(found.group(2)), float(found.group(3))
+    assert step == round(broken / (0.95 * limit)) and 0.0 < broken <= stopped
+    assert np.isclose(info.value.partial.time, broken, rtol=1e-5).any()  # a record's time
+    # where: the shortest link's particles, which are neighbours
+    i, j = map(int, re.search(r"between particles (\d+) and (\d+)", message).groups())
+    assert j == i + 1
 
 
 def test_plastic_creping_conserves_energy():

@@ -655,6 +655,9 @@ def test_an_override_switches_an_optional_table_on_or_off(tmp_path: Path) -> Non
         ({"blade.angle.x": 1}, ["blade.angle", "not a table"]),
         ({"layers.count": 1}, ["[layers] count", ">= 2"]),
         ({"web.plasticity.yield": 1}, ["[web.plasticity] yield", "unknown key"]),
+        ({"web.plasticity.plastic_modulus": "100 MPa", "web.plasticity.yield_stress": "10 MPa",
+          "web.plasticity.sublayers": 1001},  # it ran: 1001 stress updates a link and step
+         ["[web.plasticity] sublayers = 1001", "an integer in [2, 1000]"]),
         ({"blade.angle": "200 deg"}, ["override blade.angle", '"200 deg"', "(0, 180) deg"]),
         ({"web.plasticity.plastic_modulus": "100 MPa", "web.plasticity.yield_stress": "10 m"},
          # a nested table's unit error names its override too

@@ -88,6 +88,26 @@ def test_a_dry_run_lists_the_points_and_runs_nothing(tmp_path):
     assert sum(line.startswith("stored") for line in after.stdout.splitlines()) == 4
 
 
+def test_a_dry_run_names_a_point_whose_calibration_run_fails(tmp_path):
+    # it added a NaN creping time to the total and printed "creping about nan s"
+    from conftest import to_toml, unstable_plastic_dict
+
+    data = unstable_plastic_dict()
+    (tmp_path / "base.toml").write_text(to_toml(data))
+    sweep = tmp_path / "sweep.toml"
+    unstable = data["numerics"]["time_step"]
+    sweep.write_text(f'base = "base.toml"\n[vary]\n"numerics.time_step" = [1e-9, {unstable!r}]\n')
+    done = crepe("sweep", sweep, "-o", tmp_path / "out", "--dry-run")
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    failed = [line for line in lines if "calibration run failed: the run will fail the same "
+              "way: energy balance broken" in line]
+    assert len(failed) == 1 and repr(unstable) in failed[0]
+    assert sum("creping about" in line for line in lines if line.startswith("to run")) == 1
+    total = next(line for line in lines if line.startswith("creping of the points to run"))
+    assert "(1 not estimated: their calibration run failed)" in total and "nan" not in total
+
+
 def test_bad_sweep_key_is_refused_before_running(tmp_path):
     sweep = make_sweep(tmp_path)
     sweep.write_text(SWEEP.replace("blade.angle", "blade.angel"))

@@ -526,3 +526,45 @@ def test_the_summary_says_how_long_the_relaxation_took(tested):
     assert digest["relaxation_time"] == pytest.approx(tested.tensile.relaxation_time)
     assert digest["relaxation_time"] >= chunk * (1 - 1e-9)  # whole chunks of it
     assert digest["relaxation_wall_time"] > 0.0
+
+
+def test_a_sheet_not_at_rest_after_its_relaxation_is_warned_of():
+    from crepe_model.simulate import run_system
+    from crepe_model.tensile import relaxed_sheet
+    from crepe_model.timestep import choose_time_step
+
+    # relaxation chunks shorter than the sheet's step relax nothing
+    scene = load_scene(SCENE, {"numerics.duration": "30 us",
+                               "tensile_test.relaxation_time": "1e-12 s"})
+    system = build_creping_system(scene)
+    dt, limit = choose_time_step(system, 1e-9)
+    run_system(system, scene, 30e-6, dt, limit, 1e-7, 1e-5)
+    with pytest.warns(RuntimeWarning, match=r"not at rest after 2e-11 s of relaxation .*"
+                      r"Raise \[tensile_test\] relaxation_time \(1e-12 s, repeated 20 times\); "
+                      r"it is shorter than the step"):
+        ready = relaxed_sheet(system, scene)
+    assert ready.residual_kinetic_fraction > 1e-4
+
+
+@pytest.mark.parametrize(("overrides", "message"), [
+    ({"tensile_test.pulling_speed": "16 m/s"},
+     r'pulling_speed = "16 m/s": must be below 12.7 m/s: .* sqrt\(E rho\) V, already reaches '
+     r"the stop stress \(9 MPa\): an impact"),
+    ({"tensile_test.pulling_speed": "1e-9 m/s"},
+     r'pulling_speed = "1e-9 m/s": too slow: a pull of about 0.836 mm at 1e-09 m/s would take '
+     r"at least 1.2e\+16 particle-steps .*give at least 1.19e-05 m/s"),
+    ({"web.plasticity.plastic_modulus": 0, "tensile_test.stop_stress_ratio": 1},
+     r"stop_stress_ratio = 1: must be < 1 with \[web.plasticity\] plastic_modulus = 0"),
+])
+def test_a_tensile_test_that_cannot_be_one_is_refused(overrides, message):
+    from crepe_model.errors import SceneError
+
+    with pytest.raises(SceneError, match=message):
+        load_scene(SCENE, overrides)
+
+
+def test_pulling_speeds_inside_the_bounds_are_taken():
+    # the fastest and slowest speeds the two refusals above allow, and a lab speed
+    for speed in ("12 m/s", "25 mm/min", "2e-5 m/s"):
+        scene = load_scene(SCENE, {"tensile_test.pulling_speed": speed})
+        assert scene.tensile_test.pulling_speed > 0.0

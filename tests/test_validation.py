@@ -107,7 +107,8 @@ def test_buckle_delamination_other_mode_mixities(mode_ratio):
     ("buckle-delamination", {"strain": 0.005}, ["strain = 0.005", "buckling strain", "0.008225"]),
     ("buckle-delamination", {"half_width": 60.0}, ["half_width = 60", "length/2 = 50"]),
     ("buckle-delamination", {"mode_ratio": -1.0}, ["mode_ratio=-1", "> 0"]),
-    ("cantilever", {"sublayers": 0.0}, ["sublayers=0", "integer >= 2"]),
+    ("cantilever", {"sublayers": 0.0}, ["sublayers=0", "integer in [2, 1000]"]),
+    ("cantilever", {"sublayers": 1001.0}, ["sublayers=1001", "integer in [2, 1000]"]),
     ("cantilever", {"yield_stress": -1.0}, ["yield_stress=-1", "> 0 Pa"]),
     ("cantilever", {"plastic_modulus": 2e10}, ["plastic_modulus", "youngs_modulus (1e+10 Pa)"]),
     # 0.6 mm in 5 steps of 0.12 mm: no sample below 0.8 x the yield deflection 0.104 mm, so the

@@ -29,6 +29,7 @@ __all__ = [
     "animate",
     "plot_all",
     "plot_energy",
+    "plot_inhomogeneity",
     "plot_snapshots",
     "plot_spectrum",
     "plot_traces",
@@ -388,11 +389,64 @@ def paletted(frames: list[np.ndarray]):
     return images
 
 
+INHOMOGENEITY = (  # scene table, stored property, its label, factor to the shown unit
+    ("basis_weight_variation", "basis_weight", "basis weight (g/m2)", 1e3),
+    ("adhesive.variation", "mode_I_energy", "G_IC (N/m)", 1.0),
+    ("forming_fabric", "rest_position", "height on the forming fabric (um)", 1e6),
+)
+
+
+def _has_table(scene: dict, table: str) -> bool:
+    """Whether the resolved scene dict holds ``table`` ("adhesive.variation": nested)."""
+    head, _, nested = table.partition(".")
+    content = scene.get(head)
+    return isinstance(content, dict) and (not nested or isinstance(content.get(nested), dict))
+
+
+def plot_inhomogeneity(data: RunData, out_dir: Path) -> list[Path]:
+    """Where the crepe formed against what the scene varies along the web (Chapter 4): the
+    final web on the blade in face coordinates (s along the face from the tip, z into the
+    pocket, as the profile of Sec. 2.3.4), each particle of the bottom layer coloured by its
+    basis weight (Sec. 4.3), G_IC (eq. 4.1) or height on the forming fabric (Sec. 4.2) ->
+    ``inhomogeneity.png``. Nothing for a homogeneous web or a run file without them."""
+    shown = [(name, label, scale) for table, name, label, scale in INHOMOGENEITY
+             if _has_table(data.scene, table) and name in data.properties]
+    if not shown:
+        return []
+    layers = data.scene.get("layers", {}).get("count", 1)
+    n = data.final_position.shape[0] // layers
+    tip, along, normal, _ = _blade(data)
+    rel = np.asarray(data.final_position[:n]) - tip
+    s, z = rel @ along, rel @ normal
+    keep = ~np.asarray(data.final_bonded[:n], dtype=bool) & (s >= 0.0)
+    fig = _figure(7.5, 2.3 * len(shown) + 0.4)
+    rows = [fig.add_subplot(len(shown), 1, row + 1) for row in range(len(shown))]
+    rows[-1].set_xlabel("s, along the blade face from the tip (mm)")
+    for ax, (name, label, scale) in zip(rows, shown, strict=True):
+        values = np.asarray(data.properties[name])[:n]
+        values = values[:, 1] if values.ndim == 2 else values
+        if not keep.any():
+            _message(ax, "no debonded web on the blade")
+            continue
+        ax.plot(np.where(keep, s, np.nan) * MM, np.where(keep, z, np.nan) * MM, color="0.7",
+                lw=0.5, zorder=1)
+        points = ax.scatter(s[keep] * MM, z[keep] * MM, c=values[keep] * scale, s=6,
+                            cmap="viridis", linewidths=0, zorder=2)
+        fig.colorbar(points, ax=ax, label=label, pad=0.01)
+        ax.axhline(0.0, color=BLADE_COLOUR, lw=1.5, zorder=0)
+        ax.set_ylabel("z (mm)")
+        ax.set_title(f"final crepe on the blade face (z exaggerated), coloured by {label}",
+                     fontsize=9)
+    fig.tight_layout()
+    return [_save(fig, Path(out_dir) / "inhomogeneity.png")]
+
+
 def plot_all(data: RunData, out_dir: Path) -> list[Path]:
     """All figures and the animation; returns the written paths."""
     out_dir = Path(out_dir)
     paths: list[Path] = []
-    for make in (plot_snapshots, plot_traces, plot_spectrum, plot_energy, plot_tensile, animate):
+    for make in (plot_snapshots, plot_traces, plot_spectrum, plot_energy, plot_tensile,
+                 plot_inhomogeneity, animate):
         paths.extend(make(data, out_dir))
     return paths
 

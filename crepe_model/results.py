@@ -47,6 +47,7 @@ from .energy import (
 from .errors import CrepeError
 from .scene import resolved_dict, scene_hash
 from .simulate import RunResult
+from .system import PROPERTY_UNITS, particle_properties
 
 __all__ = [
     "ANALYSIS_ARRAYS",
@@ -131,6 +132,7 @@ class RunData:
     run: dict[str, Any] = field(default_factory=dict)  # run metadata, effects as list[str]
     tensile: dict[str, Any] = field(default_factory=dict)  # [tensile_test]: curve, shapes
     final_plastic: dict[str, np.ndarray] = field(default_factory=dict)  # [web.plasticity]
+    properties: dict[str, np.ndarray] = field(default_factory=dict)  # particle_properties
     path: Path | None = None
 
     def __repr__(self) -> str:
@@ -294,6 +296,8 @@ def save_run(result: RunResult, analysis: object | None, directory: Path) -> Pat
         box = web.create_group("box")
         box.attrs["dimension"] = 2
         box.attrs["boundary"] = _strings(["none", "none"])
+        for name, value in particle_properties(result.scene).items():  # time-independent
+            web.create_dataset(name, data=value).attrs["unit"] = PROPERTY_UNITS[name]
         snap_t = np.asarray(result.snapshot_time, dtype=float)
         _write_series(web, "position", snap_t,
                       np.asarray(result.snapshot_position, dtype=float), dt)
@@ -400,6 +404,7 @@ def _read_run(f: h5py.File, path: Path) -> RunData:
     if "tensile" in f:
         tensile = {k: _plain(v) for k, v in f["tensile"].attrs.items()}
         tensile.update({name: ds[()] for name, ds in f["tensile"].items()})
+    properties = {name: item[()] for name, item in web.items() if isinstance(item, h5py.Dataset)}
     plastic = f.get("final/plastic")
     final_plastic = {name: ds[()] for name, ds in plastic.items()} if plastic else {}
     return RunData(
@@ -418,6 +423,7 @@ def _read_run(f: h5py.File, path: Path) -> RunData:
         run=run,
         tensile=tensile,
         final_plastic=final_plastic,
+        properties=properties,
         path=path,
     )
 

@@ -155,6 +155,33 @@ def adhesion_energies(scene: Scene, n: int) -> tuple[np.ndarray, np.ndarray]:
                  for g in (adhesive.mode_I_energy, adhesive.mode_II_energy))
 
 
+PROPERTY_UNITS = {
+    "thickness": "m", "density": "kg m-3", "basis_weight": "kg m-2",
+    "mode_I_energy": "N m-1", "mode_II_energy": "N m-1", "rest_position": "m",
+}
+"""The per-particle properties :func:`particle_properties` gives, with their SI units."""
+
+
+def particle_properties(scene: Scene) -> dict[str, np.ndarray]:
+    """What each particle of every layer is made of, as the run builds it (SI): thickness h,
+    density rho and basis weight rho h (per [basis_weight_variation] region, Sec. 4.3),
+    G_IC and G_IIC of its bond to the Yankee (eq. 4.1; 0 above the bottom layer, which alone
+    adheres) and its rest position (N, 2) on the Yankee (the wire mark of Sec. 4.2)."""
+    props = web_chain(scene)
+    n, layers = props.thickness.size, scene.layer_count
+    bottom, _ = initial_shape(scene, props)
+    above = np.zeros((layers - 1) * n)
+    mode_i, mode_ii = adhesion_energies(scene, n)
+    return {
+        "thickness": np.tile(props.thickness, layers),
+        "density": np.tile(props.density, layers),
+        "basis_weight": np.tile(props.density * props.thickness, layers),
+        "mode_I_energy": np.concatenate([mode_i, above]),
+        "mode_II_energy": np.concatenate([mode_ii, above]),
+        "rest_position": stacked(bottom, scene.web.thickness, layers),
+    }
+
+
 def web_plasticity(scene: Scene, props: ChainProperties, layers: int = 1) -> Plasticity | None:
     """The plastic state of the web's links and triples (every layer alike), or None for an
     elastic web."""

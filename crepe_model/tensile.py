@@ -267,17 +267,23 @@ def relax(sheet: ParticleSystem, scene: Scene, chunk: float, dt, limit) -> tuple
     return kinetic / max(peak, 1e-300), elapsed
 
 
+STILL_MOVING = 1e-2
+"""A sheet whose kinetic energy after its relaxation is above this fraction of its peak is
+still moving (a residual between RELAXED and this, as a Chapter 4 sheet can leave after
+MAX_RELAXATIONS chunks, is at rest for the test)."""
+
+
 def warn_unless_at_rest(residual: float, relaxation: float, dt: float, source: str) -> None:
     """A sheet still moving after its relaxation is pulled with that motion in its curve."""
-    if residual <= RELAXED:
+    if residual <= STILL_MOVING:
         return
     chunk = relaxation / MAX_RELAXATIONS
     short = (f"; it is shorter than the step, {dt:.3g} s, so nothing relaxed" if chunk < dt
              else "")
     warnings.warn(
         f"{source}: the creped sheet was not at rest after {relaxation:.3g} s of relaxation (its "
-        f"kinetic energy was {residual:.2g} of its peak, above {RELAXED:g}); the test pulls it "
-        f"moving. Raise [tensile_test] relaxation_time ({chunk:.3g} s, repeated "
+        f"kinetic energy was {residual:.2g} of its peak, above {STILL_MOVING:g}); the test pulls "
+        f"it moving. Raise [tensile_test] relaxation_time ({chunk:.3g} s, repeated "
         f"{MAX_RELAXATIONS} times){short}", RuntimeWarning, stacklevel=2)
 
 

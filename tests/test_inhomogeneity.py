@@ -220,3 +220,80 @@ def test_inhomogeneous_creping_runs_close_their_energy_balance():
     assert np.isfinite(result.final_position).all()
     assert energy_balance_error(result.energies) < 0.01
     assert result.max_blade_penetration < 1e-3 * s.web.thickness
+
+
+# --------------------------------------------------------------------------- on disk
+
+
+def all_three(**numerics):
+    data = copy.deepcopy(CHAPTER4)
+    data["forming_fabric"] = {"amplitude": "10 um", "wavelength": "200 um"}
+    data["basis_weight_variation"] = {"ratio": 1.5, "length": "1 mm"}
+    data["adhesive"]["variation"] = {"wavelength": "200 um"}
+    data["numerics"].update(numerics)
+    return scene_from_dict(data)
+
+
+def test_the_particle_properties_are_those_the_run_is_built_from():
+    from crepe_model.system import IMPERFECTION, particle_properties
+
+    s = all_three()
+    props = particle_properties(s)
+    system = build_creping_system(s)
+    a0, w = s.rest_spacing, s.web.width
+    assert system.particles.mass == pytest.approx(props["basis_weight"] * a0 * w, rel=1e-12)
+    assert props["basis_weight"] == pytest.approx(props["density"] * props["thickness"])
+    assert sorted(set(np.round(props["basis_weight"] * 1e3, 9))) == [12.0, 18.0]  # g/m2
+    assert props["mode_I_energy"] == pytest.approx(system.cohesive.mode_I_energy, rel=1e-12)
+    assert props["mode_II_energy"] == pytest.approx(system.cohesive.mode_II_energy, rel=1e-12)
+    lift = system.particles.pos - props["rest_position"]
+    assert np.abs(lift[:, 0]).max() == 0.0
+    assert (lift[:, 1] >= 0.0).all() and (lift[:, 1] <= IMPERFECTION * props["thickness"]).all()
+    assert np.ptp(props["rest_position"][:, 1]) == pytest.approx(20e-6, rel=0.05)  # 2 A0
+
+
+def test_layers_repeat_the_web_and_only_the_bottom_one_adheres():
+    from crepe_model.system import particle_properties
+
+    data = copy.deepcopy(CHAPTER4)
+    data["layers"] = {"count": 3}
+    props = particle_properties(scene_from_dict(data))
+    n = 201
+    assert props["thickness"].shape == (3 * n,)
+    assert (props["mode_I_energy"][:n] == 50.0).all() and (props["mode_I_energy"][n:] == 0).all()
+    heights = props["rest_position"][::n, 1]
+    assert np.diff(heights) == pytest.approx(35e-6, rel=1e-6)  # stacked one h apart
+
+
+def test_a_run_file_keeps_the_particle_properties_and_plots_them(tmp_path):
+    import h5py
+
+    from crepe_model.analysis import analyse
+    from crepe_model.plots import plot_all
+    from crepe_model.results import load_run, save_run
+    from crepe_model.system import PROPERTY_UNITS, particle_properties
+
+    s = all_three(duration="20 us")
+    result = run_scene(s)
+    save_run(result, analyse(result), tmp_path)
+    with h5py.File(tmp_path / "run.h5") as f:  # H5MD: time-independent, in the particle group
+        assert f["particles/web/basis_weight"].attrs["unit"] == "kg m-2"
+    data = load_run(tmp_path)
+    expected = particle_properties(s)
+    assert set(data.properties) == set(PROPERTY_UNITS)
+    for name, value in expected.items():
+        np.testing.assert_array_equal(data.properties[name], value)
+    written = [p.name for p in plot_all(data, tmp_path)]
+    assert "inhomogeneity.png" in written
+    assert (tmp_path / "inhomogeneity.png").stat().st_size > 0
+
+
+def test_a_homogeneous_web_has_no_inhomogeneity_figure(tmp_path):
+    from crepe_model.plots import plot_inhomogeneity
+    from crepe_model.results import RunData
+
+    data = RunData(np.zeros(0), np.zeros((0, 3, 2)), np.zeros((0, 3), bool), np.zeros(0), {},
+                   {}, {}, {"web": {}}, np.zeros((3, 2)), np.zeros((3, 2)), np.zeros(3, bool),
+                   {}, properties={"basis_weight": np.ones(3)})
+    assert plot_inhomogeneity(data, tmp_path) == []
+    assert not (tmp_path / "inhomogeneity.png").exists()

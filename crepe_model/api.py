@@ -147,8 +147,8 @@ def save_partial_run(error: SimulationError, out_dir: Path) -> str:
     h5 = save_run(error.partial, analysis, where)
     note = {"interrupted": str(error)} if stopped else {"error": str(error)}
     write_summary(summary(error.partial, analysis) | note, where / "summary.json")
-    told = (f"what was computed up to the {'stop' if stopped else 'failure'} (t = "
-            f"{error.partial.time[-1]:.6g} s) is in {h5}; 'crepe plot {where}' draws it")
+    told = (f"what was computed up to the {'stop' if stopped else 'failure'} is in {h5} (its "
+            f"last record: t = {error.partial.time[-1]:.6g} s); 'crepe plot {where}' draws it")
     if stopped and error.state is not None:
         from .checkpoint import CHECKPOINT, save_checkpoint
 

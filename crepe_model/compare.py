@@ -1,13 +1,13 @@
 """A virtual tensile test next to a laboratory one (Sec. 5.2, Table 5.1, Fig. 5.4).
 
 The laboratory curve is a CSV file: a header row, then one row per sample. The strain and the
-load are the columns so named (the first header holding "strain" or "elongation", the first
-holding "stress" or "tension", else "load" or "force"; without such names, the first two
-columns), each header naming its unit in brackets or parentheses: ``strain [%]`` (or
-``[1]``, ``(mm/mm)``) and either a stress, ``stress [MPa]``, or a tension per width,
-``tension [N/m]``, the unit tissue tests report (ISO 12625). Against a tension the
-simulated stress F/(w h) is compared as the tension F/w = stress x h. Other columns are
-ignored. Rows after the highest load (the break) are left out.
+load are the columns so named (the first header holding the word "strain", else
+"elongation", the first holding "stress" or "tension", else "load" or "force", as whole
+words; without such names, the first two columns), each header naming its unit in brackets
+or parentheses: ``strain [%]`` (or ``[1]``, ``(mm/mm)``) and either a stress,
+``stress [MPa]``, or a tension per width, ``tension [N/m]``, the unit tissue tests report
+(ISO 12625). Against a tension the simulated stress F/(w h) is compared as the tension
+F/w = stress x h. Other columns are ignored. Rows after the highest load (the break) are left out.
 
 The file may be what a tensile tester or a spreadsheet exports: UTF-8 (with or without a
 byte-order mark), UTF-16 (Excel's "Unicode text") or Windows-1252, separated by commas,
@@ -16,10 +16,12 @@ semicolons or tabs; with semicolons or tabs a decimal comma is read as a decimal
 comma found in the header row.
 
 Both curves go through the same definitions (:mod:`crepe_model.tensile`): the initial modulus
-over the samples until the load has risen by 10% of the simulation's stop load, and the strain
+over the samples until the load has risen by 0.03 sigma_y (x h for a tension; a tenth of the
+thesis's stop load, whatever the run's stop_stress_ratio), and the strain
 at which the stop load (stop_stress_ratio x sigma_y, the thesis's stretch) is reached; then
 the strain at the highest load (the laboratory's break) and that load, and the strain of the
-inflection (Fig. 5.4: the lowest tangent modulus), by the noise-aware rule of
+inflection (Fig. 5.4: the first minimum of the tangent modulus, where the stiffness first
+decreases and then increases), by the noise-aware rule of
 :func:`crepe_model.tensile.inflection_strain` (the run's own, found after its grip's
 start-up). A laboratory curve of more than LAB_BINS
 samples is first averaged into LAB_BINS strain bins.
@@ -42,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import CrepeError, SceneError
-from .tensile import inflection_strain, initial_modulus, stop_strain
+from .tensile import FIT_RISE, inflection_strain, initial_modulus, stop_strain
 from .units import DIMENSIONLESS, to_si
 
 STRESS = "[mass]/[length]/[time]**2"
@@ -129,18 +131,20 @@ def lab_number(cell: str, decimal_comma: bool) -> float:
     return float(cell.replace(",", ".") if decimal_comma else cell)
 
 
-STRAIN_NAMES = (("strain", "elongation"),)
+STRAIN_NAMES = (("strain",), ("elongation",))
 LOAD_NAMES = (("stress", "tension"), ("load", "force"))
 """The words that name the strain and the load columns, in order of preference."""
 
 
 def column_index(header: list[str], names: tuple[tuple[str, ...], ...], fallback: int) -> int:
     """The first column whose name holds one of the words of the first group of ``names``
-    that any column holds; ``fallback`` if none does."""
+    that any column holds, as a whole word ("Extension [mm]" is not a tension); ``fallback``
+    if none does."""
     titles = [cell.split("[")[0].split("(")[0].lower() for cell in header]
     for words in names:
+        pattern = re.compile(rf"\b({'|'.join(words)})\b")
         for index, title in enumerate(titles):
-            if any(word in title for word in words):
+            if pattern.search(title):
                 return index
     return fallback
 
@@ -201,6 +205,9 @@ def binned(curve: Curve, bins: int = LAB_BINS) -> Curve:
 
 def simulated_curve(tensile: dict, scene: dict, dimension: str) -> Curve:
     """The virtual test of a saved run as a stress, or as a tension F/w = stress x h."""
+    if not tensile and "tensile_test" in scene:
+        raise CrepeError("the run has no tensile curve: it stopped before its tensile test "
+                         "ended (a failed or interrupted run); compare a finished run")
     if not tensile:
         raise CrepeError("the run has no tensile test: add [tensile_test] to its scene")
     strain = np.asarray(tensile["strain"], dtype=float)
@@ -216,11 +223,19 @@ def stop_load(scene: dict, dimension: str) -> float:
     return stress if dimension == STRESS else stress * float(scene["web"]["thickness"])
 
 
-def figures(curve: Curve, stop: float, inflection: float | None = None) -> CurveFigures:
+def fit_rise(scene: dict, dimension: str) -> float:
+    """The load rise the initial modulus is fitted over: FIT_RISE x sigma_y (x h for a
+    tension), the simulation's, for both curves."""
+    stress = FIT_RISE * scene["web"]["plasticity"]["yield_stress"]
+    return stress if dimension == STRESS else stress * float(scene["web"]["thickness"])
+
+
+def figures(curve: Curve, stop: float, rise: float,
+            inflection: float | None = None) -> CurveFigures:
     """The definitions of :mod:`crepe_model.tensile` applied to a curve (``inflection``: one
     already found, as a run's own)."""
     return CurveFigures(
-        initial_modulus=initial_modulus(curve.strain, curve.load, stop),
+        initial_modulus=initial_modulus(curve.strain, curve.load, rise),
         stretch=stop_strain(curve.strain, curve.load, stop),
         end_strain=float(curve.strain[-1]),
         peak_load=float(curve.load.max()),
@@ -267,9 +282,9 @@ def compare(tensile: dict, scene: dict, lab_paths: str | Path | Sequence[str | P
     labs = read_specimens(paths)
     dimension = labs[0].dimension
     simulated = simulated_curve(tensile, scene, dimension)
-    stop = stop_load(scene, dimension)
-    sim_figures = figures(simulated, stop, tensile.get("inflection_strain", math.nan))
-    lab_figures = [figures(binned(lab), stop) for lab in labs]
+    stop, rise = stop_load(scene, dimension), fit_rise(scene, dimension)
+    sim_figures = figures(simulated, stop, rise, tensile.get("inflection_strain", math.nan))
+    lab_figures = [figures(binned(lab), stop, rise) for lab in labs]
     rows = {name: figure_row(getattr(sim_figures, name),
                              [getattr(found, name) for found in lab_figures])
             for name in CurveFigures.__dataclass_fields__}

@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Polygon
 
-from .compare import STRESS, stop_load
+from .compare import STRESS, fit_rise
 from .integrator import ENERGY_ROLES
 from .results import RunData, energy_balance
 from .tensile import initial_fit
@@ -463,13 +463,13 @@ def plot_tensile(data: RunData, out_dir: Path) -> list[Path]:
     top = fig.add_subplot(2, 1, 1)
     top.plot(strain * 100.0, stress / 1e6, "-", color="tab:blue", lw=1.2)
     # the line the initial modulus was fitted as, over the samples it was fitted to
-    _, intercept, count = initial_fit(strain, stress, stop_load(data.scene, STRESS))
+    _, intercept, count = initial_fit(strain, stress, fit_rise(data.scene, STRESS))
     fitted = strain[:count]
     top.plot(fitted * 100.0, (intercept + test["initial_modulus"] * fitted) / 1e6, "k--",
              lw=0.9, label=f"initial modulus {test['initial_modulus'] / 1e6:.3g} MPa (fit)")
     if np.isfinite(test["inflection_strain"]):
         top.axvline(test["inflection_strain"] * 100.0, color="0.6", ls=":", lw=0.8,
-                    label="inflection (lowest tangent modulus)")
+                    label="inflection (first minimum of the tangent modulus)")
     top.axvline(test["stretch"] * 100.0, color="tab:red", lw=0.8,
                 label=f"stretch {test['stretch'] * 100:.3g}%")
     # from 0, or from the residual compression the held relaxation left at zero strain

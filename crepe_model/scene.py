@@ -303,6 +303,16 @@ def _at_least(minimum: int) -> Check:
     return check
 
 
+RELAXATION_TIME_MAX = 0.01
+
+
+def _relaxation_time(value: float) -> str | None:
+    if 0.0 <= value <= RELAXATION_TIME_MAX:
+        return None
+    return (f"must be in [0, {RELAXATION_TIME_MAX * 1e3:g} ms] (a chunk, simulated up to 20 "
+            "times; the creped sheets relax within 0.1-2 ms)")
+
+
 SUBLAYERS_MAX = 1000
 
 
@@ -408,8 +418,8 @@ SCHEMA: dict[str, Table] = {
             "stop_stress_ratio": Field(DIMENSIONLESS, 0.3, _positive),
             "pulling_speed": Field(SPEED, None, _positive, auto=True),
             "quasi_static_tolerance": Field(DIMENSIONLESS, 0.02, _positive),
-            "relaxation_time": Field(TIME, 100e-6, _non_negative),
-            "points": Field(INTEGER, 200, _at_least(10)),
+            "relaxation_time": Field(TIME, 100e-6, _relaxation_time),
+            "points": Field(INTEGER, 200, _at_least(20)),
         },
     ),
     "forming_fabric": Table(
@@ -1066,6 +1076,13 @@ class _Loader:
         return ProcessSpec(**v)
 
     def _plasticity(self, v: dict, raw: dict, web: WebSpec) -> PlasticitySpec:
+        if v["yield_stress"] >= web.youngs_modulus:
+            raise self.error(
+                "web.plasticity", "yield_stress",
+                f"must be below youngs_modulus ({format_si(web.youngs_modulus, PRESSURE)}): "
+                "the yield strain sigma_y / E1 would be 1 or more (paper yields at about 1%)",
+                raw["yield_stress"], related=("youngs_modulus",),
+            )
         if v["plastic_modulus"] > web.youngs_modulus:
             raise self.error(
                 "web.plasticity", "plastic_modulus",

@@ -199,16 +199,29 @@ class RunState:
     limit: StepLimit
     until_debonded: bool
     chunk: int  # steps per call of the compiled loop
+    end_check: int = 1  # steps between the checks for the whole web debonded
     wall_time: float = 0.0  # s spent in the loop so far
     compile_time: float = 0.0
     restarts: int = 0  # automatic-step restarts at half the step before this run
 
     @property
     def finished(self) -> bool:
-        """The duration is reached or, with ``until_debonded``, the whole web has debonded."""
-        cohesive = self.system.cohesive
-        return self.clock.step[0] >= self.n_steps or (
-            self.until_debonded and cohesive is not None and bool(cohesive.broken.all()))
+        """The duration is reached or, with ``until_debonded``, the whole web has debonded
+        (looked at every ``end_check`` steps: a run ends at the same step however its chunks
+        were cut, by load on the machine, a stop and resume, or a checkpoint)."""
+        step, cohesive = int(self.clock.step[0]), self.system.cohesive
+        return step >= self.n_steps or (
+            self.until_debonded and step % self.end_check == 0 and cohesive is not None
+            and bool(cohesive.broken.all()))
+
+    def steps_to_take(self) -> int:
+        """Steps of the next chunk: at most ``chunk``, to the end of the run and, with
+        ``until_debonded``, to the next check for the end."""
+        step = int(self.clock.step[0])
+        todo = min(self.chunk, self.n_steps - step)
+        if self.until_debonded:
+            todo = min(todo, self.end_check - step % self.end_check)
+        return todo
 
 
 def start_run(
@@ -237,8 +250,9 @@ def start_run(
                       system.cohesive, system.yankee, system.blade, system.self_contact,
                       system.plastic, system.bonds, acc)
     integrator.snapshot(recorder, clock, system.particles, system.cohesive)
+    chunk = first_chunk(n_steps, n)
     return RunState(system, scene, recorder, clock, acc, duration, n_steps, limit,
-                    until_debonded, first_chunk(n_steps, n), compile_time=compile_time,
+                    until_debonded, chunk, end_check=chunk, compile_time=compile_time,
                     restarts=restarts)
 
 
@@ -268,7 +282,7 @@ def drive(state: RunState, progress: Callable[[int, int], None] | None = None,
     started = wallclock.perf_counter()
     try:
         while not state.finished:
-            todo = min(state.chunk, state.n_steps - int(clock.step[0]))
+            todo = state.steps_to_take()
             begun = wallclock.perf_counter()
             status = advance(todo, clock, *system.effect_args(), recorder, state.acc)
             spent = wallclock.perf_counter() - begun

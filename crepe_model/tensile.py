@@ -80,12 +80,29 @@ def creped_range(system: ParticleSystem) -> tuple[int, int]:
     start = n
     while start > 0 and broken[start - 1]:
         start -= 1
+    if n < 5:
+        raise SimulationError(f"tensile test: the web has {n} particles; the test needs at "
+                              "least 5 ([numerics] particles)")
     if n - start < 5:
         raise SimulationError(
             f"tensile test: only {n - start} particles of the web debonded during creping; "
             "run creping longer (numerics.duration) or raise the creping ratio"
         )
     return start, n
+
+
+def warn_of_a_partial_sheet(start: int, particles: int, scene: Scene) -> None:
+    """A creping run that reached its duration before the whole web debonded leaves only the
+    debonded part to be tested."""
+    if start == 0:
+        return
+    creping = (scene.web.length + scene.blade.initial_gap) / scene.process.yankee_speed
+    warnings.warn(
+        f"{scene.source}: the tensile test pulls only the {particles - start} of {particles} "
+        f"particles that debonded by the end of creping ([numerics] duration = "
+        f"{scene.numerics.duration:.4g} s); the whole web takes about {creping:.3g} s "
+        "((length + initial_gap) / yankee_speed) and more to leave the Yankee",
+        RuntimeWarning, stacklevel=2)
 
 
 def slice_plasticity(plastic: Plasticity, start: int, stop: int) -> Plasticity:
@@ -142,25 +159,32 @@ def turn_onto_x(pos: np.ndarray) -> np.ndarray:
     return pos[0] + rel @ np.array([[c, s], [-s, c]])
 
 
+FIT_RISE = 0.03
+"""The initial modulus is fitted over the samples until the stress has risen by this x sigma_y
+(a tenth of the thesis's stop stress, 0.3 sigma_y), whatever stop_stress_ratio the test has:
+the curve of a creped sheet has no straight start, so a window that moved with the stop would
+move the modulus (1.7 to 11 MPa for stop ratios 0.1 to 3)."""
+
+
 def initial_fit(strain: np.ndarray, stress: np.ndarray,
-                stop_stress: float) -> tuple[float, float, int]:
+                rise: float) -> tuple[float, float, int]:
     """The straight line fitted to the start of the curve, over the samples until the stress
-    has risen by 10% of the stop stress above its starting value (at least four): (slope,
-    intercept, samples).
+    has risen by ``rise`` (FIT_RISE x sigma_y) above its starting value (at least four):
+    (slope, intercept, samples).
 
     The held relaxation leaves the sheet with a small residual stress at zero strain, hence the
     free intercept. (A fit over a fixed strain window is dominated by the start-up of the
     pull.)"""
-    first = stress - stress[0] <= 0.1 * stop_stress
+    first = stress - stress[0] <= rise
     first[: min(4, stress.size)] = True
     first &= np.cumsum(~first) == 0  # only the leading run of samples
     slope, intercept = np.polyfit(strain[first], stress[first], 1)
     return float(slope), float(intercept), int(first.sum())
 
 
-def initial_modulus(strain: np.ndarray, stress: np.ndarray, stop_stress: float) -> float:
+def initial_modulus(strain: np.ndarray, stress: np.ndarray, rise: float) -> float:
     """The initial modulus: the slope of :func:`initial_fit`."""
-    return initial_fit(strain, stress, stop_stress)[0]
+    return initial_fit(strain, stress, rise)[0]
 
 
 INFLECTION_WINDOW = 1.0 / 16.0
@@ -242,8 +266,8 @@ def relax(sheet: ParticleSystem, scene: Scene, chunk: float, dt, limit) -> tuple
     energy is below RELAXED of its peak (at most MAX_RELAXATIONS chunks). The damping rate is
     twice the first free-free bending frequency of the sheet, (4.73/L)^2 sqrt(E h^2/(12 rho)):
     near-critical for the slow curling mode. Returns (residual fraction, time taken)."""
-    if chunk <= 0.0:
-        return 0.0, 0.0
+    if chunk <= 0.0:  # not relaxed: nothing to say how far from rest it is
+        return float("nan"), 0.0
     web = scene.web
     length = float(np.hypot(*(sheet.particles.pos[-1] - sheet.particles.pos[0])))
     length = max(length, float(sheet.axial.rest_length.sum()) / 4.0)
@@ -275,7 +299,7 @@ MAX_RELAXATIONS chunks, is at rest for the test)."""
 
 def warn_unless_at_rest(residual: float, relaxation: float, dt: float, source: str) -> None:
     """A sheet still moving after its relaxation is pulled with that motion in its curve."""
-    if residual <= STILL_MOVING:
+    if not residual > STILL_MOVING:  # NaN: not relaxed at all (relaxation_time = 0)
         return
     chunk = relaxation / MAX_RELAXATIONS
     short = (f"; it is shorter than the step, {dt:.3g} s, so nothing relaxed" if chunk < dt
@@ -343,16 +367,17 @@ def stop_strain(strain: np.ndarray, stress: np.ndarray, stop_stress: float) -> f
     return float(np.interp(stop_stress, stress[k - 1:k + 1], strain[k - 1:k + 1]))
 
 
-def stop_curve(strain: np.ndarray, stress: np.ndarray, stop_stress: float) -> Curve | None:
+def stop_curve(strain: np.ndarray, stress: np.ndarray, stop_stress: float,
+               fit_rise: float) -> Curve | None:
     """The curve up to the first sample at or above ``stop_stress`` (None if none is, or if it
-    starts there)."""
+    starts there), its initial modulus fitted over a rise of ``fit_rise``."""
     above = np.nonzero(stress >= stop_stress)[0]
     if above.size == 0 or above[0] == 0:
         return None
     k = above[0]
     strain, stress = strain[:k + 1].copy(), stress[:k + 1].copy()
     return Curve(strain, stress, stop_strain(strain, stress, stop_stress),
-                 initial_modulus(strain, stress, stop_stress))
+                 initial_modulus(strain, stress, fit_rise))
 
 
 class Pull:
@@ -365,6 +390,7 @@ class Pull:
                  dt, limit):
         self.sheet, self.scene, self.speed, self.dt, self.limit = sheet, scene, speed, dt, limit
         self.stop_stress = stop_stress
+        self.fit_rise = FIT_RISE * scene.web.plasticity.yield_stress
         spec = scene.tensile_test
         self.origin = float(sheet.particles.pos[0, 0])
         self.length0 = float(sheet.particles.pos[-1, 0]) - self.origin
@@ -403,7 +429,8 @@ class Pull:
         """This pull's own curve, pulled on until it reaches the stop stress."""
         while self.stresses[-1] < self.stop_stress or len(self.strains) < 2:
             self.carry_on(len(self.strains) + 1)
-        return stop_curve(np.array(self.strains), np.array(self.stresses), self.stop_stress)
+        return stop_curve(np.array(self.strains), np.array(self.stresses), self.stop_stress,
+                          self.fit_rise)
 
 
 def zero_speed_curve(fast: Pull, slow: Pull) -> Curve:
@@ -417,7 +444,7 @@ def zero_speed_curve(fast: Pull, slow: Pull) -> Curve:
         strain = np.array(slow.strains[:samples])
         fast_stress = np.interp(strain, fast.strains, fast.stresses)
         stress = 2.0 * np.array(slow.stresses[:samples]) - fast_stress
-        curve = stop_curve(strain, stress, slow.stop_stress)
+        curve = stop_curve(strain, stress, slow.stop_stress, slow.fit_rise)
         if curve is not None:
             return curve
         samples += 1
@@ -508,6 +535,7 @@ def relaxed_sheet(system: ParticleSystem, scene: Scene) -> RelaxedSheet:
     """Cut the creped sheet out of a creping run and relax it, ready to be pulled."""
     started = time.perf_counter()
     start, stop = creped_range(system)
+    warn_of_a_partial_sheet(start, stop, scene)
     sheet = cut_sheet(system, start, stop, scene.blade.friction)
     # a quasi-static test of its own: the automatic step, not the creping one
     dt, limit = choose_time_step(sheet, None)
@@ -529,12 +557,24 @@ def tensile_test(system: ParticleSystem, scene: Scene,
     spec = scene.tensile_test
     ready = relaxed_sheet(system, scene)
     relaxed = ready.sheet.particles.pos.copy()
+    held = pull_force(ready.sheet) / (scene.web.width * scene.web.thickness)
+    if held >= ready.stop_stress:
+        raise SimulationError(
+            f"tensile test: the relaxed sheet, held at its ends, already carries {held / 1e6:.4g} "
+            f"MPa, at or above the stop stress {ready.stop_stress / 1e6:.4g} MPa "
+            "(stop_stress_ratio x yield_stress): there is no curve to pull; raise "
+            "[tensile_test] stop_stress_ratio")
     if spec.pulling_speed is None:
         curve, last, change, wall = quasi_static_pull(ready.sheet, scene, ready.stop_stress,
                                                       ready.dt, ready.limit, report)
     else:
         last = Pull(ready.sheet, scene, spec.pulling_speed, ready.stop_stress, ready.dt,
                     ready.limit)
+        if report is not None:
+            steps = last.interval * last.most / ready.dt
+            report(f"tensile test: pulling the relaxed sheet at {last.speed:.3g} m/s: at most "
+                   f"{steps:.3g} steps of {ready.dt:.3g} s "
+                   f"({steps * ready.sheet.particles.mass.size:.3g} particle-steps)")
         curve = last.curve()
         change, wall = float("nan"), last.wall_time
     return TensileResult(

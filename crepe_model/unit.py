@@ -135,13 +135,23 @@ class Fidelity:
     pulling_speed: float  # m/s
     curve_points: int
 
-    def overrides(self, youngs_modulus: float, web_length: float) -> dict[str, float | int]:
+    def overrides(self, material: dict[str, float], basis_weight: float,
+                  web_length: float) -> dict[str, float | int]:
+        """The scene keys of this discretisation. The pull is at ``pulling_speed`` or, for a
+        web so soft or weak that it would be an impact there, at half the fastest speed the
+        scene allows (:func:`crepe_model.scene.pull_speed_problem`)."""
+        from .scene import sheet_from_basis_weight
+
+        youngs_modulus = material["youngs_modulus"]
         spacing = web_length / (self.particles - 1)
+        _, density = sheet_from_basis_weight(basis_weight)
+        fastest = (STOP_STRESS_RATIO * material["yield_stress"]
+                   / math.sqrt(youngs_modulus * density))
         return {
             "numerics.particles": self.particles,
             "web.plasticity.sublayers": self.sublayers,
             "self_contact.stiffness": self.contact_stiffness_factor * youngs_modulus * spacing,
-            "tensile_test.pulling_speed": self.pulling_speed,
+            "tensile_test.pulling_speed": min(self.pulling_speed, 0.5 * fastest),
             "tensile_test.points": self.curve_points,
         }
 
@@ -153,6 +163,7 @@ FIDELITIES = {
 }
 TABLE, FAST, STANDARD, REFERENCE = 0, 1, 2, 3
 WEB_LENGTH = 4e-3  # m, the web of data/creping_unit.toml
+STOP_STRESS_RATIO = 0.3  # [tensile_test] stop_stress_ratio of data/creping_unit.toml
 UNIT_SCENE = "creping_unit.toml"
 
 
@@ -179,7 +190,7 @@ def scene_overrides(inputs: dict[str, float], material: dict[str, float],
         "web.plasticity.plastic_modulus": material["plastic_modulus"],
         "web.plasticity.yield_stress": material["yield_stress"],
         "web.viscosity": material["viscosity"],
-        **FIDELITIES[fidelity].overrides(material["youngs_modulus"], WEB_LENGTH),
+        **FIDELITIES[fidelity].overrides(material, inputs["basis_weight"], WEB_LENGTH),
     }
 
 

@@ -211,6 +211,32 @@ def assert_same_run(resumed, whole):
         assert np.array_equal(resumed.energies[name], column), name
 
 
+def test_a_run_ends_at_the_same_step_however_its_chunks_are_cut():
+    """The end at full debonding was looked for at chunk ends, and chunks are cut by wall
+    time: a loaded machine, a stop and resume or a paused process ended the run at another
+    step, with other records (Fig. 3.7: 198000, 198160 or 198560 steps, stretch 19.14% or
+    18.91%)."""
+    from crepe_model.simulate import collect_result, drive, start_run
+    from crepe_model.system import build_creping_system
+    from crepe_model.timestep import choose_time_step
+
+    scene = scene_from_dict(creping_dict(duration="150 us"))  # debonded at about 100 us
+
+    def run(chunk_divisor: int):
+        system = build_creping_system(scene)
+        dt, limit = choose_time_step(system, scene.numerics.time_step)
+        numerics = scene.numerics
+        state = start_run(system, scene, numerics.duration, dt, limit, numerics.record_interval,
+                          numerics.snapshot_interval, until_debonded=True)
+        state.chunk = state.chunk // chunk_divisor + 1  # as a busy machine cuts them
+        drive(state)
+        return collect_result(state)
+
+    whole = run(1)
+    assert whole.steps < round(150e-6 / whole.time_step)  # it ended at full debonding
+    assert_same_run(run(7), whole)
+
+
 def test_a_run_resumed_from_its_checkpoint_gives_the_uninterrupted_records(tmp_path):
     from crepe_model.checkpoint import load_checkpoint, save_checkpoint
 

@@ -40,7 +40,7 @@ class SyntheticPull:
     """A pull whose stress is s0(strain) + c V g(strain): rate-dependent, linear in V."""
 
     def __init__(self, speed, stop_stress=1.0):
-        self.speed, self.stop_stress = speed, stop_stress
+        self.speed, self.stop_stress, self.fit_rise = speed, stop_stress, 0.1 * stop_stress
         self.strains, self.stresses = [0.0], [self.stress(0.0)]
 
     def stress(self, strain):
@@ -60,7 +60,7 @@ def test_the_zero_speed_extrapolation_removes_a_linear_rate_effect():
     start = np.arange(16) * 0.01  # the samples until the stress has risen by 0.1 x the stop
     assert curve.initial_modulus == pytest.approx(np.polyfit(start, 4.0 * start**2, 1)[0])
     # both pulls were carried on past their own stops, the slower one's at e = 0.472
-    own = stop_curve(np.array(slow.strains), np.array(slow.stresses), 1.0)
+    own = stop_curve(np.array(slow.strains), np.array(slow.stresses), 1.0, 0.1)
     assert own.stretch == pytest.approx(0.472, abs=1e-3)
     assert len(fast.strains) == len(slow.strains) == curve.strain.size
 
@@ -338,7 +338,7 @@ def test_compare_averages_a_noisy_lab_curve():
     noisy = stress + 0.005 * stress.max() * np.random.default_rng(3).standard_normal(strain.size)
     averaged = binned(Curve(strain, noisy, "stress"))
     assert averaged.strain.size == 100
-    found = figures(averaged, stop=9e6)
+    found = figures(averaged, stop=9e6, rise=0.9e6)
     assert found.initial_modulus == pytest.approx(20e6, rel=0.03)
     assert found.stretch == pytest.approx(9e6 / 20e6, rel=0.01)
 
@@ -418,6 +418,24 @@ def test_compare_takes_the_columns_by_their_names(tmp_path):
     curve = read_lab_curve(lab)
     np.testing.assert_allclose(curve.strain, [0.005 * k for k in range(12)])
     np.testing.assert_allclose(curve.load, [1e5 * k * k for k in range(12)])
+
+
+@pytest.mark.parametrize("header", [
+    "Time [s],Extension [mm],Tensile strain [%],Tension [N/m]",  # "extension" held "tension"
+    "Elongation [mm],Strain [%],Tension [N/m]",  # the elongation was taken as the strain
+])
+def test_compare_takes_whole_words_and_a_strain_before_an_elongation(tmp_path, header):
+    from crepe_model.compare import TENSION, read_lab_curve
+
+    columns = header.count(",") + 1
+    lab = tmp_path / "lab.csv"
+    lab.write_text(header + "\n" + "".join(
+        ",".join([*(str(0.1 * k) for _ in range(columns - 2)), str(0.5 * k), str(k * k)]) + "\n"
+        for k in range(12)))
+    curve = read_lab_curve(lab)
+    assert curve.dimension == TENSION
+    np.testing.assert_allclose(curve.strain, [0.005 * k for k in range(12)])
+    np.testing.assert_allclose(curve.load, [k * k for k in range(12)])
 
 
 @pytest.mark.parametrize("unit", ["N/15mm", "N/(15 mm)", "N/15 mm"])
@@ -518,6 +536,9 @@ def test_compare_needs_a_run_with_a_tensile_test(tmp_path):
     assert "Traceback" not in done.stderr
     with pytest.raises(CrepeError, match=re.escape("add [tensile_test] to its scene")):
         compare({}, {}, lab)
+    # a failed or interrupted run of a scene with the test was told to add the table
+    with pytest.raises(CrepeError, match="it stopped before its tensile test ended"):
+        compare({}, {"tensile_test": {"stop_stress_ratio": 0.3}}, lab)
 
 
 def test_the_summary_says_how_long_the_relaxation_took(tested):
@@ -529,16 +550,10 @@ def test_the_summary_says_how_long_the_relaxation_took(tested):
 
 
 def test_a_sheet_not_at_rest_after_its_relaxation_is_warned_of():
-    from crepe_model.simulate import run_system
     from crepe_model.tensile import relaxed_sheet
-    from crepe_model.timestep import choose_time_step
 
     # relaxation chunks shorter than the sheet's step relax nothing
-    scene = load_scene(SCENE, {"numerics.duration": "30 us",
-                               "tensile_test.relaxation_time": "1e-12 s"})
-    system = build_creping_system(scene)
-    dt, limit = choose_time_step(system, 1e-9)
-    run_system(system, scene, 30e-6, dt, limit, 1e-7, 1e-5)
+    system, scene = creped_for("30 us", **{"tensile_test.relaxation_time": "1e-12 s"})
     with pytest.warns(RuntimeWarning, match=r"not at rest after 2e-11 s of relaxation .*"
                       r"Raise \[tensile_test\] relaxation_time \(1e-12 s, repeated 20 times\); "
                       r"it is shorter than the step"):
@@ -555,6 +570,11 @@ def test_a_sheet_not_at_rest_after_its_relaxation_is_warned_of():
      r"at least 1.2e\+16 particle-steps .*give at least 1.19e-05 m/s"),
     ({"web.plasticity.plastic_modulus": 0, "tensile_test.stop_stress_ratio": 1},
      r"stop_stress_ratio = 1: must be < 1 with \[web.plasticity\] plastic_modulus = 0"),
+    # a bare 100 is 100 s: twenty chunks of it would take days
+    ({"tensile_test.relaxation_time": 100}, r"relaxation_time = 100: must be in \[0, 10 ms\]"),
+    ({"tensile_test.points": 10}, r"points = 10: must be an integer >= 20"),
+    ({"web.plasticity.yield_stress": "10 GPa"},
+     r"yield_stress = \"10 GPa\": must be below youngs_modulus \(1e\+09 Pa\): the yield strain"),
 ])
 def test_a_tensile_test_that_cannot_be_one_is_refused(overrides, message):
     from crepe_model.errors import SceneError
@@ -568,3 +588,78 @@ def test_pulling_speeds_inside_the_bounds_are_taken():
     for speed in ("12 m/s", "25 mm/min", "2e-5 m/s"):
         scene = load_scene(SCENE, {"tensile_test.pulling_speed": speed})
         assert scene.tensile_test.pulling_speed > 0.0
+
+
+def creped_for(duration: str, **overrides):
+    """The Fig. 3.7 scene's system creped for ``duration``, or until the whole web has
+    debonded."""
+    from crepe_model.simulate import run_system
+    from crepe_model.timestep import choose_time_step
+
+    scene = load_scene(SCENE, {"numerics.duration": duration, **overrides})
+    system = build_creping_system(scene)
+    dt, limit = choose_time_step(system, 1e-9)
+    run_system(system, scene, scene.numerics.duration, dt, limit, 1e-7, 1e-5,
+               until_debonded=True)
+    return system, scene
+
+
+def test_a_sheet_that_already_carries_the_stop_stress_is_refused_with_a_reason():
+    """It went on into an AttributeError (a given speed) or a minute of pulling and "the stop
+    stress was not reached" (auto): the held relaxation leaves a small tension."""
+    from crepe_model.errors import SimulationError
+    from crepe_model.tensile import tensile_test
+
+    system, scene = creped_for("200 us", **{"tensile_test.stop_stress_ratio": 1e-4,
+                                            "web.length": "2 mm", "numerics.particles": 101})
+    assert creped_range(system) == (0, 101)  # the whole web
+    with pytest.raises(SimulationError, match=r"the relaxed sheet, held at its ends, already "
+                       r"carries .* MPa, at or above the stop stress 0.003 MPa"):
+        tensile_test(system, scene)
+
+
+def test_a_sheet_only_partly_debonded_is_tested_with_a_warning():
+    from crepe_model.tensile import relaxed_sheet
+
+    system, scene = creped_for("30 us")
+    with pytest.warns(RuntimeWarning, match=r"pulls only the \d+ of 201 particles that "
+                      r"debonded by the end of creping \(\[numerics\] duration = 3e-05 s\); "
+                      r"the whole web takes about 0.000202 s"):
+        relaxed_sheet(system, scene)
+
+
+def test_a_web_too_short_to_pull_says_so():
+    from crepe_model.errors import SimulationError
+
+    scene = load_scene(SCENE, {"numerics.particles": 3, "web.length": "0.1 mm"})
+    with pytest.raises(SimulationError, match="the web has 3 particles; the test needs at "
+                       "least 5"):
+        creped_range(build_creping_system(scene))
+
+
+def test_no_relaxation_reports_no_residual_and_no_warning():
+    import warnings
+
+    from crepe_model.tensile import relaxed_sheet
+
+    system, scene = creped_for("30 us", **{"tensile_test.relaxation_time": 0})
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ready = relaxed_sheet(system, scene)
+    assert np.isnan(ready.residual_kinetic_fraction) and ready.relaxation_time == 0.0
+    assert not [w for w in caught if "not at rest" in str(w.message)]
+
+
+def test_the_initial_modulus_does_not_move_with_the_stop():
+    """It was fitted until the stress had risen by a tenth of the stop stress: on the same
+    creped sheet 1.74, 2.89, 5.98 and 11.1 MPa for stop_stress_ratio 0.1, 0.3, 1 and 3."""
+    from crepe_model.tensile import FIT_RISE
+
+    strain = np.linspace(0.0, 0.5, 500)
+    stress = 2e6 * strain + 4e8 * strain**3  # a creped sheet's J-shaped curve, sigma_y 30 MPa
+    rise = FIT_RISE * 30e6
+    moduli = [stop_curve(strain, stress, ratio * 30e6, rise).initial_modulus
+              for ratio in (0.1, 0.3, 1.0)]
+    assert moduli[0] == moduli[1] == moduli[2]
+    window = stress <= rise  # the samples until the stress has risen by 0.03 sigma_y
+    assert moduli[0] == pytest.approx(np.polyfit(strain[window], stress[window], 1)[0])

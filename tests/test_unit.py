@@ -682,3 +682,21 @@ def test_a_worker_that_dies_says_what_it_last_wrote(tmp_path):
                        "copy of the package"):
         Worker().evaluate(inputs, unit.default_material(), unit.FAST,
                           package_root=str(tmp_path))
+
+
+def test_a_live_pull_stays_below_the_impact_speed_of_a_weak_web():
+    """At sigma_y = 1 MPa and E1 = 10 GPa (both allowed) the fast fidelity's 2 m/s pull is an
+    impact (the scene refuses it): the unit pulls at half the fastest speed the scene allows."""
+    from crepe_model.scene import load_scene
+
+    base = load_scene(unit.base_scene_path())
+    assert base.tensile_test.stop_stress_ratio == unit.STOP_STRESS_RATIO
+    inputs = {v.name: v.start for v in unit.VARIABLES if v.causality == "input"}
+    usual = unit.scene_overrides(inputs, unit.default_material(), unit.FAST)
+    assert usual["tensile_test.pulling_speed"] == unit.FIDELITIES[unit.FAST].pulling_speed
+    weak = unit.default_material() | {"yield_stress": 1e6, "youngs_modulus": 1e10}
+    overrides = unit.scene_overrides(inputs, weak, unit.FAST)
+    scene = load_scene(unit.base_scene_path(), overrides)  # not refused
+    density = scene.web.density
+    fastest = 0.3 * 1e6 / (1e10 * density) ** 0.5
+    assert scene.tensile_test.pulling_speed == pytest.approx(0.5 * fastest)

@@ -26,8 +26,14 @@ UNITS: dict[str, tuple[dict[str, int], dict[str, float]]] = {
     "s": ({"s": 1}, {"ms": 1e3}),
     "1/s": ({"s": -1}, {}),
     "m/s2": ({"m": 1, "s": -2}, {"m/min/s": 60.0}),
-    "N.m/kg": ({"m": 3, "s": -2}, {}),  # adhesion energy per adhesive add-on (N/m per kg/m2)
+    "N.m/kg": ({"m": 2, "s": -2}, {}),  # adhesion energy per adhesive add-on (N/m per kg/m2)
 }
+
+
+def moment(time: float) -> str:
+    """A communication time as a log shows it: to 12 digits, so that steps of a long run on a
+    large clock (epoch seconds) stay apart."""
+    return f"{time:.12g}"
 
 
 @dataclass(frozen=True)
@@ -221,7 +227,19 @@ class GuardedSlave:
     ``mode`` follows FMI's states ("instantiated", "initialization", "step", "terminated");
     subclasses call :meth:`enter_step_mode` at the end of exitInitializationMode and
     implement ``restore_state`` for ``_get_fmu_state``'s states. ``clock`` is the end of the
-    last accepted step; the FMU state must carry it."""
+    last accepted step; the FMU state must carry it.
+
+    Each message is logged with its status in its category: why a doStep was discarded under
+    logStatusDiscard. pythonfmu's wrapper passes a message only if its category is one that
+    fmi2SetDebugLogging named (or it named none); it never matches its default "logAll", so
+    that category is not offered."""
+
+    log_categories = {
+        "logStatusWarning": "Log messages with fmi2Warning status.",
+        "logStatusDiscard": "Log messages with fmi2Discard status: why a doStep was discarded.",
+        "logStatusError": "Log messages with fmi2Error status.",
+        "logStatusFatal": "Log messages with fmi2Fatal status.",
+    }
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
@@ -340,36 +358,42 @@ class GuardedSlave:
 
     def step_refusal(self, current_time: float, step_size: float) -> str | None:
         """Why this doStep must be discarded, or None (a pending refused call counts once)."""
+        at = f"doStep at t = {moment(current_time)} s"
         if self.mode != "step":
-            return (f"doStep at t = {current_time:g} s in {self.mode} mode: steps are taken "
-                    "between fmi2ExitInitializationMode and fmi2Terminate")
+            return (f"{at} in {self.mode} mode: steps are taken between "
+                    "fmi2ExitInitializationMode and fmi2Terminate")
         if self.misuse:
             problem, self.misuse = self.misuse, ""
-            return f"doStep at t = {current_time:g} s refused after an earlier call: {problem}"
+            return f"{at} refused after an earlier call: {problem}"
         if not (math.isfinite(step_size) and step_size > 0.0):
-            return (f"doStep at t = {current_time:g} s: communicationStepSize = {step_size!r} "
-                    "s; it must be > 0")
+            return f"{at}: communicationStepSize = {step_size!r} s; it must be > 0"
         if self.clock is not None and current_time < self.clock and not self.on_time(
-                current_time):
-            return (f"doStep at t = {current_time:g} s starts before {self.last_end()}; to "
-                    "go back in time, restore a saved FMU state (fmi2SetFMUstate)")
+                current_time, step_size):
+            return (f"{at} starts before {self.last_end()}; to go back in time, restore a "
+                    "saved FMU state (fmi2SetFMUstate)")
         return None
 
-    def on_time(self, current_time: float) -> bool:
-        return math.isclose(current_time, self.clock, rel_tol=1e-9, abs_tol=1e-9)
+    def on_time(self, current_time: float, step_size: float) -> bool:
+        """Whether a step starts where the last one ended, rounding aside: within a
+        thousandth of the step (and 1e-9 of the time), however large the time (a master on
+        epoch seconds, 1.7e9 s, got 1.7 s of slack from a relative tolerance alone)."""
+        slack = max(min(1e-9 * max(abs(self.clock), 1.0), 1e-3 * step_size),
+                    4.0 * math.ulp(self.clock))
+        return abs(current_time - self.clock) <= slack
 
     def last_end(self) -> str:
         if self.clock == self.start_time:
-            return f"the experiment's start (t = {self.clock:g} s, fmi2SetupExperiment)"
-        return f"the end of the last accepted step (t = {self.clock:g} s)"
+            return f"the experiment's start (t = {moment(self.clock)} s, fmi2SetupExperiment)"
+        return f"the end of the last accepted step (t = {moment(self.clock)} s)"
 
-    def gap_warning(self, current_time: float) -> str | None:
+    def gap_warning(self, current_time: float, step_size: float) -> str | None:
         """A step that starts after the last one ended (a master going on after a discarded
         step) is taken, with the inputs as held over the gap; this says so."""
-        if self.clock is None or current_time < self.clock or self.on_time(current_time):
+        if (self.clock is None or current_time < self.clock
+                or self.on_time(current_time, step_size)):
             return None
-        return (f"doStep at t = {current_time:g} s starts after {self.last_end()}: the inputs "
-                f"are taken as held over [{self.clock:g}, {current_time:g}] s")
+        return (f"doStep at t = {moment(current_time)} s starts after {self.last_end()}: the "
+                f"inputs are taken as held over [{moment(self.clock)}, {moment(current_time)}] s")
 
     def _set_fmu_state(self, state) -> None:
         """fmi2SetFMUstate, all or nothing: a state this FMU cannot restore (another FMU's or
@@ -437,17 +461,17 @@ class PlantSlave(GuardedSlave):
 
         refusal = self.problem or self.step_refusal(current_time, step_size)
         if refusal:
-            self.log(refusal, Fmi2Status.error)
+            self.log(refusal, Fmi2Status.discard)
             return False
-        gap = self.gap_warning(current_time)
+        gap = self.gap_warning(current_time, step_size)
         if gap:
             self.log(gap, Fmi2Status.warning)
         try:
             for text in self.model.step(step_size):
                 self.log(text, Fmi2Status.warning)
         except Exception:  # a non-finite input or a bug: logged, the step refused
-            self.log(f"doStep at t = {current_time:g} s: {traceback.format_exc()}",
-                     Fmi2Status.error)
+            self.log(f"doStep at t = {moment(current_time)} s: {traceback.format_exc()}",
+                     Fmi2Status.discard)
             return False
         self.clock = current_time + step_size
         return True

@@ -75,8 +75,9 @@ VARIABLES: tuple[Variable, ...] = (
              "reel_delay later): 0 computed at these inputs, 1 interpolated, 2 inputs clamped "
              "to the valid range (table mode: to the table's window), 3 no crepe formed, "
              "4 refused (see the log): a parameter is not allowed, no outputs until reset; or "
-             "a start input is impossible, no outputs until a step with possible inputs",
-             minimum=0, maximum=4, integer=True),
+             "a start input is impossible, no outputs until a step with possible inputs; "
+             "5 Yankee stopped (below 10 m/min): nothing creped, every output 0",
+             minimum=0, maximum=5, integer=True),
 )
 BY_NAME = {v.name: v for v in VARIABLES}
 INPUTS = tuple(v.name for v in VARIABLES if v.causality == "input")
@@ -86,7 +87,11 @@ BLADE_SIDE = ("creping_force", "creping_force_peak")
 REEL_SIDE = ("crepe_wavelength", "crepe_amplitude", "stretch", "initial_modulus")
 RESPONSE = BLADE_SIDE + REEL_SIDE
 
-COMPUTED, INTERPOLATED, CLAMPED, NO_CREPE, REFUSED = 0, 1, 2, 3, 4
+COMPUTED, INTERPOLATED, CLAMPED, NO_CREPE, REFUSED, STOPPED = 0, 1, 2, 3, 4, 5
+
+STOPPED_SPEED = 10.0 / MIN_PER_S
+"""A Yankee slower than this (10 m/min) is stopped, as in a sheet break or a shutdown:
+nothing is creped, and every output is 0 (model_status STOPPED) until it runs again."""
 
 RESOLUTION = {  # live fidelities run the model once per cell of this grid (SI)
     "yankee_speed": 5.0 / MIN_PER_S,  # 5 m/min
@@ -113,7 +118,7 @@ def covers_valid_range(name: str, low: float, high: float) -> bool:
 
 
 PHYSICAL = {  # outside these the inputs mean nothing: the step is discarded (display units)
-    "yankee_speed": (lambda x: x > 0.0, "> 0 m/min"),
+    "yankee_speed": (lambda x: x >= 0.0, ">= 0 m/min (below 10 m/min it is stopped)"),
     "creping_ratio": (lambda x: 0.0 <= x < 1.0, "in [0 %, 100 %)"),
     "creping_angle": (lambda x: 0.0 < x < math.pi, "in (0, 180) deg"),
     "adhesion_energy": (lambda x: x > 0.0, "> 0 N/m"),
@@ -303,13 +308,14 @@ class CrepingUnit:
         self.last_interpolation: tuple = (None, {}, False)  # (inputs, response, formed)
         self.inputs: dict[str, float] = {}  # the clamped inputs of the last step
         self.clamped: list[str] = []  # the inputs clamped at the last step (warned of)
+        self.stopped = False  # the Yankee was stopped at the last step (warned of)
 
     # ------------------------------------------------------------------ state
     def state(self) -> dict:
         """Everything needed to resume (a JSON-ready deep copy)."""
         return copy.deepcopy({"values": self.values, "cache": self.cache,
                               "history": self.history, "problem": self.problem,
-                              "clamped": self.clamped})
+                              "clamped": self.clamped, "stopped": self.stopped})
 
     def restore(self, state: dict) -> None:
         """Resume from :meth:`state` (``values`` is updated in place: the FMI getters and
@@ -321,6 +327,7 @@ class CrepingUnit:
         self.history = state["history"]
         self.problem = state["problem"]
         self.clamped = state["clamped"]
+        self.stopped = state["stopped"]
 
     # ------------------------------------------------------------------ evaluation
     def material(self) -> dict[str, float]:
@@ -361,7 +368,7 @@ class CrepingUnit:
         error refuses the unit (see :meth:`refuse`) and raises UnitInputError, as does an
         input error (the unit is not refused for that; model_status reads REFUSED until a
         step with possible inputs)."""
-        self.history, self.clamped = [], []
+        self.history, self.clamped, self.stopped = [], [], False
         try:
             check_parameters(self.values)
             self.check_table_material()
@@ -401,19 +408,25 @@ class CrepingUnit:
         if self.problem:
             raise UnitInputError(self.problem)
         inputs, warnings = check_inputs(self.values, self.window())
+        stopped = float(self.values["yankee_speed"]) < STOPPED_SPEED
+        messages = self.stop_messages(stopped)
+        if stopped:  # not clamped to the valid box: the Yankee stands
+            warnings.pop("yankee_speed", None)
+            inputs["yankee_speed"] = float(self.values["yankee_speed"])
         self.inputs = inputs
         # warned when an input becomes clamped; model_status says so at every step
-        messages = [("warning", text) for name, text in warnings.items()
-                    if name not in self.clamped]
+        messages += [("warning", text) for name, text in warnings.items()
+                     if name not in self.clamped]
         self.clamped = sorted(warnings)
         try:
-            response, status = self.response(inputs)
+            response, status = ((dict.fromkeys(RESPONSE, 0.0), STOPPED) if stopped
+                                else self.response(inputs))
         except Exception:  # a failed live run: reported with its traceback, state kept
             setpoint = ", ".join(f"{name} = {BY_NAME[name].shown(value)}"
                                  for name, value in inputs.items())
             return False, [("error", f"the particle model failed at {setpoint}; step at "
                             f"t = {time:g} s refused:\n{traceback.format_exc()}")]
-        if warnings and status != NO_CREPE:
+        if warnings and status not in (NO_CREPE, STOPPED):
             status = CLAMPED
         self.values.update({name: response[name] for name in BLADE_SIDE})
         self.values["model_status"] = status
@@ -422,6 +435,20 @@ class CrepingUnit:
             self.history.append([time, reel])
         self.values.update(zip(REEL_SIDE, self.delayed(time + step_size), strict=True))
         return True, messages
+
+    def stop_messages(self, stopped: bool) -> list[tuple[str, str]]:
+        """A warning when the Yankee stops and when it runs again (model_status says it at
+        every step)."""
+        was, self.stopped = self.stopped, stopped
+        if stopped == was:
+            return []
+        speed = BY_NAME["yankee_speed"].shown(float(self.values["yankee_speed"]))
+        limit = BY_NAME["yankee_speed"].shown(STOPPED_SPEED)
+        if stopped:
+            return [("warning", f"input yankee_speed = {speed} is below {limit}: the Yankee is "
+                     "stopped; nothing is creped (every output 0, model_status 5) until it "
+                     "runs again")]
+        return [("warning", f"input yankee_speed = {speed}: the Yankee runs again")]
 
     def delayed(self, time: float) -> list[float]:
         """Reel-side outputs of the sheet that left the blade at time - reel_delay (before

@@ -15,12 +15,13 @@ from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
 import crepe_model.response_table  # noqa: F401 (imported now: see resources_folder)
-from crepe_model.fmi import GuardedSlave, register
+from crepe_model.fmi import GuardedSlave, moment, register
 from crepe_model.unit import VARIABLES, UnitInputError
 from crepe_model.unit import CrepingUnit as UnitModel
 from crepe_model.unit_worker import WORKER
 
-LEVELS = {"warning": Fmi2Status.warning, "error": Fmi2Status.error}
+LEVELS = {"warning": Fmi2Status.warning, "discard": Fmi2Status.discard,
+          "error": Fmi2Status.error}
 
 
 def resources_folder(resources: str | None) -> Path:
@@ -56,8 +57,8 @@ class CrepingUnit(GuardedSlave, Fmi2Slave):
         for level, text in messages:
             self.log(text, LEVELS[level])
 
-    def failed(self, where: str) -> None:
-        self.log(f"{where}: {traceback.format_exc()}", Fmi2Status.error)
+    def failed(self, where: str, status: Fmi2Status = Fmi2Status.error) -> None:
+        self.log(f"{where}: {traceback.format_exc()}", status)
 
     def changed(self, name: str) -> None:
         self.outputs_stale = True
@@ -71,7 +72,7 @@ class CrepingUnit(GuardedSlave, Fmi2Slave):
         except UnitInputError as exc:
             if self.unit.problem:
                 return [("error", f"{exc}; every doStep is refused until reset")]
-            return [("error", f"{exc}; step at t = {start:g} s refused")]
+            return [("error", f"{exc}; step at t = {moment(start)} s refused")]
         except Exception:
             self.failed(where)
             self.unit.refuse("the unit failed to initialise (see the logged traceback)")
@@ -99,22 +100,25 @@ class CrepingUnit(GuardedSlave, Fmi2Slave):
     def do_step(self, current_time: float, step_size: float) -> bool:
         refusal = self.step_refusal(current_time, step_size)
         if refusal:
-            self.log(refusal, Fmi2Status.error)
+            self.log(refusal, Fmi2Status.discard)
             return False
-        gap = self.gap_warning(current_time)
+        gap = self.gap_warning(current_time, step_size)
         if gap:
             self.log(gap, Fmi2Status.warning)
         if self.unit.problem:
-            self.log(f"{self.unit.problem}; reset the instance", Fmi2Status.error)
+            self.log(f"{self.unit.problem}; reset the instance", Fmi2Status.discard)
             return False
         try:
             ok, messages = self.unit.step(current_time, step_size)
         except UnitInputError as exc:
-            self.log(f"{exc}; step at t = {current_time:g} s refused", Fmi2Status.error)
+            self.log(f"{exc}; step at t = {moment(current_time)} s refused", Fmi2Status.discard)
             return False
         except Exception:
-            self.failed(f"doStep at t = {current_time:g} s")
+            self.failed(f"doStep at t = {moment(current_time)} s", Fmi2Status.discard)
             return False
+        if not ok:  # a failed live run: the step is discarded, so are its messages
+            messages = [("discard" if level == "error" else level, text)
+                        for level, text in messages]
         self.report(messages)
         if ok:
             self.clock = current_time + step_size

@@ -33,8 +33,9 @@ def variables(path: str):
     return description, {v.name: v for v in description.modelVariables}
 
 
-def collecting_callbacks(messages: list):
-    """fmi2CallbackFunctions whose logger appends (status, text) to ``messages``."""
+def collecting_callbacks(messages: list, categories: list | None = None):
+    """fmi2CallbackFunctions whose logger appends (status, text) to ``messages`` (and the
+    category to ``categories``)."""
     from fmpy import calloc, free
     from fmpy.fmi2 import (
         fmi2CallbackAllocateMemoryTYPE,
@@ -46,6 +47,8 @@ def collecting_callbacks(messages: list):
 
     def logger(component, instance, status, category, message):
         messages.append((status, message.decode()))
+        if categories is not None:
+            categories.append(category.decode() if category else "")
 
     callbacks = fmi2CallbackFunctions()
     callbacks.logger = fmi2CallbackLoggerTYPE(logger)
@@ -59,22 +62,25 @@ class LowLevel:
     """One FMU2Slave instance, set up and initialised, with name-based access."""
 
     def __init__(self, path: str, name: str = "unit", start: dict | None = None,
-                 messages: list | None = None, unzipdir: str | None = None):
+                 messages: list | None = None, unzipdir: str | None = None,
+                 start_time: float = 0.0):
         from fmpy import extract
         from fmpy.fmi2 import FMU2Slave
 
         self.description, self.vars = variables(path)
         self.messages = messages if messages is not None else []
+        self.categories: list[str] = []  # of the messages, in order
+        self.start_time = start_time
         self.unzipdir = unzipdir or extract(path)
         self.fmu = FMU2Slave(guid=self.description.guid, unzipDirectory=self.unzipdir,
                              modelIdentifier=self.description.coSimulation.modelIdentifier,
                              instanceName=name)
-        self.callbacks = collecting_callbacks(self.messages)
+        self.callbacks = collecting_callbacks(self.messages, self.categories)
         self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
         self.initialise(start or {})
 
     def initialise(self, start: dict) -> None:
-        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.setupExperiment(startTime=self.start_time)
         self.fmu.enterInitializationMode()
         self.set(start)
         self.fmu.exitInitializationMode()

@@ -4,6 +4,7 @@ independent instances, reset, FMU state, bad inputs, clean exits and reused numb
 
 import json
 import math
+import re
 import subprocess
 import sys
 import zipfile
@@ -167,8 +168,9 @@ def test_impossible_input_discards_the_step_with_a_message(fmu, name, value):
     host.set({name: value})
     with pytest.raises(FMICallException, match="discard"):
         host.fmu.doStep(0.1, 0.1)
-    errors = [text for status, text in host.messages if status == 3]
-    assert errors and name in errors[-1] and "model needs" in errors[-1]
+    discards = [text for status, text in host.messages if status == 2]  # fmi2Discard
+    assert discards and name in discards[-1] and "model needs" in discards[-1]
+    assert host.categories[-1] == "logStatusDiscard"
     assert host.get() == good  # outputs kept
     host.set({name: unit.BY_NAME[name].start})  # the same instance goes on
     host.fmu.doStep(0.2, 0.1)
@@ -187,7 +189,7 @@ def test_calls_fmi_does_not_allow_are_refused_and_the_instance_goes_on(fmu):
     def refused_step(t: float, h: float, words: str) -> None:
         with pytest.raises(FMICallException, match="discard"):
             host.fmu.doStep(t, h)
-        assert words in host.messages[-1][1] and host.messages[-1][0] == 3
+        assert words in host.messages[-1][1] and host.messages[-1][0] == 2
 
     host.fmu.doStep(0.0, 0.1)
     good = host.get()
@@ -424,6 +426,66 @@ def test_build_fmu_refuses_bad_arguments_before_building(tmp_path, capsys, argv,
     assert not (tmp_path / "dist").exists()
 
 
+def test_a_machine_stop_is_a_state_not_an_error(fmu):
+    """A Yankee at 0 was discarded (fmpy's simulate_fmu ended the run) and one decaying
+    towards 0 was clamped to 900 m/min: 15 minutes of full-speed creping force reported."""
+    host = LowLevel(fmu)
+    host.fmu.doStep(0.0, 0.1)
+    running = host.get()
+    for t, speed in ((0.1, 1e-200), (0.2, 0.0), (0.3, 5.0 / 60.0)):
+        host.set({"yankee_speed": speed})
+        host.fmu.doStep(t, 0.1)  # fmi2OK
+        stopped = host.get()
+        assert stopped["model_status"] == unit.STOPPED
+        assert all(value == 0.0 for name, value in stopped.items() if name != "model_status")
+    warned = [text for status, text in host.messages if "the Yankee is stopped" in text]
+    assert len(warned) == 1 and "below 10 m/min" in warned[0]  # once, at the stop
+    host.set({"yankee_speed": unit.BY_NAME["yankee_speed"].start})
+    host.fmu.doStep(0.4, 0.1)
+    assert host.get() == running
+    assert "the Yankee runs again" in host.messages[-1][1]
+    host.free()
+
+
+def test_log_categories_are_those_the_wrapper_passes(fmu):
+    """"logAll" was offered and showed nothing (pythonfmu's wrapper matches categories
+    exactly); a discarded step's message came as fmi2Error in logStatusError."""
+    import zipfile
+    from xml.etree import ElementTree
+
+    with zipfile.ZipFile(fmu) as archive:
+        root = ElementTree.fromstring(archive.read("modelDescription.xml"))
+    offered = {c.get("name") for c in root.iter("Category")}
+    assert offered == {"logStatusWarning", "logStatusDiscard", "logStatusError",
+                       "logStatusFatal"}
+    host = LowLevel(fmu)
+    host.fmu.setDebugLogging(True, ["logStatusDiscard"])
+    host.fmu.doStep(0.0, 0.1)
+    host.set({"creping_ratio": 1.5})
+    with pytest.raises(Exception, match="discard"):
+        host.fmu.doStep(0.1, 0.1)
+    assert host.messages and host.categories == ["logStatusDiscard"] * len(host.messages)
+    assert "creping_ratio" in host.messages[-1][1]
+    host.free()
+
+
+def test_steps_on_a_large_clock_are_told_apart(fmu):
+    """At an epoch start time (1.7e9 s) a relative tolerance of 1e-9 let a step 1 s back in
+    time through, and the gap warning read [1.7e+09, 1.7e+09] s."""
+    start = 1.7e9
+    host = LowLevel(fmu, start_time=start)
+    host.fmu.doStep(start, 0.1)
+    host.fmu.doStep(start + 0.1, 0.1)
+    with pytest.raises(Exception, match="discard"):
+        host.fmu.doStep(start - 1.0, 0.1)
+    assert ("doStep at t = 1699999999 s starts before the end of the last accepted step "
+            "(t = 1700000000.2 s)") in host.messages[-1][1]
+    host.fmu.doStep(start + 0.2 + 1e-7, 0.1)  # rounding of a master adding its steps: on time
+    host.fmu.doStep(start + 1.0, 0.1)  # a gap
+    assert "held over [1700000000.3, 1700000001] s" in host.messages[-1][1]
+    host.free()
+
+
 def test_input_outside_the_valid_box_is_clamped_with_a_warning(fmu):
     host = LowLevel(fmu)
     host.set({"yankee_speed": 60.0})
@@ -454,7 +516,7 @@ def test_bad_parameter_is_reported_and_refused_until_reset(fmu):
     with pytest.raises(FMICallException, match="discard"):
         host.fmu.doStep(0.1, 0.1)
     status, text = host.messages[-1]  # a percent sign arrives as written (printf-escaped)
-    assert status == 3, text
+    assert status == 2, text
     assert ("creping_ratio = 150 % (set as 1.5) is not physical: the model needs a value in "
             "[0 %, 100 %); step at t = 0.1 s refused") in text
     host.set({"creping_ratio": 0.2})
@@ -588,3 +650,21 @@ def test_cross_check_folder_reproduces_its_reference(fmu, tmp_path):
     first_clamped = reference["time"][reference["model_status"] == unit.CLAMPED][0]
     assert f"`model_status` 2 from the output at t = {first_clamped:g} s on" in (
         folder / "README.md").read_text().replace("\n", " ")
+
+
+def test_every_fmi_unit_has_the_base_units_and_display_factors_pint_gives():
+    """N.m/kg (the SprayBoom's adhesion gain, N/m per kg/m2 = m2/s2) was declared m3/s2."""
+    import pint
+
+    from crepe_model.fmi import UNITS
+
+    registry = pint.UnitRegistry()
+    written = lambda name: re.sub(r"([a-z])(\d)", r"\1**\2", name.replace(".", "*"))  # noqa: E731
+    dimensions = {"kg": "[mass]", "m": "[length]", "s": "[time]"}
+    for name, (base, displays) in UNITS.items():
+        unit = registry.Quantity(1.0, written(name)) if name != "1" else registry.Quantity(1.0)
+        expected = {dimensions[k]: v for k, v in base.items() if k != "rad"}
+        assert dict(unit.dimensionality) == expected, name
+        for display, factor in displays.items():
+            shown = unit.to(written(display).replace("%", "percent").replace("um", "micrometer"))
+            assert shown.magnitude == pytest.approx(factor, rel=1e-12), (name, display)

@@ -58,7 +58,7 @@ def test_valid_box_covers_table_1_1():
 
 
 @pytest.mark.parametrize("name, value", [
-    ("yankee_speed", math.nan), ("yankee_speed", 0.0), ("yankee_speed", -3.0),
+    ("yankee_speed", math.nan), ("yankee_speed", -3.0),  # 0 is a stop (below)
     ("creping_ratio", -0.1), ("creping_ratio", 1.0), ("creping_angle", math.inf),
     ("creping_angle", 0.0), ("creping_angle", math.pi), ("adhesion_energy", 0.0),
     ("basis_weight", -0.01),
@@ -700,3 +700,17 @@ def test_a_live_pull_stays_below_the_impact_speed_of_a_weak_web():
     density = scene.web.density
     fastest = 0.3 * 1e6 / (1e10 * density) ** 0.5
     assert scene.tensile_test.pulling_speed == pytest.approx(0.5 * fastest)
+
+
+def test_a_stopped_yankee_is_warned_of_once_and_the_state_keeps_it():
+    model = initialised()
+    model.values["yankee_speed"] = 0.0
+    ok, messages = model.step(0.0, 0.1)
+    assert ok and [level for level, _ in messages] == ["warning"]
+    assert "the Yankee is stopped" in messages[0][1]
+    assert model.values["model_status"] == unit.STOPPED
+    assert all(model.values[name] == 0.0 for name in unit.RESPONSE)
+    resumed = CrepingUnit()
+    resumed.restore(model.state())
+    assert resumed.step(0.1, 0.1) == (True, [])  # still stopped: no second warning
+    assert resumed.inputs["yankee_speed"] == 0.0  # as it is, not clamped to 900 m/min

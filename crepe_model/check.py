@@ -6,7 +6,7 @@ records, and the creping stage's wall time extrapolated from a short calibration
 import math
 from dataclasses import dataclass
 
-from .errors import SimulationError
+from .errors import InstabilityError, SimulationError, UserInterruptError
 from .integrator import RECORDED_SERIES, recorder_sizes, steps_per
 from .memory import available_memory, fits, record_bytes, system_bytes
 from .scene import INTEGER, SCHEMA, Scene, resolved_dict
@@ -62,6 +62,8 @@ def check_scene(scene: Scene, calibration_steps: int = CALIBRATION_STEPS) -> Sce
     try:
         run = run_system(system, scene, calibration * dt, dt, limit, calibration * dt,
                          calibration * dt)
+    except UserInterruptError:  # Ctrl-C: the check stops, as a run would
+        raise
     except SimulationError as error:  # the run itself would fail (or restart) the same way
         failure = error
     else:
@@ -78,13 +80,19 @@ def check_scene(scene: Scene, calibration_steps: int = CALIBRATION_STEPS) -> Sce
     )
 
 
+def restarts(check: SceneCheck) -> bool:
+    """Whether the run would go on after the calibration run's failure: an automatic step
+    that went unstable is halved (:func:`crepe_model.simulate.creping_stage`); any other
+    failure, or a given step, fails the run the same way."""
+    return not check.time_step_given and isinstance(check.failure, InstabilityError)
+
+
 def calibration_failure(check: SceneCheck) -> str:
-    """What the failed calibration run means for the run: a given step fails the same way;
-    "auto" restarts at half the step (:func:`crepe_model.simulate.creping_stage`)."""
-    if check.time_step_given:
-        return f"the run will fail the same way: {check.failure}"
-    return (f"{check.failure}; the run restarts at half the automatic step, up to "
-            f"{AUTO_RESTARTS} times")
+    """What the failed calibration run means for the run."""
+    if restarts(check):
+        return (f"{check.failure}; the run restarts at half the automatic step, up to "
+                f"{AUTO_RESTARTS} times")
+    return f"the run will fail the same way: {check.failure}"
 
 
 def resolved_lines(scene: Scene) -> list[str]:

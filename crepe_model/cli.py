@@ -63,7 +63,7 @@ def command_run(args: argparse.Namespace) -> None:
 
 def command_check(args: argparse.Namespace) -> None:
     """What a scene will run and cost, before running it."""
-    from .check import calibration_failure, check_scene, format_check
+    from .check import calibration_failure, check_scene, format_check, restarts
     from .scene import load_scene, parse_override_args
 
     scene = load_scene(args.scene, parse_override_args(args.set))
@@ -71,7 +71,7 @@ def command_check(args: argparse.Namespace) -> None:
     print(format_check(scene, check), flush=True)
     if check.failure is None:
         return
-    if check.time_step_given:
+    if not restarts(check):
         raise SimulationError(calibration_failure(check))
     warnings.warn(calibration_failure(check), RuntimeWarning, stacklevel=1)
 

@@ -140,9 +140,11 @@ def column_index(header: list[str], names: tuple[tuple[str, ...], ...], fallback
     """The first column whose name holds one of the words of the first group of ``names``
     that any column holds, as a whole word ("Extension [mm]" is not a tension); ``fallback``
     if none does."""
-    titles = [cell.split("[")[0].split("(")[0].lower() for cell in header]
+    # "TensileStrain" and "tensile_strain" hold the word strain; "Extension" no tension
+    titles = [re.sub(r"(?<=[a-z])(?=[A-Z])", " ", cell.split("[")[0].split("(")[0]).lower()
+              for cell in header]
     for words in names:
-        pattern = re.compile(rf"\b({'|'.join(words)})\b")
+        pattern = re.compile(rf"(?<![a-z])({'|'.join(words)})(?![a-z])")
         for index, title in enumerate(titles):
             if pattern.search(title):
                 return index

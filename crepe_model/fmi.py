@@ -31,9 +31,9 @@ UNITS: dict[str, tuple[dict[str, int], dict[str, float]]] = {
 
 
 def moment(time: float) -> str:
-    """A communication time as a log shows it: to 12 digits, so that steps of a long run on a
-    large clock (epoch seconds) stay apart."""
-    return f"{time:.12g}"
+    """A communication time as a log shows it: to 15 digits, so that millisecond steps on a
+    large clock (epoch seconds, 1.7e9 s) stay apart."""
+    return f"{time:.15g}"
 
 
 @dataclass(frozen=True)

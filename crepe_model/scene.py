@@ -472,8 +472,9 @@ _INT_RE = re.compile(r"^\s*[+-]?\d+\s*$")
 
 
 PULL_PARTICLE_STEPS_MAX = 1e12
-"""A given pulling speed whose pull would take more particle-steps than this (hours to days
-at tens of ns each) is refused: it is almost always a lab speed (mm/min) typed in."""
+"""A given pulling speed whose pull would take more particle-steps than this (half a day and
+more at tens of ns each) is refused: a slow lab speed typed in (below about 0.7 mm/min on the
+Fig. 3.7 scene)."""
 
 
 def pull_speed_problem(speed: float, stop_stress_ratio: float, web: WebSpec, particles: int,

@@ -159,7 +159,7 @@ def check_energy(recorder, system: ParticleSystem, clock: Clock, dt: float,
     if error <= ENERGY_GUARD:
         return
     residual = np.abs(energy_balance(energies)) / energy_balance_scale(energies)
-    broken = float(recorder.time[int(np.argmax(residual > ENERGY_GUARD))])
+    broken = float(recorder.time[int(np.argmax(~(residual <= ENERGY_GUARD)))])  # or NaN
     pos = system.particles.pos
     first, second = system.axial.first, system.axial.second
     ratios = np.hypot(*(pos[second] - pos[first]).T) / system.axial.rest_length

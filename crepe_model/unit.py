@@ -21,7 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
 
-from .fmi import Variable, start_values
+from .fmi import Variable, moment, start_values
 
 MIN_PER_S = 60.0
 DEG = math.pi / 180.0
@@ -243,12 +243,16 @@ def check_parameters(values: dict[str, float | int]) -> None:
             given = v.shown(value) if isinstance(value, int | float) else repr(value)
             raise UnitInputError(f"parameter {name} = {given} is outside its allowed range "
                                  f"{v.range_text()}")
+    shown = {name: BY_NAME[name].shown(values[name])
+             for name in ("plastic_modulus", "yield_stress", "youngs_modulus")}
     if values["plastic_modulus"] > values["youngs_modulus"]:
-        shown = {name: BY_NAME[name].shown(values[name])
-                 for name in ("plastic_modulus", "youngs_modulus")}
         raise UnitInputError(
             f"parameter plastic_modulus = {shown['plastic_modulus']} exceeds youngs_modulus = "
             f"{shown['youngs_modulus']} (E2 <= E1 is required)")
+    if values["yield_stress"] >= values["youngs_modulus"]:
+        raise UnitInputError(
+            f"parameter yield_stress = {shown['yield_stress']} is not below youngs_modulus = "
+            f"{shown['youngs_modulus']} (a yield strain sigma_y / E1 of 1 or more)")
 
 
 def check_inputs(values: dict[str, float], window: dict[str, tuple[float, float]] | None = None
@@ -327,7 +331,7 @@ class CrepingUnit:
         self.history = state["history"]
         self.problem = state["problem"]
         self.clamped = state["clamped"]
-        self.stopped = state["stopped"]
+        self.stopped = state.get("stopped", False)  # a state saved before stops were
 
     # ------------------------------------------------------------------ evaluation
     def material(self) -> dict[str, float]:
@@ -417,7 +421,6 @@ class CrepingUnit:
         # warned when an input becomes clamped; model_status says so at every step
         messages += [("warning", text) for name, text in warnings.items()
                      if name not in self.clamped]
-        self.clamped = sorted(warnings)
         try:
             response, status = ((dict.fromkeys(RESPONSE, 0.0), STOPPED) if stopped
                                 else self.response(inputs))
@@ -425,7 +428,8 @@ class CrepingUnit:
             setpoint = ", ".join(f"{name} = {BY_NAME[name].shown(value)}"
                                  for name, value in inputs.items())
             return False, [("error", f"the particle model failed at {setpoint}; step at "
-                            f"t = {time:g} s refused:\n{traceback.format_exc()}")]
+                            f"t = {moment(time)} s refused:\n{traceback.format_exc()}")]
+        self.stopped, self.clamped = stopped, sorted(warnings)  # the step is taken: warned
         if warnings and status not in (NO_CREPE, STOPPED):
             status = CLAMPED
         self.values.update({name: response[name] for name in BLADE_SIDE})
@@ -438,9 +442,8 @@ class CrepingUnit:
 
     def stop_messages(self, stopped: bool) -> list[tuple[str, str]]:
         """A warning when the Yankee stops and when it runs again (model_status says it at
-        every step)."""
-        was, self.stopped = self.stopped, stopped
-        if stopped == was:
+        every step); ``self.stopped`` follows once the step is taken."""
+        if stopped == self.stopped:
             return []
         speed = BY_NAME["yankee_speed"].shown(float(self.values["yankee_speed"]))
         limit = BY_NAME["yankee_speed"].shown(STOPPED_SPEED)

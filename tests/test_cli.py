@@ -293,7 +293,7 @@ def test_unit_eval_prints_the_fmu_outputs_in_si():
 
 @pytest.mark.parametrize("setting, words", [
     ("yankee_speed=-3 m/s", ["--set: input yankee_speed = -180 m/min (set as -3 m/s) is not "
-                             "physical", "> 0 m/min"]),
+                             "physical", ">= 0 m/min (below 10 m/min it is stopped)"]),
     ("thickness=3", ["thickness", "not an input or parameter"]),
     ("creping_angle=90 kg", ["creping_angle", "angle"]),
     ("fidelity=9", ["fidelity", "[0, 3]"]),

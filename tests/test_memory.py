@@ -149,6 +149,30 @@ def test_check_reports_a_calibration_run_that_goes_unstable(tmp_path):
     assert "error: the run will fail the same way: energy balance broken" in done.stderr
 
 
+@pytest.mark.parametrize("failure", ["collapse", "interrupt"])
+def test_check_tells_a_failure_auto_does_not_restart_from_and_hears_ctrl_c(
+        tmp_path, monkeypatch, capsys, failure):
+    """Any failure of an automatic step was "restarted at half the step" (only an
+    instability is) with status 0, and Ctrl-C was reported as a failed calibration."""
+    from crepe_model import check
+    from crepe_model.cli import main
+    from crepe_model.errors import SimulationError, UserInterruptError
+
+    def failing(*args, **kwargs):
+        if failure == "interrupt":
+            raise UserInterruptError("interrupted at t = 4.7e-08 s")
+        raise SimulationError("web collapsed at step 7")
+
+    monkeypatch.setattr(check, "run_system", failing)
+    status = main(["check", str(unstable_plastic_scene(tmp_path, step_given=False))])
+    shown = capsys.readouterr()
+    if failure == "interrupt":
+        assert status == 130 and "cost:" not in shown.out
+    else:
+        assert status == 2
+        assert "error: the run will fail the same way: web collapsed at step 7" in shown.err
+
+
 def test_check_warns_that_an_automatic_step_restarts_after_an_unstable_calibration(
         tmp_path, monkeypatch, capsys):
     from crepe_model import check

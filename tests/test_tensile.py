@@ -423,6 +423,8 @@ def test_compare_takes_the_columns_by_their_names(tmp_path):
 @pytest.mark.parametrize("header", [
     "Time [s],Extension [mm],Tensile strain [%],Tension [N/m]",  # "extension" held "tension"
     "Elongation [mm],Strain [%],Tension [N/m]",  # the elongation was taken as the strain
+    "time [s],tensile_strain [%],tensile_tension [N/m]",  # words joined by _ or in camel case
+    "Time [s],TensileStrain [%],StandardTension [N/m]",
 ])
 def test_compare_takes_whole_words_and_a_strain_before_an_elongation(tmp_path, header):
     from crepe_model.compare import TENSION, read_lab_curve
@@ -663,3 +665,18 @@ def test_the_initial_modulus_does_not_move_with_the_stop():
     assert moduli[0] == moduli[1] == moduli[2]
     window = stress <= rise  # the samples until the stress has risen by 0.03 sigma_y
     assert moduli[0] == pytest.approx(np.polyfit(strain[window], stress[window], 1)[0])
+
+
+def test_the_test_fits_its_initial_modulus_over_the_fixed_rise():
+    """The pipeline, not only the definition: at stop_stress_ratio 0.6 a fit over a tenth of
+    the stop (the old window) gives another modulus than the one reported."""
+    from crepe_model.tensile import FIT_RISE, initial_modulus, tensile_test
+
+    system, scene = creped_for("200 us", **{"tensile_test.stop_stress_ratio": 0.6,
+                                            "tensile_test.pulling_speed": "2 m/s",
+                                            "web.length": "2 mm", "numerics.particles": 101})
+    test = tensile_test(system, scene)
+    sigma_y = scene.web.plasticity.yield_stress
+    assert test.initial_modulus == initial_modulus(test.strain, test.stress, FIT_RISE * sigma_y)
+    old = initial_modulus(test.strain, test.stress, 0.1 * 0.6 * sigma_y)
+    assert abs(old - test.initial_modulus) > 0.05 * test.initial_modulus

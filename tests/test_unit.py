@@ -714,3 +714,36 @@ def test_a_stopped_yankee_is_warned_of_once_and_the_state_keeps_it():
     resumed.restore(model.state())
     assert resumed.step(0.1, 0.1) == (True, [])  # still stopped: no second warning
     assert resumed.inputs["yankee_speed"] == 0.0  # as it is, not clamped to 900 m/min
+
+
+def test_a_yield_stress_not_below_the_modulus_is_refused_as_a_parameter():
+    """Both within their ranges, but every scene refuses sigma_y >= E1: each live doStep
+    failed with a traceback instead of the unit being refused at initialisation."""
+    values = unit.start_values(unit.VARIABLES) | {"youngs_modulus": 1e8, "yield_stress": 2e8,
+                                                  "plastic_modulus": 1e7}
+    with pytest.raises(UnitInputError, match=re.escape(
+            "parameter yield_stress = 200 MPa is not below youngs_modulus = 100 MPa")):
+        unit.check_parameters(values)
+
+
+def test_a_discarded_step_leaves_the_warnings_it_did_not_give():
+    """A failed live run after a stop lost the "runs again" warning for good: the stop state
+    changed though the step was discarded."""
+    calls = []
+
+    def evaluator(setpoint, material, fidelity):
+        calls.append(setpoint)
+        if len(calls) == 2:
+            raise RuntimeError("the worker died")
+        return dict.fromkeys(unit.RESPONSE, 1.0), True
+
+    model = CrepingUnit(evaluator=evaluator)
+    model.values["fidelity"] = unit.FAST
+    model.initialize(0.0)
+    model.values["yankee_speed"] = 0.0
+    assert "the Yankee is stopped" in model.step(0.0, 0.1)[1][0][1]
+    model.values["yankee_speed"] = 25.0
+    ok, messages = model.step(0.1, 0.1)
+    assert not ok and messages[0][0] == "error"
+    ok, messages = model.step(0.1, 0.1)  # the master retries
+    assert ok and any("the Yankee runs again" in text for _, text in messages)

@@ -6,11 +6,11 @@ records, and the creping stage's wall time extrapolated from a short calibration
 import math
 from dataclasses import dataclass
 
-from .errors import InstabilityError, SimulationError, UserInterruptError
+from .errors import SimulationError, UserInterruptError
 from .integrator import RECORDED_SERIES, recorder_sizes, steps_per
 from .memory import available_memory, fits, record_bytes, system_bytes
 from .scene import INTEGER, SCHEMA, Scene, resolved_dict
-from .simulate import AUTO_RESTARTS, run_system
+from .simulate import AUTO_RESTARTS, restarts_after, run_system
 from .system import build_creping_system
 from .timestep import StepLimit, automatic_step, choose_time_step
 from .units import format_si
@@ -81,10 +81,9 @@ def check_scene(scene: Scene, calibration_steps: int = CALIBRATION_STEPS) -> Sce
 
 
 def restarts(check: SceneCheck) -> bool:
-    """Whether the run would go on after the calibration run's failure: an automatic step
-    that went unstable is halved (:func:`crepe_model.simulate.creping_stage`); any other
-    failure, or a given step, fails the run the same way."""
-    return not check.time_step_given and isinstance(check.failure, InstabilityError)
+    """Whether the run would go on after the calibration run's failure
+    (:func:`crepe_model.simulate.restarts_after`); else it fails the same way."""
+    return restarts_after(check.failure, check.time_step_given)
 
 
 def calibration_failure(check: SceneCheck) -> str:

@@ -214,22 +214,25 @@ def simulated_curve(tensile: dict, scene: dict, dimension: str) -> Curve:
         raise CrepeError("the run has no tensile test: add [tensile_test] to its scene")
     strain = np.asarray(tensile["strain"], dtype=float)
     stress = np.asarray(tensile["stress"], dtype=float)
-    scale = 1.0 if dimension == STRESS else float(scene["web"]["thickness"])
-    return Curve(strain, stress * scale, dimension)
+    return Curve(strain, as_load(stress, scene, dimension), dimension)
+
+
+def as_load(stress, scene: dict, dimension: str):
+    """A stress of the simulation (Pa, or an array of them) as a load of the curve: itself,
+    or x h for a tension."""
+    return stress if dimension == STRESS else stress * float(scene["web"]["thickness"])
 
 
 def stop_load(scene: dict, dimension: str) -> float:
     """The simulation's stop load: stop_stress_ratio x sigma_y (x h for a tension)."""
-    stress = scene["tensile_test"]["stop_stress_ratio"] * (
-        scene["web"]["plasticity"]["yield_stress"])
-    return stress if dimension == STRESS else stress * float(scene["web"]["thickness"])
+    return as_load(scene["tensile_test"]["stop_stress_ratio"]
+                   * scene["web"]["plasticity"]["yield_stress"], scene, dimension)
 
 
 def fit_rise(scene: dict, dimension: str) -> float:
     """The load rise the initial modulus is fitted over: FIT_RISE x sigma_y (x h for a
     tension), the simulation's, for both curves."""
-    stress = FIT_RISE * scene["web"]["plasticity"]["yield_stress"]
-    return stress if dimension == STRESS else stress * float(scene["web"]["thickness"])
+    return as_load(FIT_RISE * scene["web"]["plasticity"]["yield_stress"], scene, dimension)
 
 
 def figures(curve: Curve, stop: float, rise: float,

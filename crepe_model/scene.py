@@ -477,16 +477,20 @@ more at tens of ns each) is refused: a slow lab speed typed in (below about 0.7 
 Fig. 3.7 scene)."""
 
 
+def fastest_pulling_speed(stop_stress: float, youngs_modulus: float, density: float) -> float:
+    """The speed at which the stress wave a grip sends into a straight stretch of sheet,
+    sqrt(E rho) V (rho c V, c = sqrt(E/rho)), reaches the stop stress by itself (m/s)."""
+    return stop_stress / math.sqrt(youngs_modulus * density)
+
+
 def pull_speed_problem(speed: float, stop_stress_ratio: float, web: WebSpec, particles: int,
                        creping_ratio: float) -> str | None:
     """Why a given tensile-test pulling speed cannot give a tensile test, or None. Too fast:
-    the stress wave a grip at speed V sends into a straight stretch of the sheet, sqrt(E rho)
-    V (rho c V, c = sqrt(E/rho)), reaches the stop stress by itself. Too slow: the pull, about
+    at or above :func:`fastest_pulling_speed`. Too slow: the pull, about
     (creping ratio + stop strain) x L0 long, on steps no longer than the axial limit a0/c,
     would take more than PULL_PARTICLE_STEPS_MAX particle-steps."""
     stop_stress = stop_stress_ratio * web.plasticity.yield_stress
-    impedance = math.sqrt(web.youngs_modulus * web.density)
-    fastest = stop_stress / impedance
+    fastest = fastest_pulling_speed(stop_stress, web.youngs_modulus, web.density)
     if speed >= fastest:
         return (f"must be below {fastest:.3g} m/s: at {speed:.3g} m/s the stress wave the grip "
                 "sends into a straight stretch of the sheet, sqrt(E rho) V, already reaches the "

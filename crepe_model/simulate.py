@@ -373,6 +373,12 @@ AUTO_RESTARTS = 3
 """How often a ``time_step = "auto"`` run that went unstable is restarted at half the step."""
 
 
+def restarts_after(error: Exception, step_given: bool) -> bool:
+    """Whether a creping run goes on after ``error``: an automatic step that went unstable is
+    halved (up to AUTO_RESTARTS times); any other failure, or a given step, ends the run."""
+    return not step_given and isinstance(error, InstabilityError)
+
+
 def creping_stage(scene: Scene, progress: Callable[[int, int], None] | None = None,
                   resume: RunState | None = None,
                   checkpoint: Callable[[RunState], None] | None = None) -> RunState:
@@ -404,7 +410,8 @@ def creping_stage(scene: Scene, progress: Callable[[int, int], None] | None = No
             drive(state, progress, checkpoint)
             return state
         except InstabilityError as error:
-            if numerics.time_step is not None or state.restarts == AUTO_RESTARTS:
+            if (not restarts_after(error, numerics.time_step is not None)
+                    or state.restarts == AUTO_RESTARTS):
                 raise
             warnings.warn(f"{error}; restarting with time_step = {0.5 * state.clock.dt:.4g} "
                           "s (automatic step halved)", RuntimeWarning, stacklevel=2)

@@ -150,6 +150,11 @@ def pull_force(sheet: ParticleSystem) -> float:
     return float(-internal_forces(sheet)[-1, 0])
 
 
+def nominal_stress(sheet: ParticleSystem, scene: Scene) -> float:
+    """The nominal stress F / (w h) that holds the pulled end (Pa)."""
+    return pull_force(sheet) / (scene.web.width * scene.web.thickness)
+
+
 def turn_onto_x(pos: np.ndarray) -> np.ndarray:
     """The sheet rotated about its first particle so that its ends lie on the x axis."""
     chord = pos[-1] - pos[0]
@@ -394,7 +399,6 @@ class Pull:
         spec = scene.tensile_test
         self.origin = float(sheet.particles.pos[0, 0])
         self.length0 = float(sheet.particles.pos[-1, 0]) - self.origin
-        self.section = scene.web.width * scene.web.thickness
         rest = float(sheet.axial.rest_length.sum())
         longest = (rest - self.length0) + rest * 0.5
         self.interval = longest / speed / spec.points
@@ -405,7 +409,7 @@ class Pull:
 
     def load(self) -> float:
         """The nominal stress F / (w h) that holds the pulled end."""
-        return pull_force(self.sheet) / self.section
+        return nominal_stress(self.sheet, self.scene)
 
     def carry_on(self, samples: int) -> None:
         """Pull on until there are ``samples`` samples."""
@@ -557,7 +561,7 @@ def tensile_test(system: ParticleSystem, scene: Scene,
     spec = scene.tensile_test
     ready = relaxed_sheet(system, scene)
     relaxed = ready.sheet.particles.pos.copy()
-    held = pull_force(ready.sheet) / (scene.web.width * scene.web.thickness)
+    held = nominal_stress(ready.sheet, scene)
     if held >= ready.stop_stress:
         raise SimulationError(
             f"tensile test: the relaxed sheet, held at its ends, already carries {held / 1e6:.4g} "

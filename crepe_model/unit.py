@@ -145,13 +145,13 @@ class Fidelity:
         """The scene keys of this discretisation. The pull is at ``pulling_speed`` or, for a
         web so soft or weak that it would be an impact there, at half the fastest speed the
         scene allows (:func:`crepe_model.scene.pull_speed_problem`)."""
-        from .scene import sheet_from_basis_weight
+        from .scene import fastest_pulling_speed, sheet_from_basis_weight
 
         youngs_modulus = material["youngs_modulus"]
         spacing = web_length / (self.particles - 1)
         _, density = sheet_from_basis_weight(basis_weight)
-        fastest = (STOP_STRESS_RATIO * material["yield_stress"]
-                   / math.sqrt(youngs_modulus * density))
+        fastest = fastest_pulling_speed(STOP_STRESS_RATIO * material["yield_stress"],
+                                        youngs_modulus, density)
         return {
             "numerics.particles": self.particles,
             "web.plasticity.sublayers": self.sublayers,

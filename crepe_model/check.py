@@ -6,9 +6,15 @@ records, and the creping stage's wall time extrapolated from a short calibration
 import math
 from dataclasses import dataclass
 
-from .errors import SimulationError, UserInterruptError
+from .errors import SceneError, SimulationError, UserInterruptError
 from .integrator import RECORDED_SERIES, recorder_sizes, steps_per
-from .memory import available_memory, fits, record_bytes, system_bytes
+from .memory import (
+    available_memory,
+    check_records_fit,
+    check_system_fits,
+    record_bytes,
+    system_bytes,
+)
 from .scene import INTEGER, SCHEMA, Scene, resolved_dict
 from .simulate import AUTO_RESTARTS, restarts_after, run_system
 from .system import build_creping_system
@@ -39,6 +45,7 @@ class SceneCheck:
     particle_step_cost: float  # s, measured on the calibration run (NaN if it failed)
     compile_time: float  # s, of the calibration run (0 with a warm cache)
     failure: SimulationError | None = None  # how the calibration run failed, if it did
+    refusal: SceneError | None = None  # why the run would be refused (its records' memory)
 
     @property
     def creping_wall_time(self) -> float:
@@ -48,8 +55,11 @@ class SceneCheck:
 
 
 def check_scene(scene: Scene, calibration_steps: int = CALIBRATION_STEPS) -> SceneCheck:
-    """Build the scene's system, choose its step, and time ``calibration_steps`` of it."""
+    """Build the scene's system, choose its step, and time ``calibration_steps`` of it. A
+    system too big for the memory is refused before it is built, as a run refuses it; records
+    too big make the ``refusal``, and no calibration is run."""
     numerics = scene.numerics
+    check_system_fits(scene)
     system = build_creping_system(scene)
     dt, limit = choose_time_step(system, numerics.time_step, scene.source)
     automatic, automatic_reason = automatic_step(system)
@@ -58,12 +68,16 @@ def check_scene(scene: Scene, calibration_steps: int = CALIBRATION_STEPS) -> Sce
                                         steps_per(numerics.snapshot_interval, dt))
     n = system.particles.mass.size
     calibration = min(calibration_steps, steps)
-    failure, cost, compile_time = None, math.nan, 0.0
+    failure, refusal, cost, compile_time = None, None, math.nan, 0.0
     try:
+        check_records_fit(n, records, snapshots, RECORDED_SERIES, numerics.duration,
+                          numerics.record_interval, numerics.snapshot_interval)
         run = run_system(system, scene, calibration * dt, dt, limit, calibration * dt,
                          calibration * dt)
     except UserInterruptError:  # Ctrl-C: the check stops, as a run would
         raise
+    except SceneError as error:  # the run would be refused before its first step
+        refusal, calibration = error, 0
     except SimulationError as error:  # the run itself would fail (or restart) the same way
         failure = error
     else:
@@ -76,7 +90,7 @@ def check_scene(scene: Scene, calibration_steps: int = CALIBRATION_STEPS) -> Sce
         limit=limit, steps=steps, system_bytes=system_bytes(scene),
         record_bytes=record_bytes(n, records, snapshots, RECORDED_SERIES),
         available_bytes=available_memory(), calibration_steps=calibration,
-        particle_step_cost=cost, compile_time=compile_time, failure=failure,
+        particle_step_cost=cost, compile_time=compile_time, failure=failure, refusal=refusal,
     )
 
 
@@ -139,7 +153,6 @@ def format_check(scene: Scene, check: SceneCheck) -> str:
     given = "given" if check.time_step_given else f'"auto": {check.automatic_reason}'
     automatic = (f'; "auto" would take {check.automatic_step:.4g} s ({check.automatic_reason})'
                  if check.time_step_given else "")
-    room = fits(check.system_bytes + check.record_bytes, check.available_bytes)
     tensile = ("; the tensile test comes on top and is not estimated here (with pulling_speed "
                "\"auto\" three or more pulls; docs/validation.md gives measured times)"
                if scene.tensile_test is not None else "")
@@ -151,6 +164,8 @@ def format_check(scene: Scene, check: SceneCheck) -> str:
     if check.failure is not None:
         cost = (f"cost: not measured: the calibration run of {check.calibration_steps} steps "
                 "went wrong (below)")
+    if check.refusal is not None:
+        cost = "cost: not measured: the run would be refused for its memory (below)"
     lines = [
         f"effects: {', '.join(check.effects)}",
         f"particles: {check.particles} (a0 = {check.spacing * 1e6:.4g} um, h/a0 = "
@@ -161,7 +176,8 @@ def format_check(scene: Scene, check: SceneCheck) -> str:
         f"{check.steps * check.particles:.3g} particle-steps",
         f"memory: {mebibytes(check.system_bytes)} for the system and "
         f"{mebibytes(check.record_bytes)} for the records, of "
-        f"{mebibytes(check.available_bytes)} available ({'fits' if room else 'does NOT fit'})",
+        f"{mebibytes(check.available_bytes)} available "
+        f"({'does NOT fit: refused' if check.refusal else 'fits'})",
         cost,
         "the resolved scene (SI, every default filled in):",
     ]

@@ -2,13 +2,15 @@
 layer over the library."""
 
 import argparse
+import contextlib
+import io
 import json
 import math
 import os
 import signal
 import sys
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from importlib import resources
 from pathlib import Path
 from typing import NoReturn
@@ -36,12 +38,33 @@ def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
                  overrides: list[str], plots: bool, resume: bool = False,
                  checkpoint_every: str | None = None) -> dict:
     """``crepe run``: :func:`crepe_model.api.run` of the scene file with the ``--set``
-    overrides, saved in ``out_dir``; its summary."""
+    overrides, saved in ``out_dir``; its summary. A run refused or failed before it wrote
+    anything leaves none of the folders it made behind."""
     from .api import run
     from .scene import parse_override_args
 
-    return run(scene_path, parse_override_args(overrides), out_dir, plots=plots, resume=resume,
-               checkpoint_every=checkpoint_every, summary_path=summary_path).summary
+    made = [out_dir, *([summary_path.parent] if summary_path else [])]
+    with removed_if_left_empty(*made):
+        writable_outputs(("--summary", str(summary_path) if summary_path else None))
+        return run(scene_path, parse_override_args(overrides), out_dir, plots=plots,
+                   resume=resume, checkpoint_every=checkpoint_every,
+                   summary_path=summary_path).summary
+
+
+@contextlib.contextmanager
+def removed_if_left_empty(*directories: Path) -> Iterator[None]:
+    """Remove the given folders, and the parents made for them, if the block fails and
+    leaves them empty (nothing computed is in them); folders that existed are kept."""
+    made = [[folder for folder in (Path(d), *Path(d).parents) if not folder.exists()]
+            for d in directories]
+    try:
+        yield
+    except BaseException:
+        for folders in made:
+            for folder in folders:  # the deepest first; a folder with files in it stays
+                with contextlib.suppress(OSError):
+                    folder.rmdir()
+        raise
 
 
 def print_summary(digest: dict, out_dir: Path) -> None:
@@ -54,7 +77,6 @@ def print_summary(digest: dict, out_dir: Path) -> None:
 
 def command_run(args: argparse.Namespace) -> None:
     out = Path(args.output) if args.output else Path("runs") / Path(args.scene).stem
-    writable_outputs(("--summary", args.summary))
     digest = run_and_save(Path(args.scene), out, Path(args.summary) if args.summary else None,
                           args.set, plots=args.plots, resume=args.resume,
                           checkpoint_every=args.checkpoint_every)
@@ -69,6 +91,8 @@ def command_check(args: argparse.Namespace) -> None:
     scene = load_scene(args.scene, parse_override_args(args.set))
     check = check_scene(scene, args.calibration_steps)
     print(format_check(scene, check), flush=True)
+    if check.refusal is not None:  # as crepe run refuses it, before its first step
+        raise check.refusal
     if check.failure is None:
         return
     if not restarts(check):
@@ -88,9 +112,28 @@ def command_plot(args: argparse.Namespace) -> None:
     from .results import load_run
 
     directory = Path(args.directory)
+    refuse_an_unfinished_run(directory)
     for path in plot_all(load_run(directory), directory if directory.is_dir() else
                          directory.parent):
         print(path)
+
+
+def refuse_an_unfinished_run(directory: Path) -> None:
+    """A CrepeError for a results folder without a run file that holds what an unfinished
+    run left (a stopped run's records, or a --checkpoint-every checkpoint): what to do."""
+    from .checkpoint import CHECKPOINT, STOPPED_DIR
+    from .results import RUN_FILE
+
+    if not directory.is_dir() or (directory / RUN_FILE).is_file():
+        return
+    resume = (f"'crepe run SCENE -o {directory} --resume' (with the scene and --set it was "
+              "started with) finishes it")
+    if (directory / STOPPED_DIR / RUN_FILE).is_file():
+        raise CrepeError(f"{directory}: no {RUN_FILE} here, but the records of a stopped run: "
+                         f"'crepe plot {directory / STOPPED_DIR}' draws them, and {resume}")
+    if (directory / CHECKPOINT).is_file():
+        raise CrepeError(f"{directory}: no {RUN_FILE} here, but the checkpoint of an "
+                         f"unfinished run ({directory / CHECKPOINT}): {resume}, then plot it")
 
 
 def writable_outputs(*options: tuple[str, str | None]) -> None:
@@ -184,6 +227,7 @@ def command_compare(args: argparse.Namespace) -> None:
 
     writable_outputs(("--json", args.json), ("--plot", args.plot))
     drawable(args.plot)
+    refuse_an_unfinished_run(Path(args.run))
     result = compare_to_lab(args.run, args.lab)
     scale, unit = (1e-6, "MPa") if result["load"] == "stress" else (1.0, "N/m")
     shown = {"initial_modulus": (scale, unit), "stretch": (100.0, "%"),
@@ -220,13 +264,23 @@ def dry_run(sweep, out: Path) -> int:
     """What a sweep would run: each distinct scene, stored or to run, and the creping time of
     those to run from a calibration run of each (``crepe check``); nothing is written."""
     from .check import calibration_failure, check_scene
-    from .scene import load_scene
     from .sweep import planned_points
 
     todo, done = planned_points(sweep, out / "points")
     creping, failed = 0.0, 0
     for key, point in todo:
-        check = check_scene(load_scene(sweep.base, point))
+        try:
+            check = check_scene(sweep.scene(point))
+        except UserInterruptError:
+            raise
+        except CrepeError as error:  # this point cannot run; the others are still listed
+            failed += 1
+            print(f"to run  {key}  {json.dumps(point)}  refused: {error}")
+            continue
+        if check.refusal is not None:
+            failed += 1
+            print(f"to run  {key}  {json.dumps(point)}  refused: {check.refusal}")
+            continue
         if check.failure is not None:
             failed += 1
             print(f"to run  {key}  {json.dumps(point)}  calibration run failed: "
@@ -237,8 +291,9 @@ def dry_run(sweep, out: Path) -> int:
     for key, record in done.items():
         print(f"stored  {key}  {json.dumps(record['overrides'])}")
     tensile = ("; the tensile tests are not estimated"
-               if load_scene(sweep.base).tensile_test is not None else "")
-    unknown = f" ({failed} not estimated: their calibration run failed)" if failed else ""
+               if sweep.scene().tensile_test is not None else "")
+    unknown = (f" ({failed} not estimated: refused, or their calibration run failed)"
+               if failed else "")
     print(f"creping of the points to run: about {creping:.3g} s of one core{unknown}{tensile}")
     print(f"points: total {len(todo) + len(done)}, to compute {len(todo)}, cached {len(done)}")
     return 0
@@ -248,20 +303,26 @@ def command_sweep(args: argparse.Namespace) -> int:
     """Run a parametric study; the last line counts the points. A point that fails is
     reported and not stored (a rerun retries it); the others go on. Status 2 if any failed."""
     from .api import as_sweep, study
+    from .scene import scene_hash
 
+    if args.workers is not None and args.scheduler is not None:
+        raise CrepeError(f"--workers {args.workers} with --scheduler {args.scheduler}: the "
+                         "cluster's workers run the points; --workers is for local processes")
     plan = as_sweep(args.sweep, design=args.design)
     out = Path(args.output) if args.output else Path("runs") / Path(args.sweep).stem
     if args.dry_run:
         return dry_run(plan, out)
-    done = study(plan, out, workers=args.workers, scheduler=args.scheduler)
+    done = study(plan, out, workers=args.workers or os.cpu_count() or 1,
+                 scheduler=args.scheduler)
     for path in done.tables:
         print(path)
     for point, message in done.outcome.failed:
         sets = " ".join(f'--set "{key}={value}"' for key, value in point.items())
         named = f"point {json.dumps(point)}"
         message = message.replace(f" ({named})", "")  # the line starts with it
+        alone = out / "failed_points" / scene_hash(plan.scene(point))
         print(f"error: {named} failed: {message}\n  to look at it alone: "
-              f"crepe run {plan.base} {sets} -o {out / 'failed_point'}", file=sys.stderr)
+              f"crepe run {plan.base} {sets} -o {alone}", file=sys.stderr)
     print(done.counts())
     return 2 if done.outcome.failed else 0
 
@@ -558,6 +619,44 @@ class Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"error: {message} (see {self.prog} --help)\n")
 
+    def parse_args(self, args: list[str] | None = None,
+                   namespace: argparse.Namespace | None = None) -> argparse.Namespace:
+        """As argparse's, but stray words after a KEY=VALUE option's value are told as a
+        value with a space in it that was not quoted (:meth:`unquoted_value`)."""
+        given = sys.argv[1:] if args is None else list(args)
+        parsed, extras = self.parse_known_args(given, namespace)
+        if extras:
+            self.error(self.unquoted_value(given)
+                       or f"unrecognized arguments: {' '.join(extras)}")
+        return parsed
+
+    def unquoted_value(self, argv: list[str]) -> str | None:
+        """The message for an option's KEY=VALUE whose value was split at a space (``--set
+        numerics.duration=10 us``): the fewest following words that, joined to it, make
+        the command line parse; None if no such value is found."""
+        for at in range(1, len(argv)):
+            option, value = argv[at - 1], argv[at]
+            if not option.startswith("--") or "=" not in value or value.startswith("-"):
+                continue
+            words = []
+            for word in argv[at + 1:]:
+                if word.startswith("-"):
+                    break
+                words.append(word)
+                joined = " ".join([value, *words])
+                if self.parses_whole([*argv[:at], joined, *argv[at + 1 + len(words):]]):
+                    return (f"{option} {joined}: the value seems to contain a space and must "
+                            f'be quoted: {option} "{joined}"')
+        return None
+
+    def parses_whole(self, argv: list[str]) -> bool:
+        """Whether ``argv`` parses with nothing left over (argparse's messages silenced)."""
+        with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
+            try:
+                return not self.parse_known_args(argv)[1]
+            except SystemExit:
+                return False
+
 
 def count(minimum: int) -> Callable[[str], int]:
     """An argparse type: an integer >= ``minimum`` (argparse names the option if not)."""
@@ -652,8 +751,9 @@ def parser() -> argparse.ArgumentParser:
     sweep = sub.add_parser("sweep", help="run a parametric study (resumable)")
     sweep.add_argument("sweep", help="sweep file: base scene and [vary] lists")
     sweep.add_argument("-o", "--output", help="results directory (default runs/<sweep name>)")
-    sweep.add_argument("--workers", type=count(1), default=os.cpu_count() or 1,
-                       help="local worker processes (default: one per core)")
+    sweep.add_argument("--workers", type=count(1), default=None,
+                       help="local worker processes (default: one per core; not with "
+                            "--scheduler)")
     sweep.add_argument("--scheduler", help="a Dask scheduler address, e.g. tcp://host:8786")
     sweep.add_argument("--design", help="override the sweep file's design: product (the "
                                         "Cartesian product) or one_at_a_time (each key alone "

@@ -43,6 +43,8 @@ BLADE_THICKNESS = 300e-6  # drawn blade thickness, m
 UPSTREAM = 2e-3  # fallback window: this much web upstream of the tip, m
 BONDED_COLOUR = "tab:blue"
 DEBONDED_COLOUR = "tab:red"
+UPPER_LAYER_COLOUR = "0.55"  # upper layers: on the bottom layer, never on the Yankee
+FAILED_BOND_COLOUR = "tab:orange"
 YANKEE_COLOUR = "0.8"
 BLADE_COLOUR = "0.35"
 DPI = 120
@@ -140,12 +142,59 @@ def chains_apart(pos: np.ndarray, layers: int) -> np.ndarray:
     return np.concatenate([p for part in parts for p in (part, gap)][:-1])
 
 
-class WebArtist:
-    """The drawing of one snapshot panel: Yankee band, blade, web line and particles."""
+def layer_count(data: RunData) -> int:
+    """The layers of a run's web (1 without [layers])."""
+    return int(data.scene.get("layers", {}).get("count", 1))
 
-    def __init__(self, ax: Axes, data: RunData, window: Window, legend: bool = False) -> None:
+
+@dataclass(frozen=True)
+class FailedBonds:
+    """The inter-layer bonds of a multi-layer run (Sec. 3.7): their lower and upper particles,
+    and which have failed by each snapshot (S, bonds)."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    failed: np.ndarray
+
+
+def failed_bonds(data: RunData) -> FailedBonds | None:
+    """Which inter-layer bonds have failed by each snapshot, by the run's own bond law
+    (eq. 3.7, :func:`~crepe_model.effects.interlayer.apply_interlayer`) on the snapshots'
+    positions, from the bonds at rest; a bond once failed stays failed. None with one layer.
+    (A bond that opened past its critical separation between two snapshots and closed again
+    is missed.)"""
+    layers = layer_count(data)
+    if layers <= 1:
+        return None
+    from .effects.interlayer import apply_interlayer
+    from .effects.ledger import SIZE
+    from .scene import scene_from_dict
+    from .system import initial_shape, interlayer_bonds, stacked, web_chain
+
+    scene = scene_from_dict(data.scene)
+    bottom, _ = initial_shape(scene, web_chain(scene))
+    bonds = interlayer_bonds(scene, stacked(bottom, scene.web.thickness, layers),
+                             bottom.shape[0], layers)
+    positions = np.asarray(data.snapshot_position, dtype=float)
+    scratch_force, scratch_ledger = np.zeros(positions.shape[1:]), np.zeros(SIZE)
+    failed = np.zeros((positions.shape[0], bonds.lower.size), dtype=bool)
+    for index, pos in enumerate(positions):
+        apply_interlayer(bonds, np.ascontiguousarray(pos), scratch_force, scratch_ledger)
+        failed[index] = bonds.broken.astype(bool)
+    return FailedBonds(bonds.lower, bonds.upper, failed)
+
+
+class WebArtist:
+    """The drawing of one snapshot panel: Yankee band, blade, web line and particles; with
+    [layers] the upper layers apart from the bottom one (only it adheres to the Yankee) and
+    the failed inter-layer bonds (``bonds``, :func:`failed_bonds`) marked between them."""
+
+    def __init__(self, ax: Axes, data: RunData, window: Window, legend: bool = False,
+                 bonds: FailedBonds | None = None) -> None:
         self.ax = ax
         self.data = data
+        self.bonds = bonds
+        self.layers = layer_count(data)
         ax.axhspan(window.y0 * MM, 0.0, color=YANKEE_COLOUR, zorder=0)
         ax.axhline(0.0, color="0.5", lw=0.6, zorder=0.5)
         ax.text(window.x0 * MM, window.y0 * MM, "  Yankee", ha="left", va="bottom",
@@ -157,6 +206,12 @@ class WebArtist:
                                  linewidths=0)
         self.free = ax.scatter([], [], s=5, color=DEBONDED_COLOUR, zorder=5, label="debonded",
                                linewidths=0)
+        layered = self.layers > 1
+        self.upper = ax.scatter([], [], s=5, color=UPPER_LAYER_COLOUR, zorder=4, linewidths=0,
+                                label="upper layers (not on the Yankee)" if layered else None)
+        self.failed = ax.scatter([], [], s=14, marker="x", color=FAILED_BOND_COLOUR, zorder=6,
+                                 linewidths=0.9,
+                                 label="failed inter-layer bond" if layered else None)
         ax.set_xlim(window.x0 * MM, window.x1 * MM)
         ax.set_ylim(window.y0 * MM, window.y1 * MM)
         ax.set_aspect("equal")
@@ -168,15 +223,25 @@ class WebArtist:
     def show(self, index: int) -> None:
         """Draw snapshot ``index``."""
         pos = np.asarray(self.data.snapshot_position[index]) * MM
-        layers = self.data.scene.get("layers", {}).get("count", 1)
-        bonded = np.asarray(self.data.snapshot_bonded[index], dtype=bool)
-        if layers > 1:  # an upper layer is on the Yankee where the bottom layer below it is
-            bonded = np.tile(bonded[: bonded.size // layers], layers)
-        line = chains_apart(pos, layers)
+        bottom = pos.shape[0] // self.layers  # only the bottom layer adheres to the Yankee
+        bonded = np.asarray(self.data.snapshot_bonded[index], dtype=bool)[:bottom]
+        line = chains_apart(pos, self.layers)
         self.line.set_data(line[:, 0], line[:, 1])
-        self.bonded.set_offsets(pos[bonded] if bonded.any() else np.zeros((0, 2)))
-        self.free.set_offsets(pos[~bonded] if (~bonded).any() else np.zeros((0, 2)))
-        self.ax.set_title(f"t = {self.data.snapshot_time[index] * US:.2f} us", fontsize=9)
+        self.bonded.set_offsets(pos[:bottom][bonded].reshape(-1, 2))
+        self.free.set_offsets(pos[:bottom][~bonded].reshape(-1, 2))
+        self.upper.set_offsets(pos[bottom:].reshape(-1, 2))
+        title = f"t = {self.data.snapshot_time[index] * US:.2f} us"
+        if self.bonds is not None:
+            failed = self.bonds.failed[index]
+            ends = pos[self.bonds.lower[failed]] + pos[self.bonds.upper[failed]]
+            self.failed.set_offsets(0.5 * ends.reshape(-1, 2))
+            title += f", {failed.mean():.0%} of the inter-layer bonds failed"
+        self.ax.set_title(title, fontsize=9)
+
+    @property
+    def moving(self) -> tuple:
+        """The artists a new snapshot redraws."""
+        return (self.line, self.bonded, self.free, self.upper, self.failed, self.ax.title)
 
 
 def _message(ax: Axes, text: str) -> None:
@@ -197,6 +262,7 @@ def plot_snapshots(data: RunData, out_dir: Path, panels: int = 6) -> list[Path]:
         _message(fig.add_subplot(), "no snapshots recorded")
         return [_save(fig, path)]
     window = zoom_window(data)
+    bonds = failed_bonds(data)
     cols = 1 if window.aspect < 0.35 else 2 if window.aspect < 1.2 else 3
     rows = math.ceil(indices.size / cols)
     width = 5.5 * cols if cols == 1 else 4.0 * cols
@@ -204,7 +270,7 @@ def plot_snapshots(data: RunData, out_dir: Path, panels: int = 6) -> list[Path]:
     fig = _figure(width, rows * panel_h)
     for k, index in enumerate(indices):
         ax = fig.add_subplot(rows, cols, k + 1)
-        WebArtist(ax, data, window, legend=k == 0).show(int(index))
+        WebArtist(ax, data, window, legend=k == 0, bonds=bonds).show(int(index))
     fig.tight_layout()
     return [_save(fig, path)]
 
@@ -336,19 +402,19 @@ def animate(data: RunData, out_dir: Path, max_frames: int = 80, fps: int = 10) -
         canvas.draw()
         frames = [np.asarray(canvas.buffer_rgba())[..., :3].copy()]
     else:
-        artist = WebArtist(ax, data, window, legend=True)  # its web empty until shown
+        artist = WebArtist(ax, data, window, legend=True,  # its web empty until shown
+                           bonds=failed_bonds(data))
         ax.set_title("t = 0.00 us", fontsize=9)  # the layout keeps room for the time
         fig.tight_layout()
         ax.title.set_visible(False)
         canvas.draw()
         background = canvas.copy_from_bbox(fig.bbox)
         ax.title.set_visible(True)
-        moving = (artist.line, artist.bonded, artist.free, ax.title)
         frames = []
         for index in indices:
             artist.show(int(index))
             canvas.restore_region(background)
-            for item in moving:
+            for item in artist.moving:
                 ax.draw_artist(item)
             frames.append(np.asarray(canvas.buffer_rgba())[..., :3].copy())
     images = paletted(frames)
@@ -494,7 +560,8 @@ def plot_tensile(data: RunData, out_dir: Path) -> list[Path]:
 
 
 def plot_cantilever(details: dict, reference_stiffness: float, path: Path) -> Path:
-    """Load against tip deflection (Fig. B.2) with the elastic line P = 3 E I delta / L^3."""
+    """Load against tip deflection (Fig. B.2) with the elastic line P = 3 E I delta / L^3 and
+    the elasto-plastic beam past first yield."""
     deflection = np.asarray(details["deflection"])
     load = np.asarray(details["load"])
     fig = _figure(5.0, 3.8)
@@ -502,6 +569,8 @@ def plot_cantilever(details: dict, reference_stiffness: float, path: Path) -> Pa
     ax.plot(deflection * MM, load, "o-", ms=3, lw=1.0, label="particle model")
     ax.plot(deflection * MM, reference_stiffness * deflection, "k--", lw=0.8,
             label="elastic beam, P = 3EI\u03b4/L\u00b3")
+    ax.plot(deflection * MM, np.asarray(details["elastoplastic_load"]), "k-", lw=0.8,
+            label="elasto-plastic beam (bilinear section, small deflections)")
     ax.axvline(details["yield_deflection"] * MM, color="0.6", lw=0.6, ls=":",
                label="first yield at the root")
     ax.set_xlabel("tip deflection \u03b4 (mm)")

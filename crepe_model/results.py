@@ -354,6 +354,8 @@ def save_run(result: RunResult, analysis: object | None, directory: Path) -> Pat
             run.attrs[name] = value
         if result.interlayer_broken_fraction is not None:  # [layers]: Sec. 3.7.3
             run.attrs["interlayer_broken_fraction"] = float(result.interlayer_broken_fraction)
+            run.attrs["interlayer_broken_by_interface"] = np.asarray(
+                result.interlayer_broken_by_interface, dtype=np.float64)
     return path
 
 
@@ -465,6 +467,7 @@ def summary(result: RunResult, analysis: object | None) -> dict[str, Any]:
         # Sec. 3.7.3: sheet explosion once a quarter of the inter-layer bonds have failed
         values.update(
             interlayer_broken_fraction=float(result.interlayer_broken_fraction),
+            interlayer_broken_by_interface=list(result.interlayer_broken_by_interface),
             explosive_bulk=bool(result.interlayer_broken_fraction >= EXPLOSION_FRACTION),
         )
     wavelength = values.get("wavelength", math.nan)

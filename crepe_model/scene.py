@@ -20,6 +20,7 @@ import math
 import numbers
 import re
 import tomllib
+import warnings
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,6 +35,7 @@ from crepe_model.units import (
     example_unit,
     format_si,
     format_value,
+    is_bare_number,
     rounded_down,
     rounded_up,
     shown_length,
@@ -327,7 +329,7 @@ def _sublayers(value: float) -> str | None:
 def _meant_with_unit(raw: object, spec: Field) -> str:
     """For a bare number out of range that would be in range in the unit of the messages'
     example (``angle = 90``, read as 90 rad): a hint that it was read in SI; else empty."""
-    if isinstance(raw, bool) or not isinstance(raw, numbers.Real) or spec.dimension == INTEGER:
+    if not is_bare_number(raw) or spec.dimension == INTEGER:
         return ""
     unit = example_unit(spec.dimension)
     if not unit or spec.check(to_si(f"{raw} {unit}", spec.dimension, "value")) is not None:
@@ -336,14 +338,45 @@ def _meant_with_unit(raw: object, spec: Field) -> str:
 
 
 @dataclass(frozen=True)
+class Typical:
+    """Where a key's SI value lies in tissue making, and the unit a bare number outside it
+    was most likely meant in (None: no guess)."""
+
+    low: float
+    high: float
+    unit: str | None
+
+
+@dataclass(frozen=True)
 class Field:
     """One scene key: its dimension, its default (REQUIRED, None = absent/derived, or a
-    value) and a range check on the SI value. ``auto`` also accepts the string "auto"."""
+    value) and a range check on the SI value. ``auto`` also accepts the string "auto".
+    A bare number outside ``typical`` is warned of (a unit left out)."""
 
     dimension: str
     default: object = None
     check: Check | None = None
     auto: bool = False
+    typical: Typical | None = None
+
+
+def untypical_bare_number(raw: object, value: float, spec: Field) -> str | None:
+    """Why a bare number, read in SI, looks like a unit left out (``thickness = 50``: 50 m),
+    with the value it would have in the likely unit; None if it is not bare or is typical
+    (0 where 0 is allowed is typical)."""
+    typical = spec.typical
+    if typical is None or not is_bare_number(raw) or value == 0.0:
+        return None
+    if typical.low <= value <= typical.high:
+        return None
+    unit = typical.unit or si_unit(spec.dimension)
+    scale = to_si(f"1 {unit}", spec.dimension, "unit")
+    reason = (f"a bare number is in {si_unit(spec.dimension)}, so this is "
+              f"{format_si(value, spec.dimension)}; it is usually "
+              f"{typical.low / scale:g}-{typical.high / scale:g} {unit}")
+    if typical.unit is not None and typical.low <= value * scale <= typical.high:
+        reason += f': did you mean "{raw} {typical.unit}"?'
+    return reason
 
 
 @dataclass(frozen=True)
@@ -354,23 +387,32 @@ class Table:
     required: bool = False
 
 
+SPEEDS = Typical(0.1, 60.0, "m/min")
+"""Yankee and reel speeds: 6-3600 m/min."""
+INTERVALS = Typical(1e-12, 1e-3, "us")
+"""Record and snapshot intervals."""
+
 SCHEMA: dict[str, Table] = {
     "web": Table(
         required=True,
         fields={
-            "thickness": Field(LENGTH, None, _positive),  # or from basis_weight
-            "density": Field(DENSITY, None, _positive),  # or from basis_weight
+            # or from basis_weight
+            "thickness": Field(LENGTH, None, _positive, typical=Typical(1e-6, 5e-3, "um")),
+            # or from basis_weight
+            "density": Field(DENSITY, None, _positive, typical=Typical(10.0, 3000.0, "g/cm^3")),
             "basis_weight": Field(AREAL_MASS, None, _positive),
-            "youngs_modulus": Field(PRESSURE, REQUIRED, _positive),
+            "youngs_modulus": Field(PRESSURE, REQUIRED, _positive,
+                                    typical=Typical(1e5, 1e11, "MPa")),
             "viscosity": Field(VISCOSITY, 20.0, _non_negative),
-            "length": Field(LENGTH, REQUIRED, _positive),
+            "length": Field(LENGTH, REQUIRED, _positive, typical=Typical(1e-4, 1.0, "mm")),
             "width": Field(LENGTH, 1.0, _positive),
         },
     ),
     "web.plasticity": Table(
         fields={
-            "plastic_modulus": Field(PRESSURE, REQUIRED, _non_negative),  # <= youngs_modulus
-            "yield_stress": Field(PRESSURE, REQUIRED, _positive),
+            "plastic_modulus": Field(PRESSURE, REQUIRED, _non_negative,
+                                     typical=Typical(1e4, 1e11, "MPa")),  # <= youngs_modulus
+            "yield_stress": Field(PRESSURE, REQUIRED, _positive, typical=Typical(1e4, 1e9, "MPa")),
             "sublayers": Field(INTEGER, 20, _sublayers),
         },
     ),
@@ -379,13 +421,16 @@ SCHEMA: dict[str, Table] = {
         fields={
             "mode_I_energy": Field(PER_LENGTH, REQUIRED, _positive),
             "mode_II_energy": Field(PER_LENGTH, REQUIRED, _positive),
-            "strength": Field(PRESSURE, None, _positive),  # default 0.01 E
-            "critical_separation": Field(LENGTH, None, _positive),  # default 0.01 h
+            # default 0.01 E
+            "strength": Field(PRESSURE, None, _positive, typical=Typical(1e3, 1e9, "MPa")),
+            "critical_separation": Field(LENGTH, None, _positive,
+                                         typical=Typical(1e-9, 1e-3, "um")),  # default 0.01 h
         },
     ),
     "adhesive.variation": Table(
         fields={
-            "wavelength": Field(LENGTH, REQUIRED, _positive),  # lambda_a of eq. 4.1
+            # lambda_a of eq. 4.1
+            "wavelength": Field(LENGTH, REQUIRED, _positive, typical=Typical(1e-6, 0.1, "um")),
             "phase": Field(ANGLE, 0.0, _phase),
         },
     ),
@@ -394,7 +439,7 @@ SCHEMA: dict[str, Table] = {
         fields={
             "angle": Field(ANGLE, REQUIRED, _angle),
             "friction": Field(DIMENSIONLESS, 0.3, _non_negative),
-            "edge_length": Field(LENGTH, 3.5e-3, _positive),
+            "edge_length": Field(LENGTH, 3.5e-3, _positive, typical=Typical(1e-5, 0.1, "mm")),
             "contact_stiffness": Field(PER_LENGTH, None, _positive),  # default 1000 k_a
             "initial_gap": Field(LENGTH, None, _non_negative),  # default 2 a0
         },
@@ -402,15 +447,16 @@ SCHEMA: dict[str, Table] = {
     "process": Table(
         required=True,
         fields={
-            "yankee_speed": Field(SPEED, REQUIRED, _positive),
+            "yankee_speed": Field(SPEED, REQUIRED, _positive, typical=SPEEDS),
             "creping_ratio": Field(DIMENSIONLESS, None, _unit_interval),
-            "reel_speed": Field(SPEED, None, _positive),
+            "reel_speed": Field(SPEED, None, _positive, typical=SPEEDS),
         },
     ),
     "self_contact": Table(
         fields={
             "stiffness": Field(FORCE, None, _positive),  # default E a0 w
-            "critical_distance": Field(LENGTH, None, _positive),  # default h / 50
+            # default h / 50
+            "critical_distance": Field(LENGTH, None, _positive, typical=Typical(1e-9, 1e-3, "um")),
         },
     ),
     "tensile_test": Table(
@@ -424,32 +470,40 @@ SCHEMA: dict[str, Table] = {
     ),
     "forming_fabric": Table(
         fields={
-            "amplitude": Field(LENGTH, REQUIRED, _non_negative),  # A0
-            "wavelength": Field(LENGTH, REQUIRED, _positive),  # lambda0
+            # A0
+            "amplitude": Field(LENGTH, REQUIRED, _non_negative, typical=Typical(1e-8, 1e-3, "um")),
+            # lambda0
+            "wavelength": Field(LENGTH, REQUIRED, _positive, typical=Typical(1e-6, 0.1, "um")),
             "phase": Field(ANGLE, 0.0, _phase),
         },
     ),
     "basis_weight_variation": Table(
         fields={
             "ratio": Field(DIMENSIONLESS, REQUIRED, _basis_weight_ratio),  # BW2 / BW1
-            "length": Field(LENGTH, REQUIRED, _positive),  # l, each region
+            "length": Field(LENGTH, REQUIRED, _positive,  # l, each region
+                            typical=Typical(1e-5, 1.0, "mm")),
             "offset": Field(LENGTH, 0.0, _non_negative),
         },
     ),
     "layers": Table(
         fields={
             "count": Field(INTEGER, 3, _at_least(2)),
-            "bond_stiffness": Field(PER_LENGTH, None, _positive),  # default 0.1 k_a
-            "bond_critical_separation": Field(LENGTH, None, _positive),  # default 0.25 h
+            # default 0.1 k_a
+            "bond_stiffness": Field(PER_LENGTH, None, _positive, typical=Typical(1e3, 1e13, None)),
+            "bond_critical_separation": Field(LENGTH, None, _positive,
+                                              typical=Typical(1e-9, 1e-3, "um")),  # default 0.25 h
         },
     ),
     "numerics": Table(
         fields={
             "particles": Field(INTEGER, 601, _at_least(3)),
-            "time_step": Field(TIME, None, _positive, auto=True),
-            "duration": Field(TIME, 100e-6, _positive),
-            "record_interval": Field(TIME, None, _positive),  # default duration / 2000
-            "snapshot_interval": Field(TIME, None, _positive),  # default duration / 100
+            "time_step": Field(TIME, None, _positive, auto=True,
+                               typical=Typical(1e-14, 1e-6, "ns")),
+            "duration": Field(TIME, 100e-6, _positive, typical=Typical(1e-8, 0.1, "us")),
+            # default duration / 2000
+            "record_interval": Field(TIME, None, _positive, typical=INTERVALS),
+            # default duration / 100
+            "snapshot_interval": Field(TIME, None, _positive, typical=INTERVALS),
             "seed": Field(INTEGER, 0, _at_least(0)),
         },
     ),
@@ -832,6 +886,9 @@ class _Loader:
             reason = spec.check(value)
             if reason is not None:
                 raise self.error(table, key, reason + _meant_with_unit(raw, spec), raw)
+        untypical = untypical_bare_number(raw, value, spec)
+        if untypical is not None:
+            warnings.warn(str(self.error(table, key, untypical, raw)), UserWarning, stacklevel=2)
         return value
 
     def _to_int(self, table: str, key: str, raw: object) -> int:
@@ -873,6 +930,7 @@ class _Loader:
                     "needs [web] basis_weight: the regions' basis weights are set around it",
                 )
             basis_weight_variation = BasisWeightVariationSpec(**values["basis_weight_variation"])
+            self._warn_of_one_region(basis_weight_variation, raw, web)
 
         v = values["blade"]
         if v["contact_stiffness"] is None:
@@ -912,6 +970,18 @@ class _Loader:
             layers=layers,
             source=self.source,
         )
+
+    def _warn_of_one_region(self, variation: BasisWeightVariationSpec, raw: dict,
+                            web: WebSpec) -> None:
+        """A region as long as the web leaves the web at one basis weight (Sec. 4.3)."""
+        if variation.length < web.length:
+            return
+        warnings.warn(str(self.error(
+            "basis_weight_variation", "length",
+            f"not shorter than the web ([web] length = {shown_length(web.length)}): the whole "
+            "web is one region, of one basis weight, not the mean basis weight around which the "
+            "regions alternate", raw["basis_weight_variation"]["length"])), UserWarning,
+            stacklevel=2)
 
     def _check_resolved(self, table: str, key: str, spacings: int, length: float, raw: dict,
                         web: WebSpec, numerics: NumericsSpec) -> None:

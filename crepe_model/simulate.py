@@ -71,6 +71,7 @@ class RunResult:
     neighbour_rebuilds: int
     time_step_restarts: int = 0  # automatic-step runs restarted at half the step
     interlayer_broken_fraction: float | None = None  # [layers]: share of failed bonds (3.7)
+    interlayer_broken_by_interface: list[float] | None = None  # the same, bottom interface first
     final_plastic: dict[str, np.ndarray] | None = None  # [web.plasticity]: state at the end
     tensile: object | None = None  # crepe_model.tensile.TensileResult when [tensile_test]
 
@@ -112,6 +113,23 @@ def bonded_particles(system: ParticleSystem) -> np.ndarray:
     return bonded
 
 
+def over_the_blade_end(system: ParticleSystem) -> str:
+    """If particles have gone round the far end of the blade face, behind it (the blade holds
+    the web only along its edge_length): what to change; else empty."""
+    blade = system.blade
+    if blade is None:
+        return ""
+    offset = system.particles.pos - blade.tip
+    behind = (offset @ blade.direction > blade.edge_length) & (offset @ blade.normal < 0.0)
+    count = int(np.count_nonzero(behind))
+    if count == 0:
+        return ""
+    return (f". {count} particle{'s have' if count > 1 else ' has'} gone round the far end of "
+            f"the blade face, behind it ([blade] edge_length = {blade.edge_length:.4g} m, "
+            "beyond which the blade holds nothing): the folds outgrew the face; give a longer "
+            "edge_length (3.5 mm by default)")
+
+
 def blow_up_message(system: ParticleSystem, clock: Clock, dt: float, limit: StepLimit) -> str:
     """Where and why the run went non-finite."""
     particle, step = int(clock.fault[0]), int(clock.fault[1])
@@ -122,7 +140,7 @@ def blow_up_message(system: ParticleSystem, clock: Clock, dt: float, limit: Step
         f"({pos[0]:.4g}, {pos[1]:.4g}) m reached velocity ({vel[0]:.4g}, {vel[1]:.4g}) m/s, "
         f"beyond {clock.speed_limit:.3g} m/s. time_step = {dt:.4g} s against a stability "
         f"limit of {limit.limit:.4g} s (set {limit.where}); reduce time_step, or check the "
-        f"contact stiffnesses and critical distances"
+        f"contact stiffnesses and critical distances{over_the_blade_end(system)}"
     )
 
 
@@ -179,7 +197,7 @@ def check_energy(recorder, system: ParticleSystem, clock: Clock, dt: float,
         f"web) has become unstable somewhere; the shortest link, {shortest} between particles "
         f"{i} and {j} (at ({pos[i, 0]:.4g}, {pos[i, 1]:.4g}) m), is at {ratio:.0%} of its rest "
         f"length{lowered}. Reduce time_step (time_step = \"auto\" restarts at half the step "
-        f"when this happens, up to {AUTO_RESTARTS} times)"
+        f"when this happens, up to {AUTO_RESTARTS} times){over_the_blade_end(system)}"
     )
 
 
@@ -364,9 +382,20 @@ def collect_result(state: RunState) -> RunResult:
         neighbour_rebuilds=int(contact.counts[2]) if contact is not None else 0,
         interlayer_broken_fraction=(broken_fraction(system.bonds)
                                     if system.bonds is not None else None),
+        interlayer_broken_by_interface=(broken_by_interface(system)
+                                        if system.bonds is not None else None),
         final_plastic=state_arrays(system.plastic) if system.plastic is not None else None,
         time_step_restarts=state.restarts,
     )
+
+
+def broken_by_interface(system: ParticleSystem) -> list[float]:
+    """Share of failed inter-layer bonds at each interface, from the bottom one (layers 1-2)
+    up: which layers separated (Sec. 3.7.3)."""
+    per_layer = system.particles.mass.size // system.layers
+    interface = system.bonds.lower // per_layer
+    return [float(np.mean(system.bonds.broken[interface == k] != 0)) if np.any(interface == k)
+            else 0.0 for k in range(system.layers - 1)]
 
 
 AUTO_RESTARTS = 3

@@ -25,7 +25,9 @@ way, by its worked example (E alone moving lambda 0.512 -> 1.1 mm), and a cheap 
 before a full product. ``design = "product"`` (the default) is the Cartesian product.
 
 Each point's summary is stored as ``points/<scene hash>.json``, written atomically; a
-restarted sweep loads finished points instead of running them again. The impact factor of a
+restarted sweep loads finished points instead of running them again (not one whose summary
+is of another scene or another crepe_model version). The base scene is read once: the workers
+run that content, whatever happens to the file meanwhile. The impact factor of a
 parameter on an output is (relative change of the output) / (relative change of the
 parameter) from its minimum to its maximum (Table 2.1), averaged over the combinations of the
 other parameters (one pair per key in the one-at-a-time design).
@@ -39,6 +41,7 @@ import math
 import os
 import signal
 import statistics
+import time
 import tomllib
 import uuid
 import warnings
@@ -47,15 +50,21 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import CrepeError, UserInterruptError
+from .errors import CrepeError, SceneError, UserInterruptError
 from .results import writable_directory, write_atomically
-from .scene import SCHEMA, load_scene, plain, resolved_dict, scene_hash
+from .scene import SCHEMA, Scene, load_scene, plain, resolved_dict, scene_from_dict, scene_hash
 
 DESIGNS = ("product", "one_at_a_time")
 """How the points are laid out: the Cartesian product, or one key at a time from the base."""
 
 OUTPUTS = ("wavelength", "amplitude", "creping_force_mean", "stretch", "initial_modulus")
 """Summary keys whose impact factors are tabulated (those a run produced)."""
+
+NO_WORKER_WAIT = 60.0
+"""Seconds a Dask cluster may have no worker before a sweep on it stops (keeping its points)."""
+
+CONNECT_WAIT = 30.0
+"""Seconds to wait for a Dask scheduler to answer."""
 
 WORKER_DIED = ("its worker process died (killed from outside, or out of memory), and again "
                "when it was run once more")
@@ -64,14 +73,21 @@ WORKER_DIED = ("its worker process died (killed from outside, or out of memory),
 
 @dataclass(frozen=True)
 class Sweep:
-    """A resolved sweep: the base scene file, the values of each varied key, the keys
-    tied to a varied key (one value per value of that key) and the design (DESIGNS)."""
+    """A resolved sweep: the base scene file and its contents (read once: every point,
+    hashed or run on a worker, is this content with its overrides), the values of each varied
+    key, the keys tied to a varied key (one value per value of that key) and the design
+    (DESIGNS)."""
 
     base: Path
     vary: dict[str, list]
     source: Path
+    base_data: dict
     tie: dict[str, dict[str, list]] = field(default_factory=dict)
     design: str = "product"
+
+    def scene(self, overrides: dict | None = None) -> Scene:
+        """The base scene, as read when the sweep was made, with ``overrides``."""
+        return scene_from_dict(self.base_data, str(self.base), overrides)
 
     def points(self) -> list[dict]:
         """The points as scene overrides, with the tied keys: every combination of the varied
@@ -106,12 +122,7 @@ def load_sweep(path: str | Path, design: str | None = None) -> Sweep:
     """Read and check a sweep file; every point's scene is validated before anything runs.
     ``design``, if given, replaces the file's."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise CrepeError(f"{path}: sweep file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise CrepeError(f"{path}: invalid TOML: {exc}") from None
+    data = read_toml(path, "sweep file")
     unknown = sorted(set(data) - {"base", "vary", "tie", "design"})
     if "base" not in data and set(data) & set(SCHEMA):
         raise CrepeError(f"{path}: a scene file, not a sweep file (it has {sorted(data)}); a "
@@ -127,6 +138,33 @@ def load_sweep(path: str | Path, design: str | None = None) -> Sweep:
                       data.get("tie", {}), design or data.get("design", "product"), path)
 
 
+def read_toml(path: Path, what: str) -> dict:
+    """A TOML file's tables; a CrepeError naming the file (as ``what``) if it is missing,
+    unreadable or not TOML."""
+    try:
+        return tomllib.loads(path.read_bytes().decode("utf-8"))
+    except FileNotFoundError:
+        raise CrepeError(f"{path}: {what} not found") from None
+    except IsADirectoryError:
+        raise CrepeError(f"{path}: a directory, not a {what}") from None
+    except OSError as exc:
+        raise CrepeError(f"{path}: cannot read the {what} ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise CrepeError(f"{path}: the {what} is not UTF-8 text ({exc.reason})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise CrepeError(f"{path}: invalid TOML: {exc}") from None
+
+
+def read_base(base: Path, source: Path) -> dict:
+    """The base scene file's tables, read once; a refusal names ``base`` (and the sweep
+    file ``source`` it is given in)."""
+    try:
+        return read_toml(base, "scene file")
+    except CrepeError as error:
+        where = f"{source}: base = {str(base)!r}: " if source != base else ""
+        raise SceneError(f"{where}{error}") from None
+
+
 def make_sweep(base: str | Path, vary: object, tie: object = None, design: str = "product",
                source: str | Path | None = None) -> Sweep:
     """A checked sweep over the scene file ``base`` (a sweep file's contents, or a script's
@@ -140,15 +178,38 @@ def make_sweep(base: str | Path, vary: object, tie: object = None, design: str =
     vary, tie = plain(vary), plain(tie or {})  # numpy's arrays and numbers as Python's
     if not isinstance(vary, dict) or not vary:
         raise CrepeError(f"{source}: [vary] must map dotted scene keys to lists of values")
+    vary = normalised_keys(source, "[vary]", vary)
     for key, values in vary.items():
         check_vary_list(source, key, values)
-    sweep = Sweep(base, vary, source, check_ties(source, vary, tie), design)
+    tie = check_ties(source, vary, tie)
+    sweep = Sweep(base, vary, source, read_base(base, source), tie, design)
     for key, values in vary.items():  # a bad key or value is refused here, before any run
-        for i, value in enumerate(values):
-            checked_scene(sweep, sweep.setting(key, i), f'[vary] "{key}" = {value!r}')
+        for i in range(len(values)):
+            check_setting(sweep, key, i)
     for point in sweep.points():
         checked_scene(sweep, point, f"[vary] point {json.dumps(point)}")
     return sweep
+
+
+def normalised_keys(source: Path, table: str, entries: dict) -> dict:
+    """A [vary] or [tie] table with its keys' parts stripped of spaces ("blade.angle " is
+    "blade.angle"); a key given twice that way, or not a scene key or table, is refused."""
+    tables = [name for name in SCHEMA if "." not in name]
+    normal: dict = {}
+    for key, value in entries.items():
+        if not isinstance(key, str):
+            raise CrepeError(f'{source}: {table} key {key!r}: expected a dotted scene key '
+                             'such as "blade.angle"')
+        name = ".".join(part.strip() for part in key.split("."))
+        if name in normal:
+            raise CrepeError(f'{source}: {table} "{name}" is given twice (as {key!r} too); '
+                             "give each key once")
+        if "." not in name and name not in SCHEMA and not isinstance(value, dict):
+            raise CrepeError(f'{source}: {table} "{name}": not a scene key; a key is '
+                             f'"table.key", e.g. "blade.angle", or a table ({", ".join(tables)})'
+                             " switched off and on with [false, true]")
+        normal[name] = value
+    return normal
 
 
 def check_vary_list(source: Path, key: str, values: object) -> None:
@@ -172,11 +233,26 @@ def check_vary_list(source: Path, key: str, values: object) -> None:
         seen.add(json.dumps(value))
 
 
+def check_setting(sweep: Sweep, key: str, i: int) -> None:
+    """Value i of a varied key with its tied values on the base scene; a refusal names the
+    [tie."KEY"] values when the varied value alone is fine, else the [vary] entry."""
+    value = sweep.vary[key][i]
+    named = f'[vary] "{key}" = {value!r}'
+    try:
+        sweep.scene(sweep.setting(key, i))
+    except CrepeError:
+        if key in sweep.tie:
+            checked_scene(sweep, {key: value}, named)  # raises if the varied value is at fault
+            tied = ", ".join(f'"{k}" = {v[i]!r}' for k, v in sweep.tie[key].items())
+            named = f'[tie."{key}"] {tied} (with "{key}" = {value!r})'
+        checked_scene(sweep, sweep.setting(key, i), named)
+
+
 def checked_scene(sweep: Sweep, overrides: dict, named: str) -> None:
     """Load the base scene with ``overrides``; a refusal names the sweep file and the
     [vary] entry (``named``) it comes from."""
     try:
-        load_scene(sweep.base, overrides)
+        sweep.scene(overrides)
     except CrepeError as error:  # SceneError stays SceneError
         where = f"{sweep.source}: " if sweep.source != sweep.base else ""
         raise type(error)(f"{where}{named}: {error}") from None
@@ -186,12 +262,14 @@ def check_ties(path: Path, vary: dict[str, list], tie) -> dict[str, dict[str, li
     """[tie.KEY] tables: KEY is varied, each tied key appears once, one value per KEY value."""
     if not isinstance(tie, dict):
         raise CrepeError(f'{path}: tie must be tables [tie."varied.key"]')
+    tie = normalised_keys(path, "[tie]", tie)
     seen: set[str] = set()
     for leader, tied in tie.items():
         if leader not in vary:
             raise CrepeError(f'{path}: [tie."{leader}"]: "{leader}" is not a key of [vary]')
         if not isinstance(tied, dict) or not tied:
             raise CrepeError(f'{path}: [tie."{leader}"] must map dotted scene keys to lists')
+        tie[leader] = tied = normalised_keys(path, f'[tie."{leader}"]', tied)
         for key, values in tied.items():
             if key in vary or key in seen:
                 raise CrepeError(f'{path}: [tie."{leader}"] "{key}" is already varied or tied')
@@ -204,13 +282,29 @@ def check_ties(path: Path, vary: dict[str, list], tie) -> dict[str, dict[str, li
 
 
 def run_point(base: str, overrides: dict) -> dict:
-    """Run one point (creping, and the tensile test if the scene has one); its summary."""
+    """Run one point of the scene file ``base`` (creping, and the tensile test if the scene
+    has one); its summary."""
+    return run_scene(load_scene(base, overrides), overrides)
+
+
+def run_planned_point(sweep: Sweep, overrides: dict, planned_hash: str) -> dict:
+    """Run one point of a sweep, on the base contents the sweep read (not the file, which
+    may have changed since), refusing a scene whose hash is not the one it is stored under."""
+    scene = sweep.scene(overrides)
+    resolved_hash = scene_hash(scene)
+    if resolved_hash != planned_hash:
+        raise CrepeError(f"{sweep.base} (point {json.dumps(overrides)}): this worker resolves "
+                         f"it to scene {resolved_hash}, not the planned {planned_hash} (another "
+                         "crepe_model version?); install the sweep's version on every worker")
+    return run_scene(scene, overrides)
+
+
+def run_scene(scene: Scene, overrides: dict) -> dict:
+    """Run a point's scene; its warnings name the point, not just the base."""
     from .api import run
 
-    scene = load_scene(base, overrides)  # its warnings name the point, not just the base
-    return run(dataclasses.replace(scene, source=f"{scene.source} (point "
-                                                 f"{json.dumps(overrides)})"),
-               progress=False).summary
+    named = dataclasses.replace(scene, source=f"{scene.source} (point {json.dumps(overrides)})")
+    return run(named, progress=False).summary
 
 
 @dataclass
@@ -257,17 +351,16 @@ def worker_pool(workers: int, scheduler: str | None):
     """(submit(fn, *args) -> future, as_completed) on local processes or a Dask cluster.
     Leaving it on Ctrl-C cancels the queued points; local workers are terminated, while a
     Dask worker finishes a point it has started (Dask does not interrupt a running task) and
-    its result is dropped."""
-    if scheduler:
-        from dask.distributed import Client, as_completed
+    its result is dropped. On Dask, as_completed raises ClusterLostError rather than wait
+    forever (:func:`dask_completed`)."""
+    if scheduler is not None:
+        from dask.distributed import Client
 
+        check_scheduler_address(scheduler)
         try:
-            client = Client(scheduler, timeout="30s")
+            client = Client(scheduler, timeout=f"{CONNECT_WAIT}s")
         except (ValueError, OSError) as exc:  # a malformed address, or nothing listening
-            raise CrepeError(
-                f"--scheduler {scheduler}: cannot reach a Dask scheduler there ({exc}); give "
-                "the address a running 'dask scheduler' prints, e.g. tcp://127.0.0.1:8786"
-            ) from None
+            raise unreachable(scheduler, exc) from None
         submitted = []
 
         def submit(fn, *args):
@@ -275,12 +368,12 @@ def worker_pool(workers: int, scheduler: str | None):
             return submitted[-1]
 
         try:
-            yield submit, as_completed
+            yield submit, lambda futures: dask_completed(client, scheduler, futures)
         except KeyboardInterrupt:
             client.cancel(submitted)
             raise
         finally:
-            client.close()
+            close_quietly(client)
         return
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
@@ -295,18 +388,141 @@ def worker_pool(workers: int, scheduler: str | None):
         pool.shutdown()
 
 
+class ClusterLostError(CrepeError):
+    """The Dask cluster stopped serving a sweep: its scheduler is gone, or it has no worker."""
+
+
+def unreachable(scheduler: str, reason: object) -> CrepeError:
+    """The refusal of a scheduler address nothing Dask answers at."""
+    return CrepeError(f"--scheduler {scheduler}: cannot reach a Dask scheduler there ({reason});"
+                      " give the address a running 'dask scheduler' prints, e.g. "
+                      "tcp://127.0.0.1:8786")
+
+
+def check_scheduler_given(scheduler: str | None) -> None:
+    """Refuse an empty scheduler address (None runs in local processes)."""
+    if scheduler is not None and not scheduler.strip():
+        raise CrepeError(f"--scheduler {scheduler!r}: an empty address; give the address a "
+                         "running 'dask scheduler' prints, e.g. tcp://127.0.0.1:8786, or leave "
+                         "--scheduler out to run in local processes")
+
+
+def check_scheduler_address(scheduler: str) -> None:
+    """Refuse an empty address, and one where no Dask scheduler answers within CONNECT_WAIT
+    seconds (a Dask client waits forever on a server that is not Dask's)."""
+    import asyncio
+    from concurrent.futures import ThreadPoolExecutor
+
+    from distributed.comm import connect
+
+    check_scheduler_given(scheduler)
+
+    async def identity() -> object:
+        comm = await connect(scheduler, timeout=CONNECT_WAIT)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    with ThreadPoolExecutor(1) as thread:  # a loop of its own, even under a running one
+        answer = thread.submit(asyncio.run, asyncio.wait_for(identity(), CONNECT_WAIT))
+        try:
+            reply = answer.result()
+        except TimeoutError:
+            raise unreachable(scheduler, f"no Dask answer within {CONNECT_WAIT:g} s") from None
+        except Exception as exc:  # a malformed address, nothing listening, not Dask
+            raise unreachable(scheduler, exc) from None
+    if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+        raise unreachable(scheduler, "the server there is not a Dask scheduler")
+
+
+def close_quietly(client) -> None:
+    """Close a Dask client without its log: after a lost scheduler, the reconnection it
+    cancels logs a traceback, where the sweep's own message says what happened."""
+    import logging
+
+    logger = logging.getLogger("distributed.client")
+    level = logger.level
+    logger.setLevel(logging.CRITICAL)
+    try:
+        client.close()
+    finally:
+        logger.setLevel(level)
+
+
+def scheduler_lost(scheduler: str) -> ClusterLostError:
+    """The error of a sweep whose Dask scheduler has gone."""
+    return ClusterLostError(f"--scheduler {scheduler}: the connection to the Dask scheduler "
+                            "was lost")
+
+
+def connection_lost(error: Exception) -> bool:
+    """Whether a Dask point's error is the loss of the scheduler (while its result was
+    fetched, or its future cancelled by Dask), not the point's own."""
+    return type(error).__name__ in ("CommClosedError", "FutureCancelledError")
+
+
+def dask_completed(client, scheduler: str, futures):
+    """Dask's futures as they finish; ClusterLostError when the scheduler is gone (Dask cancels
+    the futures) or the cluster has had no worker for NO_WORKER_WAIT seconds (Dask waits for
+    one forever)."""
+    pending = list(futures)
+    checked = with_worker = time.monotonic()
+    while pending:
+        finished = [future for future in pending if future.done()]
+        for future in finished:
+            if future.cancelled():
+                raise scheduler_lost(scheduler)
+            pending.remove(future)
+            yield future
+        if time.monotonic() - checked >= 1.0:  # a call to the scheduler: once a second
+            checked = time.monotonic()
+            if client.scheduler_info(n_workers=1).get("workers"):
+                with_worker = checked
+            elif checked - with_worker > NO_WORKER_WAIT:
+                raise ClusterLostError(
+                    f"--scheduler {scheduler}: the Dask cluster has had no worker for "
+                    f"{NO_WORKER_WAIT:g} s; start one (dask worker {scheduler}) and run the "
+                    "same command again")
+        if not finished:
+            time.sleep(0.05)
+
+
 def planned_points(sweep: Sweep, points_dir: Path) -> tuple[list[tuple[str, dict]], dict]:
     """(the distinct scenes still to run, as (scene hash, overrides); the stored results by
-    scene hash)."""
+    scene hash, with this sweep's overrides). A stored point of another scene (misfiled) or
+    made by another crepe_model version is computed again, and the counts of those said."""
     todo, done = [], {}
+    stale: dict[str, int] = {}
     for point in sweep.points():
-        key = scene_hash(load_scene(sweep.base, point))
+        key = scene_hash(sweep.scene(point))
         record = stored_point(points_dir / f"{key}.json")
-        if record is not None:
-            done[key] = record
-        elif all(key != k for k, _ in todo):  # two points may resolve to one scene
+        problem = stale_problem(record, key) if record is not None else None
+        if problem:
+            stale[problem] = stale.get(problem, 0) + 1
+        elif record is not None:
+            done[key] = record | {"overrides": point}
+            continue
+        if all(key != k for k, _ in todo):  # two points may resolve to one scene
             todo.append((key, point))
+    for problem, count in stale.items():
+        warnings.warn(f"{points_dir}: {count} stored point(s) {problem}: computing them again",
+                      stacklevel=2)
     return todo, done
+
+
+def stale_problem(record: dict, key: str) -> str | None:
+    """Why a stored point cannot stand for the scene ``key`` (its file name), or None."""
+    from . import __version__
+
+    summary = record["summary"]
+    if summary.get("scene_hash") != key:
+        return ("hold another scene's results (their summary's scene_hash is not their file "
+                "name)")
+    if summary.get("version") != __version__:
+        return f"were made by another crepe_model version (this is {__version__})"
+    return None
 
 
 def stored_point(path: Path) -> dict | None:
@@ -332,7 +548,10 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, scheduler: str | No
               progress: Callable[[int, int], None] | None = None) -> SweepOutcome:
     """Run every point not stored yet; store each as it finishes (the output directory is
     checked to be writable first: no point is computed for nothing). Points lost with a
-    worker process that died are run once more, then counted as failed."""
+    worker process that died are run once more, then counted as failed. A Dask cluster that
+    stops serving the sweep (ClusterLostError) is a CrepeError, after the tables of the stored
+    points are written."""
+    check_scheduler_given(scheduler)
     points_dir = writable_directory(Path(out_dir) / "points")
     todo, done = planned_points(sweep, points_dir)
     failed: list[tuple[dict, str]] = []
@@ -354,6 +573,9 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, scheduler: str | No
                           "point(s) once more", stacklevel=2)
             lost = compute_points(sweep, lost, workers, scheduler, stored, failed)
         failed += [(point, WORKER_DIED) for _, point in lost]
+    except ClusterLostError as error:
+        raise CrepeError(f"{error}; {kept_points(sweep, done, total, cached, failed, out_dir)}"
+                         ) from None
     except KeyboardInterrupt:
         error = UserInterruptError(
             f"sweep interrupted: {len(done)} of {total} points are stored in {points_dir}; "
@@ -362,6 +584,17 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, scheduler: str | No
                                      failed)
         raise error from None
     return SweepOutcome(stored_rows(sweep, done), len(done) - cached, cached, failed)
+
+
+def kept_points(sweep: Sweep, done: dict, total: int, cached: int,
+                failed: list[tuple[dict, str]], out_dir: Path) -> str:
+    """Write the tables of the stored points of a sweep that cannot go on; what is kept."""
+    outcome = SweepOutcome(stored_rows(sweep, done), len(done) - cached, cached, failed)
+    written = write_tables(sweep, outcome, Path(out_dir)) if outcome.rows else []
+    tables = (f", their tables in {out_dir} ({', '.join(p.name for p in written)})"
+              if written else "")
+    return (f"{len(done)} of {total} points are stored in {Path(out_dir) / 'points'}{tables}; "
+            "the same command resumes without computing them again")
 
 
 def compute_points(sweep: Sweep, todo: list[tuple[str, dict]], workers: int,
@@ -373,8 +606,8 @@ def compute_points(sweep: Sweep, todo: list[tuple[str, dict]], workers: int,
     if not todo:
         return lost
     with worker_pool(workers, scheduler) as (submit, completed):
-        base = str(sweep.base.absolute())  # a Dask worker may run elsewhere
-        futures = {submit(run_point, base, point): (key, point) for key, point in todo}
+        futures = {submit(run_planned_point, sweep, point, key): (key, point)
+                   for key, point in todo}
         for future in completed(futures):
             key, point = futures[future]
             try:
@@ -382,6 +615,8 @@ def compute_points(sweep: Sweep, todo: list[tuple[str, dict]], workers: int,
             except CrepeError as error:
                 failed.append((point, str(error)))
             except Exception as error:
+                if scheduler is not None and connection_lost(error):
+                    raise scheduler_lost(scheduler) from None
                 if not worker_died(error):
                     raise
                 lost.append((key, point))
@@ -402,7 +637,7 @@ def stored_rows(sweep: Sweep, done: dict) -> list[dict]:
     """The points-table rows of the stored points, in the sweep's order."""
     rows = []
     for point in sweep.points():
-        key = scene_hash(load_scene(sweep.base, point))
+        key = scene_hash(sweep.scene(point))
         if key in done:
             rows.append({"point": key, **point, **done[key]["summary"]})
     return rows
@@ -416,7 +651,7 @@ def row_overrides(sweep: Sweep, row: dict) -> dict:
 def parameter_value(sweep: Sweep, point: dict, key: str) -> float:
     """The SI value of a varied key at a point, read from the resolved scene (NaN where it is
     not a number, such as time_step = "auto")."""
-    node = resolved_dict(load_scene(sweep.base, point))
+    node = resolved_dict(sweep.scene(point))
     for part in key.split("."):
         node = node.get(part) if isinstance(node, dict) else None
     number = isinstance(node, int | float) and not isinstance(node, bool)
@@ -507,6 +742,9 @@ def impact_factors(sweep: Sweep, rows: list[dict]) -> dict[str, dict[str, float]
             for key, outputs in impact_pairs(sweep, rows).items()}
 
 
+MISSING_PAIR = "n/a"
+"""impact.md's cell for an output no pair of points gives for a key."""
+
 UNDEFINED = "undefined (from 0)"
 """impact.md's cell for a key whose minimum is 0."""
 
@@ -528,7 +766,7 @@ def impact_markdown(sweep: Sweep, pairs: dict[str, dict[str, list[float]]]) -> s
     def table(cell) -> list[str]:
         return header + [
             f"| {sweep.label(key)} | "
-            + " | ".join(cell(row[o]) if o in row else "-" for o in outputs) + " |"
+            + " | ".join(cell(row[o]) if o in row else MISSING_PAIR for o in outputs) + " |"
             for key, row in pairs.items()
         ] + [f"| {sweep.label(key)} | " + " | ".join([UNDEFINED] * len(outputs)) + " |"
              for key in undefined]
@@ -546,8 +784,9 @@ def impact_markdown(sweep: Sweep, pairs: dict[str, dict[str, list[float]]]) -> s
                 + zero_note)
     return (f"Design: {design}.\n\n"
             "Impact factors (relative change of the output over relative change of the "
-            "parameter, minimum to maximum; Table 2.1), mean over the pairs of points that "
-            "differ only in the parameter\n\n" + "\n".join(mean)
+            "parameter, minimum to maximum, as the thesis's impact tables give them), mean "
+            "over the pairs of points that differ only in the parameter; "
+            f"{MISSING_PAIR}: no such pair with the output at both\n\n" + "\n".join(mean)
             + "\n\nMedian over the pairs (positive pairs / pairs)\n\n" + "\n".join(median)
             + "\n" + zero_note)
 

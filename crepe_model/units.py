@@ -204,6 +204,16 @@ def to_si(value: object, dimension: str, key: str, source: str | None = None) ->
     return number
 
 
+def is_bare_number(raw: object) -> bool:
+    """A number without a unit: a TOML number, or a string of one (``"80"``), read in SI."""
+    if isinstance(raw, bool):
+        return False
+    if isinstance(raw, (int, float)):
+        return True
+    match = _NUMBER_RE.match(raw) if isinstance(raw, str) else None
+    return bool(match) and not match.group(2)
+
+
 class _ConversionError(Exception):
     """Internal: reason a value could not be converted."""
 

@@ -46,6 +46,7 @@ class ValidationReport:
     quantity: str = ""  # what is measured, e.g. "first-stage maximum creping force"
     unit: str = ""  # its unit (SI), "" for a ratio
     detail_units: dict = field(default_factory=dict)  # detail key -> its unit (SI)
+    further_errors: tuple[str, ...] = ()  # detail keys: relative errors held to the tolerance
 
     @property
     def relative_error(self) -> float:
@@ -54,8 +55,9 @@ class ValidationReport:
 
     @property
     def passed(self) -> bool:
-        """Within tolerance."""
-        return bool(self.relative_error <= self.tolerance)
+        """Within tolerance, and so is every further error."""
+        errors = [self.relative_error, *(self.details[key] for key in self.further_errors)]
+        return bool(all(error <= self.tolerance for error in errors))
 
     def as_dict(self) -> dict:
         """JSON form: measured, reference, relative_error, passed, and the details."""
@@ -376,6 +378,53 @@ def cantilever_system(p: dict[str, float]) -> tuple[ParticleSystem, float]:
     return system, omega
 
 
+def elastoplastic_moment(curvature: np.ndarray, p: dict[str, float]) -> np.ndarray:
+    """Bending moment per width (N m/m) of a rectangular section of the bilinear law of
+    Fig. 3.1 bent monotonically to ``curvature`` (1/m): elastic core |z| < eps_y/kappa, the
+    rest on the hardening branch sigma_y + E2 (eps - eps_y) (the continuum of eqs. 3.2-3.5)."""
+    e1, e2, sy = p["youngs_modulus"], p["plastic_modulus"], p["yield_stress"]
+    half, yield_strain = 0.5 * p["thickness"], p["yield_stress"] / p["youngs_modulus"]
+    kappa = np.asarray(curvature, dtype=np.float64)
+    core = np.minimum(half, yield_strain / np.maximum(kappa, 1e-300))
+    return 2.0 * (e1 * kappa * core**3 / 3.0 + (sy - e2 * yield_strain) * (half**2 - core**2) / 2.0
+                  + e2 * kappa * (half**3 - core**3) / 3.0)
+
+
+def elastoplastic_curvature(moment: np.ndarray, p: dict[str, float]) -> np.ndarray:
+    """The curvature (1/m) that carries ``moment`` (N m/m, below the plastic moment if
+    E2 = 0): :func:`elastoplastic_moment` inverted by bisection."""
+    low = np.zeros_like(moment)
+    high = moment / (p["youngs_modulus"] * p["thickness"] ** 3 / 12.0)  # the elastic curvature
+    while np.any(short := elastoplastic_moment(high, p) < moment):
+        high = np.where(short, 2.0 * high, high)
+    for _ in range(64):
+        middle = 0.5 * (low + high)
+        below = elastoplastic_moment(middle, p) < moment
+        low, high = np.where(below, middle, low), np.where(below, high, middle)
+    return 0.5 * (low + high)
+
+
+def elastoplastic_tip_deflection(load: float, span: float, p: dict[str, float]) -> float:
+    """Tip deflection (m) of the elasto-plastic cantilever of ``span`` under the end load
+    ``load`` (N/m), small deflections: delta = integral of kappa(P (L - x)) (L - x) dx."""
+    arm = np.linspace(span, 0.0, 2001)  # L - x from the root to the tip
+    integrand = elastoplastic_curvature(load * arm, p) * arm
+    return float(np.sum(0.5 * (integrand[1:] + integrand[:-1])) * span / (arm.size - 1))
+
+
+def elastoplastic_load(deflection: np.ndarray, span: float, p: dict[str, float]) -> np.ndarray:
+    """End loads (N/m) of the elasto-plastic beam at the tip ``deflection`` (m), nan past the
+    collapse of an E2 = 0 section: Appendix B's reference past yield, where the thesis
+    compares with Abaqus (Fig. B.2). The elastic beam's load bounds it from above."""
+    inertia = p["thickness"] ** 3 / 12.0
+    most = 1.05 * 3.0 * p["youngs_modulus"] * inertia / span**3 * float(deflection.max())
+    if p["plastic_modulus"] == 0.0:  # no load above the plastic moment sigma_y h^2/4
+        most = min(most, p["yield_stress"] * p["thickness"] ** 2 / 4.0 / span * (1.0 - 1e-9))
+    loads = np.linspace(0.0, most, 400)
+    tips = np.array([elastoplastic_tip_deflection(load, span, p) for load in loads])
+    return np.interp(deflection, tips, loads, right=np.nan)
+
+
 def tip_reaction(system: ParticleSystem) -> float:
     """The force (N) that holds the tip at its deflection, from the internal forces there."""
     return float(-internal_forces(system)[-1, 1])
@@ -383,7 +432,8 @@ def tip_reaction(system: ParticleSystem) -> float:
 
 def validate_cantilever(params: dict[str, float], progress: Progress = None) -> ValidationReport:
     """Appendix B: load-deflection of an end-loaded elasto-plastic cantilever, quasi-static
-    under displacement control; before yield against P = 3 E I delta / L^3 (within 3%).
+    under displacement control; before yield against P = 3 E I delta / L^3 (within 3%), and
+    past first yield against the elasto-plastic beam (:func:`elastoplastic_load`, within 3%).
 
     Each increment raises the tip over half a period of the first mode, then holds it for
     ``hold`` periods under critical damping of that mode (dynamic relaxation), and reads the
@@ -417,16 +467,24 @@ def validate_cantilever(params: dict[str, float], progress: Progress = None) -> 
     stiffness = 3.0 * e1 * h**3 / 12.0 / span**3
     elastic = (deflection > 0) & (deflection < ELASTIC_FIT * yield_deflection(p))
     slope = float(load[elastic] @ deflection[elastic] / (deflection[elastic] @ deflection[elastic]))
+    reference_load = elastoplastic_load(deflection, span, p)
+    yielded = (deflection > yield_deflection(p)) & np.isfinite(reference_load)
+    plastic_error = (float(np.max(np.abs(load[yielded] / reference_load[yielded] - 1.0)))
+                     if yielded.any() else 0.0)
     return ValidationReport(
         "cantilever", slope, stiffness, 0.03,
         {"yield_deflection": yield_deflection(p),
          "relative_error_with_length_L": abs(slope / (3.0 * e1 * h**3 / 12.0 / length**3) - 1),
          "load_at_max_over_elastic": float(load[-1] / (stiffness * deflection[-1])),
-         "deflection": deflection.tolist(), "load": load.tolist(), "wall_time": wall,
-         "time_step": dt},
-        "elastic tip stiffness per width P/delta (P = 3 E I delta / L^3, Appendix B)",
-        "N/m^2", {"yield_deflection": "m", "deflection": "m", "load": "N/m", "wall_time": "s",
-                  "time_step": "s"},
+         "plastic_branch_relative_error": plastic_error,
+         "deflection": deflection.tolist(), "load": load.tolist(),
+         "elastoplastic_load": reference_load.tolist(), "wall_time": wall, "time_step": dt},
+        "elastic tip stiffness per width P/delta (P = 3 E I delta / L^3, Appendix B); past "
+        "first yield, the largest relative error of the load against the elasto-plastic beam "
+        "(plastic_branch_relative_error) is held to the same tolerance",
+        "N/m^2", {"yield_deflection": "m", "deflection": "m", "load": "N/m",
+                  "elastoplastic_load": "N/m", "wall_time": "s", "time_step": "s"},
+        further_errors=("plastic_branch_relative_error",),
     )
 
 

@@ -378,3 +378,112 @@ def test_bench_shows_a_negative_rest_of_the_step_as_noise():
 
     assert effect_cost("axial", 3.21) == "axial 3.2"
     assert effect_cost(REST, -2.2) == f"{REST} ~0"
+
+
+@pytest.mark.parametrize("argv, quoted", [
+    (["check", "--set", "numerics.duration=10", "us", "{scene}"],
+     '--set "numerics.duration=10 us"'),
+    (["run", "{scene}", "-o", "{tmp}/out", "--set", "blade.angle=90", "deg"],
+     '--set "blade.angle=90 deg"'),
+    (["unit", "table", "--axis", "creping_angle=75,", "80,", "85", "deg"],
+     '--axis "creping_angle=75, 80, 85 deg"'),
+])
+def test_an_unquoted_value_with_a_space_is_told_to_be_quoted(tmp_path, capsys, argv, quoted):
+    # "unrecognized arguments: SCENE" blamed the scene file for the value's unit
+    scene = tmp_path / "scene.toml"
+    scene.write_text(small_scene_toml())
+    with pytest.raises(SystemExit) as stopped:
+        main([arg.format(scene=scene, tmp=tmp_path) for arg in argv])
+    assert stopped.value.code == 2
+    err = capsys.readouterr().err
+    assert f"the value seems to contain a space and must be quoted: {quoted}" in err, err
+    assert "unrecognized" not in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_stray_word_that_is_not_part_of_a_value_is_still_unrecognized(tmp_path, capsys):
+    scene = tmp_path / "scene.toml"
+    scene.write_text(small_scene_toml())
+    with pytest.raises(SystemExit):
+        main(["check", str(scene), "stray"])
+    assert "unrecognized arguments: stray" in capsys.readouterr().err
+
+
+def test_a_run_refused_before_it_starts_leaves_no_folder_behind(tmp_path):
+    # the records' memory is refused after -o DIR (and --summary's folder) were made
+    path = tmp_path / "big.toml"
+    path.write_text(small_scene_toml())
+    kept = tmp_path / "kept"
+    kept.mkdir()
+    for out in (tmp_path / "new" / "out", kept):
+        done = crepe("run", path, "-o", out, "--summary", tmp_path / "sums" / "s.json",
+                     "--set", "numerics.duration=1000 s", "--set",
+                     "numerics.snapshot_interval=1 ns")
+        assert done.returncode == 2 and "GiB" in done.stderr and "Traceback" not in done.stderr
+    assert not (tmp_path / "new").exists() and not (tmp_path / "sums").exists()
+    assert kept.is_dir()  # a folder that was there stays
+
+
+def test_check_refuses_a_scene_whose_records_do_not_fit_without_calibrating(
+        tmp_path, monkeypatch, capsys):
+    # it said "(does NOT fit)" after a calibration run, with status 0; crepe run refused it
+    from crepe_model import check
+
+    def calibration(*args, **kwargs):
+        raise AssertionError("a calibration run of a scene that cannot run")
+
+    monkeypatch.setattr(check, "run_system", calibration)
+    path = tmp_path / "big.toml"
+    path.write_text(small_scene_toml())
+    sets = ["--set", "numerics.duration=1000 s", "--set", "numerics.snapshot_interval=1 ns"]
+    assert main(["check", str(path), *sets]) == 2
+    shown = capsys.readouterr()
+    assert "(does NOT fit: refused)" in shown.out
+    assert "cost: not measured: the run would be refused for its memory (below)" in shown.out
+    refusal = crepe("run", path, "-o", tmp_path / "out", *sets).stderr.strip()
+    assert shown.err.strip().split(" GiB of memory")[0] == refusal.split(" GiB of memory")[0]
+    assert shown.err.startswith("error: the records of a 1000 s run")
+
+
+def unfinished_run(out):
+    """A small run stopped at its second chunk, as a kill or a stop leaves it in ``out``:
+    its state in out/checkpoint.pkl (--checkpoint-every), or its records and checkpoint in
+    out/interrupted (a stop); the scene file."""
+    from crepe_model.errors import UserInterruptError
+    from crepe_model.scene import load_scene
+    from crepe_model.simulate import run_scene
+
+    scene = out.parent / "scene.toml"
+    scene.write_text(small_scene_toml())
+    chunks = []
+
+    def stop_at_the_second_chunk(done: int, total: int) -> None:
+        chunks.append(done)
+        if len(chunks) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(UserInterruptError) as stopped:
+        run_scene(load_scene(scene), progress=stop_at_the_second_chunk)
+    return scene, stopped.value
+
+
+def test_plot_of_an_unfinished_run_tells_how_to_resume_it(tmp_path, capsys):
+    # "no run.h5 here (make one with 'crepe run SCENE -o DIR')" beside a checkpoint
+    from crepe_model.api import save_partial_run
+    from crepe_model.checkpoint import save_checkpoint
+
+    out = tmp_path / "out"
+    scene, stop = unfinished_run(out)
+    save_checkpoint(stop.state, out / "checkpoint.pkl")
+    assert main(["plot", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert (f"error: {out}: no run.h5 here, but the checkpoint of an unfinished run "
+            f"({out / 'checkpoint.pkl'}): 'crepe run SCENE -o {out} --resume'") in err, err
+    assert "make one" not in err
+    save_partial_run(stop, out)
+    (out / "checkpoint.pkl").unlink()
+    assert main(["plot", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"the records of a stopped run: 'crepe plot {out / 'interrupted'}' draws them" in err
+    assert main(["run", str(scene), "-o", str(out), "--resume"]) == 0
+    assert main(["plot", str(out)]) == 0

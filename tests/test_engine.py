@@ -145,8 +145,26 @@ def test_a_given_step_close_to_the_limit_is_warned_about():
         assert choose_time_step(system, 0.99 * NEAR_LIMIT * limit)[0] < limit
 
 
+@pytest.mark.filterwarnings("ignore:.*so this is 1e-15 s.*:UserWarning")  # on purpose
 def test_a_record_interval_below_the_step_is_warned_about():
     """1e-15 s was taken in silence: every step recorded, creping_force_max a per-step peak."""
     with pytest.warns(UserWarning, match=r"record_interval = 1e-15 s is shorter than the time"):
         run_scene(scene_from_dict(creping_dict(duration="0.2 us", record_interval=1e-15,
                                                snapshot_interval="0.1 us")))
+
+
+def test_a_failure_says_when_the_web_has_gone_round_the_end_of_the_blade_face():
+    from crepe_model.simulate import over_the_blade_end
+
+    data = creping_dict()
+    data["blade"]["edge_length"] = "100 um"
+    system = build_creping_system(scene_from_dict(data))
+    assert over_the_blade_end(system) == ""  # the web lies on the Yankee
+    blade = system.blade
+    beyond = blade.tip + 1.5 * blade.edge_length * blade.direction
+    system.particles.pos[-3:] = beyond - 10e-6 * blade.normal  # behind the face
+    told = over_the_blade_end(system)
+    assert "3 particles have gone round the far end of the blade face" in told
+    assert "edge_length = 0.0001 m" in told
+    system.particles.pos[-3:] = beyond + 10e-6 * blade.normal  # off its end, in the pocket
+    assert over_the_blade_end(system) == ""

@@ -128,6 +128,7 @@ def bond_state(bonds, pos):
     return force, interlayer_energy(bonds, pos), acc
 
 
+@pytest.mark.filterwarnings("ignore:.*so this is 1e\\+15 N/m.*:UserWarning")  # on purpose
 def test_a_step_too_long_for_stiff_bonds_names_the_bonds():
     """The refusal named only the limit; a user who set an absurd bond stiffness was told to
     take a smaller step."""
@@ -214,12 +215,25 @@ def test_weak_bonds_explode_the_sheet(strong_and_weak):
     assert summary(strong, None)["explosive_bulk"] is False
 
 
+def test_the_failed_bonds_are_told_per_interface(strong_and_weak):
+    for result in strong_and_weak:
+        shares = result.interlayer_broken_by_interface
+        layers = result.scene.layer_count
+        assert len(shares) == layers - 1
+        # the interfaces hold the same number of bonds: their mean is the whole share
+        assert np.mean(shares) == pytest.approx(result.interlayer_broken_fraction, rel=1e-12)
+        assert summary(result, None)["interlayer_broken_by_interface"] == shares
+    assert max(strong_and_weak[0].interlayer_broken_by_interface) < 1.0
+
+
 def test_the_saved_run_keeps_the_share_of_failed_bonds(strong_and_weak, tmp_path):
     from crepe_model.results import load_run, save_run
 
     weak = strong_and_weak[1]
     data = load_run(save_run(weak, None, tmp_path))
     assert data.run["interlayer_broken_fraction"] == weak.interlayer_broken_fraction
+    assert list(data.run["interlayer_broken_by_interface"]) == \
+        weak.interlayer_broken_by_interface
     assert "interlayer_bonds" in repr(data) and len(repr(data)) < 400  # not the arrays
 
 
@@ -251,3 +265,35 @@ def test_layers_combine_with_the_chapter_4_tables():
     result = run_scene(s)
     assert result.time_step_restarts == 0
     assert energy_balance_error(result.energies) < 0.01
+
+
+def test_snapshots_draw_only_the_bottom_layer_on_the_yankee_and_the_failed_bonds(
+        strong_and_weak, tmp_path):
+    # every layer was coloured "bonded" at t = 0, and the failed bonds were not drawn
+    from matplotlib.figure import Figure
+
+    from crepe_model import plots
+    from crepe_model.results import load_run, save_run
+
+    strong = strong_and_weak[0]
+    data = load_run(save_run(strong, None, tmp_path))
+    n = strong.particles // 3
+    bonds = plots.failed_bonds(data)
+    assert not bonds.failed[0].any()
+    assert bonds.failed[-1].mean() == pytest.approx(strong.interlayer_broken_fraction)
+    ax = Figure().add_subplot()
+    artist = plots.WebArtist(ax, data, plots.zoom_window(data), legend=True, bonds=bonds)
+    artist.show(0)
+    assert len(artist.bonded.get_offsets()) == n and len(artist.free.get_offsets()) == 0
+    assert len(artist.upper.get_offsets()) == 2 * n
+    last = len(data.snapshot_time) - 1
+    artist.show(last)
+    marked = artist.failed.get_offsets()
+    assert len(marked) == bonds.failed[last].sum() > 0
+    between = 0.5 * (data.snapshot_position[last][bonds.lower] +
+                     data.snapshot_position[last][bonds.upper])[bonds.failed[last]] * 1e3
+    assert np.allclose(marked, between)
+    assert "of the inter-layer bonds failed" in ax.get_title()
+    legend = [text.get_text() for text in ax.get_legend().get_texts()]
+    assert "failed inter-layer bond" in legend and "upper layers (not on the Yankee)" in legend
+    assert plots.plot_snapshots(data, tmp_path)[0].stat().st_size > 0

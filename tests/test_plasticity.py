@@ -155,7 +155,7 @@ def cantilever():
     from crepe_model.validation import run_validation
 
     # Appendix B at 51 particles (the thesis's 201 take minutes: the beam is 4 a0 thick)
-    return run_validation("cantilever", {"particles": 51, "increments": 20})
+    return run_validation("cantilever", {"particles": 51})
 
 
 def test_cantilever_follows_the_elastic_beam_before_yield(cantilever):
@@ -170,3 +170,63 @@ def test_cantilever_softens_after_yield(cantilever):
     slopes = np.diff(load) / np.diff(deflection)
     assert slopes[-1] < 0.5 * cantilever.reference  # the partly yielded section is soft
     assert cantilever.details["load_at_max_over_elastic"] < 0.6
+
+
+def test_cantilever_follows_the_elastoplastic_beam_after_yield(cantilever):
+    # measured 0.41% at the default 60 increments (1.65% at 20: each rise overshoots)
+    assert cantilever.details["plastic_branch_relative_error"] < 0.01
+    deflection = np.array(cantilever.details["deflection"])
+    reference = np.array(cantilever.details["elastoplastic_load"])
+    past = deflection > 2.0 * cantilever.details["yield_deflection"]
+    assert np.all(reference[past] < 0.9 * cantilever.reference * deflection[past])
+
+
+BEAM = {"youngs_modulus": 10e9, "plastic_modulus": 2e9, "yield_stress": 10e6,
+        "thickness": 1e-3}
+
+
+def test_the_elastoplastic_section_bends_elastically_to_first_yield_then_harden():
+    from crepe_model.validation import elastoplastic_curvature, elastoplastic_moment
+
+    inertia = BEAM["thickness"] ** 3 / 12.0
+    first_yield = 2.0 * BEAM["yield_stress"] / (BEAM["youngs_modulus"] * BEAM["thickness"])
+    kappa = first_yield * np.array([0.3, 1.0, 2.0, 50.0, 1e4])
+    moment = elastoplastic_moment(kappa, BEAM)
+    assert np.allclose(moment[:2], BEAM["youngs_modulus"] * inertia * kappa[:2], rtol=1e-12)
+    assert np.all(moment[2:] < BEAM["youngs_modulus"] * inertia * kappa[2:])
+    # far past yield the section is the E2 beam plus the stress block of (sigma_y - E2 eps_y)
+    block = (BEAM["yield_stress"] - BEAM["plastic_modulus"] * first_yield * 0.5
+             * BEAM["thickness"]) * BEAM["thickness"] ** 2 / 4.0
+    assert moment[-1] == pytest.approx(BEAM["plastic_modulus"] * inertia * kappa[-1] + block,
+                                       rel=1e-6)
+    assert np.allclose(elastoplastic_curvature(moment, BEAM), kappa, rtol=1e-9)
+    perfect = elastoplastic_moment(kappa, {**BEAM, "plastic_modulus": 0.0})
+    assert perfect[-1] == pytest.approx(BEAM["yield_stress"] * BEAM["thickness"] ** 2 / 4.0,
+                                        rel=1e-6)  # the plastic moment
+    same = elastoplastic_moment(kappa, {**BEAM, "plastic_modulus": BEAM["youngs_modulus"]})
+    assert np.allclose(same, BEAM["youngs_modulus"] * inertia * kappa, rtol=1e-12)
+
+
+def test_the_elastoplastic_beam_is_the_elastic_one_before_yield():
+    from crepe_model.validation import elastoplastic_load
+
+    span = 12.5e-3
+    stiffness = 3.0 * BEAM["youngs_modulus"] * BEAM["thickness"] ** 3 / 12.0 / span**3
+    first = 2.0 / 3.0 * BEAM["yield_stress"] * span**2 / (BEAM["youngs_modulus"]
+                                                         * BEAM["thickness"])
+    deflection = np.array([0.2, 0.9, 3.0]) * first
+    load = elastoplastic_load(deflection, span, BEAM)
+    assert np.allclose(load[:2], stiffness * deflection[:2], rtol=1e-4)
+    assert load[2] < 0.8 * stiffness * deflection[2]
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "E2 = 0 at 20 sublayers: the discrete section keeps hardening past the plastic moment, "
+    "5.2% above the beam at 5.8 yield deflections (30 increments; 6.1% at 60, 1.1% at 80 "
+    "sublayers): each sublayer's own elastic bending, E1 kappa w h^3/(12 n^2), never yields"))
+def test_a_perfectly_plastic_cantilever_follows_the_beam():
+    from crepe_model.validation import run_validation
+
+    report = run_validation("cantilever", {"particles": 51, "plastic_modulus": 0.0,
+                                           "increments": 30})
+    assert report.details["plastic_branch_relative_error"] < report.tolerance

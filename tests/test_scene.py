@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
 import json
@@ -713,6 +714,38 @@ def test_a_bare_angle_in_degrees_is_told_it_was_read_in_rad(tmp_path: Path) -> N
         assert "did you mean" not in str(info.value)
 
 
+def test_a_bare_angle_string_is_told_it_was_read_in_rad_too(tmp_path: Path) -> None:
+    with pytest.raises(SceneError, match=r'angle = "80": .*in rad: did you mean "80 deg"\?'):
+        load_scene(write(tmp_path, FULL), overrides={"blade.angle": "80"})
+
+
+@pytest.mark.parametrize(("key", "raw", "told"), [
+    ("web.thickness", 50, 'this is 50 m; it is usually 1-5000 um: did you mean "50 um"?'),
+    ("web.youngs_modulus", 100, 'this is 100 Pa; .* did you mean "100 MPa"?'),
+    ("process.yankee_speed", "1200", 'this is 1200 m/s; .* did you mean "1200 m/min"?'),
+    ("numerics.duration", 0.5, 'this is 0.5 s; .* did you mean "0.5 us"?'),
+    ("layers.bond_stiffness", 0.1, r"this is 0.1 N/m; it is usually 1000-1e\+13 N/m$"),
+])
+def test_a_bare_number_far_from_its_key_s_range_is_warned_of(tmp_path: Path, key: str,
+                                                             raw: object, told: str) -> None:
+    with pytest.warns(UserWarning, match=rf"\[{key.split('.')[0]}\] {key.split('.')[1]} = "
+                      rf".*a bare number is in .*, so {told}") as caught:
+        with contextlib.suppress(SceneError):  # 50 m is too thick for the blade's edge
+            load_scene(write(tmp_path, {**FULL, "layers": {}}), overrides={key: raw})
+    assert len(caught) == 1
+
+
+def test_typical_values_and_values_with_a_unit_are_not_warned_of(tmp_path: Path) -> None:
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for data in (FULL, MINIMAL):  # SI numbers in their usual ranges
+            scene_from_dict(data)
+        load_scene(write(tmp_path, FULL), overrides={"numerics.duration": "0.5 s"})  # meant
+        scene_from_dict(modified(MINIMAL, "web", "thickness", 50e-6))
+
+
 def test_parse_override_args() -> None:
     parsed = parse_override_args(
         ["blade.angle=90 deg", 'web.length = "5 mm"', "numerics.particles=301", "x.y=0.3"]
@@ -770,8 +803,16 @@ def test_a_nested_table_override_merges_as_a_top_level_one_does():
     ("fig4_4_forming_fabric", {"forming_fabric.amplitude": 10},
      '(amplitude given as a bare number: read in m, e.g. "10 um" for 10 um)'),
 ])
+@pytest.mark.filterwarnings("ignore:.*a bare number is in m:UserWarning")  # told before
 def test_inhomogeneity_values_out_of_reason_are_refused_by_name(scene, override, words):
     with pytest.raises(SceneError) as refusal:
         load_scene(SCENES / f"{scene}.toml", override)
     assert words in str(refusal.value)
     assert next(iter(override)).split(".")[-1] in str(refusal.value)
+
+
+def test_a_basis_weight_region_as_long_as_the_web_is_warned_of() -> None:
+    with pytest.warns(UserWarning, match=r'length = "8 mm": not shorter than the web .*8 mm.*'
+                      "one region"):
+        load_scene(SCENES / "fig4_10_basis_weight.toml",
+                   {"basis_weight_variation.length": "8 mm"})

@@ -105,7 +105,7 @@ def test_a_dry_run_names_a_point_whose_calibration_run_fails(tmp_path):
     assert len(failed) == 1 and repr(unstable) in failed[0]
     assert sum("creping about" in line for line in lines if line.startswith("to run")) == 1
     total = next(line for line in lines if line.startswith("creping of the points to run"))
-    assert "(1 not estimated: their calibration run failed)" in total and "nan" not in total
+    assert "(1 not estimated: " in total and "nan" not in total
 
 
 def test_bad_sweep_key_is_refused_before_running(tmp_path):
@@ -138,14 +138,37 @@ def test_a_failing_point_does_not_stop_the_others(tmp_path):
     assert first.stderr.count(f"failed: {base}: [numerics] time_step = 1e-06 s") == 2
     assert "Traceback" not in first.stderr
     # each failure says how to run that point alone; the command given reproduces it
-    rerun = next(line for line in first.stderr.splitlines() if "to look at it alone" in line)
-    command = shlex.split(rerun.split(": ", 1)[1])
+    reruns = [line for line in first.stderr.splitlines() if "to look at it alone" in line]
+    folders = {shlex.split(line)[-1] for line in reruns}  # one folder for each point
+    assert len(folders) == 2 and all(f.startswith(str(out / "failed_points")) for f in folders)
+    command = shlex.split(reruns[0].split(": ", 1)[1])
     assert command[:2] == ["crepe", "run"]
     done = crepe(*command[1:])
     assert done.returncode == 2 and "[numerics] time_step" in done.stderr
     assert len((out / "points.csv").read_text().splitlines()) == 3
     again = crepe("sweep", str(sweep), "-o", str(out), "--workers", "2")
     assert last_line(again) == "points: total 4, computed 0, cached 2, failed 2"
+
+
+def test_a_dry_run_lists_every_point_when_some_cannot_run(tmp_path):
+    # a time step above one point's stability limit stopped the whole dry run, unnamed
+    sweep = make_sweep(tmp_path)
+    sweep.write_text(SWEEP.replace('"blade.angle" = ["80 deg", "90 deg"]',
+                                   '"numerics.time_step" = ["auto", "1 us"]'))
+    done = crepe("sweep", str(sweep), "-o", str(tmp_path / "out"), "--dry-run")
+    assert done.returncode == 0, done.stderr
+    listed = [line for line in done.stdout.splitlines() if line.startswith("to run")]
+    refused = [line for line in listed if "refused: " in line and "time_step = 1e-06 s" in line]
+    assert len(listed) == 4 and len(refused) == 2
+    assert all('"1 us"' in line for line in refused)
+    assert last_line(done) == "points: total 4, to compute 4, cached 0"
+
+
+def test_workers_are_refused_with_a_scheduler(tmp_path):
+    sweep = make_sweep(tmp_path)
+    done = crepe("sweep", str(sweep), "--workers", "2", "--scheduler", "tcp://127.0.0.1:9")
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert "--workers 2 with --scheduler tcp://127.0.0.1:9" in done.stderr
 
 
 def test_a_points_warning_names_the_point(tmp_path):
@@ -497,7 +520,7 @@ def test_a_killed_local_worker_loses_no_point(tmp_path):
     assert len((tmp_path / "out" / "points.csv").read_text().splitlines()) == 5
 
 
-def die_at_once(base: str, overrides: dict) -> dict:
+def die_at_once(sweep, overrides: dict, planned_hash: str) -> dict:
     """A point whose worker process is killed while it runs it."""
     os.kill(os.getpid(), signal.SIGKILL)
 
@@ -505,7 +528,7 @@ def die_at_once(base: str, overrides: dict) -> dict:
 def test_a_point_whose_worker_dies_twice_is_counted_as_failed(tmp_path, monkeypatch):
     from crepe_model import sweep as sweep_module
 
-    monkeypatch.setattr(sweep_module, "run_point", die_at_once)
+    monkeypatch.setattr(sweep_module, "run_planned_point", die_at_once)
     plan = sweep_module.load_sweep(failing_sweep(tmp_path))
     with pytest.warns(UserWarning, match="running its 2 lost point"):
         outcome = sweep_module.run_sweep(plan, tmp_path / "out", workers=2)
@@ -681,3 +704,209 @@ def test_points_parquet_has_the_varied_keys_in_si_units(tmp_path):
     assert data["blade.angle"][0] == "80 deg"
     assert data["blade.angle [rad]"] == pytest.approx([1.3962634] * 2 + [1.5707963] * 2)
     assert data["process.creping_ratio [-]"] == pytest.approx([0.2, 0.3] * 2)
+
+
+def stored_hashes(points: Path) -> dict[str, str]:
+    """Each stored point's file name (its scene hash) to the scene hash its summary gives."""
+    return {path.stem: json.loads(path.read_text())["summary"]["scene_hash"]
+            for path in points.glob("*.json")}
+
+
+def planned_hashes(sweep: Path) -> set[str]:
+    """The scene hashes of a sweep's points, as planned from its base file now."""
+    from crepe_model.scene import load_scene, scene_hash
+    from crepe_model.sweep import load_sweep
+
+    plan = load_sweep(sweep)
+    return {scene_hash(load_scene(plan.base, point)) for point in plan.points()}
+
+
+def test_a_base_edited_while_the_sweep_runs_changes_none_of_its_points(tmp_path):
+    # the workers re-read the base file as each point started: after the edit, points ran
+    # another scene and were stored under the planned hash
+    sweep = make_sweep(tmp_path, duration="40 us")
+    planned = planned_hashes(sweep)
+    out = tmp_path / "out"
+    proc = start_crepe("sweep", sweep, "-o", out, "--workers", "1")
+    deadline = time.time() + 300
+    while time.time() < deadline and not list((out / "points").glob("*.json")):
+        time.sleep(0.02)
+    (tmp_path / "base.toml").write_text(small_scene_toml("creping_ratio = 0.2", "40 us"))
+    stdout, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 0, stderr
+    assert stdout.strip().splitlines()[-1] == "points: total 4, computed 4, cached 0"
+    hashes = stored_hashes(out / "points")
+    assert set(hashes) == planned
+    assert all(stem == summary for stem, summary in hashes.items())
+
+
+def small_sweep(tmp_path: Path, vary: str = '"blade.angle" = ["80 deg", "90 deg"]') -> Path:
+    """A sweep of short points (3 us) over the small scene."""
+    (tmp_path / "base.toml").write_text(small_scene_toml("creping_ratio = 0.3", "3 us"))
+    path = tmp_path / "sweep.toml"
+    path.write_text(f'base = "base.toml"\n[vary]\n{vary}\n')
+    return path
+
+
+def test_a_misfiled_or_other_version_stored_point_is_computed_again(tmp_path):
+    sweep = small_sweep(tmp_path)
+    out = tmp_path / "out"
+    assert crepe("sweep", sweep, "-o", out, "--workers", "2").returncode == 0
+    first, second = sorted((out / "points").glob("*.json"))
+    record = json.loads(first.read_text())
+    second.write_text(json.dumps(record))  # another scene's results under this file name
+    record["summary"]["version"] = "0.0.1"
+    first.write_text(json.dumps(record))
+    again = crepe("sweep", sweep, "-o", out, "--workers", "2")
+    assert again.returncode == 0, again.stderr
+    assert last_line(again) == "points: total 2, computed 2, cached 0"
+    assert "1 stored point(s) hold another scene's results" in again.stderr
+    assert "1 stored point(s) were made by another crepe_model version" in again.stderr
+    assert all(stem == summary for stem, summary in stored_hashes(out / "points").items())
+
+
+def cluster_process(tmp_path: Path, role: str) -> int:
+    """The pid of the dask_cluster fixture's ``dask scheduler`` or ``dask worker`` leader
+    (a child of this process: killed, it stays a zombie the fixture's teardown can signal)."""
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            with contextlib.suppress(OSError):
+                command = (entry / "cmdline").read_bytes().split(b"\0")
+                stat = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+                if int(stat[1]) == os.getpid() and role.encode() in command:
+                    return int(entry.name)
+    raise AssertionError(f"no dask {role} process")
+
+
+def test_a_scheduler_killed_mid_sweep_keeps_the_stored_points(tmp_path, dask_cluster):
+    # a FutureCancelledError traceback, status 1 and no tables
+    (tmp_path / "base.toml").write_text(small_scene_toml("creping_ratio = 0.3"))
+    sweep = tmp_path / "sweep.toml"  # two short points, then two of about 4 s each
+    sweep.write_text('base = "base.toml"\n[vary]\n'
+                     '"numerics.duration" = ["8 us", "3 ms"]\n'
+                     '"adhesive.mode_II_energy" = [50, 100]\n')
+    out = tmp_path / "out"
+    proc = start_crepe("sweep", sweep, "-o", out, "--scheduler", dask_cluster)
+    deadline = time.time() + 300
+    while time.time() < deadline and not list((out / "points").glob("*.json")):
+        time.sleep(0.02)
+    os.kill(cluster_process(tmp_path, "scheduler"), signal.SIGKILL)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 2 and "Traceback" not in stderr, stderr
+    errors = [line for line in stderr.splitlines() if line.startswith("error: ")]
+    assert len(errors) == 1, stderr
+    stored = len(list((out / "points").glob("*.json")))
+    assert stored < 4
+    assert (f"the connection to the Dask scheduler was lost; {stored} of 4 points are stored"
+            in errors[0])
+    assert "their tables in" in errors[0] and "points.csv" in errors[0]
+    assert len((out / "points.csv").read_text().splitlines()) == 1 + stored
+
+
+def test_a_cluster_without_workers_stops_the_sweep(tmp_path, dask_cluster, monkeypatch):
+    # it waited at 0% forever
+    from crepe_model import sweep as sweep_module
+    from crepe_model.errors import CrepeError
+
+    os.kill(cluster_process(tmp_path, "worker"), signal.SIGKILL)  # its nanny: no worker left
+    monkeypatch.setattr(sweep_module, "NO_WORKER_WAIT", 2.0)
+    plan = sweep_module.load_sweep(small_sweep(tmp_path))
+    started = time.time()
+    with pytest.raises(CrepeError, match=r"the Dask cluster has had no worker for 2 s; start "
+                                         r"one \(dask worker tcp://127\.0\.0\.1:\d+\)"):
+        sweep_module.run_sweep(plan, tmp_path / "out", scheduler=dask_cluster)
+    assert time.time() - started < 30
+
+
+def test_a_server_that_is_not_a_dask_scheduler_is_refused(tmp_path, monkeypatch):
+    # a Dask client waited forever for its handshake
+    import socket
+
+    from crepe_model import sweep as sweep_module
+    from crepe_model.errors import CrepeError
+
+    monkeypatch.setattr(sweep_module, "CONNECT_WAIT", 1.0)
+    plan = sweep_module.load_sweep(small_sweep(tmp_path))
+    with socket.create_server(("127.0.0.1", 0)) as silent:  # connections accepted, no answer
+        address = f"tcp://127.0.0.1:{silent.getsockname()[1]}"
+        with pytest.raises(CrepeError, match=f"--scheduler {address}: cannot reach a Dask "
+                                             r"scheduler there \(no Dask answer within 1 s\)"):
+            sweep_module.run_sweep(plan, tmp_path / "out", scheduler=address)
+
+
+def test_an_empty_scheduler_address_is_refused(tmp_path):
+    # it ran in local processes
+    done = crepe("sweep", small_sweep(tmp_path), "-o", tmp_path / "out", "--scheduler", "")
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert done.stderr.splitlines()[-1].startswith("error: --scheduler '': an empty address")
+    assert not (tmp_path / "out" / "points").exists()
+
+
+def test_keys_with_stray_spaces_are_the_same_key(tmp_path):
+    # "blade.angle " was a key of its own: KeyError 'angle ' in the tables, and no impact
+    from crepe_model import sweep as sweep_module
+    from crepe_model.errors import CrepeError
+    from crepe_model.sweep import load_sweep
+
+    sweep = load_sweep(small_sweep(tmp_path, '"blade.angle " = ["80 deg", "90 deg"]\n'
+                                             '" process . creping_ratio" = [0.2, 0.3]'))
+    assert list(sweep.vary) == ["blade.angle", "process.creping_ratio"]
+    twice = small_sweep(tmp_path, '"blade.angle" = ["80 deg"]\n" blade.angle" = ["90 deg"]')
+    done = crepe("sweep", twice, "-o", tmp_path / "out", "--dry-run")
+    assert done.returncode == 2 and len(done.stderr.splitlines()) == 1, done.stderr
+    assert """[vary] "blade.angle" is given twice (as ' blade.angle' too)""" in done.stderr
+    with pytest.raises(CrepeError, match=r'\[vary\] key 5: expected a dotted scene key'):
+        sweep_module.make_sweep(tmp_path / "base.toml", {5: [1, 2]})  # a script's vary
+
+
+def test_a_dry_run_labels_stored_points_with_this_sweeps_keys(tmp_path):
+    # both sweeps' one point is the base scene: the dry run showed the other sweep's key
+    out = tmp_path / "out"
+    angle = small_sweep(tmp_path, '"blade.angle" = ["85 deg"]')
+    assert crepe("sweep", angle, "-o", out, "--workers", "1").returncode == 0
+    ratio = small_sweep(tmp_path, '"process.creping_ratio" = [0.3]')
+    done = crepe("sweep", ratio, "-o", out, "--dry-run")
+    assert done.returncode == 0, done.stderr
+    stored, = [line for line in done.stdout.splitlines() if line.startswith("stored")]
+    assert stored.endswith('{"process.creping_ratio": 0.3}')
+
+
+@pytest.mark.parametrize("sweep, message", [
+    ('base = "missing.toml"\n[vary]\n"blade.angle" = ["80 deg"]',
+     "sweep.toml: base = '{dir}/missing.toml': {dir}/missing.toml: scene file not found"),
+    ('base = "base.toml"\n[vary]\n"foo" = [1, 2]', 'sweep.toml: [vary] "foo": not a scene key'),
+    ('base = "base.toml"\n[vary]\n"web.youngs_modulus" = ["100 MPa", "1 GPa"]\n'
+     '[tie."web.youngs_modulus"]\n"adhesive.mode_I_energy" = ["25 N/m", "-1 N/m"]',
+     """sweep.toml: [tie."web.youngs_modulus"] "adhesive.mode_I_energy" = '-1 N/m' (with """
+     """"web.youngs_modulus" = '1 GPa'): """),
+])
+def test_a_bad_sweep_names_where_it_is_wrong(tmp_path, sweep, message):
+    path = small_sweep(tmp_path)
+    path.write_text(sweep)
+    done = crepe("sweep", path, "-o", tmp_path / "out", "--dry-run")
+    assert done.returncode == 2 and len(done.stderr.splitlines()) == 1, done.stderr
+    assert message.format(dir=tmp_path) in done.stderr
+    assert "[vary] \"blade.angle\"" not in done.stderr
+
+
+def test_a_directory_given_as_the_sweep_is_named_so(tmp_path):
+    done = crepe("sweep", tmp_path, "-o", tmp_path / "out")
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert done.stderr.strip() == f"error: {tmp_path}: a directory, not a sweep file"
+
+
+def test_impact_md_marks_a_missing_pair_n_a_and_claims_no_table_number(tmp_path):
+    from crepe_model.sweep import MISSING_PAIR, SweepOutcome, write_tables
+
+    sweep = write_sweep(tmp_path, '"process.creping_ratio" = [0.2, 0.3]\n'
+                                  '"blade.angle" = ["80 deg", "90 deg"]')
+    rows = synthetic_rows(sweep)
+    for row in rows:  # an amplitude at one creping ratio only: no creping-ratio pair has it
+        if row["process.creping_ratio"] == 0.2:
+            row["amplitude"] = 1.0 if row["blade.angle"] == "80 deg" else 2.0
+    (tmp_path / "out").mkdir()
+    write_tables(sweep, SweepOutcome(rows, 0, 4), tmp_path / "out")
+    impact = (tmp_path / "out" / "impact.md").read_text()
+    assert MISSING_PAIR == "n/a"
+    assert "| process.creping_ratio | 100.0% | n/a |" in impact
+    assert "Table 2.1" not in impact and "| - " not in impact

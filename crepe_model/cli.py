@@ -120,12 +120,18 @@ def command_plot(args: argparse.Namespace) -> None:
 
 def refuse_an_unfinished_run(directory: Path) -> None:
     """A CrepeError for a results folder without a run file that holds what an unfinished
-    run left (a stopped run's records, or a --checkpoint-every checkpoint): what to do."""
+    run left (a failed or stopped run's records, or a --checkpoint-every checkpoint): what to
+    do."""
+    from .api import FAILED_DIR
     from .checkpoint import CHECKPOINT, STOPPED_DIR
     from .results import RUN_FILE
 
     if not directory.is_dir() or (directory / RUN_FILE).is_file():
         return
+    if (directory / FAILED_DIR / RUN_FILE).is_file():
+        raise CrepeError(f"{directory}: no {RUN_FILE} here, but the records of a failed run: "
+                         f"'crepe plot {directory / FAILED_DIR}' draws them (its summary.json "
+                         "says why it failed)")
     resume = (f"'crepe run SCENE -o {directory} --resume' (with the scene and --set it was "
               "started with) finishes it")
     if (directory / STOPPED_DIR / RUN_FILE).is_file():

@@ -19,6 +19,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Polygon
+from matplotlib.ticker import MaxNLocator
 
 from .compare import STRESS, fit_rise
 from .integrator import ENERGY_ROLES
@@ -687,6 +688,7 @@ def plot_trends(series: dict[str, dict[str, list[tuple[str, list[float], list[fl
             if column == 0:
                 ax.set_ylabel(f"{output} ({unit})", fontsize=7)
             ax.ticklabel_format(axis="x", useOffset=False, style="plain")
+            ax.xaxis.set_major_locator(MaxNLocator(4))  # plain labels of small values are long
             ax.tick_params(labelsize=6)
             ax.grid(alpha=0.3)
             if row == 0 and len(labels) > 1:

@@ -130,13 +130,24 @@ def over_the_blade_end(system: ParticleSystem) -> str:
             "edge_length (3.5 mm by default)")
 
 
+def in_layer(system: ParticleSystem, particle: int) -> str:
+    """Which layer a particle is in, for a multi-layer web (layer 1 at the bottom); else
+    empty."""
+    if system.layers < 2:
+        return ""
+    per_layer = system.particles.mass.size // system.layers
+    layer, index = divmod(particle, per_layer)
+    return f" (layer {layer + 1} of {system.layers}, its particle {index})"
+
+
 def blow_up_message(system: ParticleSystem, clock: Clock, dt: float, limit: StepLimit) -> str:
     """Where and why the run went non-finite."""
     particle, step = int(clock.fault[0]), int(clock.fault[1])
     pos = system.particles.pos[particle]
     vel = system.particles.vel[particle]
     return (
-        f"numerical blow-up at step {step} (t = {step * dt:.6g} s): particle {particle} at "
+        f"numerical blow-up at step {step} (t = {step * dt:.6g} s): particle {particle}"
+        f"{in_layer(system, particle)} at "
         f"({pos[0]:.4g}, {pos[1]:.4g}) m reached velocity ({vel[0]:.4g}, {vel[1]:.4g}) m/s, "
         f"beyond {clock.speed_limit:.3g} m/s. time_step = {dt:.4g} s against a stability "
         f"limit of {limit.limit:.4g} s (set {limit.where}); reduce time_step, or check the "
@@ -154,7 +165,8 @@ def collapse_message(system: ParticleSystem, clock: Clock, dt: float) -> str:
              "stress" if system.plastic is not None else "the web is too soft for the load")
     return (
         f"web collapsed at step {step} (t = {step * dt:.6g} s): link {link} between particles "
-        f"{i} and {j} is {length / rest:.3%} of its rest length {rest:.4g} m (it may not be "
+        f"{i} and {j}{in_layer(system, i)} is {length / rest:.3%} of its rest length "
+        f"{rest:.4g} m (it may not be "
         f"shorter than {COLLAPSE:.0%}); {cause}, or the time step is too large"
     )
 
@@ -195,7 +207,8 @@ def check_energy(recorder, system: ParticleSystem, clock: Clock, dt: float,
         f"reached {error:.0%} of the work done, so the explicit step (time_step = {dt:.4g} s, "
         f"{dt / limit.limit:.0%} of the stability limit {limit.limit:.4g} s of the undeformed "
         f"web) has become unstable somewhere; the shortest link, {shortest} between particles "
-        f"{i} and {j} (at ({pos[i, 0]:.4g}, {pos[i, 1]:.4g}) m), is at {ratio:.0%} of its rest "
+        f"{i} and {j}{in_layer(system, i)} (at ({pos[i, 0]:.4g}, {pos[i, 1]:.4g}) m), is at "
+        f"{ratio:.0%} of its rest "
         f"length{lowered}. Reduce time_step (time_step = \"auto\" restarts at half the step "
         f"when this happens, up to {AUTO_RESTARTS} times){over_the_blade_end(system)}"
     )

@@ -487,3 +487,20 @@ def test_plot_of_an_unfinished_run_tells_how_to_resume_it(tmp_path, capsys):
     assert f"the records of a stopped run: 'crepe plot {out / 'interrupted'}' draws them" in err
     assert main(["run", str(scene), "-o", str(out), "--resume"]) == 0
     assert main(["plot", str(out)]) == 0
+
+
+def test_plot_of_a_failed_run_points_to_its_records(tmp_path, capsys):
+    # "no run.h5 here (make one ...)" where DIR/failed/ held the failed run's records
+    from conftest import unstable_plastic_dict
+
+    out = tmp_path / "out"
+    scene = tmp_path / "unstable.toml"
+    scene.write_text(to_toml(unstable_plastic_dict()))
+    assert main(["run", str(scene), "-o", str(out)]) == 2
+    assert (out / "failed" / "run.h5").is_file()
+    capsys.readouterr()
+    assert main(["plot", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert (f"error: {out}: no run.h5 here, but the records of a failed run: 'crepe plot "
+            f"{out / 'failed'}' draws them") in err, err
+    assert main(["plot", str(out / "failed")]) == 0

@@ -297,3 +297,13 @@ def test_snapshots_draw_only_the_bottom_layer_on_the_yankee_and_the_failed_bonds
     legend = [text.get_text() for text in ax.get_legend().get_texts()]
     assert "failed inter-layer bond" in legend and "upper layers (not on the Yankee)" in legend
     assert plots.plot_snapshots(data, tmp_path)[0].stat().st_size > 0
+
+
+def test_a_failure_names_the_layer_of_its_particle():
+    from crepe_model.simulate import in_layer
+    from crepe_model.system import build_creping_system
+
+    system = build_creping_system(layered())
+    per_layer = system.particles.mass.size // 3
+    assert in_layer(system, per_layer + 5) == " (layer 2 of 3, its particle 5)"
+    assert in_layer(system, 0) == " (layer 1 of 3, its particle 0)"

@@ -361,6 +361,20 @@ def test_trends_keep_a_colour_per_combination_and_name_them_all(monkeypatch) -> 
     assert list(bottom.lines[0].get_xdata()) == [1000.0, 2000.0]
 
 
+def test_trends_of_a_small_length_keep_their_ticks_apart(monkeypatch) -> None:
+    """An amplitude of 0-20 um drawn in mm got ticks 0.0000, 0.0025, ... run together."""
+    amplitudes = [0.0, 5e-6, 10e-6, 20e-6]
+    series = {"forming_fabric.amplitude": {
+        "stretch": [("", amplitudes, [0.205, 0.231, 0.242, 0.256])]}}
+    fig = drawn(monkeypatch, lambda: plots.plot_trends(series, Path("trends.png")))
+    fig.canvas.draw()
+    low, high = fig.axes[0].get_xlim()
+    ticks = [t for t in fig.axes[0].get_xticklabels() if low <= t.get_position()[0] <= high]
+    assert 2 <= len(ticks) <= 5
+    boxes = [t.get_window_extent() for t in ticks]
+    assert all(a.x1 < b.x0 for a, b in zip(boxes, boxes[1:], strict=False))  # none overlap
+
+
 def test_impact_marks_a_missing_pair_apart_from_an_impact_of_zero(monkeypatch) -> None:
     impacts = {"blade.angle": {"wavelength": 0.0, "stretch": 0.5}, "web.length": {"stretch": 0.2}}
     fig = drawn(monkeypatch, lambda: plots.plot_impact(impacts, Path("impact.png")))

@@ -658,6 +658,17 @@ def parameter_value(sweep: Sweep, point: dict, key: str) -> float:
     return float(node) if number else math.nan
 
 
+def trend_value(sweep: Sweep, point: dict, key: str) -> float:
+    """A varied key's value on a trend's x axis: its SI value, or 0/1 for a table switched
+    off and on (``"self_contact" = [false, true]``)."""
+    if key not in SCHEMA:
+        return parameter_value(sweep, point, key)
+    node = resolved_dict(sweep.scene(point))
+    for part in key.split("."):
+        node = node.get(part) if isinstance(node, dict) else None
+    return 0.0 if node is None else 1.0
+
+
 def varied_range(sweep: Sweep, key: str) -> tuple[float, float]:
     """The SI minimum and maximum of a varied key's own values (not the base scene's: it
     may lie outside them); NaN if one is not a number."""
@@ -715,12 +726,16 @@ def trend_series(sweep: Sweep, rows: list[dict]
     a single value (settings of the whole sweep, not trends)."""
     series: dict[str, dict[str, list[tuple[str, list[float], list[float]]]]] = {}
     trend_keys = [k for k, values in sweep.vary.items() if len(values) > 1]
+    alone = sweep.design == "one_at_a_time"
     for key in trend_keys:
         others = [k for k in trend_keys if k != key]
         groups: dict[str, list[tuple[float, dict]]] = {}
         for row in rows:
-            x = parameter_value(sweep, row_overrides(sweep, row), key)
-            label = ", ".join(f"{k} = {row[k]}" for k in others if k in row) or "base"
+            if alone and key not in row:  # another key's point, at this key's base value
+                continue
+            x = trend_value(sweep, row_overrides(sweep, row), key)
+            label = ("the other keys at the base's values" if alone else
+                     ", ".join(f"{k} = {row[k]}" for k in others if k in row) or "base")
             groups.setdefault(label, []).append((x, row))
         series[key] = {}
         for output in OUTPUTS:

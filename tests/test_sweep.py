@@ -630,6 +630,27 @@ def test_one_at_a_time_pairs_the_keys_own_values_when_the_base_lies_outside(tmp_
     assert pairs["blade.angle"]["wavelength"] == pytest.approx([1.0])
 
 
+def test_one_at_a_time_trends_draw_each_key_on_its_own_points(tmp_path):
+    # the creping-ratio points were drawn in the angle's panel at the base's angle
+    from crepe_model.sweep import trend_series
+
+    sweep = write_sweep(tmp_path, '"process.creping_ratio" = [0.1, 0.2]\n'
+                                  '"blade.angle" = ["80 deg", "90 deg"]', "one_at_a_time")
+    series = trend_series(sweep, synthetic_rows(sweep))
+    for key in ("process.creping_ratio", "blade.angle"):
+        (label, x, _), = series[key]["wavelength"]
+        assert label == "the other keys at the base's values" and len(x) == 2
+
+
+def test_a_table_switched_off_and_on_is_a_trend_from_0_to_1(tmp_path):
+    from crepe_model.sweep import trend_series
+
+    sweep = write_sweep(tmp_path, '"self_contact" = [false, true]\n'
+                                  '"blade.angle" = ["80 deg", "90 deg"]')
+    lines = trend_series(sweep, synthetic_rows(sweep))["self_contact"]["wavelength"]
+    assert len(lines) == 2 and all(x == [0.0, 1.0] for _, x, _ in lines)
+
+
 def test_a_key_starting_at_zero_gets_an_undefined_impact_row(tmp_path):
     from crepe_model.sweep import SweepOutcome, write_tables
 

@@ -206,8 +206,9 @@ def command_validate(args: argparse.Namespace) -> int:
             bar.close()
     data = report.as_dict()
     unit = f" {report.unit}" if report.unit else ""
+    further = "".join(f", {key} {report.details[key]:.2%}" for key in report.further_errors)
     print(f"{report.case}: measured {report.measured:.5g}{unit}, reference "
-          f"{report.reference:.5g}{unit}, relative error {report.relative_error:.2%} "
+          f"{report.reference:.5g}{unit}, relative error {report.relative_error:.2%}{further} "
           f"(tolerance {report.tolerance:.0%}): {'PASS' if report.passed else 'FAIL'}")
     print(f"  ({report.quantity})")
     for key, value in data.items():
@@ -639,7 +640,9 @@ class Parser(argparse.ArgumentParser):
     def unquoted_value(self, argv: list[str]) -> str | None:
         """The message for an option's KEY=VALUE whose value was split at a space (``--set
         numerics.duration=10 us``): the fewest following words that, joined to it, make
-        the command line parse; None if no such value is found."""
+        the command line parse; else (two values split) the first value whose joined words
+        leave fewest words over; None if no such value is found."""
+        candidates = []
         for at in range(1, len(argv)):
             option, value = argv[at - 1], argv[at]
             if not option.startswith("--") or "=" not in value or value.startswith("-"):
@@ -650,18 +653,29 @@ class Parser(argparse.ArgumentParser):
                     break
                 words.append(word)
                 joined = " ".join([value, *words])
-                if self.parses_whole([*argv[:at], joined, *argv[at + 1 + len(words):]]):
-                    return (f"{option} {joined}: the value seems to contain a space and must "
-                            f'be quoted: {option} "{joined}"')
+                left = self.left_over([*argv[:at], joined, *argv[at + 1 + len(words):]])
+                if left == 0:
+                    return self.quote(option, joined)
+                candidates.append((left, at, option, joined))
+        fewest = min(candidates, default=None)
+        if fewest is not None and fewest[0] < self.left_over(argv):
+            return self.quote(fewest[2], fewest[3])
         return None
 
-    def parses_whole(self, argv: list[str]) -> bool:
-        """Whether ``argv`` parses with nothing left over (argparse's messages silenced)."""
+    @staticmethod
+    def quote(option: str, joined: str) -> str:
+        """The message for a value that must be quoted."""
+        return (f"{option} {joined}: the value seems to contain a space and must be quoted: "
+                f'{option} "{joined}"')
+
+    def left_over(self, argv: list[str]) -> float:
+        """How many words of ``argv`` do not parse (inf if it does not parse at all;
+        argparse's messages silenced)."""
         with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
             try:
-                return not self.parse_known_args(argv)[1]
+                return len(self.parse_known_args(argv)[1])
             except SystemExit:
-                return False
+                return math.inf
 
 
 def count(minimum: int) -> Callable[[str], int]:

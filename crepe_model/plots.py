@@ -172,7 +172,7 @@ def failed_bonds(data: RunData) -> FailedBonds | None:
     from .scene import scene_from_dict
     from .system import initial_shape, interlayer_bonds, stacked, web_chain
 
-    scene = scene_from_dict(data.scene)
+    scene = scene_from_dict(data.scene, in_si=True)
     bottom, _ = initial_shape(scene, web_chain(scene))
     bonds = interlayer_bonds(scene, stacked(bottom, scene.web.thickness, layers),
                              bottom.shape[0], layers)

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .errors import UserInterruptError
+from .errors import CrepeError, UserInterruptError
 from .unit import (
     BY_NAME,
     FAST,
@@ -193,8 +193,6 @@ def grid_points(grid: dict[str, list[float]]) -> list[dict[str, float]]:
 def evaluate_point(inputs: dict[str, float], material: dict[str, float],
                    fidelity: int) -> dict:
     """One grid node: its response, or the error that stopped its run."""
-    from .errors import CrepeError
-
     started = time.perf_counter()
     try:
         response, formed = evaluate(inputs, material, fidelity)
@@ -246,7 +244,7 @@ def evaluate_stored(points: list[dict[str, float]], material: dict[str, float], 
     cluster at ``scheduler``. Ctrl-C raises UserInterruptError saying what is stored;
     ``what`` is (the study, its runs) as the message names them."""
     from .results import writable_directory, write_atomically
-    from .sweep import worker_pool
+    from .sweep import ClusterLostError, connection_lost, scheduler_lost, worker_pool
 
     stored = writable_directory(Path(work_dir) / "points")
     paths = [stored_point_path(work_dir, fidelity, material, inputs) for inputs in points]
@@ -264,16 +262,23 @@ def evaluate_stored(points: list[dict[str, float]], material: dict[str, float], 
                            for i in todo}
                 for future in completed(futures):
                     index = futures[future]
-                    results[index] = {**future.result(), "material": material}
+                    try:
+                        outputs = future.result()
+                    except Exception as error:
+                        if scheduler is not None and connection_lost(error):
+                            raise scheduler_lost(scheduler) from None
+                        raise
+                    results[index] = {**outputs, "material": material}
                     write_atomically(paths[index], json.dumps(results[index]))
                     if progress is not None:
                         progress(len(results), len(points))
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, ClusterLostError) as error:
             study, things = what
-            raise UserInterruptError(
-                f"{study} interrupted: {len(results)} of {len(points)} {things} are stored in "
-                f"{stored}; the same command resumes without computing them again"
-            ) from None
+            kept = (f"{len(results)} of {len(points)} {things} are stored in {stored}; the same "
+                    "command resumes without computing them again")
+            if isinstance(error, ClusterLostError):
+                raise CrepeError(f"{error}; {kept}") from None
+            raise UserInterruptError(f"{study} interrupted: {kept}") from None
     return [results[i] for i in range(len(points))], len(todo)
 
 

@@ -576,32 +576,40 @@ def sheet_from_basis_weight(basis_weight):
 
 def load_scene(path: str | Path, overrides: Mapping[str, object] | None = None) -> Scene:
     """Load, validate and resolve a scene file; ``overrides`` maps "table.key" to raw values."""
-    source = str(path)
+    return scene_from_dict(read_toml(Path(path), "scene file"), source=str(path),
+                           overrides=overrides)
+
+
+def read_toml(path: Path, what: str) -> dict:
+    """A TOML file's tables; a SceneError naming the file (as ``what``) if it is missing,
+    unreadable or not TOML."""
     try:
-        text = Path(path).read_bytes().decode("utf-8")
+        return tomllib.loads(path.read_bytes().decode("utf-8"))
     except FileNotFoundError:
-        raise SceneError(f"{source}: scene file not found") from None
-    except UnicodeDecodeError as exc:
-        raise SceneError(f"{source}: not a UTF-8 text file ({exc.reason})") from None
+        raise SceneError(f"{path}: {what} not found") from None
+    except IsADirectoryError:
+        raise SceneError(f"{path}: a directory, not a {what}") from None
     except OSError as exc:
-        raise SceneError(f"{source}: cannot read scene file ({exc.strerror or exc})") from None
-    try:
-        data = tomllib.loads(text)
+        raise SceneError(f"{path}: cannot read the {what} ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise SceneError(f"{path}: the {what} is not UTF-8 text ({exc.reason})") from None
     except tomllib.TOMLDecodeError as exc:
-        raise SceneError(f"{source}: invalid TOML: {exc}") from None
-    return scene_from_dict(data, source=source, overrides=overrides)
+        raise SceneError(f"{path}: invalid TOML: {exc}") from None
 
 
 def scene_from_dict(
     data: Mapping[str, object],
     source: str = "<dict>",
     overrides: Mapping[str, object] | None = None,
+    in_si: bool = False,
 ) -> Scene:
-    """Validate and resolve a raw scene dict (as parsed from TOML) into a :class:`Scene`."""
+    """Validate and resolve a raw scene dict (as parsed from TOML) into a :class:`Scene`.
+    ``in_si``: the numbers are SI by construction (a resolved scene, or one the library
+    builds from checked values), so none is warned of as a unit left out."""
     if not isinstance(data, Mapping):
         raise SceneError(f"{source}: a scene must be a table of tables, got {format_value(data)}")
     data = plain(data)
-    loader = _Loader(source)
+    loader = _Loader(source, warn_of_bare_numbers=not in_si)
     for key, value in (overrides or {}).items():
         loader.apply_override(data, key, plain(value))
     loader.drop_replaced(data)
@@ -708,9 +716,10 @@ ALTERNATIVES = {  # (table, key) -> the keys that give the same quantity another
 class _Loader:
     """Validation state: the source label and which keys came from overrides."""
 
-    def __init__(self, source: str) -> None:
+    def __init__(self, source: str, warn_of_bare_numbers: bool = True) -> None:
         self.source = source
         self.overridden: dict[tuple[str, ...], str] = {}
+        self.warn_of_bare_numbers = warn_of_bare_numbers
 
     # ---- messages
 
@@ -886,7 +895,7 @@ class _Loader:
             reason = spec.check(value)
             if reason is not None:
                 raise self.error(table, key, reason + _meant_with_unit(raw, spec), raw)
-        untypical = untypical_bare_number(raw, value, spec)
+        untypical = untypical_bare_number(raw, value, spec) if self.warn_of_bare_numbers else None
         if untypical is not None:
             warnings.warn(str(self.error(table, key, untypical, raw)), UserWarning, stacklevel=2)
         return value

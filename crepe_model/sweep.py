@@ -42,7 +42,6 @@ import os
 import signal
 import statistics
 import time
-import tomllib
 import uuid
 import warnings
 from collections.abc import Callable
@@ -52,7 +51,16 @@ from pathlib import Path
 
 from .errors import CrepeError, SceneError, UserInterruptError
 from .results import writable_directory, write_atomically
-from .scene import SCHEMA, Scene, load_scene, plain, resolved_dict, scene_from_dict, scene_hash
+from .scene import (
+    SCHEMA,
+    Scene,
+    load_scene,
+    plain,
+    read_toml,
+    resolved_dict,
+    scene_from_dict,
+    scene_hash,
+)
 
 DESIGNS = ("product", "one_at_a_time")
 """How the points are laid out: the Cartesian product, or one key at a time from the base."""
@@ -61,7 +69,8 @@ OUTPUTS = ("wavelength", "amplitude", "creping_force_mean", "stretch", "initial_
 """Summary keys whose impact factors are tabulated (those a run produced)."""
 
 NO_WORKER_WAIT = 60.0
-"""Seconds a Dask cluster may have no worker before a sweep on it stops (keeping its points)."""
+"""Seconds a Dask cluster may be without the workers it had before a sweep on it stops
+(keeping its points); a cluster no worker has joined yet is waited for, with a warning."""
 
 CONNECT_WAIT = 30.0
 """Seconds to wait for a Dask scheduler to answer."""
@@ -136,23 +145,6 @@ def load_sweep(path: str | Path, design: str | None = None) -> Sweep:
     base = Path(data["base"])
     return make_sweep(base if base.is_absolute() else path.parent / base, data.get("vary"),
                       data.get("tie", {}), design or data.get("design", "product"), path)
-
-
-def read_toml(path: Path, what: str) -> dict:
-    """A TOML file's tables; a CrepeError naming the file (as ``what``) if it is missing,
-    unreadable or not TOML."""
-    try:
-        return tomllib.loads(path.read_bytes().decode("utf-8"))
-    except FileNotFoundError:
-        raise CrepeError(f"{path}: {what} not found") from None
-    except IsADirectoryError:
-        raise CrepeError(f"{path}: a directory, not a {what}") from None
-    except OSError as exc:
-        raise CrepeError(f"{path}: cannot read the {what} ({exc.strerror or exc})") from None
-    except UnicodeDecodeError as exc:
-        raise CrepeError(f"{path}: the {what} is not UTF-8 text ({exc.reason})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise CrepeError(f"{path}: invalid TOML: {exc}") from None
 
 
 def read_base(base: Path, source: Path) -> dict:
@@ -400,7 +392,12 @@ def unreachable(scheduler: str, reason: object) -> CrepeError:
 
 
 def check_scheduler_given(scheduler: str | None) -> None:
-    """Refuse an empty scheduler address (None runs in local processes)."""
+    """Refuse an empty scheduler address, or one that is not a string (None runs in local
+    processes)."""
+    if scheduler is not None and not isinstance(scheduler, str):
+        raise CrepeError(f"scheduler = {scheduler!r}: expected the address a 'dask scheduler' "
+                         "prints, e.g. 'tcp://127.0.0.1:8786' (a cluster object's is its "
+                         ".scheduler_address)")
     if scheduler is not None and not scheduler.strip():
         raise CrepeError(f"--scheduler {scheduler!r}: an empty address; give the address a "
                          "running 'dask scheduler' prints, e.g. tcp://127.0.0.1:8786, or leave "
@@ -409,30 +406,43 @@ def check_scheduler_given(scheduler: str | None) -> None:
 
 def check_scheduler_address(scheduler: str) -> None:
     """Refuse an empty address, and one where no Dask scheduler answers within CONNECT_WAIT
-    seconds (a Dask client waits forever on a server that is not Dask's)."""
+    seconds (a Dask client waits forever on a server that is not Dask's). The probe connects
+    as a client would, with the dask config's security (tls://), in a thread of its own that
+    Ctrl-C does not wait for."""
     import asyncio
-    from concurrent.futures import ThreadPoolExecutor
+    import threading
 
     from distributed.comm import connect
+    from distributed.security import Security
 
     check_scheduler_given(scheduler)
 
     async def identity() -> object:
-        comm = await connect(scheduler, timeout=CONNECT_WAIT)
+        comm = await connect(scheduler, timeout=CONNECT_WAIT,
+                             **Security().get_connection_args("client"))
         try:
             await comm.write({"op": "identity", "reply": True})
             return await comm.read()
         finally:
             comm.abort()
 
-    with ThreadPoolExecutor(1) as thread:  # a loop of its own, even under a running one
-        answer = thread.submit(asyncio.run, asyncio.wait_for(identity(), CONNECT_WAIT))
+    answer: dict[str, object] = {}
+
+    def probe() -> None:  # a loop of its own, even under a running one
         try:
-            reply = answer.result()
-        except TimeoutError:
-            raise unreachable(scheduler, f"no Dask answer within {CONNECT_WAIT:g} s") from None
-        except Exception as exc:  # a malformed address, nothing listening, not Dask
-            raise unreachable(scheduler, exc) from None
+            answer["reply"] = asyncio.run(asyncio.wait_for(identity(), CONNECT_WAIT))
+        except BaseException as exc:  # handed to the caller
+            answer["error"] = exc
+
+    thread = threading.Thread(target=probe, name="dask scheduler probe", daemon=True)
+    thread.start()
+    thread.join()
+    error = answer.get("error")
+    if isinstance(error, TimeoutError):
+        raise unreachable(scheduler, f"no Dask answer within {CONNECT_WAIT:g} s")
+    if error is not None:  # a malformed address, nothing listening, not Dask
+        raise unreachable(scheduler, error)
+    reply = answer.get("reply")
     if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
         raise unreachable(scheduler, "the server there is not a Dask scheduler")
 
@@ -469,6 +479,7 @@ def dask_completed(client, scheduler: str, futures):
     one forever)."""
     pending = list(futures)
     checked = with_worker = time.monotonic()
+    seen = warned = False
     while pending:
         finished = [future for future in pending if future.done()]
         for future in finished:
@@ -479,12 +490,18 @@ def dask_completed(client, scheduler: str, futures):
         if time.monotonic() - checked >= 1.0:  # a call to the scheduler: once a second
             checked = time.monotonic()
             if client.scheduler_info(n_workers=1).get("workers"):
-                with_worker = checked
-            elif checked - with_worker > NO_WORKER_WAIT:
+                seen, with_worker = True, checked
+            elif checked - with_worker > NO_WORKER_WAIT and seen:
                 raise ClusterLostError(
                     f"--scheduler {scheduler}: the Dask cluster has had no worker for "
                     f"{NO_WORKER_WAIT:g} s; start one (dask worker {scheduler}) and run the "
                     "same command again")
+            elif checked - with_worker > NO_WORKER_WAIT and not warned:
+                warned = True  # a batch or adaptive cluster's workers may still be queued
+                warnings.warn(f"--scheduler {scheduler}: no worker has joined the Dask cluster "
+                              f"in {NO_WORKER_WAIT:g} s; the sweep waits for one (start one: "
+                              f"dask worker {scheduler}; Ctrl-C stops the sweep, keeping its "
+                              "stored points)", stacklevel=2)
         if not finished:
             time.sleep(0.05)
 
@@ -499,7 +516,7 @@ def planned_points(sweep: Sweep, points_dir: Path) -> tuple[list[tuple[str, dict
         key = scene_hash(sweep.scene(point))
         record = stored_point(points_dir / f"{key}.json")
         problem = stale_problem(record, key) if record is not None else None
-        if problem:
+        if problem and all(key != k for k, _ in todo):  # a file counted once
             stale[problem] = stale.get(problem, 0) + 1
         elif record is not None:
             done[key] = record | {"overrides": point}

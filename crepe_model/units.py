@@ -52,7 +52,7 @@ _DESCRIPTIONS: dict[str, tuple[str, str, str]] = {
     "[mass]/[length]/[time]": ("a viscosity", '"20 Pa s", or a number in Pa s', "Pa s"),
     "[length]/[time]": ("a speed", '"1200 m/min", or a number in m/s', "m/s"),
     "[mass]/[time]**2": (
-        "an energy per area or a force per length",
+        "an energy per area, a force per length or a stiffness",
         '"150 N/m" or "150 J/m^2", or a number in N/m',
         "N/m",
     ),

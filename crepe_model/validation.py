@@ -150,7 +150,7 @@ def max_force_scene(params: dict[str, float]) -> Scene:
         "process": {"yankee_speed": p["yankee_speed"]},
         "numerics": {"particles": int(p["particles"]), "duration": contact + 1.6 * plateau + 5e-6,
                      "record_interval": 0.1e-6, "snapshot_interval": 2e-6},
-    }, source="max-force")
+    }, source="max-force", in_si=True)
 
 
 def validate_max_force(params: dict[str, float], progress: Progress = None) -> ValidationReport:
@@ -413,16 +413,22 @@ def elastoplastic_tip_deflection(load: float, span: float, p: dict[str, float]) 
 
 
 def elastoplastic_load(deflection: np.ndarray, span: float, p: dict[str, float]) -> np.ndarray:
-    """End loads (N/m) of the elasto-plastic beam at the tip ``deflection`` (m), nan past the
-    collapse of an E2 = 0 section: Appendix B's reference past yield, where the thesis
-    compares with Abaqus (Fig. B.2). The elastic beam's load bounds it from above."""
+    """End loads (N/m) of the elasto-plastic beam at the tip ``deflection`` (m); with E2 = 0,
+    the collapse load M_p / L past the collapse (a hinge at the root): Appendix B's
+    reference past yield, where the thesis compares with Abaqus (Fig. B.2). The elastic
+    beam's load bounds it from above."""
     inertia = p["thickness"] ** 3 / 12.0
     most = 1.05 * 3.0 * p["youngs_modulus"] * inertia / span**3 * float(deflection.max())
+    collapse, hinge = math.inf, math.nan
     if p["plastic_modulus"] == 0.0:  # no load above the plastic moment sigma_y h^2/4
-        most = min(most, p["yield_stress"] * p["thickness"] ** 2 / 4.0 / span * (1.0 - 1e-9))
+        hinge = p["yield_stress"] * p["thickness"] ** 2 / 4.0 / span
+        most = min(most, hinge * (1.0 - 1e-9))
+        # reached at 20/9 of first yield's tip deflection; past it a hinge at the root turns
+        # at that load (the root's curvature is singular, beyond the trapezoidal integral)
+        collapse = 20.0 / 9.0 * yield_deflection({**p, "length": span})
     loads = np.linspace(0.0, most, 400)
     tips = np.array([elastoplastic_tip_deflection(load, span, p) for load in loads])
-    return np.interp(deflection, tips, loads, right=np.nan)
+    return np.where(deflection <= collapse, np.interp(deflection, tips, loads), hinge)
 
 
 def tip_reaction(system: ParticleSystem) -> float:
@@ -468,9 +474,9 @@ def validate_cantilever(params: dict[str, float], progress: Progress = None) -> 
     elastic = (deflection > 0) & (deflection < ELASTIC_FIT * yield_deflection(p))
     slope = float(load[elastic] @ deflection[elastic] / (deflection[elastic] @ deflection[elastic]))
     reference_load = elastoplastic_load(deflection, span, p)
-    yielded = (deflection > yield_deflection(p)) & np.isfinite(reference_load)
+    yielded = deflection > yield_deflection(p)
     plastic_error = (float(np.max(np.abs(load[yielded] / reference_load[yielded] - 1.0)))
-                     if yielded.any() else 0.0)
+                     if yielded.any() else 0.0)  # 0: nothing past yield to compare
     return ValidationReport(
         "cantilever", slope, stiffness, 0.03,
         {"yield_deflection": yield_deflection(p),

@@ -387,6 +387,8 @@ def test_bench_shows_a_negative_rest_of_the_step_as_noise():
      '--set "blade.angle=90 deg"'),
     (["unit", "table", "--axis", "creping_angle=75,", "80,", "85", "deg"],
      '--axis "creping_angle=75, 80, 85 deg"'),
+    (["validate", "cantilever", "--param", "thickness=1", "mm", "--param", "length=12", "mm"],
+     '--param "thickness=1 mm"'),  # two values split: the first is told
 ])
 def test_an_unquoted_value_with_a_space_is_told_to_be_quoted(tmp_path, capsys, argv, quoted):
     # "unrecognized arguments: SCENE" blamed the scene file for the value's unit

@@ -221,8 +221,8 @@ def test_the_elastoplastic_beam_is_the_elastic_one_before_yield():
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "E2 = 0 at 20 sublayers: the discrete section keeps hardening past the plastic moment, "
-    "5.2% above the beam at 5.8 yield deflections (30 increments; 6.1% at 60, 1.1% at 80 "
+    "E2 = 0 at 20 sublayers: the discrete section keeps hardening past the collapse load "
+    "M_p/L, 4.97% above it at 5.8 yield deflections (30 increments; 5.90% at 60, 0.87% at 80 "
     "sublayers): each sublayer's own elastic bending, E1 kappa w h^3/(12 n^2), never yields"))
 def test_a_perfectly_plastic_cantilever_follows_the_beam():
     from crepe_model.validation import run_validation

@@ -507,7 +507,7 @@ def test_missing_file_and_directory(tmp_path: Path) -> None:
     missing = tmp_path / "nope.toml"
     with pytest.raises(SceneError, match="nope.toml: scene file not found"):
         load_scene(missing)
-    with pytest.raises(SceneError, match="cannot read scene file"):
+    with pytest.raises(SceneError, match="a directory, not a scene file"):
         load_scene(tmp_path)
 
 
@@ -816,3 +816,16 @@ def test_a_basis_weight_region_as_long_as_the_web_is_warned_of() -> None:
                       "one region"):
         load_scene(SCENES / "fig4_10_basis_weight.toml",
                    {"basis_weight_variation.length": "8 mm"})
+
+
+def test_scenes_the_library_builds_in_si_are_not_warned_of() -> None:
+    import warnings
+
+    from crepe_model.validation import max_force_scene
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        max_force_scene({"yankee_speed": 70.0})  # given as "70 m/s": not "70 m/min"
+        scene_from_dict(modified(FULL, "numerics", "duration", 0.5), in_si=True)
+    with pytest.warns(UserWarning, match='did you mean "0.5 us"'):
+        scene_from_dict(modified(FULL, "numerics", "duration", 0.5))

@@ -824,19 +824,65 @@ def test_a_scheduler_killed_mid_sweep_keeps_the_stored_points(tmp_path, dask_clu
     assert len((out / "points.csv").read_text().splitlines()) == 1 + stored
 
 
-def test_a_cluster_without_workers_stops_the_sweep(tmp_path, dask_cluster, monkeypatch):
-    # it waited at 0% forever
+def test_a_cluster_no_worker_has_joined_yet_is_waited_for(tmp_path, dask_cluster, monkeypatch):
+    # it waited at 0% forever, in silence; a batch cluster's workers may still be queued
+    import threading
+
     from crepe_model import sweep as sweep_module
-    from crepe_model.errors import CrepeError
 
     os.kill(cluster_process(tmp_path, "worker"), signal.SIGKILL)  # its nanny: no worker left
-    monkeypatch.setattr(sweep_module, "NO_WORKER_WAIT", 2.0)
+    monkeypatch.setattr(sweep_module, "NO_WORKER_WAIT", 1.0)
     plan = sweep_module.load_sweep(small_sweep(tmp_path))
+    joined = []
+
+    def join_late() -> None:
+        time.sleep(4.0)
+        joined.append(subprocess.Popen(
+            [str(Path(sys.executable).parent / "dask"), "worker", dask_cluster, "--nworkers",
+             "1", "--nthreads", "1", "--no-dashboard"], stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL, start_new_session=True, cwd=tmp_path))
+
+    late = threading.Thread(target=join_late)
+    late.start()
+    try:
+        with pytest.warns(UserWarning, match=r"no worker has joined the Dask cluster in 1 s; "
+                                             r"the sweep waits for one"):
+            outcome = sweep_module.run_sweep(plan, tmp_path / "out", scheduler=dask_cluster)
+    finally:
+        late.join()
+        for worker in joined:
+            os.killpg(worker.pid, signal.SIGKILL)
+    assert outcome.computed == 2 and not outcome.failed
+
+
+class Pending:
+    """A Dask future that never finishes."""
+
+    def done(self) -> bool:
+        return False
+
+
+class LosingClient:
+    """A Dask client whose cluster has a worker for its first call, then none."""
+
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def scheduler_info(self, n_workers: int) -> dict:
+        self.calls += 1
+        return {"workers": {"w": {}} if self.calls == 1 else {}}
+
+
+def test_a_cluster_that_loses_its_last_worker_stops_the_sweep(monkeypatch):
+    from crepe_model import sweep as sweep_module
+
+    monkeypatch.setattr(sweep_module, "NO_WORKER_WAIT", 1.5)
     started = time.time()
-    with pytest.raises(CrepeError, match=r"the Dask cluster has had no worker for 2 s; start "
-                                         r"one \(dask worker tcp://127\.0\.0\.1:\d+\)"):
-        sweep_module.run_sweep(plan, tmp_path / "out", scheduler=dask_cluster)
-    assert time.time() - started < 30
+    with pytest.raises(sweep_module.ClusterLostError,
+                       match=r"--scheduler tcp://h:1: the Dask cluster has had no worker for "
+                             r"1.5 s; start one \(dask worker tcp://h:1\)"):
+        list(sweep_module.dask_completed(LosingClient(), "tcp://h:1", [Pending()]))
+    assert time.time() - started < 10
 
 
 def test_a_server_that_is_not_a_dask_scheduler_is_refused(tmp_path, monkeypatch):

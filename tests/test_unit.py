@@ -747,3 +747,25 @@ def test_a_discarded_step_leaves_the_warnings_it_did_not_give():
     assert not ok and messages[0][0] == "error"
     ok, messages = model.step(0.1, 0.1)  # the master retries
     assert ok and any("the Yankee runs again" in text for _, text in messages)
+
+
+def test_a_table_build_whose_cluster_is_lost_keeps_its_stored_points(tmp_path, monkeypatch):
+    # a lost scheduler surfaced as a traceback; now it is told, with what is stored
+    import contextlib
+
+    from crepe_model import sweep
+    from crepe_model.errors import CrepeError
+    from crepe_model.response_table import evaluate_stored
+
+    def lost(futures):
+        raise sweep.scheduler_lost("tcp://h:1")
+        yield  # a generator, as the pool's is
+
+    @contextlib.contextmanager
+    def pool(workers, scheduler):
+        yield (lambda fn, *args: object()), lost
+
+    monkeypatch.setattr(sweep, "worker_pool", pool)
+    with pytest.raises(CrepeError, match=r"--scheduler tcp://h:1: the connection to the Dask "
+                                         r"scheduler was lost; 0 of 1 grid points are stored"):
+        evaluate_stored([{"yankee_speed": 20.0}], {}, 1, tmp_path, scheduler="tcp://h:1")

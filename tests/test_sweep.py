@@ -223,16 +223,7 @@ def test_ctrl_c_cancels_a_sweeps_points_on_a_dask_cluster(tmp_path, dask_cluster
     cluster: no queued point is left to run for nothing."""
     from distributed import Client
 
-    (tmp_path / "base.toml").write_text(small_scene_toml("creping_ratio = 0.3"))
-    sweep = tmp_path / "sweep.toml"  # one short point, then three of about 4 s each
-    sweep.write_text('base = "base.toml"\n[vary]\n'
-                     '"numerics.duration" = ["8 us", "3 ms"]\n'
-                     '"adhesive.mode_II_energy" = [50, 100]\n')
-    out = tmp_path / "out"
-    proc = start_crepe("sweep", sweep, "-o", out, "--scheduler", dask_cluster)
-    deadline = time.time() + 300
-    while time.time() < deadline and not list((out / "points").glob("*.json")):
-        time.sleep(0.05)
+    proc, out = sweeping_on_the_cluster(tmp_path, dask_cluster)
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=60)
     stored = len(list((out / "points").glob("*.json")))
@@ -799,18 +790,25 @@ def cluster_process(tmp_path: Path, role: str) -> int:
     raise AssertionError(f"no dask {role} process")
 
 
-def test_a_scheduler_killed_mid_sweep_keeps_the_stored_points(tmp_path, dask_cluster):
-    # a FutureCancelledError traceback, status 1 and no tables
+def sweeping_on_the_cluster(tmp_path: Path, scheduler: str):
+    """``crepe sweep`` started on the cluster over two short points and two of about 4 s
+    each, once its first point is stored: (the process, its output folder)."""
     (tmp_path / "base.toml").write_text(small_scene_toml("creping_ratio = 0.3"))
-    sweep = tmp_path / "sweep.toml"  # two short points, then two of about 4 s each
+    sweep = tmp_path / "sweep.toml"
     sweep.write_text('base = "base.toml"\n[vary]\n'
                      '"numerics.duration" = ["8 us", "3 ms"]\n'
                      '"adhesive.mode_II_energy" = [50, 100]\n')
     out = tmp_path / "out"
-    proc = start_crepe("sweep", sweep, "-o", out, "--scheduler", dask_cluster)
+    proc = start_crepe("sweep", sweep, "-o", out, "--scheduler", scheduler)
     deadline = time.time() + 300
     while time.time() < deadline and not list((out / "points").glob("*.json")):
         time.sleep(0.02)
+    return proc, out
+
+
+def test_a_scheduler_killed_mid_sweep_keeps_the_stored_points(tmp_path, dask_cluster):
+    # a FutureCancelledError traceback, status 1 and no tables
+    proc, out = sweeping_on_the_cluster(tmp_path, dask_cluster)
     os.kill(cluster_process(tmp_path, "scheduler"), signal.SIGKILL)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 2 and "Traceback" not in stderr, stderr

@@ -45,7 +45,7 @@ import time
 import uuid
 import warnings
 from collections.abc import Callable
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -367,17 +367,45 @@ def worker_pool(workers: int, scheduler: str | None):
         finally:
             close_quietly(client)
         return
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import ProcessPoolExecutor
 
     pool = ProcessPoolExecutor(max_workers=workers, initializer=start_worker,
                                initargs=(workers, os.getpid()))
     try:
-        yield pool.submit, as_completed
+        yield pool.submit, lambda futures: local_completed(pool, futures)
     except KeyboardInterrupt:
         stop_local_workers(pool)
         raise
     finally:
         pool.shutdown()
+
+
+BROKEN_POOL_GRACE = 10.0
+"""Seconds a local pool broken by a worker's death may leave a point unsettled before the
+point is counted as lost with it."""
+
+
+def local_completed(pool, futures):
+    """A local pool's futures as they finish, as concurrent.futures.as_completed; a future
+    that a pool broken by a killed worker never settles (a race in CPython 3.11's
+    ProcessPoolExecutor: the sweep waited forever) is settled as lost after
+    BROKEN_POOL_GRACE seconds."""
+    from concurrent.futures import FIRST_COMPLETED, InvalidStateError, wait
+    from concurrent.futures.process import BrokenProcessPool
+
+    pending, broken_since = set(futures), None
+    while pending:
+        done, pending = wait(pending, timeout=1.0, return_when=FIRST_COMPLETED)
+        yield from done
+        if done or not getattr(pool, "_broken", False):
+            continue
+        broken_since = broken_since or time.monotonic()
+        if time.monotonic() - broken_since > BROKEN_POOL_GRACE:
+            for future in pending:
+                with suppress(InvalidStateError):  # settled meanwhile
+                    future.set_exception(BrokenProcessPool(
+                        "the local worker pool broke (a worker process died) and never "
+                        "settled this point"))
 
 
 class ClusterLostError(CrepeError):

@@ -975,3 +975,27 @@ def test_impact_md_marks_a_missing_pair_n_a_and_claims_no_table_number(tmp_path)
     assert MISSING_PAIR == "n/a"
     assert "| process.creping_ratio | 100.0% | n/a |" in impact
     assert "Table 2.1" not in impact and "| - " not in impact
+
+
+class BrokenPool:
+    """A local pool broken by a worker's death (what ProcessPoolExecutor sets)."""
+
+    _broken = "A child process terminated abruptly"
+
+
+def test_a_point_a_broken_pool_never_settles_is_counted_lost(monkeypatch):
+    # CPython 3.11's pool, a worker killed, left a future pending: the sweep waited forever
+    from concurrent.futures import Future
+    from concurrent.futures.process import BrokenProcessPool
+
+    from crepe_model import sweep as sweep_module
+
+    monkeypatch.setattr(sweep_module, "BROKEN_POOL_GRACE", 0.5)
+    settled, never = Future(), Future()
+    settled.set_result({"summary": 1})
+    started = time.time()
+    finished = list(sweep_module.local_completed(BrokenPool(), [settled, never]))
+    assert finished[0] is settled and finished[1] is never
+    with pytest.raises(BrokenProcessPool):
+        never.result()
+    assert sweep_module.worker_died(never.exception()) and time.time() - started < 10

@@ -391,6 +391,10 @@ SPEEDS = Typical(0.1, 60.0, "m/min")
 """Yankee and reel speeds: 6-3600 m/min."""
 INTERVALS = Typical(1e-12, 1e-3, "us")
 """Record and snapshot intervals."""
+SEPARATIONS = Typical(1e-9, 1e-3, "um")
+"""Critical separations and distances (adhesive, self-contact, inter-layer bonds)."""
+PATTERN_LENGTHS = Typical(1e-6, 0.1, "um")
+"""Wavelengths of the Chapter 4 patterns (wire mark, adhesion)."""
 
 SCHEMA: dict[str, Table] = {
     "web": Table(
@@ -424,13 +428,13 @@ SCHEMA: dict[str, Table] = {
             # default 0.01 E
             "strength": Field(PRESSURE, None, _positive, typical=Typical(1e3, 1e9, "MPa")),
             "critical_separation": Field(LENGTH, None, _positive,
-                                         typical=Typical(1e-9, 1e-3, "um")),  # default 0.01 h
+                                         typical=SEPARATIONS),  # default 0.01 h
         },
     ),
     "adhesive.variation": Table(
         fields={
             # lambda_a of eq. 4.1
-            "wavelength": Field(LENGTH, REQUIRED, _positive, typical=Typical(1e-6, 0.1, "um")),
+            "wavelength": Field(LENGTH, REQUIRED, _positive, typical=PATTERN_LENGTHS),
             "phase": Field(ANGLE, 0.0, _phase),
         },
     ),
@@ -456,7 +460,7 @@ SCHEMA: dict[str, Table] = {
         fields={
             "stiffness": Field(FORCE, None, _positive),  # default E a0 w
             # default h / 50
-            "critical_distance": Field(LENGTH, None, _positive, typical=Typical(1e-9, 1e-3, "um")),
+            "critical_distance": Field(LENGTH, None, _positive, typical=SEPARATIONS),
         },
     ),
     "tensile_test": Table(
@@ -473,7 +477,7 @@ SCHEMA: dict[str, Table] = {
             # A0
             "amplitude": Field(LENGTH, REQUIRED, _non_negative, typical=Typical(1e-8, 1e-3, "um")),
             # lambda0
-            "wavelength": Field(LENGTH, REQUIRED, _positive, typical=Typical(1e-6, 0.1, "um")),
+            "wavelength": Field(LENGTH, REQUIRED, _positive, typical=PATTERN_LENGTHS),
             "phase": Field(ANGLE, 0.0, _phase),
         },
     ),
@@ -491,7 +495,7 @@ SCHEMA: dict[str, Table] = {
             # default 0.1 k_a
             "bond_stiffness": Field(PER_LENGTH, None, _positive, typical=Typical(1e3, 1e13, None)),
             "bond_critical_separation": Field(LENGTH, None, _positive,
-                                              typical=Typical(1e-9, 1e-3, "um")),  # default 0.25 h
+                                              typical=SEPARATIONS),  # default 0.25 h
         },
     ),
     "numerics": Table(

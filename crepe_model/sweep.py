@@ -609,6 +609,9 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, scheduler: str | No
         if progress is not None:
             progress(len(done), total)
 
+    def outcome() -> SweepOutcome:
+        return SweepOutcome(stored_rows(sweep, done), len(done) - cached, cached, failed)
+
     if progress is not None:
         progress(cached, total)
     try:
@@ -619,27 +622,24 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, scheduler: str | No
             lost = compute_points(sweep, lost, workers, scheduler, stored, failed)
         failed += [(point, WORKER_DIED) for _, point in lost]
     except ClusterLostError as error:
-        raise CrepeError(f"{error}; {kept_points(sweep, done, total, cached, failed, out_dir)}"
-                         ) from None
+        raise CrepeError(f"{error}; {kept_points(sweep, outcome(), total, out_dir)}") from None
     except KeyboardInterrupt:
         error = UserInterruptError(
             f"sweep interrupted: {len(done)} of {total} points are stored in {points_dir}; "
             "the same command resumes without computing them again")
-        error.partial = SweepOutcome(stored_rows(sweep, done), len(done) - cached, cached,
-                                     failed)
+        error.partial = outcome()
         raise error from None
-    return SweepOutcome(stored_rows(sweep, done), len(done) - cached, cached, failed)
+    return outcome()
 
 
-def kept_points(sweep: Sweep, done: dict, total: int, cached: int,
-                failed: list[tuple[dict, str]], out_dir: Path) -> str:
+def kept_points(sweep: Sweep, outcome: SweepOutcome, total: int, out_dir: Path) -> str:
     """Write the tables of the stored points of a sweep that cannot go on; what is kept."""
-    outcome = SweepOutcome(stored_rows(sweep, done), len(done) - cached, cached, failed)
     written = write_tables(sweep, outcome, Path(out_dir)) if outcome.rows else []
     tables = (f", their tables in {out_dir} ({', '.join(p.name for p in written)})"
               if written else "")
-    return (f"{len(done)} of {total} points are stored in {Path(out_dir) / 'points'}{tables}; "
-            "the same command resumes without computing them again")
+    return (f"{outcome.computed + outcome.cached} of {total} points are stored in "
+            f"{Path(out_dir) / 'points'}{tables}; the same command resumes without computing "
+            "them again")
 
 
 def compute_points(sweep: Sweep, todo: list[tuple[str, dict]], workers: int,

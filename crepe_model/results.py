@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import json
 import math
 import os
@@ -108,6 +109,15 @@ RUN_ATTRS = (
 
 def _version() -> str:
     return str(getattr(crepe_model, "__version__", "0.1.0"))
+
+
+@functools.cache
+def code_hash() -> str:
+    """Hash of every module of the package that runs here (a summary's ``code_hash``): two
+    runs of one scene with the same code hash give the same results."""
+    from .effects.compiled import source_tree_hash
+
+    return source_tree_hash(every_module=True)
 
 
 # --------------------------------------------------------------------------- data class
@@ -462,6 +472,7 @@ def summary(result: RunResult, analysis: object | None) -> dict[str, Any]:
         time_step_restarts=int(result.time_step_restarts),
         scene_hash=scene_hash(scene),
         version=_version(),
+        code_hash=code_hash(),
     )
     if result.interlayer_broken_fraction is not None:
         # Sec. 3.7.3: sheet explosion once a quarter of the inter-layer bonds have failed

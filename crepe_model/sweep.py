@@ -26,7 +26,8 @@ before a full product. ``design = "product"`` (the default) is the Cartesian pro
 
 Each point's summary is stored as ``points/<scene hash>.json``, written atomically; a
 restarted sweep loads finished points instead of running them again (not one whose summary
-is of another scene or another crepe_model version). The base scene is read once: the workers
+is of another scene or was made by other code: another crepe_model version, or a modified
+source). The base scene is read once: the workers
 run that content, whatever happens to the file meanwhile. The impact factor of a
 parameter on an output is (relative change of the output) / (relative change of the
 parameter) from its minimum to its maximum (Table 2.1), averaged over the combinations of the
@@ -50,7 +51,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import CrepeError, SceneError, UserInterruptError
-from .results import writable_directory, write_atomically
+from .results import code_hash, writable_directory, write_atomically
 from .scene import (
     SCHEMA,
     Scene,
@@ -279,9 +280,18 @@ def run_point(base: str, overrides: dict) -> dict:
     return run_scene(load_scene(base, overrides), overrides)
 
 
-def run_planned_point(sweep: Sweep, overrides: dict, planned_hash: str) -> dict:
+def run_planned_point(sweep: Sweep, overrides: dict, planned_hash: str,
+                      planned_code: str) -> dict:
     """Run one point of a sweep, on the base contents the sweep read (not the file, which
-    may have changed since), refusing a scene whose hash is not the one it is stored under."""
+    may have changed since), refusing a worker whose code is not the sweep's (``code_hash``)
+    and a scene whose hash is not the one it is stored under."""
+    from . import __version__
+
+    if code_hash() != planned_code:
+        raise CrepeError(f"{sweep.base} (point {json.dumps(overrides)}): this worker runs "
+                         f"crepe_model {__version__} with code {code_hash()}, not the sweep's "
+                         f"code {planned_code} (another version, or a modified source); "
+                         "install the sweep's crepe_model on every worker")
     scene = sweep.scene(overrides)
     resolved_hash = scene_hash(scene)
     if resolved_hash != planned_hash:
@@ -537,7 +547,8 @@ def dask_completed(client, scheduler: str, futures):
 def planned_points(sweep: Sweep, points_dir: Path) -> tuple[list[tuple[str, dict]], dict]:
     """(the distinct scenes still to run, as (scene hash, overrides); the stored results by
     scene hash, with this sweep's overrides). A stored point of another scene (misfiled) or
-    made by another crepe_model version is computed again, and the counts of those said."""
+    made by other code (another crepe_model version, a modified source) is computed again, and
+    the counts of those said."""
     todo, done = [], {}
     stale: dict[str, int] = {}
     for point in sweep.points():
@@ -567,6 +578,9 @@ def stale_problem(record: dict, key: str) -> str | None:
                 "name)")
     if summary.get("version") != __version__:
         return f"were made by another crepe_model version (this is {__version__})"
+    if summary.get("code_hash") != code_hash():
+        return ("were made by other crepe_model code (their summary's code_hash is not "
+                f"{code_hash()}: a modified source, or stored before code_hash was recorded)")
     return None
 
 
@@ -651,7 +665,7 @@ def compute_points(sweep: Sweep, todo: list[tuple[str, dict]], workers: int,
     if not todo:
         return lost
     with worker_pool(workers, scheduler) as (submit, completed):
-        futures = {submit(run_planned_point, sweep, point, key): (key, point)
+        futures = {submit(run_planned_point, sweep, point, key, code_hash()): (key, point)
                    for key, point in todo}
         for future in completed(futures):
             key, point = futures[future]

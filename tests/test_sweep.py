@@ -511,7 +511,7 @@ def test_a_killed_local_worker_loses_no_point(tmp_path):
     assert len((tmp_path / "out" / "points.csv").read_text().splitlines()) == 5
 
 
-def die_at_once(sweep, overrides: dict, planned_hash: str) -> dict:
+def die_at_once(sweep, overrides: dict, planned_hash: str, planned_code: str) -> dict:
     """A point whose worker process is killed while it runs it."""
     os.kill(os.getpid(), signal.SIGKILL)
 
@@ -775,6 +775,41 @@ def test_a_misfiled_or_other_version_stored_point_is_computed_again(tmp_path):
     assert "1 stored point(s) hold another scene's results" in again.stderr
     assert "1 stored point(s) were made by another crepe_model version" in again.stderr
     assert all(stem == summary for stem, summary in stored_hashes(out / "points").items())
+
+
+def test_a_point_stored_by_modified_code_is_computed_again(tmp_path):
+    from crepe_model.results import code_hash
+
+    sweep = small_sweep(tmp_path)
+    out = tmp_path / "out"
+    assert crepe("sweep", sweep, "-o", out, "--workers", "2").returncode == 0
+    first, second = sorted((out / "points").glob("*.json"))
+    assert json.loads(second.read_text())["summary"]["code_hash"] == code_hash()
+    record = json.loads(first.read_text())
+    record["summary"]["code_hash"] = "0" * 16  # the same version, its source edited since
+    first.write_text(json.dumps(record))
+    again = crepe("sweep", sweep, "-o", out, "--workers", "2")
+    assert again.returncode == 0, again.stderr
+    assert last_line(again) == "points: total 2, computed 1, cached 1"
+    assert "1 stored point(s) were made by other crepe_model code" in again.stderr
+    assert json.loads(first.read_text())["summary"]["code_hash"] == code_hash()
+
+
+def test_a_worker_running_other_code_or_resolving_another_scene_refuses_the_point(tmp_path):
+    from crepe_model import sweep as sweep_module
+    from crepe_model.errors import CrepeError
+    from crepe_model.results import code_hash
+    from crepe_model.scene import scene_hash
+
+    plan = sweep_module.load_sweep(small_sweep(tmp_path))
+    point = next(iter(plan.points()))
+    planned = scene_hash(plan.scene(point))
+    with pytest.raises(CrepeError, match=r"this worker runs crepe_model .* not the sweep's "
+                                         r"code 0{16} \(another version, or a modified"):
+        sweep_module.run_planned_point(plan, point, planned, "0" * 16)
+    with pytest.raises(CrepeError,
+                       match=f"resolves it to scene {planned}, not the planned f{{16}}"):
+        sweep_module.run_planned_point(plan, point, "f" * 16, code_hash())
 
 
 def cluster_process(tmp_path: Path, role: str) -> int:

@@ -662,9 +662,27 @@ def resolved_dict(scene: Scene) -> dict[str, dict[str, float | int]]:
     return result
 
 
+HASHED_DIGITS = 12
+
+
+def hashed_value(value: object) -> object:
+    """A resolved value as the scene hash reads it: floats to :data:`HASHED_DIGITS`
+    significant digits, so that one quantity in two spellings (``"50 um"`` is
+    4.9999999999999996e-05 m, ``"0.05 mm"`` 5e-05 m) is one scene."""
+    if isinstance(value, float):
+        return float(f"{value:.{HASHED_DIGITS}g}")
+    if isinstance(value, dict):
+        return {key: hashed_value(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [hashed_value(item) for item in value]
+    return value
+
+
 def scene_hash(scene: Scene) -> str:
-    """First 16 hex digits of the sha256 of the canonical JSON of :func:`resolved_dict`."""
-    text = json.dumps(resolved_dict(scene), sort_keys=True, separators=(",", ":"), allow_nan=False)
+    """First 16 hex digits of the sha256 of the canonical JSON of :func:`resolved_dict`, its
+    floats to 12 significant digits (:func:`hashed_value`)."""
+    text = json.dumps(hashed_value(resolved_dict(scene)), sort_keys=True,
+                      separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
 
 

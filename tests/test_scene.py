@@ -779,6 +779,16 @@ def test_scene_hash(tmp_path: Path) -> None:
     assert scene_hash(changed) != digest
 
 
+def test_one_quantity_in_two_spellings_is_one_scene(tmp_path: Path) -> None:
+    path = write(tmp_path, FULL)
+    micrometres = load_scene(path, overrides={"web.thickness": "50 um"})
+    millimetres = load_scene(path, overrides={"web.thickness": "0.05 mm"})
+    assert micrometres.web.thickness != millimetres.web.thickness  # one ulp apart
+    assert scene_hash(micrometres) == scene_hash(millimetres)
+    thicker = load_scene(path, overrides={"web.thickness": "50.001 um"})
+    assert scene_hash(thicker) != scene_hash(micrometres)
+
+
 SCENES = Path(__file__).resolve().parents[1] / "examples" / "scenes"
 
 

@@ -306,21 +306,27 @@ def dry_run(sweep, out: Path) -> int:
     return 0
 
 
+def local_workers(args: argparse.Namespace) -> int:
+    """The local worker processes of a command with ``--workers`` and ``--scheduler`` (default
+    one per core); refused together: a cluster's workers are its own."""
+    if args.workers is not None and args.scheduler is not None:
+        raise CrepeError(f"--workers {args.workers} with --scheduler {args.scheduler}: the "
+                         "cluster's workers run the points; --workers is for local processes")
+    return args.workers or os.cpu_count() or 1
+
+
 def command_sweep(args: argparse.Namespace) -> int:
     """Run a parametric study; the last line counts the points. A point that fails is
     reported and not stored (a rerun retries it); the others go on. Status 2 if any failed."""
     from .api import as_sweep, study
     from .scene import scene_hash
 
-    if args.workers is not None and args.scheduler is not None:
-        raise CrepeError(f"--workers {args.workers} with --scheduler {args.scheduler}: the "
-                         "cluster's workers run the points; --workers is for local processes")
+    workers = local_workers(args)
     plan = as_sweep(args.sweep, design=args.design)
     out = Path(args.output) if args.output else Path("runs") / Path(args.sweep).stem
     if args.dry_run:
         return dry_run(plan, out)
-    done = study(plan, out, workers=args.workers or os.cpu_count() or 1,
-                 scheduler=args.scheduler)
+    done = study(plan, out, workers=workers, scheduler=args.scheduler)
     for path in done.tables:
         print(path)
     for point, message in done.outcome.failed:
@@ -476,6 +482,7 @@ def command_unit_table(args: argparse.Namespace) -> None:
     """Build the CrepingUnit's response table (fidelity 0) with the particle model."""
     from .response_table import build_table, grid_points
 
+    workers = local_workers(args)
     material = table_material_settings(args.set)
     grid = table_grid_settings(args.axis)
     command = "crepe unit table " + " ".join(
@@ -490,7 +497,7 @@ def command_unit_table(args: argparse.Namespace) -> None:
 
     try:
         table = build_table(Path(args.output), Path(args.work_dir), grid, args.fidelity,
-                            material, args.workers, command, update, args.scheduler)
+                            material, workers, command, update, args.scheduler)
     finally:
         bar.close()
     nodes, computed = len(table["formed"]), table["nodes_computed"]
@@ -545,6 +552,7 @@ def command_unit_table_error(args: argparse.Namespace) -> None:
         with_interpolation,
     )
 
+    workers = local_workers(args)
     name = args.table or str(table_path())
     try:
         table = check_table(name)
@@ -562,7 +570,7 @@ def command_unit_table_error(args: argparse.Namespace) -> None:
         points = window_points(table.window, args.points, args.seed)
         bar = tqdm(total=len(points), unit="run", desc="model runs")
         try:
-            rows, computed = interpolation_study(table, points, args.work_dir, args.workers,
+            rows, computed = interpolation_study(table, points, args.work_dir, workers,
                                                  args.scheduler,
                                                  lambda done, total: bar.update(done - bar.n))
         finally:
@@ -804,7 +812,9 @@ def parser() -> argparse.ArgumentParser:
     table.add_argument("--fidelity", type=int, default=2, choices=(1, 2, 3),
                        help="fidelity of the particle runs at the nodes (default 2, standard, "
                             "as the packaged table)")
-    table.add_argument("--workers", type=count(1), default=os.cpu_count() or 1)
+    table.add_argument("--workers", type=count(1), default=None,
+                       help="local worker processes (default: one per core; not with "
+                            "--scheduler)")
     table.add_argument("--work-dir", default="runs/response_table",
                        help="where finished grid points are kept (resumable)")
     table.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
@@ -833,7 +843,9 @@ def parser() -> argparse.ArgumentParser:
     table_error.add_argument("--points", type=count(1), default=8,
                              help="model runs, spread over the table's window (default 8)")
     table_error.add_argument("--seed", type=int, default=0)
-    table_error.add_argument("--workers", type=count(1), default=os.cpu_count() or 1)
+    table_error.add_argument("--workers", type=count(1), default=None,
+                             help="local worker processes (default: one per core; not with "
+                                  "--scheduler)")
     table_error.add_argument("--scheduler", help="a Dask scheduler address")
     table_error.add_argument("--work-dir", default="runs/table_error",
                              help="where finished model runs are kept: a killed study resumes "

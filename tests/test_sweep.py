@@ -164,11 +164,16 @@ def test_a_dry_run_lists_every_point_when_some_cannot_run(tmp_path):
     assert last_line(done) == "points: total 4, to compute 4, cached 0"
 
 
-def test_workers_are_refused_with_a_scheduler(tmp_path):
+@pytest.mark.parametrize("command", [["sweep", "SWEEP"], ["unit", "table", "-o", "OUT"],
+                                     ["unit", "table-error", "-o", "OUT"]])
+def test_workers_are_refused_with_a_scheduler(tmp_path, command):
     sweep = make_sweep(tmp_path)
-    done = crepe("sweep", str(sweep), "--workers", "2", "--scheduler", "tcp://127.0.0.1:9")
+    out = tmp_path / "table.json"
+    args = [str(sweep) if a == "SWEEP" else str(out) if a == "OUT" else a for a in command]
+    done = crepe(*args, "--workers", "2", "--scheduler", "tcp://127.0.0.1:9")
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert "--workers 2 with --scheduler tcp://127.0.0.1:9" in done.stderr
+    assert not out.exists() and not (tmp_path / "runs").exists()
 
 
 def test_a_points_warning_names_the_point(tmp_path):

@@ -470,6 +470,16 @@ def _has_table(scene: dict, table: str) -> bool:
     return isinstance(content, dict) and (not nested or isinstance(content.get(nested), dict))
 
 
+def colour_limits(values: np.ndarray) -> tuple[float, float]:
+    """The colour range of ``values``; one value (a variation of amplitude 0) is shown as
+    the middle of +-5% of it, not on a bar of zero span."""
+    low, high = float(np.min(values)), float(np.max(values))
+    if high - low > 1e-9 * max(abs(low), abs(high)):
+        return low, high
+    half = 0.05 * abs(high) or 1.0
+    return high - half, high + half
+
+
 def plot_inhomogeneity(data: RunData, out_dir: Path) -> list[Path]:
     """Where the crepe formed against what the scene varies along the web (Chapter 4): the
     final web on the blade in face coordinates (s along the face from the tip, z into the
@@ -497,9 +507,12 @@ def plot_inhomogeneity(data: RunData, out_dir: Path) -> list[Path]:
             continue
         ax.plot(np.where(keep, s, np.nan) * MM, np.where(keep, z, np.nan) * MM, color="0.7",
                 lw=0.5, zorder=1)
-        points = ax.scatter(s[keep] * MM, z[keep] * MM, c=values[keep] * scale, s=6,
-                            cmap="viridis", linewidths=0, zorder=2)
-        fig.colorbar(points, ax=ax, label=label, pad=0.01)
+        shown_values = values[keep] * scale
+        low, high = colour_limits(shown_values)
+        points = ax.scatter(s[keep] * MM, z[keep] * MM, c=shown_values, s=6, cmap="viridis",
+                            vmin=low, vmax=high, linewidths=0, zorder=2)
+        fig.colorbar(points, ax=ax, label=label + (" (uniform)" if low < shown_values.min()
+                                                   else ""), pad=0.01)
         ax.axhline(0.0, color=BLADE_COLOUR, lw=1.5, zorder=0)
         ax.set_ylabel("z (mm)")
         ax.set_title(f"final crepe on the blade face (z exaggerated), coloured by {label}",

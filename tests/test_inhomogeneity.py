@@ -297,3 +297,11 @@ def test_a_homogeneous_web_has_no_inhomogeneity_figure(tmp_path):
                    {}, properties={"basis_weight": np.ones(3)})
     assert plot_inhomogeneity(data, tmp_path) == []
     assert not (tmp_path / "inhomogeneity.png").exists()
+
+
+def test_a_variation_of_amplitude_zero_is_coloured_on_a_range_around_its_value():
+    from crepe_model.plots import colour_limits
+
+    assert colour_limits(np.array([18.0, 20.0, 19.0])) == (18.0, 20.0)
+    assert colour_limits(np.full(5, 20.0)) == pytest.approx((19.0, 21.0))
+    assert colour_limits(np.zeros(4)) == (-1.0, 1.0)

@@ -358,6 +358,28 @@ class Field:
     check: Check | None = None
     auto: bool = False
     typical: Typical | None = None
+    in_axial_stiffness: bool = False  # also "1000 k_a": a multiple of k_a = E w h / a0
+
+
+@dataclass(frozen=True)
+class AxialStiffnessMultiple:
+    """A stiffness given as a multiple of the axial stiffness k_a = E w h / a0
+    (``"1000 k_a"``), resolved once the web and a0 are known."""
+
+    factor: float
+
+
+_AXIAL_STIFFNESS_RE = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*\*?\s*k_a\s*$")
+
+
+def in_newton_per_metre(value: float | AxialStiffnessMultiple | None, default_factor: float,
+                        axial_stiffness: float) -> float:
+    """A stiffness key's SI value: as given, a multiple of k_a, or its default multiple."""
+    if value is None:
+        return default_factor * axial_stiffness
+    if isinstance(value, AxialStiffnessMultiple):
+        return value.factor * axial_stiffness
+    return value
 
 
 def untypical_bare_number(raw: object, value: float, spec: Field) -> str | None:
@@ -444,7 +466,8 @@ SCHEMA: dict[str, Table] = {
             "angle": Field(ANGLE, REQUIRED, _angle),
             "friction": Field(DIMENSIONLESS, 0.3, _non_negative),
             "edge_length": Field(LENGTH, 3.5e-3, _positive, typical=Typical(1e-5, 0.1, "mm")),
-            "contact_stiffness": Field(PER_LENGTH, None, _positive),  # default 1000 k_a
+            "contact_stiffness": Field(PER_LENGTH, None, _positive,  # default 1000 k_a
+                                       in_axial_stiffness=True),
             "initial_gap": Field(LENGTH, None, _non_negative),  # default 2 a0
         },
     ),
@@ -492,8 +515,8 @@ SCHEMA: dict[str, Table] = {
     "layers": Table(
         fields={
             "count": Field(INTEGER, 3, _at_least(2)),
-            # default 0.1 k_a
-            "bond_stiffness": Field(PER_LENGTH, None, _positive, typical=Typical(1e3, 1e13, None)),
+            "bond_stiffness": Field(PER_LENGTH, None, _positive,  # default 0.1 k_a
+                                    typical=Typical(1e3, 1e13, None), in_axial_stiffness=True),
             "bond_critical_separation": Field(LENGTH, None, _positive,
                                               typical=SEPARATIONS),  # default 0.25 h
         },
@@ -905,14 +928,21 @@ class _Loader:
             values[name] = converted
         return values
 
-    def _convert_one(self, table: str, key: str, spec: Field, raw: object) -> float | int | None:
+    def _convert_one(self, table: str, key: str, spec: Field,
+                     raw: object) -> float | int | AxialStiffnessMultiple | None:
         if spec.auto and isinstance(raw, str) and raw.strip().lower() == "auto":
             return None
+        multiple = (_AXIAL_STIFFNESS_RE.match(raw)
+                    if spec.in_axial_stiffness and isinstance(raw, str) else None)
+        if multiple:
+            factor = float(multiple.group(1))
+            if factor <= 0:
+                raise self.error(table, key, "must be > 0", raw)
+            return AxialStiffnessMultiple(factor)
         if spec.dimension == INTEGER:
             value: float | int = self._to_int(table, key, raw)
         else:
-            value = to_si(raw, spec.dimension, f"[{table}] {key}",
-                          self._label((*table.split("."), key)))
+            value = self._to_si(table, key, spec, raw)
         if spec.check is not None:
             reason = spec.check(value)
             if reason is not None:
@@ -921,6 +951,17 @@ class _Loader:
         if untypical is not None:
             warnings.warn(str(self.error(table, key, untypical, raw)), UserWarning, stacklevel=2)
         return value
+
+    def _to_si(self, table: str, key: str, spec: Field, raw: object) -> float:
+        """``raw`` in SI; the error of a stiffness key adds that k_a multiples are read."""
+        try:
+            return to_si(raw, spec.dimension, f"[{table}] {key}",
+                         self._label((*table.split("."), key)))
+        except SceneError as error:
+            if not spec.in_axial_stiffness:
+                raise
+            raise SceneError(f'{error}; a multiple of k_a = E w h / a0 ("1000 k_a") is read '
+                             "too") from None
 
     def _to_int(self, table: str, key: str, raw: object) -> int:
         if isinstance(raw, numbers.Integral) and not isinstance(raw, bool):
@@ -964,8 +1005,8 @@ class _Loader:
             self._warn_of_one_region(basis_weight_variation, raw, web)
 
         v = values["blade"]
-        if v["contact_stiffness"] is None:
-            v["contact_stiffness"] = 1000.0 * axial_stiffness
+        v["contact_stiffness"] = in_newton_per_metre(v["contact_stiffness"], 1000.0,
+                                                     axial_stiffness)
         if v["initial_gap"] is None:
             v["initial_gap"] = 2.0 * a0
         blade = BladeSpec(**v)
@@ -1225,8 +1266,8 @@ class _Loader:
                 "cannot be combined with [tensile_test] yet: the virtual tensile test pulls a "
                 "single-layer sheet; remove one of the two tables",
             )
-        if v["bond_stiffness"] is None:
-            v["bond_stiffness"] = 0.1 * axial_stiffness  # Sec. 3.7.2
+        v["bond_stiffness"] = in_newton_per_metre(v["bond_stiffness"], 0.1,  # Sec. 3.7.2
+                                                  axial_stiffness)
         if v["bond_critical_separation"] is None:
             v["bond_critical_separation"] = 0.25 * web.thickness
         return LayersSpec(**v)

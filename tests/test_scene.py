@@ -266,6 +266,27 @@ def test_defaults(tmp_path: Path) -> None:
     assert scene.self_contact is None
 
 
+@pytest.mark.parametrize("given", ["500 k_a", "500*k_a", " 5e2 * k_a "])
+def test_a_stiffness_given_in_multiples_of_the_axial_stiffness(tmp_path: Path, given) -> None:
+    scene = load_scene(write(tmp_path, modified(MINIMAL, "blade", "contact_stiffness", given)))
+    assert scene.blade.contact_stiffness == pytest.approx(500 * scene.axial_stiffness)
+    layered = modified(MINIMAL, "layers", None, {"bond_stiffness": "0.2 k_a"})
+    layers = load_scene(write(tmp_path, layered)).layers
+    assert layers.bond_stiffness == pytest.approx(0.2 * scene.axial_stiffness)
+
+
+@pytest.mark.parametrize(("given", "message"), [
+    ("-3 k_a", 'contact_stiffness = "-3 k_a": must be > 0'),
+    ("0 k_a", 'contact_stiffness = "0 k_a": must be > 0'),
+    ("500 ka", "got 'ka'; a multiple of k_a = E w h / a0 (\"1000 k_a\") is read too"),
+])
+def test_a_bad_multiple_of_the_axial_stiffness_is_refused(tmp_path: Path, given,
+                                                          message) -> None:
+    with pytest.raises(SceneError) as caught:
+        load_scene(write(tmp_path, modified(MINIMAL, "blade", "contact_stiffness", given)))
+    assert message in str(caught.value)
+
+
 def test_empty_self_contact_table_enables_defaults(tmp_path: Path) -> None:
     data = modified(MINIMAL, "self_contact", None, {})
     data["numerics"] = {"particles": 51}

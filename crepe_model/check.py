@@ -74,8 +74,9 @@ def check_scene(scene: Scene, calibration_steps: int = CALIBRATION_STEPS) -> Sce
                           numerics.record_interval, numerics.snapshot_interval)
         run = run_system(system, scene, calibration * dt, dt, limit, calibration * dt,
                          calibration * dt)
-    except UserInterruptError:  # Ctrl-C: the check stops, as a run would
-        raise
+    except UserInterruptError as error:  # Ctrl-C: the check stops, as a run would
+        raise UserInterruptError(f"the calibration run was {error}; nothing was written") \
+            from None
     except SceneError as error:  # the run would be refused before its first step
         refusal, calibration = error, 0
     except SimulationError as error:  # the run itself would fail (or restart) the same way

@@ -275,11 +275,13 @@ def dry_run(sweep, out: Path) -> int:
 
     todo, done = planned_points(sweep, out / "points")
     creping, failed = 0.0, 0
-    for key, point in todo:
+    for number, (key, point) in enumerate(todo, 1):
         try:
             check = check_scene(sweep.scene(point))
-        except UserInterruptError:
-            raise
+        except (UserInterruptError, KeyboardInterrupt) as error:
+            how = f": {error}" if isinstance(error, UserInterruptError) else "; nothing was written"
+            raise UserInterruptError(f"dry run stopped at point {number} of {len(todo)} to run "
+                                     f"({key}){how}") from None
         except CrepeError as error:  # this point cannot run; the others are still listed
             failed += 1
             print(f"to run  {key}  {json.dumps(point)}  refused: {error}")

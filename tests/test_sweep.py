@@ -176,6 +176,25 @@ def test_workers_are_refused_with_a_scheduler(tmp_path, command):
     assert not out.exists() and not (tmp_path / "runs").exists()
 
 
+def test_ctrl_c_in_a_dry_run_says_which_calibration_it_stopped(tmp_path):
+    sweep = make_sweep(tmp_path)  # 3001 particles: a calibration run of some seconds
+    sweep.write_text('base = "base.toml"\n[vary]\n"numerics.particles" = [3001, 3002]\n')
+    proc = start_crepe("sweep", sweep, "--dry-run", "-o", tmp_path / "out")
+    try:
+        first = proc.stdout.readline()
+        assert first.startswith("to run  "), proc.stderr.read()
+        proc.send_signal(signal.SIGINT)  # in the second point's calibration run
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, stderr
+    # in the calibration run itself, or while its system is built
+    assert re.fullmatch(r"dry run stopped at point 2 of 2 to run \(\w{16}\)(: the calibration "
+                        r"run was interrupted at t = .* \(step \d+ of \d+\))?; nothing was "
+                        r"written\n", stderr), stderr
+    assert not (tmp_path / "out").exists()
+
+
 def test_a_points_warning_names_the_point(tmp_path):
     # 20 m/s for 8 us: a leading end 1 mm from the blade never reaches it
     sweep = make_sweep(tmp_path)

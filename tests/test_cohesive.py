@@ -84,3 +84,21 @@ def test_compression_is_carried_reversibly():
     links = single_link()
     assert traction(links, 0.0, -0.1 * CRITICAL)[1] == pytest.approx(0.1 * STRENGTH)
     assert links.peak_n[0] == 0.0
+
+
+def test_a_link_failing_with_one_mode_unloaded_books_the_work_done_on_it():
+    """Shear past the peak traction, back half way along the secant, then open until the
+    mixed-mode criterion fails the link: the fracture energy booked is the work done on it,
+    not the shear's loaded area (the energy given back on unloading was the web's again)."""
+    links = single_link(g1=100.0, g2=100.0)
+    delta_m = 2 * 100.0 / STRENGTH
+    peak_t = CRITICAL + 0.6 * (delta_m - CRITICAL)
+    shear = [(s, 0.0) for s in np.linspace(0.0, peak_t, 4001)]
+    back = [(s, 0.0) for s in np.linspace(peak_t, 0.5 * peak_t, 4001)]
+    opening = [(0.5 * peak_t, s) for s in np.linspace(0.0, delta_m, 40001)]
+    path = shear + back[1:] + opening[1:]
+    work = drive(links, path)
+    assert links.broken[0] == 1 and links.broken_at_t[0] == pytest.approx(0.5 * peak_t)
+    stored, fractured = cohesive_energy(links, np.array([list(path[-1])]), 0.0)
+    assert stored == 0.0
+    assert fractured == pytest.approx(work * AREA, rel=1e-3)

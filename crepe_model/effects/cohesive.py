@@ -117,8 +117,8 @@ def apply_cohesive(links, pos, force, ledger_acc, time, dt):
         ) + released_fraction(links.peak_t[k], critical, links.max_separation_t[k])
         if damage >= 1.0:
             links.broken[k] = 1
-            links.broken_at_n[k] = links.peak_n[k]
-            links.broken_at_t[k] = links.peak_t[k]
+            links.broken_at_n[k] = opening
+            links.broken_at_t[k] = sliding
             continue
         sigma = mode_traction(
             opening, links.peak_n[k], strength, critical, links.max_separation_n[k]
@@ -143,6 +143,16 @@ def loaded_area(peak, strength, critical, maximum):
 
 
 @kernel
+def work_on_mode(separation, peak, strength, critical, maximum):
+    """Work done on a mode at ``separation`` after its largest ``peak`` (J/m2): the loaded
+    area less what secant unloading from the peak gave back (Fig. 2.4). At failure all of it
+    is fracture energy: the part still stored is lost with the link."""
+    return (loaded_area(peak, strength, critical, maximum)
+            - 0.5 * envelope_traction(peak, strength, critical, maximum) * peak
+            + 0.5 * mode_traction(separation, peak, strength, critical, maximum) * separation)
+
+
+@kernel
 def cohesive_energy(links, pos, time):
     """(stored elastic energy, fracture energy dissipated) of the cohesive layer (J)."""
     shift = links.substrate_velocity[0] * time
@@ -159,8 +169,8 @@ def cohesive_energy(links, pos, time):
         stored += 0.5 * area * strength / critical * closing * closing
         if links.broken[k]:
             fractured += area * (
-                loaded_area(links.broken_at_n[k], strength, critical, mn)
-                + loaded_area(links.broken_at_t[k], strength, critical, mt)
+                work_on_mode(links.broken_at_n[k], links.peak_n[k], strength, critical, mn)
+                + work_on_mode(links.broken_at_t[k], links.peak_t[k], strength, critical, mt)
             )
             continue
         sep_t = abs(pos[i, 0] - (links.node_start[k, 0] + shift))

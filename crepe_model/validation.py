@@ -11,6 +11,7 @@ with the bare damage front.
 """
 
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -24,7 +25,7 @@ from .effects.plasticity import make_plasticity
 from .effects.relaxation import BackgroundDamping
 from .errors import CrepeError
 from .integrator import Particles
-from .scene import SUBLAYERS_MAX, Scene, scene_from_dict
+from .scene import SCHEMA, SUBLAYERS_MAX, Scene, scene_from_dict, untypical_bare_number
 from .simulate import internal_forces, run_scene, run_system
 from .system import ChainProperties, ParticleSystem, chain_elements
 from .timestep import choose_time_step, stability_limit
@@ -80,6 +81,8 @@ class Parameter:
     integer: bool = False
     low_included: bool = False
     meaning: str = ""  # for a ratio: of what, e.g. "b0 / h"
+    scene_key: str = ""  # the scene key of this quantity, whose usual range a bare SI number
+    # far outside is warned of (thickness=50 is 50 m), as in a scene file
 
     def allowed(self) -> str:
         """The allowed values, as in "an integer >= 3" or "in (0, 180) deg"."""
@@ -96,14 +99,26 @@ class Parameter:
         """A ``--param`` value in the unit shown: a bare number is in that unit; a number with
         a unit (``"1200 m/min"``, ``"50 um"``) is converted to it."""
         try:
-            return float(raw)
+            value = float(raw)
         except ValueError:
             pass
+        else:
+            self.warn_if_untypical(name, raw, value)
+            return value
         dimension = ANGLE if self.unit == "deg" else (
             str(ureg.Quantity(1, self.unit).dimensionality) if self.unit else DIMENSIONLESS)
         shown = f"--param {name}"
         return (to_si(raw, dimension, shown)
                 / to_si(f"1 {self.unit}" if self.unit else 1.0, dimension, shown))
+
+    def warn_if_untypical(self, name: str, raw: str, value: float) -> None:
+        """Warn of a bare number far outside its scene key's usual range (a unit left out)."""
+        if not self.scene_key:
+            return
+        table, key = self.scene_key.rsplit(".", 1)
+        reason = untypical_bare_number(raw, value, SCHEMA[table].fields[key])
+        if reason is not None:
+            warnings.warn(f"--param {name}={raw}: {reason}", UserWarning, stacklevel=3)
 
     def problem(self, value: float) -> str | None:
         """Why ``value`` is refused, or None."""
@@ -123,20 +138,41 @@ def defaults(parameters: dict[str, Parameter]) -> dict[str, float]:
 MAX_FORCE_PARAMETERS = {
     # Fig. 2.9: h 50 um, rho 300, mu 20, G_IC = G_IIC = 200 N/m; L0 and N as Fig. 2.6;
     # sigma_c = strength_ratio E (0.01, Sec. 2.2.2)
-    "youngs_modulus": Parameter(100e6, unit="Pa"), "thickness": Parameter(50e-6, unit="m"),
-    "density": Parameter(300.0, unit="kg/m3"),
+    "youngs_modulus": Parameter(100e6, unit="Pa", scene_key="web.youngs_modulus"),
+    "thickness": Parameter(50e-6, unit="m", scene_key="web.thickness"),
+    "density": Parameter(300.0, unit="kg/m3", scene_key="web.density"),
     "viscosity": Parameter(20.0, unit="Pa s", low_included=True),
-    "mode_II_energy": Parameter(200.0, unit="N/m"), "yankee_speed": Parameter(20.0, unit="m/s"),
-    "length": Parameter(10e-3, unit="m"), "particles": Parameter(601, 3, integer=True,
-                                                                 low_included=True),
+    "mode_II_energy": Parameter(200.0, unit="N/m"),
+    "yankee_speed": Parameter(20.0, unit="m/s", scene_key="process.yankee_speed"),
+    "length": Parameter(10e-3, unit="m", scene_key="web.length"),
+    "particles": Parameter(601, 3, integer=True, low_included=True),
     "angle": Parameter(90.0, 0.0, 180.0, "deg"), "strength_ratio": Parameter(0.01, 0.0, 1.0),
 }
+
+
+def check_bilinear_law(case: str, name: str, energy: float, strength: float, critical: float,
+                       minimum: str) -> None:
+    """Refuse an adhesion energy whose bilinear law has delta_m = 2 G / sigma_c <= delta_c
+    (eq. 2.6: the softening branch needs delta_m > delta_c); ``minimum`` says what is needed,
+    in the case's own parameters."""
+    maximum = 2.0 * energy / strength
+    if maximum <= critical:
+        raise CrepeError(
+            f"validate {case}: {name} gives delta_m = 2 G / sigma_c = {maximum * 1e6:.3g} um, not "
+            f"above the cohesive layer's delta_c = 0.01 h = {critical * 1e6:.3g} um: the "
+            f"bilinear law (eq. 2.6) needs delta_m > delta_c; {minimum}")
 
 
 def max_force_scene(params: dict[str, float]) -> Scene:
     """The single-fold scene of Fig. 2.9, run until the first-stage plateau is reached."""
     p = {**defaults(MAX_FORCE_PARAMETERS), **params}
     strength = p["strength_ratio"] * p["youngs_modulus"]
+    needed = 0.005 * strength * p["thickness"]
+    check_bilinear_law(
+        "max-force", f"mode_II_energy = {p['mode_II_energy']:g} N/m", p["mode_II_energy"],
+        strength, 0.01 * p["thickness"],
+        f"mode_II_energy must be > {needed:.3g} N/m at strength_ratio {p['strength_ratio']:g}, "
+        f"youngs_modulus {p['youngs_modulus']:g} Pa and thickness {p['thickness']:g} m")
     # the web reaches the blade after its initial gap (2 a0) at V_in; the leading bond fails
     # after a slip of delta_m = 2 G / sigma_c at V_in; then buckling
     contact = 2.0 * p["length"] / (int(p["particles"]) - 1) / p["yankee_speed"]
@@ -207,6 +243,22 @@ def check_buckle_geometry(p: dict[str, float]) -> None:
             f"are needed (particles >= {math.ceil(2.0 * length / half_width) + 1})")
 
 
+def check_buckle_law(p: dict[str, float]) -> None:
+    """Refuse mode_I and mode_ratio whose bilinear laws have delta_m <= delta_c (eq. 2.6):
+    delta_m / delta_c = 10^4 eps0^2 G/Gamma0 with sigma_c = 0.01 E, delta_c = 0.01 h."""
+    h, e_mod, strain = FILM["thickness"], FILM["youngs_modulus"], p["strain"]
+    gamma0 = e_mod * h * strain**2 / 2.0
+    least = 1e-4 / strain**2  # the G/Gamma0 at which delta_m = delta_c
+    check_bilinear_law("buckle-delamination", f"mode_I = {p['mode_I']:g}",
+                       p["mode_I"] * gamma0, 0.01 * e_mod, 0.01 * h,
+                       f"mode_I must be > {least:.3g} at strain {strain:g}")
+    check_bilinear_law("buckle-delamination",
+                       f"mode_ratio = {p['mode_ratio']:g} (with mode_I = {p['mode_I']:g})",
+                       p["mode_ratio"] * p["mode_I"] * gamma0, 0.01 * e_mod, 0.01 * h,
+                       f"mode_ratio must be > {least / p['mode_I']:.3g} at strain {strain:g} "
+                       f"and mode_I {p['mode_I']:g}")
+
+
 def buckle_system(p: dict[str, float]) -> tuple[ParticleSystem, float]:
     """Compressed film clamped at both ends, bonded outside |x| < b0 (Fig. A.1)."""
     h, e_mod, rho = FILM["thickness"], FILM["youngs_modulus"], FILM["density"]
@@ -271,6 +323,7 @@ def validate_buckle_delamination(params: dict[str, float],
     """Appendix A: equilibrium deflection against the Euler-buckled clamped plate."""
     p = {**defaults(BUCKLE_PARAMETERS), **params}
     check_buckle_geometry(p)
+    check_buckle_law(p)
     system, omega = buckle_system(p)
     scene = max_force_scene({})  # carries units only; the system is built above
     dt, limit = choose_time_step(system, None)
@@ -308,10 +361,12 @@ def validate_buckle_delamination(params: dict[str, float],
 CANTILEVER_PARAMETERS = {
     # Appendix B: h 1 mm, w 1 m, L 12.5 mm, N 201, E1 10 GPa, E2 2 GPa, sigma_y 10 MPa,
     # rho 3000, n 20; tip deflection in steps of h/100
-    "length": Parameter(12.5e-3, unit="m"), "thickness": Parameter(1e-3, unit="m"),
-    "youngs_modulus": Parameter(10e9, unit="Pa"),
-    "plastic_modulus": Parameter(2e9, unit="Pa", low_included=True),  # <= youngs_modulus
-    "yield_stress": Parameter(10e6, unit="Pa"),
+    "length": Parameter(12.5e-3, unit="m", scene_key="web.length"),
+    "thickness": Parameter(1e-3, unit="m", scene_key="web.thickness"),
+    "youngs_modulus": Parameter(10e9, unit="Pa", scene_key="web.youngs_modulus"),
+    "plastic_modulus": Parameter(2e9, unit="Pa", low_included=True,  # <= youngs_modulus
+                                 scene_key="web.plasticity.plastic_modulus"),
+    "yield_stress": Parameter(10e6, unit="Pa", scene_key="web.plasticity.yield_stress"),
     "particles": Parameter(201, 3, integer=True, low_included=True),
     "sublayers": Parameter(20, 2, SUBLAYERS_MAX + 1, integer=True, low_included=True),
     "density": Parameter(3000.0, unit="kg/m3"), "max_deflection": Parameter(0.6e-3, unit="m"),

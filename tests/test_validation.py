@@ -121,6 +121,13 @@ def test_buckle_delamination_other_mode_mixities(mode_ratio):
     # a first step exactly at the edge of the fit (5 mm / 60 = 0.08333 mm) gave NaN too
     ("cantilever", {"max_deflection": 5e-3, "increments": 60.0},
      ["increments = 60", "0.08333 mm a step", "increments >= 61"]),
+    # bilinear laws with delta_m <= delta_c: an energy-balance stop, a FAIL or even a PASS
+    ("buckle-delamination", {"mode_ratio": 0.1},
+     ["mode_ratio = 0.1", "delta_m = 2 G / sigma_c = 0.16 um", "delta_c = 0.01 h = 0.5 um",
+      "mode_ratio must be > 0.312"]),
+    ("buckle-delamination", {"mode_I": 0.1}, ["mode_I = 0.1", "0.2 um", "mode_I must be > 0.25"]),
+    ("max-force", {"strength_ratio": 0.9, "mode_II_energy": 20.0},
+     ["mode_II_energy = 20 N/m", "0.444 um", "mode_II_energy must be > 22.5 N/m"]),
 ])
 def test_a_parameter_out_of_range_is_refused_with_its_range(case, params, words):
     # each of these ran before it was checked, into a ZeroDivisionError, a NumPy error, an
@@ -144,6 +151,19 @@ def test_a_parameter_may_carry_its_unit(case, name, raw, value):
     from crepe_model.validation import CASES
 
     assert CASES[case][1][name].read(name, raw) == pytest.approx(value, rel=1e-12)
+
+
+@pytest.mark.parametrize("case, name, raw, meant", [
+    ("max-force", "thickness", "50", '"50 um"'),
+    ("max-force", "yankee_speed", "1200", "m/min"),
+    ("cantilever", "yield_stress", "10", '"10 MPa"'),
+])
+def test_a_bare_number_far_outside_its_usual_range_is_warned_of(case, name, raw, meant):
+    from crepe_model.validation import CASES
+
+    with pytest.warns(UserWarning, match=f"--param {name}={raw}: a bare number") as caught:
+        CASES[case][1][name].read(name, raw)
+    assert meant in str(caught[0].message)
 
 
 @pytest.mark.parametrize("params, words", [

@@ -134,6 +134,20 @@ def test_work_precision_sorts_a_key_given_with_units(tmp_path):
     assert rows == ["| 20 us", "| 50 us", "| 100 us"]
 
 
+@pytest.mark.parametrize("key, option, order", [
+    ("numerics.time_step", [], ["1 ns", "0.5 ns", "0.25 ns"]),  # the smallest step is finest
+    ("numerics.particles", [], ["101", "201", "401"]),
+    ("numerics.particles", ["--finest", "smallest"], ["401", "201", "101"]),
+])
+def test_work_precision_takes_the_finest_run_as_its_reference(tmp_path, key, option, order):
+    values = ["0.5 ns", "0.25 ns", "1 ns"] if "time_step" in key else [201, 401, 101]
+    write_points(tmp_path, key, values)
+    done = study("work_precision", tmp_path, "--key", key, *option)
+    assert done.returncode == 0, done.stderr
+    rows = [line.split(" | ")[0] for line in done.stdout.splitlines()[2:5]]
+    assert rows == [f"| {value}" for value in order]  # finest last
+
+
 @pytest.mark.parametrize("values, outputs, words", [
     ([], {}, "no points"), ([101, 201], {"amplitude": None}, "no column amplitude"),
     ([101, 201], {"wall_time": "fast"}, "wall_time = 'fast'")])

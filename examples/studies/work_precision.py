@@ -19,6 +19,9 @@ from crepe_model.sweep import cell_number, read_points
 from crepe_model.units import to_si
 
 OUTPUTS = ("creping_force_mean", "first_stage_force_max", "wavelength", "amplitude")
+FINER_WHEN_SMALLER = ("numerics.time_step", "numerics.record_interval",
+                      "numerics.snapshot_interval")
+"""Resolution keys whose smallest value is the finest run (the others: their largest)."""
 
 
 def scene_dimension(key: str) -> str | None:
@@ -30,9 +33,10 @@ def scene_dimension(key: str) -> str | None:
     return "" if field.dimension == INTEGER else field.dimension
 
 
-def resolution_points(sweep_dir: Path, key: str) -> list[dict]:
+def resolution_points(sweep_dir: Path, key: str, finest: str) -> list[dict]:
     """The sweep's points as {key: its value as given, "wall_time" and OUTPUTS: floats},
-    sorted by the resolution ``key`` (finest last); CrepeError if it cannot make a diagram."""
+    sorted by the resolution ``key`` (finest last: at its ``finest`` value, "largest" or
+    "smallest"); CrepeError if it cannot make a diagram."""
     path = sweep_dir / "points.csv"
     rows = read_points(sweep_dir)
     varied = [column for column in rows[0] if scene_dimension(column) is not None]
@@ -46,7 +50,8 @@ def resolution_points(sweep_dir: Path, key: str) -> list[dict]:
     if len(rows) < 2:
         raise CrepeError(f"{path}: one point; the diagram compares each with the finest")
     dimension = scene_dimension(key)
-    rows.sort(key=lambda row: to_si(row[key], dimension, key, str(path)))
+    rows.sort(key=lambda row: to_si(row[key], dimension, key, str(path)),
+              reverse=finest == "smallest")
     return [{key: row[key], **{c: cell_number(row, c, path) for c in columns}} for row in rows]
 
 
@@ -57,8 +62,11 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("sweep_dir", type=Path,
                    help="the output folder of a finished crepe sweep (with points.csv)")
     p.add_argument("--key", default="numerics.particles",
-                   help="the varied scene key that sets the resolution, finest at its largest "
-                        "value (default numerics.particles)")
+                   help="the varied scene key that sets the resolution (default "
+                        "numerics.particles)")
+    p.add_argument("--finest", choices=("largest", "smallest"),
+                   help="which value of --key is the finest run, the reference (default: "
+                        f"smallest for {', '.join(FINER_WHEN_SMALLER)}, else largest)")
     return p
 
 
@@ -90,7 +98,8 @@ def plot(points: list[dict], key: str, path: Path) -> Path:
 
 def main() -> None:
     args = parser().parse_args()
-    points = resolution_points(args.sweep_dir, args.key)
+    finest = args.finest or ("smallest" if args.key in FINER_WHEN_SMALLER else "largest")
+    points = resolution_points(args.sweep_dir, args.key, finest)
     print(f"| {args.key} | wall time (s) | " + " | ".join(OUTPUTS) + " |")
     print("|---|---|" + "---|" * len(OUTPUTS))
     for p in points:

@@ -2,7 +2,8 @@
 
 Writes ``dist/CrepingUnit.fmu`` and the paper-machine example's plant units. Each FMU is
 built with pythonfmu from its slave script, carries the ``crepe_model`` package and a
-``requirements.txt`` in its resources, and gets a complete modelDescription.xml written from
+``requirements.txt`` in its resources (the CrepingUnit also ``origin.json``: the code it was
+built from, recorded in its FMU states), and gets a complete modelDescription.xml written from
 the slave's variable list (:func:`crepe_model.fmi.model_description`). The CrepingUnit carries
 the packaged response table, or ``--table FILE`` (made by ``crepe unit table``, e.g. for
 another material or an operating window); its material parameters start at the values that
@@ -11,6 +12,7 @@ table was made for.
 
 import argparse
 import importlib.util
+import json
 import os
 import re
 import shutil
@@ -96,6 +98,16 @@ def staged_package(stage: Path, table: Path) -> Path:
     return target
 
 
+def staged_origin(stage: Path) -> Path:
+    """``origin.json`` for the CrepingUnit's resources: the crepe_model version and code hash
+    (:func:`crepe_model.unit.code_identity`) its FMU states record."""
+    from crepe_model.unit import ORIGIN_FILE, code_identity
+
+    path = stage / ORIGIN_FILE
+    path.write_text(json.dumps(code_identity()))
+    return path
+
+
 def rewrite_description(fmu: Path, variables, description: str,
                         default_experiment: dict[str, float]) -> None:
     """Replace modelDescription.xml inside ``fmu`` (the binary never reads it)."""
@@ -123,6 +135,8 @@ def build(spec: FmuSpec, dest: Path, table: Path | None = None) -> Path:
         (stage / "requirements.txt").write_text(requirements())
         table = Path(table or table_path())
         files = [staged_package(stage, table), stage / "requirements.txt"]
+        if spec.name == "CrepingUnit":
+            files.append(staged_origin(stage))
         built = FmuBuilder.build_FMU(spec.script, dest=stage / "out", project_files=files,
                                      needsExecutionTool=False, canGetAndSetFMUstate=True,
                                      canSerializeFMUstate=True)

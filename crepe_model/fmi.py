@@ -38,8 +38,11 @@ def moment(time: float) -> str:
 
 @dataclass(frozen=True)
 class Variable:
-    """One FMI scalar variable. ``minimum``/``maximum`` are its declared range (inputs: the
-    valid box outside which values are clamped; parameters: the allowed range)."""
+    """One FMI scalar variable. ``minimum``/``maximum`` are its range (inputs: the valid box
+    outside which values are clamped; parameters: the allowed range). ``accepted`` is, for
+    an input that is clamped, the range it is taken in without fmi2Discard (None: no bound):
+    the modelDescription's min/max, as FMI 2.0 means them (the range a master may set), with
+    the clamping box named in the description."""
 
     name: str
     causality: str  # "input", "parameter" or "output"
@@ -51,6 +54,21 @@ class Variable:
     maximum: float | None = None
     nominal: float | None = None
     integer: bool = False
+    accepted: tuple[float | None, float | None] | None = None
+
+    @property
+    def declared_range(self) -> tuple[float | None, float | None]:
+        """The modelDescription's (min, max): ``accepted`` if given, else the range."""
+        return self.accepted if self.accepted is not None else (self.minimum, self.maximum)
+
+    @property
+    def fmi_description(self) -> str:
+        """The description as the modelDescription gives it: with the clamping box when the
+        declared range is wider."""
+        if self.accepted is None:
+            return self.description
+        return (f"{self.description}; valid range {self.range_text()}: a value outside it "
+                "is clamped to it (a warning, model_status 2)")
 
     @property
     def variability(self) -> str:
@@ -108,7 +126,7 @@ def register(slave, variables: Iterable[Variable], store: MutableMapping[str, fl
         kind = Integer if v.integer else Real
         slave.register_variable(kind(
             v.name, causality=getattr(Fmi2Causality, v.causality),
-            variability=getattr(Fmi2Variability, v.variability), description=v.description,
+            variability=getattr(Fmi2Variability, v.variability), description=v.fmi_description,
             getter=getter, setter=None if v.causality == "output" else setter,
         ))
 
@@ -118,8 +136,9 @@ def _number(value: float | int) -> str:
 
 
 def _variable_element(v: Variable, reference: int) -> ElementTree.Element:
-    attrib = {"name": v.name, "valueReference": str(reference), "description": v.description,
-              "causality": v.causality, "variability": v.variability}
+    attrib = {"name": v.name, "valueReference": str(reference),
+              "description": v.fmi_description, "causality": v.causality,
+              "variability": v.variability}
     if v.initial:
         attrib["initial"] = v.initial
     element = ElementTree.Element("ScalarVariable", attrib)
@@ -128,7 +147,8 @@ def _variable_element(v: Variable, reference: int) -> ElementTree.Element:
         typed["unit"] = v.unit
     if v.display_unit:
         typed["displayUnit"] = v.display_unit
-    for key, value in (("min", v.minimum), ("max", v.maximum), ("nominal", v.nominal)):
+    low, high = v.declared_range
+    for key, value in (("min", low), ("max", high), ("nominal", v.nominal)):
         if value is not None:
             typed[key] = _number(value)
     if v.causality != "output":
@@ -211,6 +231,10 @@ class PlantModel:
         """Return to a state from :meth:`state`."""
         self.values.clear()
         self.values.update(state["values"])
+
+
+class ForeignStateError(ValueError):
+    """An FMU state another FMU, build or version produced (the message says what differs)."""
 
 
 class GuardedSlave:
@@ -407,7 +431,8 @@ class GuardedSlave:
                 var.getter()  # every variable can be read from the restored state
         except Exception as exc:
             self.restore_state(saved)
-            self.refuse(f"fmi2SetFMUstate: not a state of this FMU ({exc!r}); the instance "
+            reason = str(exc) if isinstance(exc, ForeignStateError) else repr(exc)
+            self.refuse(f"fmi2SetFMUstate: not a state of this FMU ({reason}); the instance "
                         "keeps its own state")
 
     @staticmethod

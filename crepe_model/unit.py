@@ -15,32 +15,44 @@ particle model live, at the resolutions of :data:`FIDELITIES`, for each new setp
 """
 
 import copy
+import hashlib
 import math
+import sys
 import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
 
-from .fmi import Variable, moment, start_values
+from .fmi import ForeignStateError, Variable, moment, start_values
 
 MIN_PER_S = 60.0
 DEG = math.pi / 180.0
+ABOVE_ZERO = sys.float_info.min
+"""The smallest (normal) double above 0: the declared minimum of an input that must be > 0
+(FMI 2.0 bounds are inclusive)."""
 
 VARIABLES: tuple[Variable, ...] = (
     # inputs: the valid box is Table 1.1 of the thesis (creping ratio from 15% as in Table 3.1)
-    Variable("yankee_speed", "input", "Yankee (creping) speed V_in", "m/s", "m/min",
+    # ``accepted``: the physical range (outside it a step is discarded), declared as FMI
+    # min/max; a speed below 10 m/min is a machine stop
+    Variable("yankee_speed", "input", "Yankee (creping) speed V_in (below 10 m/min the "
+             "Yankee is stopped: model_status 5)", "m/s", "m/min",
              start=1200 / MIN_PER_S, minimum=900 / MIN_PER_S, maximum=3000 / MIN_PER_S,
-             nominal=20.0),
-    Variable("creping_ratio", "input", "creping ratio (V_in - V_reel)/V_in", "1", "%",
-             start=0.2, minimum=0.15, maximum=0.40, nominal=0.2),
-    Variable("creping_angle", "input", "creping (blade) angle delta", "rad", "deg",
-             start=80 * DEG, minimum=70 * DEG, maximum=100 * DEG, nominal=1.4),
+             nominal=20.0, accepted=(0.0, None)),
+    Variable("creping_ratio", "input", "creping ratio (V_in - V_reel)/V_in, below 1", "1",
+             "%", start=0.2, minimum=0.15, maximum=0.40, nominal=0.2,
+             accepted=(0.0, math.nextafter(1.0, 0.0))),
+    Variable("creping_angle", "input", "creping (blade) angle delta, in (0, 180) deg", "rad",
+             "deg", start=80 * DEG, minimum=70 * DEG, maximum=100 * DEG, nominal=1.4,
+             accepted=(ABOVE_ZERO, math.nextafter(math.pi, 0.0))),
     Variable("adhesion_energy", "input",
-             "adhesive mode-I fracture energy G_IC (G_IIC = mode_ratio x G_IC)", "N/m",
-             start=25.0, minimum=20.0, maximum=200.0, nominal=50.0),
+             "adhesive mode-I fracture energy G_IC (G_IIC = mode_ratio x G_IC), > 0", "N/m",
+             start=25.0, minimum=20.0, maximum=200.0, nominal=50.0,
+             accepted=(ABOVE_ZERO, None)),
     Variable("basis_weight", "input",
-             "web basis weight BW (h[um] = BW[g/m2] + 20, rho = BW/h)", "kg/m2", "g/m2",
-             start=0.020, minimum=0.015, maximum=0.025, nominal=0.02),
+             "web basis weight BW (h[um] = BW[g/m2] + 20, rho = BW/h), > 0", "kg/m2", "g/m2",
+             start=0.020, minimum=0.015, maximum=0.025, nominal=0.02,
+             accepted=(ABOVE_ZERO, None)),
     # parameters
     Variable("youngs_modulus", "parameter", "web Young's modulus E1", "Pa", "MPa",
              start=1e9, minimum=1e8, maximum=1e10, nominal=1e9),
@@ -71,13 +83,18 @@ VARIABLES: tuple[Variable, ...] = (
              "0.3 sigma_y (reel side)", "1", "%", nominal=0.3),
     Variable("initial_modulus", "output", "initial tensile modulus of the creped sheet "
              "(reel side)", "Pa", "MPa", nominal=5e6),
-    Variable("model_status", "output", "of the blade-side outputs (the reel side follows "
-             "reel_delay later): 0 computed at these inputs, 1 interpolated, 2 inputs clamped "
+    Variable("model_status", "output", "of the blade-side outputs (reel_status: of the "
+             "reel-side ones): 0 computed at these inputs, 1 interpolated, 2 inputs clamped "
              "to the valid range (table mode: to the table's window), 3 no crepe formed, "
              "4 refused (see the log): a parameter is not allowed, no outputs until reset; or "
              "a start input is impossible, no outputs until a step with possible inputs; "
              "5 Yankee stopped (below 10 m/min): nothing creped, every output 0",
              minimum=0, maximum=5, integer=True),
+    # appended: the value references of the variables above stay as they were
+    Variable("reel_status", "output", "of the reel-side outputs (wavelength, amplitude, "
+             "stretch, initial modulus): the model_status of the evaluation they show, "
+             "reel_delay after the blade side (codes as model_status; hold a controller fed "
+             "by them while it is 3, 4 or 5)", minimum=0, maximum=5, integer=True),
 )
 BY_NAME = {v.name: v for v in VARIABLES}
 INPUTS = tuple(v.name for v in VARIABLES if v.causality == "input")
@@ -117,13 +134,21 @@ def covers_valid_range(name: str, low: float, high: float) -> bool:
     return in_range(v.minimum, low, high) and in_range(v.maximum, low, high)
 
 
-PHYSICAL = {  # outside these the inputs mean nothing: the step is discarded (display units)
-    "yankee_speed": (lambda x: x >= 0.0, ">= 0 m/min (below 10 m/min it is stopped)"),
-    "creping_ratio": (lambda x: 0.0 <= x < 1.0, "in [0 %, 100 %)"),
-    "creping_angle": (lambda x: 0.0 < x < math.pi, "in (0, 180) deg"),
-    "adhesion_energy": (lambda x: x > 0.0, "> 0 N/m"),
-    "basis_weight": (lambda x: x > 0.0, "> 0 g/m2"),
+PHYSICAL = {  # the accepted ranges in words: outside them a step is discarded
+    "yankee_speed": ">= 0 m/min (below 10 m/min it is stopped)",
+    "creping_ratio": "in [0 %, 100 %)",
+    "creping_angle": "in (0, 180) deg",
+    "adhesion_energy": "> 0 N/m",
+    "basis_weight": "> 0 g/m2",
 }
+
+
+def physical(v: Variable, value: float) -> bool:
+    """Whether an input's value is finite and in its accepted range (the declared one)."""
+    low, high = v.declared_range
+    return (math.isfinite(value) and (low is None or value >= low)
+            and (high is None or value <= high))
+
 
 NO_CREPE_AMPLITUDE = 0.25
 """A crepe has formed when its amplitude is at least this fraction of the web thickness."""
@@ -259,18 +284,18 @@ def check_inputs(values: dict[str, float], window: dict[str, tuple[float, float]
                  ) -> tuple[dict[str, float], dict[str, str]]:
     """Inputs clamped to the valid box, or to the part of it a response table covers
     (``window``: (lowest, highest) of each input), and a warning per clamped input (by
-    name). Raises UnitInputError for a non-finite or physically impossible value."""
+    name). Raises UnitInputError for a non-finite or physically impossible value (outside
+    the input's accepted range, :func:`physical`)."""
     clamped, warnings = {}, {}
     for name in INPUTS:
         value = float(values[name])
-        physical, allowed = PHYSICAL[name]
         v = BY_NAME[name]
-        if not (math.isfinite(value) and physical(value)):
+        if not physical(v, value):
             given = v.shown(value)
             if v.display_unit:  # a value set in the display unit shows as a huge one
                 given += f" (set as {v.as_set(value)})"
             raise UnitInputError(f"input {name} = {given} is not physical: the model needs a "
-                                 f"value {allowed}")
+                                 f"value {PHYSICAL[name]}")
         low, high = window[name] if window else (v.minimum, v.maximum)
         low, high = max(low, v.minimum), min(high, v.maximum)
         inside = min(max(value, low), high)
@@ -286,9 +311,91 @@ def check_inputs(values: dict[str, float], window: dict[str, tuple[float, float]
     return clamped, warnings
 
 
+def bare_number_warning(name: str, raw: object, value: float) -> str | None:
+    """Why a bare number set for the input or parameter ``name`` (read in SI, ``value``)
+    looks like a unit left out (``yankee_speed=1500``: 1500 m/s), as a scene file warns of
+    one (:func:`crepe_model.scene.untypical_bare_number`), against the variable's range in
+    its display unit; None if ``raw`` has a unit, lies in that range or the variable has
+    no display unit."""
+    from .cli import UNIT_DIMENSIONS
+    from .scene import Field, Typical, untypical_bare_number
+
+    v = BY_NAME[name]
+    if not v.display_unit:
+        return None
+    typical = Typical(v.minimum, v.maximum, v.display_unit)
+    return untypical_bare_number(raw, value, Field(UNIT_DIMENSIONS[v.unit], typical=typical))
+
+
 def quantized(inputs: dict[str, float]) -> dict[str, float]:
     """The inputs rounded to the live-evaluation grid RESOLUTION."""
     return {name: round(inputs[name] / RESOLUTION[name]) * RESOLUTION[name] for name in INPUTS}
+
+
+def code_identity() -> dict[str, str]:
+    """The code a unit runs: the crepe_model version and the hash of every module
+    (:func:`crepe_model.results.code_hash`)."""
+    from . import __version__
+    from .results import code_hash
+
+    return {"crepe_model": __version__, "code": code_hash()}
+
+
+ORIGIN_FILE = "origin.json"
+"""In an FMU's resources (written by build_fmu.py): :func:`code_identity` of the code it was
+built from, so that the FMU need not import the code-hashing (numba) modules."""
+
+
+def table_digest(table_file: str | None) -> str:
+    """SHA-256 (16 hex digits) of a response table file (the packaged one by default)."""
+    from .response_table import table_path
+
+    with open(table_file or table_path(), "rb") as table:
+        return hashlib.sha256(table.read()).hexdigest()[:16]
+
+
+def unit_origin(table_file: str | None, code: dict[str, str] | None = None,
+                guid: str | None = None) -> dict:
+    """What produces a unit's states: its code (``code``, default :func:`code_identity`),
+    the response table (digest and material) and, in an FMU, its GUID."""
+    from .response_table import table_material
+
+    origin = {**(code or code_identity()), "material": table_material(table_file),
+              "table": table_digest(table_file)}
+    return origin | ({"guid": guid} if guid else {})
+
+
+ORIGIN_FIELDS = (("crepe_model", "crepe_model version"), ("code", "code hash"),
+                 ("material", "response table's material"), ("table", "response table"),
+                 ("guid", "FMU GUID"))
+
+
+def origin_difference(saved: object, own: dict) -> str | None:
+    """Why a state saved by ``saved`` cannot be restored by a unit of origin ``own``: the
+    first recorded field that differs (a GUID only if both record one); None if none."""
+    if not isinstance(saved, dict):
+        return ("the state records no origin (saved by another version of crepe_model); "
+                f"this unit is crepe_model {own['crepe_model']}")
+    for key, what in ORIGIN_FIELDS:
+        if key == "guid" and not (key in saved and key in own):
+            continue
+        theirs, mine = saved.get(key), own.get(key)
+        if theirs == mine:
+            continue
+        if key == "material" and isinstance(theirs, dict):
+            changed = [name for name in mine if theirs.get(name) != mine[name]]
+            theirs, mine = shown_material(theirs, changed), shown_material(mine, changed)
+        else:
+            theirs, mine = repr(theirs), repr(mine)
+        return f"the state was saved with {what} {theirs}; this unit has {mine}"
+    return None
+
+
+def shown_material(material: dict, names: list[str]) -> str:
+    """The ``names`` of a material in display units ("youngs_modulus = 1000 MPa")."""
+    return ", ".join(f"{name} = {BY_NAME[name].shown(material[name])}"
+                     if isinstance(material.get(name), int | float)
+                     else f"{name} = {material.get(name)!r}" for name in names)
 
 
 class CrepingUnit:
@@ -298,32 +405,47 @@ class CrepingUnit:
     a parameter or input they cannot take raises UnitInputError, which the FMU and the CLI
     word for their users."""
 
-    def __init__(self, evaluator: Callable | None = None, table_file: str | None = None) -> None:
+    def __init__(self, evaluator: Callable | None = None, table_file: str | None = None,
+                 origin: Callable[[], dict] | None = None) -> None:
         from .response_table import table_material
 
         self.evaluator = evaluator  # None: evaluate() in this process
         self.table_file = table_file  # None: the packaged response table
+        self.origin_source = origin or (lambda: unit_origin(table_file))
+        self.known_origin: dict | None = None  # found at the first state saved or restored
         # the material parameters start at the table's: a unit starts in table mode
         self.values: dict[str, float | int] = start_values(VARIABLES) | table_material(table_file)
         self.cache: dict[str, list] = {}  # key of (quantized inputs, material, fidelity)
-        self.history: list[list] = []  # [time, reel-side outputs] at each change, in order
+        self.history: list[list] = []  # [time, reel-side outputs, status] at each change
         self.problem = ""  # a parameter error: every step is refused until initialised again
         self.table = None
         self.last_interpolation: tuple = (None, {}, False)  # (inputs, response, formed)
         self.inputs: dict[str, float] = {}  # the clamped inputs of the last step
-        self.clamped: list[str] = []  # the inputs clamped at the last step (warned of)
+        self.clamped: dict[str, float] = {}  # inputs clamped at the last step: to (warned of)
         self.stopped = False  # the Yankee was stopped at the last step (warned of)
 
     # ------------------------------------------------------------------ state
+    def origin(self) -> dict:
+        """What produced this unit's states (:func:`unit_origin`), found once."""
+        if self.known_origin is None:
+            self.known_origin = self.origin_source()
+        return self.known_origin
+
     def state(self) -> dict:
-        """Everything needed to resume (a JSON-ready deep copy)."""
-        return copy.deepcopy({"values": self.values, "cache": self.cache,
-                              "history": self.history, "problem": self.problem,
-                              "clamped": self.clamped, "stopped": self.stopped})
+        """Everything needed to resume (a JSON-ready deep copy), with its origin."""
+        return copy.deepcopy({"origin": self.origin(), "values": self.values,
+                              "cache": self.cache, "history": self.history,
+                              "problem": self.problem, "clamped": self.clamped,
+                              "stopped": self.stopped})
 
     def restore(self, state: dict) -> None:
         """Resume from :meth:`state` (``values`` is updated in place: the FMI getters and
-        setters hold it)."""
+        setters hold it). A state of another origin (code, table, material, FMU build) is
+        refused with ForeignStateError naming what differs, the unit unchanged: its live-result
+        cache is never served by other code."""
+        difference = origin_difference(state.get("origin"), self.origin())
+        if difference:
+            raise ForeignStateError(difference)
         state = copy.deepcopy(state)
         self.values.clear()
         self.values.update(state["values"])
@@ -331,7 +453,7 @@ class CrepingUnit:
         self.history = state["history"]
         self.problem = state["problem"]
         self.clamped = state["clamped"]
-        self.stopped = state.get("stopped", False)  # a state saved before stops were
+        self.stopped = state["stopped"]
 
     # ------------------------------------------------------------------ evaluation
     def material(self) -> dict[str, float]:
@@ -372,7 +494,7 @@ class CrepingUnit:
         error refuses the unit (see :meth:`refuse`) and raises UnitInputError, as does an
         input error (the unit is not refused for that; model_status reads REFUSED until a
         step with possible inputs)."""
-        self.history, self.clamped, self.stopped = [], [], False
+        self.history, self.clamped, self.stopped = [], {}, False
         try:
             check_parameters(self.values)
             self.check_table_material()
@@ -383,14 +505,18 @@ class CrepingUnit:
         try:
             _, messages = self.step(time, 0.0)
         except UnitInputError:
-            self.values["model_status"] = REFUSED  # no outputs yet: not "computed"
+            self.mark_refused()  # no outputs yet: not "computed"
             raise
         return messages
 
     def refuse(self, problem: str) -> None:
         """Refuse every step until reset, for ``problem``; the outputs say so (REFUSED)."""
         self.problem = problem
-        self.values["model_status"] = REFUSED
+        self.mark_refused()
+
+    def mark_refused(self) -> None:
+        """Both statuses read REFUSED: neither side has outputs."""
+        self.values["model_status"] = self.values["reel_status"] = REFUSED
 
     def check_table_material(self) -> None:
         if int(self.values["fidelity"]) != TABLE:
@@ -400,9 +526,10 @@ class CrepingUnit:
         self.table = load_table(self.table_file)
         for name, value in self.table.material.items():
             if not math.isclose(float(self.values[name]), value, rel_tol=1e-9):
+                given, made_for = BY_NAME[name].shown_beside(float(self.values[name]), value)
                 raise UnitInputError(
-                    f"parameter {name} = {self.values[name]:g}: the response table (fidelity "
-                    f"0) was computed for {name} = {value:g}; set fidelity >= 1 to run the "
+                    f"parameter {name} = {given}: the response table (fidelity 0) was "
+                    f"computed for {name} = {made_for}; set fidelity >= 1 to run the "
                     f"particle model at other material parameters")
 
     def step(self, time: float, step_size: float) -> tuple[bool, list[tuple[str, str]]]:
@@ -418,9 +545,11 @@ class CrepingUnit:
             warnings.pop("yankee_speed", None)
             inputs["yankee_speed"] = float(self.values["yankee_speed"])
         self.inputs = inputs
-        # warned when an input becomes clamped; model_status says so at every step
+        clamped = {name: inputs[name] for name in warnings}
+        # warned when an input becomes clamped, or clamped to another bound; model_status
+        # says so at every step
         messages += [("warning", text) for name, text in warnings.items()
-                     if name not in self.clamped]
+                     if self.clamped.get(name) != clamped[name]]
         try:
             response, status = ((dict.fromkeys(RESPONSE, 0.0), STOPPED) if stopped
                                 else self.response(inputs))
@@ -429,15 +558,16 @@ class CrepingUnit:
                                  for name, value in inputs.items())
             return False, [("error", f"the particle model failed at {setpoint}; step at "
                             f"t = {moment(time)} s refused:\n{traceback.format_exc()}")]
-        self.stopped, self.clamped = stopped, sorted(warnings)  # the step is taken: warned
+        self.stopped, self.clamped = stopped, clamped  # the step is taken: warned
         if warnings and status not in (NO_CREPE, STOPPED):
             status = CLAMPED
         self.values.update({name: response[name] for name in BLADE_SIDE})
         self.values["model_status"] = status
         reel = [response[name] for name in REEL_SIDE]
-        if not self.history or self.history[-1][1] != reel:  # a change of the reel signal
-            self.history.append([time, reel])
-        self.values.update(zip(REEL_SIDE, self.delayed(time + step_size), strict=True))
+        if not self.history or self.history[-1][1:] != [reel, status]:  # the reel side changes
+            self.history.append([time, reel, status])
+        reel, self.values["reel_status"] = self.delayed(time + step_size)
+        self.values.update(zip(REEL_SIDE, reel, strict=True))
         return True, messages
 
     def stop_messages(self, stopped: bool) -> list[tuple[str, str]]:
@@ -453,13 +583,15 @@ class CrepingUnit:
                      "runs again")]
         return [("warning", f"input yankee_speed = {speed}: the Yankee runs again")]
 
-    def delayed(self, time: float) -> list[float]:
-        """Reel-side outputs of the sheet that left the blade at time - reel_delay (before
-        the first record: the first record, the steady state the run started from). A
-        record made at t holds from just after t, as the blade side shows it from the end of
-        that step on: the reel-side series is the blade side's, reel_delay later."""
+    def delayed(self, time: float) -> tuple[list[float], int]:
+        """Reel-side outputs of the sheet that left the blade at time - reel_delay, and the
+        status of their evaluation (before the first record: the first record, the steady
+        state the run started from). A record made at t holds from just after t, as the
+        blade side shows it from the end of that step on: the reel-side series is the blade
+        side's, reel_delay later."""
         cutoff = time - float(self.values["reel_delay"])
         cutoff -= 1e-12 * max(1.0, abs(cutoff))  # a record at the cutoff itself is not seen
         while len(self.history) > 1 and self.history[1][0] < cutoff:
             self.history.pop(0)  # superseded: no later step can see it
-        return list(self.history[0][1])
+        _, reel, status = self.history[0]
+        return list(reel), status

@@ -2,7 +2,9 @@
 through fmpy's FMU2Slave API: table-mode cycles per second (set inputs, doStep, get
 outputs), the cost of a new setpoint at the fast fidelity, the warm start-up overhead
 (instantiate and first live evaluation, beyond the evaluation itself) and the cold compile
-time of the numba kernels (an empty cache folder)."""
+time of the numba kernels (an empty cache folder). "The evaluation itself" is the same
+evaluation by a second instance of the same extraction, so in the worker the first one
+started and warmed: the overhead is what the first one paid beyond it."""
 
 import json
 import math
@@ -98,18 +100,22 @@ import json, sys, time
 from fmpy import extract
 t0 = time.perf_counter()
 from crepe_model.unit_bench import Instance
-first = Instance(sys.argv[1], extract(sys.argv[1]), "first", {"fidelity": 1})
+folder = extract(sys.argv[1])
+first = Instance(sys.argv[1], folder, "first", {"fidelity": 1})
 t1 = time.perf_counter()
-second = Instance(sys.argv[1], extract(sys.argv[1]), "second", {"fidelity": 1})
+second = Instance(sys.argv[1], folder, "second", {"fidelity": 1})  # the same, warm worker
 t2 = time.perf_counter()
+workers = len(sys.modules["crepe_model.unit_worker"].WORKER.processes)
 first.free(); second.free()
-print(json.dumps({"first": t1 - t0, "evaluation": t2 - t1}))
+print(json.dumps({"first": t1 - t0, "evaluation": t2 - t1, "workers": workers}))
 """
 
 
 def startup(path: str, cache_dir: str | None = None) -> dict:
     """A fresh host process: instantiate + first live evaluation, then the same evaluation
-    by a second instance (its own cache: the evaluation itself, code already loaded)."""
+    by a second instance of the same extraction (its own result cache, so it evaluates
+    again, in the worker process the first one started: the evaluation itself); ``workers``
+    is how many worker processes the host started (1)."""
     env = dict(os.environ)
     if cache_dir:
         env["CREPE_MODEL_CACHE_DIR"] = cache_dir

@@ -3,20 +3,24 @@
 checks; live evaluations run in a worker process (:mod:`crepe_model.unit_worker`). Every
 call is guarded: a Python exception is logged with its traceback and turned
 into fmi2Discard (doStep) or a refused state, never into fmi2Fatal; calls FMI 2.0 does not
-allow are refused as :class:`crepe_model.fmi.GuardedSlave` says. In Initialization Mode the
-outputs are computed when read, at the values set so far."""
+allow are refused as :class:`crepe_model.fmi.GuardedSlave` says. Before initialisation (after
+fmi2Instantiate or fmi2Reset) and in Initialization Mode the outputs are computed when read,
+at the values set so far. Its FMU states record what made them (GUID, code, response
+table): a state of another build is refused."""
 
+import json
 import traceback
 from functools import partial
 from pathlib import Path
 from urllib.parse import unquote, urlparse
+from xml.etree import ElementTree
 
 from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
 import crepe_model.response_table  # noqa: F401 (imported now: see resources_folder)
 from crepe_model.fmi import GuardedSlave, moment, register
-from crepe_model.unit import VARIABLES, UnitInputError
+from crepe_model.unit import ORIGIN_FILE, VARIABLES, UnitInputError, unit_origin
 from crepe_model.unit import CrepingUnit as UnitModel
 from crepe_model.unit_worker import WORKER
 
@@ -35,6 +39,25 @@ def resources_folder(resources: str | None) -> Path:
     return Path(resources)
 
 
+def fmu_guid(resources: Path) -> str | None:
+    """The GUID of the FMU extracted around ``resources`` (its modelDescription.xml), or
+    None where there is none (the builder's instance)."""
+    try:
+        return ElementTree.parse(resources.parent / "modelDescription.xml").getroot().get("guid")
+    except (OSError, ElementTree.ParseError):
+        return None
+
+
+def fmu_origin(resources: Path, table_file: str) -> dict:
+    """What produces this FMU's states: GUID, code and response table
+    (:func:`crepe_model.unit.unit_origin`)."""
+    try:
+        code = json.loads((resources / ORIGIN_FILE).read_text())
+    except OSError:  # not an FMU's resources: the code is hashed here
+        code = None
+    return unit_origin(table_file, code, fmu_guid(resources))
+
+
 class CrepingUnit(GuardedSlave, Fmi2Slave):
     """Creping force, crepe wavelength and stretch from process setpoints."""
 
@@ -47,9 +70,10 @@ class CrepingUnit(GuardedSlave, Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         resources = resources_folder(self.resources)
+        table_file = str(resources / "crepe_model" / "data" / "response_table.json")
         self.unit = UnitModel(  # live runs in a worker process
             evaluator=partial(WORKER.evaluate, package_root=str(resources)),
-            table_file=str(resources / "crepe_model" / "data" / "response_table.json"))
+            table_file=table_file, origin=partial(fmu_origin, resources, table_file))
         self.outputs_stale = True
         register(self, VARIABLES, self.unit.values, on_set=self.changed)
 
@@ -72,18 +96,20 @@ class CrepingUnit(GuardedSlave, Fmi2Slave):
         except UnitInputError as exc:
             if self.unit.problem:
                 return [("error", f"{exc}; every doStep is refused until reset")]
-            return [("error", f"{exc}; step at t = {moment(start)} s refused")]
+            return [("error", f"{exc}; at initialisation (t = {moment(start)} s): no outputs, "
+                              "model_status 4, until a step with possible inputs")]
         except Exception:
             self.failed(where)
             self.unit.refuse("the unit failed to initialise (see the logged traceback)")
             return []
 
     def settled(self) -> None:
-        """In Initialization Mode the outputs (InitialUnknowns) follow the inputs and
-        parameters set so far; the messages wait for exitInitializationMode."""
-        if self.mode == "initialization" and self.outputs_stale:
+        """Before initialisation and in Initialization Mode the outputs (InitialUnknowns)
+        follow the inputs and parameters set so far (after fmi2Reset as after
+        fmi2Instantiate); the messages wait for exitInitializationMode."""
+        if self.mode in ("instantiated", "initialization") and self.outputs_stale:
             self.outputs_stale = False
-            self.initialise_unit("fmi2GetReal in Initialization Mode")
+            self.initialise_unit("a getter before exitInitializationMode")
 
     def get_real(self, vrs):
         self.settled()

@@ -15,7 +15,7 @@ from conftest import window_table
 
 from crepe_model import unit
 from crepe_model.response_table import load_table, table_path
-from crepe_model.unit_bench import check_fmu
+from crepe_model.unit_bench import check_fmu, startup
 
 sys.path.insert(0, str(Path(__file__).parent))
 import fmu_hosts  # noqa: E402
@@ -60,11 +60,16 @@ def test_model_description_carries_units_ranges_and_structure(fmu):
             assert v.unit in units, v.name
         spec = unit.BY_NAME[v.name]
         assert v.causality == spec.causality and v.description
-        if v.causality in ("input", "parameter"):
+        if v.causality in ("input", "parameter"):  # min/max: what is taken without Discard
+            low, high = spec.declared_range
             assert float(v.start) == pytest.approx(spec.start)
-            assert float(v.min) == pytest.approx(spec.minimum)
-            assert float(v.max) == pytest.approx(spec.maximum)
-    assert vars_["model_status"].variability == "discrete"
+            assert float(v.min) == low and (v.max is None if high is None
+                                            else float(v.max) == high)
+            assert low <= float(v.start) <= (high if high is not None else math.inf)
+    assert vars_["yankee_speed"].min == "0.0" and vars_["yankee_speed"].max is None
+    assert "valid range [900 m/min, 3000 m/min]: a value outside it is clamped" in vars_[
+        "yankee_speed"].description
+    assert vars_["model_status"].variability == vars_["reel_status"].variability == "discrete"
     assert all(vars_[n].variability == "fixed" for n in unit.PARAMETERS)
     outputs = [v for v in description.modelVariables if v.causality == "output"]
     assert [u.variable for u in description.outputs] == outputs
@@ -119,12 +124,14 @@ def test_instances_in_one_process_are_independent(fmu):
 
 def test_reset_returns_to_the_start_values(fmu):
     host = LowLevel(fmu)
+    at_start = host.get()
     host.fmu.doStep(0.0, 0.1)
     first = host.get()
     host.set({"yankee_speed": 40.0})
     host.fmu.doStep(0.1, 0.1)
     assert host.get() != first
     host.fmu.reset()
+    assert host.get() == at_start  # read 0 with model_status 0, "computed live"
     host.initialise({})
     host.fmu.doStep(0.0, 0.1)
     assert host.get() == first
@@ -363,12 +370,12 @@ def test_an_fmu_built_with_its_own_table_starts_with_that_table_and_material(tmp
 def test_an_fmu_with_a_window_table_clamps_to_the_window_and_says_so(tmp_path):
     """build_fmu.py --table with a table over an operating window: the description names the
     window; an input outside it (inside the valid box) is clamped to it, with a warning and
-    model_status 2; the declared ranges stay the valid box, for the live fidelities."""
+    model_status 2; the valid box the descriptions name stays, for the live fidelities."""
     data = window_table(json.loads(table_path().read_text()))
     table, path, description, vars_ = fmu_with_table(tmp_path, data)
     assert "response table of 32 nodes" in description.description
     assert "operating window: yankee_speed 900 m/min to 1950 m/min" in description.description
-    assert float(vars_["creping_angle"].max) == pytest.approx(math.radians(100.0))
+    assert "valid range [70 deg, 100 deg]" in vars_["creping_angle"].description
     host = LowLevel(path)
     host.set({"creping_angle": math.radians(95.0)})
     host.fmu.doStep(0.0, 0.1)
@@ -668,3 +675,73 @@ def test_every_fmi_unit_has_the_base_units_and_display_factors_pint_gives():
         for display, factor in displays.items():
             shown = unit.to(written(display).replace("%", "percent").replace("um", "micrometer"))
             assert shown.magnitude == pytest.approx(factor, rel=1e-12), (name, display)
+
+
+def test_a_state_of_another_build_is_refused_naming_what_differs(fmu, tmp_path):
+    """A state serialized by the packaged FMU was restored into one built with another table
+    (the window, or E1 = 2 GPa) or another build: the instance then reported youngs_modulus
+    1e9 while interpolating the 2 GPa table."""
+    host = LowLevel(fmu, start={"reel_delay": 0.3})
+    host.fmu.doStep(0.0, 0.1)
+    serialized = host.fmu.serializeFMUstate(host.fmu.getFMUstate())
+    host.free()
+    data = json.loads(table_path().read_text())
+    stiffer = json.loads(json.dumps(data))
+    stiffer["material"]["youngs_modulus"] = 2e9
+    spec = next(s for s in build_fmu_module().FMUS if s.name == "CrepingUnit")
+    builds = {"response table's material youngs_modulus = 1000 MPa": stiffer,
+              "response table '": window_table(data), "FMU GUID '": None}  # None: packaged
+    for k, (words, table) in enumerate(builds.items()):
+        folder = tmp_path / str(k)
+        folder.mkdir()
+        other = (str(build_fmu_module().build(spec, folder)) if table is None
+                 else fmu_with_table(folder, table)[1])
+        host = LowLevel(other)
+        host.fmu.doStep(0.0, 0.1)
+        own = host.get()
+        state = host.fmu.deSerializeFMUstate(serialized)
+        host.fmu.setFMUstate(state)
+        host.fmu.freeFMUstate(state)
+        assert f"fmi2SetFMUstate: not a state of this FMU (the state was saved with {words}" in (
+            host.messages[-1][1]), words
+        assert host.messages[-1][1].endswith("the instance keeps its own state")
+        assert host.get() == own
+        youngs = host.vars["youngs_modulus"].valueReference
+        assert host.fmu.getReal([youngs]) == [(table or data)["material"]["youngs_modulus"]]
+        host.free()
+
+
+def test_reel_status_says_what_the_reel_side_outputs_are(fmu):
+    """After a stop and restart the reel side read stretch 0 for reel_delay while
+    model_status said 1."""
+    host = LowLevel(fmu, start={"reel_delay": 0.2})
+    reel_status = [host.vars["reel_status"].valueReference]
+    rows = []
+    for k, speed in enumerate((0.0, 20.0, 20.0, 20.0, 20.0)):
+        host.set({"yankee_speed": speed})
+        host.fmu.doStep(0.1 * k, 0.1)
+        rows.append((host.get()["model_status"], host.fmu.getInteger(reel_status)[0],
+                     host.get()["stretch"] > 0.0))
+    stopped, formed = unit.STOPPED, unit.INTERPOLATED
+    assert rows == [(stopped, formed, True), (formed, formed, True), (formed, stopped, False),
+                    (formed, formed, True), (formed, formed, True)]
+    _, vars_ = fmu_hosts.variables(fmu)
+    assert int(vars_["reel_status"].valueReference) > max(
+        int(v.valueReference) for name, v in vars_.items() if name != "reel_status")
+    host.free()
+
+
+def test_an_impossible_start_input_is_worded_for_initialisation(fmu):
+    host = LowLevel(fmu, start={"creping_angle": 80.0})  # degrees where radians are due
+    errors = [text for status, text in host.messages if status == 3]
+    assert errors and "at initialisation (t = 0 s): no outputs, model_status 4" in errors[-1]
+    assert "refused" not in errors[-1].split("not physical")[1]  # no step was taken
+    host.free()
+
+
+def test_bench_times_the_evaluation_itself_in_the_warm_worker(fmu):
+    """crepe unit bench timed "the evaluation itself" with a second extraction, which
+    started a second worker process: a warm overhead of -0.738 s."""
+    measured = startup(fmu)
+    assert measured["workers"] == 1  # the second instance evaluates in the first's worker
+    assert measured["first"] > 0.0 and measured["evaluation"] > 0.0

@@ -12,6 +12,7 @@ from conftest import constant_fast_table, crepe, window_table
 
 from crepe_model import unit
 from crepe_model.errors import UserInterruptError
+from crepe_model.fmi import ForeignStateError
 from crepe_model.response_table import (
     COMPARED,
     DEFAULT_GRID,
@@ -44,7 +45,8 @@ def test_interface_names_are_the_public_contract():
                                "viscosity", "mode_ratio", "fidelity", "reel_delay")
     outputs = tuple(v.name for v in unit.VARIABLES if v.causality == "output")
     assert outputs == ("creping_force", "creping_force_peak", "crepe_wavelength",
-                       "crepe_amplitude", "stretch", "initial_modulus", "model_status")
+                       "crepe_amplitude", "stretch", "initial_modulus", "model_status",
+                       "reel_status")  # appended: the value references before it hold
 
 
 def test_valid_box_covers_table_1_1():
@@ -769,3 +771,125 @@ def test_a_table_build_whose_cluster_is_lost_keeps_its_stored_points(tmp_path, m
     with pytest.raises(CrepeError, match=r"--scheduler tcp://h:1: the connection to the Dask "
                                          r"scheduler was lost; 0 of 1 grid points are stored"):
         evaluate_stored([{"yankee_speed": 20.0}], {}, 1, tmp_path, scheduler="tcp://h:1")
+
+
+def table_file(tmp_path, change) -> str:
+    """A copy of the packaged response table, changed by ``change(data)``."""
+    data = json.loads(table_path().read_text())
+    change(data)
+    path = tmp_path / "table.json"
+    path.write_text(json.dumps(data))
+    return str(path)
+
+
+def test_a_state_of_other_code_table_or_build_is_refused_naming_what_differs(tmp_path):
+    """A state from an FMU with another table (E1 = 2 GPa) was restored silently: the unit
+    then reported youngs_modulus 1 GPa while interpolating the 2 GPa table, and a live cache
+    of other code could be served."""
+    model = initialised(reel_delay=0.2)
+    model.step(0.0, 0.1)
+    saved = json.loads(json.dumps(model.state()))
+    stiffer = table_file(tmp_path, lambda d: d["material"].update(youngs_modulus=2e9))
+    other = CrepingUnit(table_file=stiffer)
+    own = other.state()
+    with pytest.raises(ForeignStateError, match=re.escape(
+            "response table's material youngs_modulus = 1000 MPa")) as refusal:
+        other.restore(saved)
+    assert "youngs_modulus = 2000 MPa" in str(refusal.value)
+    assert other.state() == own  # unchanged
+    window = CrepingUnit(table_file=table_file(tmp_path, window_table))
+    with pytest.raises(ForeignStateError, match="saved with response table '"):
+        window.restore(saved)
+    for key, words in (("code", "code hash"), ("crepe_model", "crepe_model version")):
+        changed = {**saved, "origin": {**saved["origin"], key: "other"}}
+        with pytest.raises(ForeignStateError, match=f"saved with {words} 'other'"):
+            model.restore(changed)
+    with pytest.raises(ForeignStateError, match="records no origin"):
+        model.restore({k: v for k, v in saved.items() if k != "origin"})
+    built = CrepingUnit(origin=lambda: unit.unit_origin(None, guid="{one}"))
+    rebuilt = CrepingUnit(origin=lambda: unit.unit_origin(None, guid="{two}"))
+    with pytest.raises(ForeignStateError, match="saved with FMU GUID '{one}'"):
+        rebuilt.restore(built.state())
+    model.restore(saved)  # its own state is restored
+
+
+def test_reel_status_is_the_status_of_the_outputs_the_reel_side_shows():
+    """After a stop and restart, stretch read 0 for reel_delay with model_status 1: a
+    stretch controller holding on model_status integrated a stretch of 0."""
+    model = initialised(reel_delay=0.3)
+    assert model.values["reel_status"] == model.values["model_status"] == unit.INTERPOLATED
+    trace = []
+    for k, speed in enumerate([0.0, 0.0, 20.0, 20.0, 20.0, 20.0]):  # stopped over [0, 0.2]
+        model.values["yankee_speed"] = speed
+        model.step(0.1 * k, 0.1)
+        trace.append((model.values["model_status"], model.values["reel_status"],
+                      model.values["stretch"] > 0.0))
+    stopped, formed = unit.STOPPED, unit.INTERPOLATED
+    # at the ends of the steps: 0.1, 0.2 stopped; the reel side from after 0.3 to 0.5
+    assert trace == [(stopped, formed, True), (stopped, formed, True), (formed, formed, True),
+                     (formed, stopped, False), (formed, stopped, False), (formed, formed, True)]
+
+
+def test_a_clamped_input_is_warned_of_again_when_it_is_clamped_to_another_bound():
+    """Adhesion 300 N/m ("clamped to 200 N/m"), then 1 N/m: no new warning, though the
+    outputs were those at 20 N/m."""
+    model = initialised()
+    warnings = []
+    for k, adhesion in enumerate((300.0, 1.0, 1.0, 250.0)):
+        model.values["adhesion_energy"] = adhesion
+        warnings.append([text for _, text in model.step(0.1 * k, 0.1)[1]])
+    assert [len(w) for w in warnings] == [1, 1, 0, 1]
+    assert warnings[1][0].endswith("clamped to 20 N/m")
+    assert warnings[3][0].endswith("clamped to 200 N/m")
+
+
+def test_the_table_material_refusal_is_in_display_units():
+    model = CrepingUnit()
+    model.values["youngs_modulus"] = 2e9
+    with pytest.raises(UnitInputError, match=re.escape(
+            "parameter youngs_modulus = 2000 MPa: the response table (fidelity 0) was "
+            "computed for youngs_modulus = 1000 MPa")):
+        model.initialize(0.0)
+
+
+@pytest.mark.parametrize("name, raw, meant", [
+    ("yankee_speed", "1500", '"1500 m/min"'), ("basis_weight", "20", '"20 g/m2"'),
+    ("youngs_modulus", "2000", '"2000 MPa"'), ("creping_angle", "85", '"85 deg"'),
+    ("creping_ratio", "25", '"25 %"')])
+def test_a_bare_number_set_in_the_display_unit_is_warned_of(name, raw, meant):
+    """--set yankee_speed=1500 was 90000 m/min, clamped to 3000 m/min without a hint."""
+    warning = unit.bare_number_warning(name, raw, float(raw))
+    assert warning and f"did you mean {meant}?" in warning
+    v = unit.BY_NAME[name]
+    assert unit.bare_number_warning(name, f"{raw} {v.display_unit}", float(raw)) is None
+    assert unit.bare_number_warning(name, repr(v.start), v.start) is None  # typical SI
+
+
+def test_the_declared_input_ranges_are_what_the_unit_takes_without_a_discard():
+    """min/max were the clamping box (900-3000 m/min): a strict master refused a stop."""
+    for name in unit.INPUTS:
+        v = unit.BY_NAME[name]
+        low, high = v.declared_range
+        assert low <= v.minimum <= v.start <= v.maximum <= (high or math.inf)
+        for value in (low, high or 1e300):  # taken, clamped to the valid box
+            unit.check_inputs({**unit.start_values(unit.VARIABLES), name: value})
+        beyond = [math.nextafter(low, -math.inf)] + ([math.nextafter(high, math.inf)]
+                                                      if high is not None else [])
+        for value in beyond:
+            with pytest.raises(UnitInputError, match=f"input {name} = "):
+                unit.check_inputs({**unit.start_values(unit.VARIABLES), name: value})
+        assert f"valid range {v.range_text()}" in v.fmi_description
+    assert unit.BY_NAME["yankee_speed"].declared_range == (0.0, None)
+
+
+@pytest.mark.xfail(strict=True, reason="needs unit_settings in crepe_model/cli.py to call "
+                   "unit.bare_number_warning (not this change's file to edit)")
+@pytest.mark.parametrize("command", ["eval", "table"])
+def test_unit_set_warns_of_a_bare_number_meant_in_the_display_unit(tmp_path, command):
+    """--set basis_weight=20 was 20000 g/m2, taken silently (exit 0)."""
+    setting = "basis_weight=20" if command == "eval" else "youngs_modulus=2000"
+    extra = [] if command == "eval" else ["--workers", "1", "-o", tmp_path / "t.json",
+                                          "--work-dir", tmp_path, "--axis", "yankee_speed=a"]
+    done = crepe("unit", command, "--set", setting, *extra)
+    meant = '"20 g/m2"' if command == "eval" else '"2000 MPa"'
+    assert f"warning: --set {setting}:" in done.stderr and meant in done.stderr, done.stderr

@@ -47,11 +47,6 @@ def make_blade(tip, angle: float, edge_length: float, stiffness: float, friction
     )
 
 
-def make_yankee(stiffness: float) -> Yankee:
-    """Yankee surface penalty."""
-    return Yankee(float(stiffness), np.zeros(1))
-
-
 @inline_kernel
 def implicit_normal_force(stiffness, penetration, normal_velocity, mass, dt):
     """Penalty force k d at the end of the step (backward Euler), >= 0 (N)."""

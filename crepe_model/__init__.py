@@ -25,8 +25,10 @@ _EXPORTS = {  # public name -> the module that defines it (imported when first u
     "load_scene": "scene",
     "scene_from_dict": "scene",
     "load_run": "results",
+    "CrepeError": "errors",
     "SceneError": "errors",
     "SimulationError": "errors",
+    "UserInterruptError": "errors",
 }
 __all__ = ["__version__", *_EXPORTS]
 

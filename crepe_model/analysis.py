@@ -151,6 +151,16 @@ def dominant_wave(s: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray,
     return wavenumber, spectrum, float(1.0 / k), float(amplitude)
 
 
+def fold_height(s: np.ndarray, z: np.ndarray) -> float:
+    """Half the peak-to-valley height of the detrended profile z(s) (m), as
+    :func:`dominant_wave` detrends it: how tall the folds are, whether or not a period fits
+    in the profile (nan for a profile too short for a spectrum)."""
+    if s.size < 8:
+        return float("nan")
+    detrended = z - np.polyval(np.polyfit(s, z, 1), s)
+    return float(0.5 * np.ptp(detrended))
+
+
 def analyse(result: RunResult) -> CrepeAnalysis:
     """Force statistics, delamination, crepe profile and spectrum of a run."""
     force = result.creping_force

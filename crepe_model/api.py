@@ -4,6 +4,8 @@ Sec. 3.5: stretch and initial modulus with [tensile_test]) and, if asked, save a
 exactly as ``crepe run`` does. ``crepe run``, ``crepe demo`` and the sweeps call these
 functions."""
 
+from __future__ import annotations
+
 import numbers
 import os
 import shutil
@@ -11,11 +13,16 @@ from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .checkpoint import STOPPED_DIR
-from .errors import CrepeError, SceneError, SimulationError, UserInterruptError
+from .errors import CrepeError, SceneError, SimulationError, UserInterruptError, retold
 from .scene import Scene, load_scene, scene_from_dict
+
+if TYPE_CHECKING:
+    from .analysis import CrepeAnalysis
+    from .results import RunData
+    from .simulate import RunResult
 
 FAILED_DIR = "failed"
 """Where a saved run that failed keeps its records, inside its output folder (one that was
@@ -25,10 +32,11 @@ stopped goes to ``checkpoint.STOPPED_DIR``)."""
 @dataclass
 class Run:
     """A finished run: its records (``result``, SI), the crepe analysis, the summary dict
-    that ``summary.json`` holds, and the folder it was saved to (None if not saved)."""
+    that ``summary.json`` holds, and the folder it was saved to (None if not saved). The
+    plots take it as they take a saved run's RunData; :meth:`data` is that RunData."""
 
-    result: Any  # crepe_model.simulate.RunResult
-    analysis: Any  # crepe_model.analysis.CrepeAnalysis
+    result: RunResult
+    analysis: CrepeAnalysis
     summary: dict[str, Any]
     directory: Path | None = None
     overrides: dict[str, Any] = field(default_factory=dict)  # as given to run()
@@ -38,22 +46,29 @@ class Run:
         """The resolved scene the run ran."""
         return self.result.scene
 
+    def data(self) -> RunData:
+        """The run as :func:`~crepe_model.results.load_run` reads it back from the folder it
+        would be saved to (a :class:`~crepe_model.results.RunData`), made in memory."""
+        from .results import run_data
+
+        return run_data(self.result, self.analysis, self.summary)
+
     def save(self, directory: str | Path, plots: bool = False,
              summary_path: str | Path | None = None) -> Path:
         """Write ``run.h5`` and ``summary.json`` to ``directory`` (and the summary to
         ``summary_path`` too), and with ``plots`` the figures and the animation of ``crepe
         plot``; the folder."""
-        from .results import load_run, save_run, writable_directory, write_summary
+        from .results import save_run, writable_directory, write_summary
 
         directory = writable_directory(Path(directory))
-        h5 = save_run(self.result, self.analysis, directory)
+        save_run(self.result, self.analysis, directory)
         write_summary(self.summary, directory / "summary.json")
         if summary_path:
             write_summary(self.summary, Path(summary_path))
         if plots:
             from .plots import plot_all
 
-            plot_all(load_run(h5), directory)
+            plot_all(self, directory)
         self.directory = directory
         return directory
 
@@ -79,7 +94,8 @@ def as_scene(scene: Scene | str | Path | Mapping[str, object],
             raise SceneError(
                 f"{scene.source}: overrides {dict(overrides)} cannot be applied to a loaded "
                 "Scene (its defaults are already resolved); give the scene file or dict "
-                "instead, e.g. run('scene.toml', overrides)")
+                "instead, e.g. run('scene.toml', overrides), or the scene as it was given: "
+                "run(scene.given, overrides)")
         return scene
     if isinstance(scene, Mapping):
         return scene_from_dict(scene, overrides=overrides)
@@ -130,7 +146,7 @@ def progress_bar(scene: Scene, label: str) -> Iterator[Callable[[int, int], None
         bar.close()
 
 
-def save_partial_run(error: SimulationError, out_dir: Path) -> str:
+def save_partial_run(error: SimulationError | UserInterruptError, out_dir: Path) -> str:
     """Write what a failed or interrupted run computed to ``out_dir/failed`` or
     ``out_dir/interrupted`` (a good ``run.h5`` already in ``out_dir`` is left alone), with
     its summary and the message; say where it is. An interrupted run's records are sound, so
@@ -166,10 +182,10 @@ def run_keeping_partial(scene: Scene, out_dir: Path | None, **options: Any):
 
     try:
         return run_scene(scene, **options)
-    except SimulationError as error:
+    except (SimulationError, UserInterruptError) as error:
         if error.partial is None or out_dir is None:
             raise
-        raise type(error)(f"{error}\n{save_partial_run(error, out_dir)}") from None
+        raise retold(error, f"{error}\n{save_partial_run(error, out_dir)}") from None
 
 
 def report_line(line: str) -> None:
@@ -200,16 +216,15 @@ scenes stay below 1e-3 h)."""
 def warn_of_penetration(result: Any) -> None:
     """A warning when the web went into the blade by more than PENETRATION_WARNING h: the
     penalty contact (eq. 2.11) is too soft for the web, and the force is not the blade's."""
-    import warnings
+    from .errors import warn
 
     h = result.scene.web.thickness
     if result.max_blade_penetration > PENETRATION_WARNING * h:
-        warnings.warn(
+        warn(
             f"the web went {result.max_blade_penetration * 1e6:.3g} um "
             f"({result.max_blade_penetration / h:.2g} h) into the blade: [blade] "
             f"contact_stiffness = {result.scene.blade.contact_stiffness:.3g} N/m is too soft "
-            "for this web (the default is 1000 k_a); the creping force is not to be trusted",
-            stacklevel=2)
+            "for this web (the default is 1000 k_a); the creping force is not to be trusted")
 
 
 def checkpoint_interval(every: str | float) -> float:
@@ -286,11 +301,13 @@ def compare_to_lab(run: Run | str | Path, lab: str | Path | list[str | Path]) ->
     """``crepe compare``: a saved run's virtual tensile test (a Run saved to a folder, or the
     folder or run.h5) against laboratory curves, one CSV file per specimen; the same figures
     for both (initial modulus, stretch, end strain, peak load, inflection), the laboratory's
-    as the mean over its specimens, with the relative differences
-    (:func:`crepe_model.compare.compare`)."""
-    from .compare import compare
+    as the mean over its specimens, with the relative differences (none, with a ``reason``,
+    for the end strain and peak load: the simulation stops at its stop load, the lab at its
+    break) (:func:`crepe_model.compare.compare`)."""
+    from .compare import compare, specimen_paths
     from .results import load_run
 
+    lab = specimen_paths(lab)
     if isinstance(run, Run):
         if run.directory is None:
             raise CrepeError("compare_to_lab reads a saved run: give crepe_model.run an "
@@ -389,7 +406,6 @@ def study(sweep: Any, output_dir: str | Path | None = None, *,
         if error.partial is None or not error.partial.rows:
             raise
         written = write_tables(plan, error.partial, out)
-        raise UserInterruptError(f"{error}\nthe tables of the {len(error.partial.rows)} stored "
-                                 f"points are in {out} ({', '.join(p.name for p in written)})"
-                                 ) from None
+        raise retold(error, f"{error}\nthe tables of the {len(error.partial.rows)} stored "
+                     f"points are in {out} ({', '.join(p.name for p in written)})") from None
     return Study(plan, outcome, write_tables(plan, outcome, out), out)

@@ -6,7 +6,7 @@ records, and the creping stage's wall time extrapolated from a short calibration
 import math
 from dataclasses import dataclass
 
-from .errors import SceneError, SimulationError, UserInterruptError
+from .errors import SceneError, SimulationError, UserInterruptError, retold
 from .integrator import RECORDED_SERIES, recorder_sizes, steps_per
 from .memory import (
     available_memory,
@@ -17,9 +17,13 @@ from .memory import (
 )
 from .scene import INTEGER, SCHEMA, Scene, resolved_dict
 from .simulate import AUTO_RESTARTS, restarts_after, run_system
-from .system import build_creping_system
-from .timestep import StepLimit, automatic_step, choose_time_step
+from .system import ParticleSystem, build_creping_system
+from .timestep import StepLimit, automatic_step, choose_time_step, stability_limit
 from .units import format_si
+
+MEMORY, STEP = "its memory", "its time step"
+"""What a run is refused for (SceneCheck.refused_for): records that do not fit, or a given
+time step above the stability limit."""
 
 CALIBRATION_STEPS = 10_000
 """Steps of the calibration run that measures the cost of a particle-step."""
@@ -45,7 +49,8 @@ class SceneCheck:
     particle_step_cost: float  # s, measured on the calibration run (NaN if it failed)
     compile_time: float  # s, of the calibration run (0 with a warm cache)
     failure: SimulationError | None = None  # how the calibration run failed, if it did
-    refusal: SceneError | None = None  # why the run would be refused (its records' memory)
+    refusal: SceneError | None = None  # why the run would be refused before its first step
+    refused_for: str = ""  # what it is refused for: MEMORY or STEP
 
     @property
     def creping_wall_time(self) -> float:
@@ -54,36 +59,48 @@ class SceneCheck:
         return self.particle_step_cost * self.particles * self.steps
 
 
+def step_or_refusal(system: ParticleSystem,
+                    scene: Scene) -> tuple[float, StepLimit, SceneError | None]:
+    """The step the run takes and its stability limit, and the refusal the run raises before
+    its first step for a given step above the limit (that step kept, to be shown)."""
+    try:
+        return (*choose_time_step(system, scene.numerics.time_step, scene.source), None)
+    except SceneError as error:
+        return scene.numerics.time_step, stability_limit(system), error
+
+
 def check_scene(scene: Scene, calibration_steps: int = CALIBRATION_STEPS) -> SceneCheck:
     """Build the scene's system, choose its step, and time ``calibration_steps`` of it. A
     system too big for the memory is refused before it is built, as a run refuses it; records
-    too big make the ``refusal``, and no calibration is run."""
+    too big, or a given time step above the stability limit, make the ``refusal``, and no
+    calibration is run."""
     numerics = scene.numerics
     check_system_fits(scene)
     system = build_creping_system(scene)
-    dt, limit = choose_time_step(system, numerics.time_step, scene.source)
+    dt, limit, refusal = step_or_refusal(system, scene)
+    refused_for = STEP if refusal is not None else ""
+    failure, cost, compile_time = None, math.nan, 0.0
     automatic, automatic_reason = automatic_step(system)
     steps = steps_per(numerics.duration, dt)
     records, snapshots = recorder_sizes(steps, steps_per(numerics.record_interval, dt),
                                         steps_per(numerics.snapshot_interval, dt))
     n = system.particles.mass.size
-    calibration = min(calibration_steps, steps)
-    failure, refusal, cost, compile_time = None, None, math.nan, 0.0
+    calibration = min(calibration_steps, steps) if refusal is None else 0
     try:
         check_records_fit(n, records, snapshots, RECORDED_SERIES, numerics.duration,
                           numerics.record_interval, numerics.snapshot_interval)
-        run = run_system(system, scene, calibration * dt, dt, limit, calibration * dt,
-                         calibration * dt)
+        run = None if refusal is not None else run_system(
+            system, scene, calibration * dt, dt, limit, calibration * dt, calibration * dt)
     except UserInterruptError as error:  # Ctrl-C: the check stops, as a run would
-        raise UserInterruptError(f"the calibration run was {error}; nothing was written") \
-            from None
+        raise retold(error, f"the calibration run was {error}; nothing was written") from None
     except SceneError as error:  # the run would be refused before its first step
-        refusal, calibration = error, 0
+        refusal, refused_for, calibration = error, MEMORY, 0
     except SimulationError as error:  # the run itself would fail (or restart) the same way
         failure = error
     else:
-        calibration, cost = run.steps, run.wall_time / max(run.steps * n, 1)
-        compile_time = run.compile_time
+        if run is not None:
+            calibration, cost = run.steps, run.wall_time / max(run.steps * n, 1)
+            compile_time = run.compile_time
     return SceneCheck(
         effects=system.effects, particles=n, spacing=scene.rest_spacing,
         time_step=dt, time_step_given=numerics.time_step is not None, automatic_step=automatic,
@@ -92,6 +109,7 @@ def check_scene(scene: Scene, calibration_steps: int = CALIBRATION_STEPS) -> Sce
         record_bytes=record_bytes(n, records, snapshots, RECORDED_SERIES),
         available_bytes=available_memory(), calibration_steps=calibration,
         particle_step_cost=cost, compile_time=compile_time, failure=failure, refusal=refusal,
+        refused_for=refused_for,
     )
 
 
@@ -166,7 +184,7 @@ def format_check(scene: Scene, check: SceneCheck) -> str:
         cost = (f"cost: not measured: the calibration run of {check.calibration_steps} steps "
                 "went wrong (below)")
     if check.refusal is not None:
-        cost = "cost: not measured: the run would be refused for its memory (below)"
+        cost = f"cost: not measured: the run would be refused for {check.refused_for} (below)"
     lines = [
         f"effects: {', '.join(check.effects)}",
         f"particles: {check.particles} (a0 = {check.spacing * 1e6:.4g} um, h/a0 = "
@@ -178,7 +196,7 @@ def format_check(scene: Scene, check: SceneCheck) -> str:
         f"memory: {mebibytes(check.system_bytes)} for the system and "
         f"{mebibytes(check.record_bytes)} for the records, of "
         f"{mebibytes(check.available_bytes)} available "
-        f"({'does NOT fit: refused' if check.refusal else 'fits'})",
+        f"({'does NOT fit: refused' if check.refused_for == MEMORY else 'fits'})",
         cost,
         "the resolved scene (SI, every default filled in):",
     ]

@@ -247,14 +247,19 @@ def command_compare(args: argparse.Namespace) -> None:
     def cell(value: float, spec: str, width: int) -> str:
         return f"{value:{spec}}" if math.isfinite(value) else f"{'-':>{width}s}"
 
+    reasons = {row["reason"] for row in result["figures"].values() if row.get("reason")}
     for name, row in result["figures"].items():
         factor, shown_unit = shown[name]
+        difference = (f"{'n/a*':>10s}" if row.get("reason")
+                      else cell(row['relative_difference'], '+10.1%', 10))
         print(f"{name:17s} {cell(row['simulation'] * factor, '11.4g', 11)} "
               f"{cell(row['laboratory'] * factor, '11.4g', 11)} "
               f"{cell(row['laboratory_std'] * factor, '9.3g', 9)} {row['specimens']:3d} "
-              f"{cell(row['relative_difference'], '+10.1%', 10)}  {shown_unit}")
+              f"{difference}  {shown_unit}")
     print("- : not found (a curve that never reaches the stop load has no stretch; one "
           "specimen, no std)")
+    for reason in sorted(reasons):
+        print(f"n/a*: not compared: {reason}")
     print(f"stop load {result['stop_load'] * scale:.4g} {unit} (stop_stress_ratio x yield_stress"
           f"{'' if result['load'] == 'stress' else ' x thickness'}): the stretch of both curves "
           "is their strain at that load; end_strain is the strain at the highest load")
@@ -387,7 +392,7 @@ def unit_settings(items: list[str], allowed: tuple[str, ...] | None = None,
     """``NAME=VALUE`` settings of CrepingUnit inputs and parameters (or of the ``allowed``
     ones, ``what`` they are), converted to SI."""
     from .scene import parse_override_args
-    from .unit import BY_NAME
+    from .unit import BY_NAME, bare_number_warning
     from .units import to_si
 
     known = allowed or tuple(v for v, x in BY_NAME.items() if x.causality != "output")
@@ -397,6 +402,9 @@ def unit_settings(items: list[str], allowed: tuple[str, ...] | None = None,
         if name not in known:
             raise CrepeError(f"--set {name}: not {what} ({', '.join(known)})")
         values[name] = to_si(raw, UNIT_DIMENSIONS[variable.unit], name, "--set")
+        untypical = bare_number_warning(name, raw, values[name])
+        if untypical:
+            warnings.warn(f"--set {name}={raw}: {untypical}", UserWarning, stacklevel=2)
         if variable.integer:
             if values[name] != int(values[name]):
                 raise CrepeError(f"--set {name}={raw}: {name} is an integer "
@@ -858,7 +866,9 @@ def parser() -> argparse.ArgumentParser:
     table_error.add_argument("-o", "--output", default="runs/table_error.md")
     table_error.set_defaults(func=command_unit_table_error)
     unit_bench = unit_sub.add_parser("bench", help="what the FMU costs, through fmpy")
-    unit_bench.add_argument("--fmu", default="dist/CrepingUnit.fmu")
+    unit_bench.add_argument("--fmu", default="dist/CrepingUnit.fmu",
+                            help="the CrepingUnit FMU to measure (default "
+                                 "dist/CrepingUnit.fmu, as python build_fmu.py writes it)")
     unit_bench.set_defaults(func=command_unit_bench)
     return p
 

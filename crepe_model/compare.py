@@ -36,14 +36,13 @@ import csv
 import math
 import re
 import statistics
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .errors import CrepeError, SceneError
+from .errors import CrepeError, SceneError, warn
 from .tensile import FIT_RISE, inflection_strain, initial_modulus, stop_strain
 from .units import DIMENSIONLESS, to_si
 
@@ -74,8 +73,8 @@ class CurveFigures:
 
     initial_modulus: float  # Pa, or N/m for a tension
     stretch: float  # strain at the stop load (nan if the curve never reaches it)
-    end_strain: float  # the curve's last strain (the lab's break)
-    peak_load: float  # highest load (Pa or N/m)
+    end_strain: float  # the curve's last strain (the lab's break; the simulation's stop)
+    peak_load: float  # highest load (Pa or N/m; the simulation's is its stop load)
     inflection_strain: float  # nan if the curve has none
 
 
@@ -184,10 +183,9 @@ def read_lab_curve(path: str | Path) -> Curve:
     if np.any(np.diff(data[:, 0]) < 0.0):
         raise CrepeError(f"{path}: the strain must not decrease up to the highest load")
     if math.isclose(strain_factor, PERCENT) and data[-1, 0] < FRACTION_HINT:
-        warnings.warn(f"{path}: column {rows[0][columns[0]]!r} reaches only "
-                      f"{100 * data[-1, 0]:.3g} % at the highest load; if it holds fractions "
-                      f"({data[-1, 0] * 100:.3g} meaning {data[-1, 0] * 1e4:.3g} %), name its "
-                      "unit [1]", stacklevel=2)
+        warn(f"{path}: column {rows[0][columns[0]]!r} reaches only "
+             f"{100 * data[-1, 0]:.3g} % at the highest load; if it holds fractions "
+             f"({data[-1, 0] * 100:.3g} meaning {data[-1, 0] * 1e4:.3g} %), name its unit [1]")
     return Curve(data[:, 0], data[:, 1], dimension)
 
 
@@ -266,24 +264,42 @@ def read_specimens(paths: Sequence[str | Path]) -> list[Curve]:
     return curves
 
 
-def figure_row(simulation: float, values: list[float]) -> dict:
+STOPPED_NOT_BROKEN = ("the simulation stops at its stop load (stop_stress_ratio x "
+                      "yield_stress), the laboratory's specimen at its break: not the same "
+                      "point of the curve")
+NOT_COMPARABLE = {"end_strain": STOPPED_NOT_BROKEN, "peak_load": STOPPED_NOT_BROKEN}
+"""The figures set side by side without a relative difference, and why."""
+
+
+def figure_row(simulation: float, values: list[float], reason: str | None = None) -> dict:
     """One figure of the simulation against the specimens' mean, with their sample standard
-    deviation and how many specimens have the figure."""
+    deviation, how many specimens have the figure and the relative difference (nan, with
+    the ``reason``, for a figure the two curves do not share)."""
     finite = [v for v in values if math.isfinite(v)]
     mean = statistics.fmean(finite) if finite else math.nan
     spread = statistics.stdev(finite) if len(finite) > 1 else math.nan
-    difference = ((simulation - mean) / mean
-                  if math.isfinite(simulation) and math.isfinite(mean) and mean != 0 else math.nan)
+    comparable = reason is None and math.isfinite(simulation) and math.isfinite(mean)
+    difference = (simulation - mean) / mean if comparable and mean != 0 else math.nan
     return {"simulation": simulation, "laboratory": mean, "laboratory_std": spread,
             "specimens": len(finite), "laboratory_values": values,
-            "relative_difference": difference}
+            "relative_difference": difference, "reason": reason}
+
+
+def specimen_paths(lab_paths: str | Path | Sequence[str | Path]) -> list[str | Path]:
+    """The laboratory files as a list, at least one (a CrepeError if none is given)."""
+    paths = [lab_paths] if isinstance(lab_paths, str | Path) else list(lab_paths)
+    if not paths:
+        raise CrepeError(f"lab = {lab_paths!r}: expected at least one laboratory CSV file "
+                         "(one per specimen), e.g. ['lab1.csv', 'lab2.csv']")
+    return paths
 
 
 def compare(tensile: dict, scene: dict, lab_paths: str | Path | Sequence[str | Path]) -> dict:
     """Simulated and laboratory curves and their figures: each figure of the simulation
     against the mean over the laboratory's specimens (one CSV file each; the thesis's
-    Fig. 5.4 repeats each test ten times), with their spread and the relative difference."""
-    paths = [lab_paths] if isinstance(lab_paths, str | Path) else list(lab_paths)
+    Fig. 5.4 repeats each test ten times), with their spread and the relative difference
+    (none for :data:`NOT_COMPARABLE`: the simulation stops at its stop load)."""
+    paths = specimen_paths(lab_paths)
     labs = read_specimens(paths)
     dimension = labs[0].dimension
     simulated = simulated_curve(tensile, scene, dimension)
@@ -291,7 +307,8 @@ def compare(tensile: dict, scene: dict, lab_paths: str | Path | Sequence[str | P
     sim_figures = figures(simulated, stop, rise, tensile.get("inflection_strain", math.nan))
     lab_figures = [figures(binned(lab), stop, rise) for lab in labs]
     rows = {name: figure_row(getattr(sim_figures, name),
-                             [getattr(found, name) for found in lab_figures])
+                             [getattr(found, name) for found in lab_figures],
+                             NOT_COMPARABLE.get(name))
             for name in CurveFigures.__dataclass_fields__}
     return {"load": "stress" if dimension == STRESS else "tension", "stop_load": stop,
             "figures": rows, "simulated": simulated, "laboratory": labs,

@@ -1,4 +1,9 @@
-"""The energy balance of a run: stored + dissipated - external work stays constant."""
+"""The energy balance of a run: stored + dissipated - external work stays constant.
+
+The ledger's columns and their roles are :data:`crepe_model.integrator.ENERGY_ROLES` (the
+README's "Energy ledger" table): ``internal`` columns (``work_plastic``, ``wall_stored``) are
+already counted in others and stay out of the balance.
+"""
 
 import math
 from collections.abc import Mapping
@@ -57,11 +62,17 @@ def energy_balance_scale(energies: Mapping[str, np.ndarray]) -> float:
     return max(float(np.max(work)) + abs(float(stored0)), _TINY)
 
 
+BALANCE_SCALE = "the work done plus the initial stored energy (its kinetic energy included)"
+"""What the energy-balance error is a fraction of (:func:`energy_balance_scale`), in words."""
+
+
 def energy_balance_error(energies: Mapping[str, np.ndarray]) -> float:
     """Relative energy-balance error: ``max_t |residual(t)| / scale``.
 
     ``residual`` is :func:`energy_balance`; ``scale`` is :func:`energy_balance_scale`, the
-    largest (total input work + initial stored energy) over the run. NaN for an empty ledger.
+    largest total input work plus the initial stored energy, the kinetic energy of the web
+    moving with the Yankee included (:data:`BALANCE_SCALE`): not the work done alone. NaN for
+    an empty ledger.
     """
     residual = energy_balance(energies)
     if residual.size == 0:

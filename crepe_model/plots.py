@@ -1,16 +1,21 @@
 """Figures of a stored run (matplotlib, Agg): web snapshots, traces, spectrum, energy, GIF.
 
-Every function takes a :class:`~crepe_model.results.RunData` (from
-:func:`~crepe_model.results.load_run`) and an output directory, writes its files and returns
+Every function of a run takes a :class:`~crepe_model.results.RunData` (from
+:func:`~crepe_model.results.load_run`) or the :class:`~crepe_model.api.Run` that
+:func:`crepe_model.run` returns (converted in memory, nothing written:
+:func:`~crepe_model.results.as_run_data`) and an output directory, writes its files and returns
 their paths. Figures are drawn with the object-oriented API on an Agg canvas (no pyplot
 state, no display needed).
 """
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 from matplotlib import colormaps
@@ -23,8 +28,30 @@ from matplotlib.ticker import MaxNLocator
 
 from .compare import STRESS, fit_rise
 from .integrator import ENERGY_ROLES
-from .results import RunData, energy_balance
+from .results import (
+    RunData,
+    as_run_data,
+    energy_balance,
+    folds_without_period,
+    profile_fold_height,
+)
 from .tensile import initial_fit
+
+if TYPE_CHECKING:
+    from .api import Run
+
+Plotter = TypeVar("Plotter", bound=Callable[..., Any])
+
+
+def takes_run(plot: Plotter) -> Plotter:
+    """Let a function of a :class:`RunData` take a ``Run`` as well (its first argument,
+    converted in memory by :func:`~crepe_model.results.as_run_data`)."""
+
+    @functools.wraps(plot)
+    def wrapper(data: RunData | Run, *args: Any, **kwargs: Any) -> Any:
+        return plot(as_run_data(data), *args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]
 
 __all__ = [
     "animate",
@@ -89,7 +116,8 @@ def _blade(data: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     return tip, u, n, float(blade.get("edge_length", 3.5e-3))
 
 
-def blade_polygon(data: RunData, thickness: float = BLADE_THICKNESS) -> np.ndarray:
+@takes_run
+def blade_polygon(data: RunData | Run, thickness: float = BLADE_THICKNESS) -> np.ndarray:
     """Corners (4, 2) of the drawn blade: the face from the tip along ``direction`` for
     ``edge_length``, the body ``thickness`` deep on the side opposite to ``normal``."""
     tip, u, n, length = _blade(data)
@@ -105,7 +133,8 @@ def snapshot_indices(count: int, panels: int = 6) -> np.ndarray:
     return np.unique(np.rint(np.linspace(0, count - 1, min(panels, count))).astype(int))
 
 
-def zoom_window(data: RunData, indices: np.ndarray | None = None) -> Window:
+@takes_run
+def zoom_window(data: RunData | Run, indices: np.ndarray | None = None) -> Window:
     """Fixed window around the blade tip holding the debonded web of the given snapshots
     (all by default); without debonded particles, the ``UPSTREAM`` m upstream of the tip.
     The window never reaches further than ``edge_length + UPSTREAM`` from the tip."""
@@ -143,7 +172,8 @@ def chains_apart(pos: np.ndarray, layers: int) -> np.ndarray:
     return np.concatenate([p for part in parts for p in (part, gap)][:-1])
 
 
-def layer_count(data: RunData) -> int:
+@takes_run
+def layer_count(data: RunData | Run) -> int:
     """The layers of a run's web (1 without [layers])."""
     return int(data.scene.get("layers", {}).get("count", 1))
 
@@ -158,7 +188,8 @@ class FailedBonds:
     failed: np.ndarray
 
 
-def failed_bonds(data: RunData) -> FailedBonds | None:
+@takes_run
+def failed_bonds(data: RunData | Run) -> FailedBonds | None:
     """Which inter-layer bonds have failed by each snapshot, by the run's own bond law
     (eq. 3.7, :func:`~crepe_model.effects.interlayer.apply_interlayer`) on the snapshots'
     positions, from the bonds at rest; a bond once failed stays failed. None with one layer.
@@ -254,7 +285,8 @@ def _message(ax: Axes, text: str) -> None:
 # --------------------------------------------------------------------------- figures
 
 
-def plot_snapshots(data: RunData, out_dir: Path, panels: int = 6) -> list[Path]:
+@takes_run
+def plot_snapshots(data: RunData | Run, out_dir: Path, panels: int = 6) -> list[Path]:
     """Web shape at evenly spaced snapshot times near the blade tip -> ``snapshots.png``."""
     path = Path(out_dir) / "snapshots.png"
     indices = snapshot_indices(len(data.snapshot_time), panels)
@@ -276,7 +308,8 @@ def plot_snapshots(data: RunData, out_dir: Path, panels: int = 6) -> list[Path]:
     return [_save(fig, path)]
 
 
-def plot_traces(data: RunData, out_dir: Path) -> list[Path]:
+@takes_run
+def plot_traces(data: RunData | Run, out_dir: Path) -> list[Path]:
     """Creping force (N/m) and delamination length (mm) vs time (us) -> ``traces.png``."""
     fig = _figure(6.5, 5.0)
     top, bottom = fig.subplots(2, 1, sharex=True)
@@ -306,7 +339,8 @@ def _finite(value: object) -> float:
     return number if math.isfinite(number) else math.nan
 
 
-def plot_spectrum(data: RunData, out_dir: Path) -> list[Path]:
+@takes_run
+def plot_spectrum(data: RunData | Run, out_dir: Path) -> list[Path]:
     """Crepe profile z(s) and its amplitude spectrum -> ``spectrum.png``.
 
     The spectrum is drawn against the wavenumber 1/lambda (cycles per mm); the dominant
@@ -339,8 +373,7 @@ def plot_spectrum(data: RunData, out_dir: Path) -> list[Path]:
                            label=f"dominant wavelength {wavelength * MM:.3g} mm")
             bottom.legend(fontsize=8)
         else:
-            bottom.set_title("no crepe formed: no dominant wavelength within the profile",
-                             fontsize=9)
+            bottom.set_title(no_wavelength_title(data), fontsize=8)
         bottom.set_xlabel("wavenumber 1/wavelength (1/mm)")
         bottom.set_ylabel("amplitude (mm)")
         bottom.grid(alpha=0.3)
@@ -350,10 +383,23 @@ def plot_spectrum(data: RunData, out_dir: Path) -> list[Path]:
     return [_save(fig, Path(out_dir) / "spectrum.png")]
 
 
+def no_wavelength_title(data: RunData) -> str:
+    """Why the spectrum has no dominant wavelength: no crepe formed, or folds tall enough for
+    a crepe that are further apart than a period the profile can tell."""
+    height = profile_fold_height(data.analysis)
+    thickness = float(data.scene.get("web", {}).get("thickness", math.nan))
+    if not folds_without_period(None, height, thickness):
+        return "no crepe formed: no dominant wavelength within the profile"
+    return (f"no wavelength: folds {height * MM:.2g} mm tall ({height / thickness:.2g} h), but "
+            "further apart than 1.5 periods\nin this profile (the search window): a longer "
+            "web or run would show their wavelength")
+
+
 ROLE_STYLES = {"stored": "-", "dissipated": "--", "work": ":", "internal": "-."}
 
 
-def plot_energy(data: RunData, out_dir: Path) -> list[Path]:
+@takes_run
+def plot_energy(data: RunData | Run, out_dir: Path) -> list[Path]:
     """Energy ledger terms vs time and the balance residual -> ``energy.png``."""
     fig = _figure(9.0, 6.0)
     top, bottom = fig.subplots(2, 1, sharex=True)
@@ -384,7 +430,8 @@ def plot_energy(data: RunData, out_dir: Path) -> list[Path]:
     return [_save(fig, Path(out_dir) / "energy.png")]
 
 
-def animate(data: RunData, out_dir: Path, max_frames: int = 80, fps: int = 10) -> list[Path]:
+@takes_run
+def animate(data: RunData | Run, out_dir: Path, max_frames: int = 80, fps: int = 10) -> list[Path]:
     """GIF of the web near the blade over the snapshots (fixed axes) -> ``crepe.gif``. The
     axes, the Yankee and the blade are drawn once; each frame redraws only the web and the
     time over them (blitting)."""
@@ -480,7 +527,8 @@ def colour_limits(values: np.ndarray) -> tuple[float, float]:
     return high - half, high + half
 
 
-def plot_inhomogeneity(data: RunData, out_dir: Path) -> list[Path]:
+@takes_run
+def plot_inhomogeneity(data: RunData | Run, out_dir: Path) -> list[Path]:
     """Where the crepe formed against what the scene varies along the web (Chapter 4): the
     final web on the blade in face coordinates (s along the face from the tip, z into the
     pocket, as the profile of Sec. 2.3.4), each particle of the bottom layer coloured by its
@@ -521,17 +569,29 @@ def plot_inhomogeneity(data: RunData, out_dir: Path) -> list[Path]:
     return [_save(fig, Path(out_dir) / "inhomogeneity.png")]
 
 
-def plot_all(data: RunData, out_dir: Path) -> list[Path]:
-    """All figures and the animation; returns the written paths."""
+@takes_run
+def plot_all(data: RunData | Run, out_dir: Path) -> list[Path]:
+    """All figures and the animation; returns the written paths. A figure of
+    :data:`RUN_FIGURES` this run does not draw (tensile.png of a run without a tensile test)
+    is removed, not left from a run saved there before."""
     out_dir = Path(out_dir)
     paths: list[Path] = []
     for make in (plot_snapshots, plot_traces, plot_spectrum, plot_energy, plot_tensile,
                  plot_inhomogeneity, animate):
         paths.extend(make(data, out_dir))
+    for name in RUN_FIGURES:
+        if out_dir / name not in paths:
+            (out_dir / name).unlink(missing_ok=True)
     return paths
 
 
-def plot_tensile(data: RunData, out_dir: Path) -> list[Path]:
+RUN_FIGURES = ("snapshots.png", "traces.png", "spectrum.png", "energy.png", "tensile.png",
+               "inhomogeneity.png", "crepe.gif")
+"""The files :func:`plot_all` may draw in a run's folder."""
+
+
+@takes_run
+def plot_tensile(data: RunData | Run, out_dir: Path) -> list[Path]:
     """The virtual tensile test: stress-strain curve (Figs. 3.6-3.8) and the sheet before and
     after it (Fig. 3.5d). Nothing when the run had no [tensile_test]."""
     test = data.tensile
@@ -619,6 +679,10 @@ def plot_comparison(comparison: dict, path: Path) -> Path:
             ax.axvline(stretch * 100.0, color=colour, lw=0.7, ls=":")
     ax.axhline(comparison["stop_load"] * scale, color="0.5", lw=0.7, ls="--",
                label="stop load: each curve's stretch is read where it crosses it")
+    end = comparison["simulated"]
+    ax.plot(end.strain[-1] * 100.0, end.load[-1] * scale, "o", color="tab:blue", ms=4,
+            label="simulation's end: its stop load, not a break\n(so its peak load and end "
+            "strain are not compared)")
     ax.set_xlabel("strain (%)")
     ax.set_ylabel(f"{'stress' if stress else 'tension'} ({unit})")
     ax.set_xlim(left=0.0)

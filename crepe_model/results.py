@@ -9,8 +9,12 @@ Layout of ``run.h5`` (SI units throughout)::
     /particles/web/box      attrs dimension = 2, boundary = ["none", "none"]
     /observables/<name>/{step,time,value}       creping_force, creping_force_peak,
                                                 delamination_length, energy_<column>
-    /analysis               datasets profile_s, profile_z, wavenumber, spectrum; scalar attrs
-    /scene                  attr json (resolved scene); /final/{position,velocity,bonded}
+                                                (time and value with attr unit)
+    /analysis               datasets profile_s, profile_z, wavenumber, spectrum (attr unit);
+                            scalar attrs
+    /scene                  attrs json (resolved scene), given_json (the scene as given), hash
+    /final/{position,velocity,bonded}
+    /tensile                [tensile_test]: datasets strain, stress, ... (attr unit); attrs
     /final/plastic/<name>   [web.plasticity]: the plastic state at the end of creping (per
                             link, per triple, per triple and sublayer), attr unit
     /blade                  attrs tip, direction, normal, edge_length
@@ -20,6 +24,7 @@ Layout of ``run.h5`` (SI units throughout)::
 from __future__ import annotations
 
 import contextlib
+import copy
 import dataclasses
 import functools
 import json
@@ -46,7 +51,7 @@ from .energy import (
     energy_balance_scale,
 )
 from .errors import CrepeError
-from .scene import resolved_dict, scene_hash
+from .scene import ResolvedScene, resolved_dict, scene_hash
 from .simulate import RunResult
 from .system import PROPERTY_UNITS, particle_properties
 
@@ -62,7 +67,9 @@ __all__ = [
     "energy_balance",
     "energy_balance_error",
     "energy_balance_scale",
+    "as_run_data",
     "load_run",
+    "run_data",
     "save_run",
     "summary",
     "writable_directory",
@@ -125,7 +132,11 @@ def code_hash() -> str:
 
 @dataclass
 class RunData:
-    """A run as read back from ``run.h5``: plain numpy arrays and dicts (SI units)."""
+    """A run as read back from ``run.h5`` (or a fresh run, :func:`as_run_data`): plain numpy
+    arrays and dicts (SI units). ``scene`` is the resolved scene; ``given_scene`` the scene as
+    the user gave it (the raw tables after the overrides, before the defaults; None in a file
+    written before run.h5 kept it, or for a run of a resolved scene), the one to re-run
+    with other overrides: ``scene_from_dict(data.given_scene, overrides={...})``."""
 
     snapshot_time: np.ndarray  # (S,) s
     snapshot_position: np.ndarray  # (S, N, 2) m
@@ -134,7 +145,7 @@ class RunData:
     observables: dict[str, np.ndarray]  # creping_force, creping_force_peak, delamination_length
     energies: dict[str, np.ndarray]  # J, keyed by energy column name (no "energy_" prefix)
     analysis: dict[str, Any]  # arrays and floats of the crepe analysis (empty if none)
-    scene: dict[str, dict[str, Any]]  # resolved scene dict
+    scene: ResolvedScene  # resolved scene dict (overrides refused: use given_scene)
     final_position: np.ndarray  # (N, 2) m
     final_velocity: np.ndarray  # (N, 2) m/s
     final_bonded: np.ndarray  # (N,) bool
@@ -143,6 +154,8 @@ class RunData:
     tensile: dict[str, Any] = field(default_factory=dict)  # [tensile_test]: curve, shapes
     final_plastic: dict[str, np.ndarray] = field(default_factory=dict)  # [web.plasticity]
     properties: dict[str, np.ndarray] = field(default_factory=dict)  # particle_properties
+    given_scene: dict[str, Any] | None = None  # the scene as given (overrides applied)
+    summary: dict[str, Any] | None = None  # summary.json's dict, where the folder has one
     path: Path | None = None
 
     def __repr__(self) -> str:
@@ -225,14 +238,14 @@ def _steps(time: np.ndarray, time_step: float) -> np.ndarray:
     return np.rint(np.asarray(time, dtype=float) / time_step).astype(np.int64)
 
 
-def _write_series(
-    group: h5py.Group, name: str, time: np.ndarray, value: np.ndarray, time_step: float
-) -> None:
-    """H5MD time-dependent element: ``name/{step,time,value}``."""
+def _write_series(group: h5py.Group, name: str, time: np.ndarray, value: np.ndarray,
+                  time_step: float, unit: str) -> None:
+    """H5MD time-dependent element: ``name/{step,time,value}``, time and value with their
+    ``unit``."""
     element = group.create_group(name)
     element.create_dataset("step", data=_steps(time, time_step))
-    element.create_dataset("time", data=np.asarray(time, dtype=float))
-    element.create_dataset("value", data=value)
+    element.create_dataset("time", data=np.asarray(time, dtype=float)).attrs["unit"] = "s"
+    element.create_dataset("value", data=value).attrs["unit"] = unit
 
 
 def _strings(items: list[str]) -> np.ndarray:
@@ -276,11 +289,103 @@ def _json_safe(value: Any) -> Any:
     return value
 
 
+OBSERVABLE_UNITS = {"creping_force": "N m-1", "creping_force_peak": "N m-1",
+                    "delamination_length": "m"}
+"""Unit of each time series of ``/observables`` (the energy columns are in J)."""
+
+ANALYSIS_UNITS = {"profile_s": "m", "profile_z": "m", "wavenumber": "m-1", "spectrum": "m"}
+"""Unit of each dataset of ``/analysis``."""
+
+TENSILE_UNITS = {"strain": "1", "stress": "Pa", "relaxed_position": "m",
+                 "stretched_position": "m"}
+"""Unit of each dataset of ``/tensile``."""
+
+
+def _stored_fields(obj: object) -> dict[str, Any]:
+    """An analysis's or tensile test's fields as run.h5 holds them: arrays as float arrays,
+    strings as they are, other scalars as floats; None left out."""
+    stored: dict[str, Any] = {}
+    for name, value in _fields(obj).items():
+        if value is None:
+            continue
+        if isinstance(value, str):
+            stored[name] = value
+        elif np.ndim(value) >= 1:
+            stored[name] = np.asarray(value, dtype=float)
+        else:
+            stored[name] = float(value)
+    return stored
+
+
 def _run_metadata(result: RunResult) -> dict[str, Any]:
-    return {name: getattr(result, name) for name in RUN_ATTRS}
+    """The ``/run`` attributes of a run, as :func:`load_run` reads them."""
+    run: dict[str, Any] = {name: _plain(np.asarray(getattr(result, name))[()])
+                           for name in RUN_ATTRS}
+    if result.interlayer_broken_fraction is not None:  # [layers]: Sec. 3.7.3
+        run["interlayer_broken_fraction"] = float(result.interlayer_broken_fraction)
+        run["interlayer_broken_by_interface"] = np.asarray(
+            result.interlayer_broken_by_interface, dtype=np.float64)
+    return {"effects": [str(name) for name in result.effects], **run}
+
+
+def run_data(result: RunResult, analysis: object | None,
+             digest: Mapping[str, Any] | None = None) -> RunData:
+    """A run's records in memory exactly as :func:`load_run` reads them back from the run.h5
+    that :func:`save_run` writes (nothing is written); ``digest`` is its summary."""
+    plastic = result.final_plastic or {}
+    return RunData(
+        snapshot_time=np.asarray(result.snapshot_time, dtype=float),
+        snapshot_position=np.asarray(result.snapshot_position, dtype=float),
+        snapshot_bonded=np.asarray(result.snapshot_bonded).astype(bool),
+        time=np.asarray(result.time, dtype=float),
+        observables={name: np.asarray(getattr(result, name), dtype=float)
+                     for name in TRACE_OBSERVABLES},
+        energies={name: np.asarray(values, dtype=float)
+                  for name, values in result.energies.items()},
+        analysis=_stored_fields(analysis),
+        scene=resolved_dict(result.scene),
+        given_scene=copy.deepcopy(result.scene.given),
+        final_position=np.asarray(result.final_position, dtype=float),
+        final_velocity=np.asarray(result.final_velocity, dtype=float),
+        final_bonded=np.asarray(result.final_bonded).astype(bool),
+        blade={"tip": np.asarray(result.blade_tip, dtype=float),
+               "direction": np.asarray(result.blade_direction, dtype=float),
+               "normal": np.asarray(result.blade_normal, dtype=float),
+               "edge_length": float(result.edge_length)},
+        run=_run_metadata(result),
+        tensile=_stored_fields(result.tensile),
+        final_plastic={name: np.asarray(value, dtype=float) for name, value in plastic.items()},
+        properties=particle_properties(result.scene),
+        summary=dict(digest) if digest is not None else None,
+    )
+
+
+def as_run_data(run: Any) -> RunData:
+    """What the plots take: a :class:`RunData` as it is, or the ``Run`` that
+    :func:`crepe_model.run` returns (or its ``RunResult``), converted in memory
+    (:func:`run_data`)."""
+    if isinstance(run, RunData):
+        return run
+    if isinstance(run, RunResult):
+        return run_data(run, None)
+    result = getattr(run, "result", None)
+    if isinstance(result, RunResult):
+        return run_data(result, getattr(run, "analysis", None), getattr(run, "summary", None))
+    raise CrepeError(f"run = {type(run).__name__}: expected a crepe_model.Run (what "
+                     "crepe_model.run returns) or a RunData (crepe_model.load_run(DIR))")
 
 
 # --------------------------------------------------------------------------- save / load
+
+
+def _write_fields(group: h5py.Group, fields: Mapping[str, Any],
+                  units: Mapping[str, str]) -> None:
+    """Arrays as datasets (with their ``unit``), other values as attributes of ``group``."""
+    for name, value in fields.items():
+        if isinstance(value, np.ndarray):
+            group.create_dataset(name, data=value).attrs["unit"] = units.get(name, "")
+        else:
+            group.attrs[name] = value
 
 
 def save_run(result: RunResult, analysis: object | None, directory: Path) -> Path:
@@ -289,8 +394,13 @@ def save_run(result: RunResult, analysis: object | None, directory: Path) -> Pat
     ``analysis`` is a ``CrepeAnalysis`` (or any object/mapping with its fields, or None):
     array fields become datasets of ``/analysis``, scalar fields its attributes.
     """
+    return write_run_data(run_data(result, analysis), scene_hash(result.scene), directory)
+
+
+def write_run_data(data: RunData, digest: str, directory: Path) -> Path:
+    """Write a run's :class:`RunData` (its scene's hash ``digest``) as ``directory/run.h5``."""
     path = Path(directory) / RUN_FILE
-    dt = float(result.time_step)
+    dt = float(data.run["time_step"])
     with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
         f.attrs["creator"] = "crepe_model"
         f.attrs["version"] = _version()
@@ -306,66 +416,42 @@ def save_run(result: RunResult, analysis: object | None, directory: Path) -> Pat
         box = web.create_group("box")
         box.attrs["dimension"] = 2
         box.attrs["boundary"] = _strings(["none", "none"])
-        for name, value in particle_properties(result.scene).items():  # time-independent
-            web.create_dataset(name, data=value).attrs["unit"] = PROPERTY_UNITS[name]
-        snap_t = np.asarray(result.snapshot_time, dtype=float)
-        _write_series(web, "position", snap_t,
-                      np.asarray(result.snapshot_position, dtype=float), dt)
-        _write_series(web, "bonded", snap_t,
-                      np.asarray(result.snapshot_bonded).astype(np.uint8), dt)
+        _write_fields(web, data.properties, PROPERTY_UNITS)  # time-independent
+        _write_series(web, "position", data.snapshot_time, data.snapshot_position, dt, "m")
+        _write_series(web, "bonded", data.snapshot_time,
+                      data.snapshot_bonded.astype(np.uint8), dt, "1")
 
         obs = f.create_group("observables")
-        for name in TRACE_OBSERVABLES:
-            _write_series(obs, name, result.time, np.asarray(getattr(result, name), float), dt)
-        for name, values in result.energies.items():
-            _write_series(obs, f"energy_{name}", result.time, np.asarray(values, float), dt)
+        for name, values in data.observables.items():
+            _write_series(obs, name, data.time, values, dt, OBSERVABLE_UNITS[name])
+        for name, values in data.energies.items():
+            _write_series(obs, f"energy_{name}", data.time, values, dt, "J")
 
-        group = f.create_group("analysis")
-        for name, value in _fields(analysis).items():
-            if value is None:
-                continue
-            if isinstance(value, str):
-                group.attrs[name] = value
-            elif np.ndim(value) >= 1:
-                group.create_dataset(name, data=np.asarray(value, dtype=float))
-            else:
-                group.attrs[name] = float(value)
+        _write_fields(f.create_group("analysis"), data.analysis, ANALYSIS_UNITS)
 
         scene = f.create_group("scene")
-        scene.attrs["json"] = json.dumps(resolved_dict(result.scene))
-        scene.attrs["hash"] = scene_hash(result.scene)
+        scene.attrs["json"] = json.dumps(data.scene)
+        if data.given_scene is not None:
+            scene.attrs["given_json"] = json.dumps(data.given_scene)
+        scene.attrs["hash"] = digest
         final = f.create_group("final")
-        final.create_dataset("position", data=np.asarray(result.final_position, dtype=float))
-        final.create_dataset("velocity", data=np.asarray(result.final_velocity, dtype=float))
-        final.create_dataset("bonded", data=np.asarray(result.final_bonded).astype(np.uint8))
-        if result.final_plastic is not None:
-            plastic = final.create_group("plastic")
-            for name, value in result.final_plastic.items():
-                plastic.create_dataset(name, data=np.asarray(value, dtype=float))
-                plastic[name].attrs["unit"] = STATE_UNITS[name]
+        final.create_dataset("position", data=data.final_position)
+        final.create_dataset("velocity", data=data.final_velocity)
+        final.create_dataset("bonded", data=data.final_bonded.astype(np.uint8))
+        if data.final_plastic:
+            _write_fields(final.create_group("plastic"), data.final_plastic, STATE_UNITS)
 
         blade = f.create_group("blade")
-        blade.attrs["tip"] = np.asarray(result.blade_tip, dtype=float)
-        blade.attrs["direction"] = np.asarray(result.blade_direction, dtype=float)
-        blade.attrs["normal"] = np.asarray(result.blade_normal, dtype=float)
-        blade.attrs["edge_length"] = float(result.edge_length)
-
-        if result.tensile is not None:
-            test = f.create_group("tensile")
-            for name, value in _fields(result.tensile).items():
-                if np.ndim(value) >= 1:
-                    test.create_dataset(name, data=np.asarray(value, dtype=float))
-                else:
-                    test.attrs[name] = float(value)
+        for name, value in data.blade.items():
+            blade.attrs[name] = value
+        if data.tensile:
+            _write_fields(f.create_group("tensile"), data.tensile, TENSILE_UNITS)
 
         run = f.create_group("run")
-        run.attrs["effects"] = _strings(list(result.effects))
-        for name, value in _run_metadata(result).items():
-            run.attrs[name] = value
-        if result.interlayer_broken_fraction is not None:  # [layers]: Sec. 3.7.3
-            run.attrs["interlayer_broken_fraction"] = float(result.interlayer_broken_fraction)
-            run.attrs["interlayer_broken_by_interface"] = np.asarray(
-                result.interlayer_broken_by_interface, dtype=np.float64)
+        run.attrs["effects"] = _strings(data.run["effects"])
+        for name, value in data.run.items():
+            if name != "effects":
+                run.attrs[name] = value
     return path
 
 
@@ -408,7 +494,8 @@ def _read_run(f: h5py.File, path: Path) -> RunData:
     analysis: dict[str, Any] = {k: _plain(v) for k, v in f["analysis"].attrs.items()}
     for name, dataset in f["analysis"].items():
         analysis[name] = dataset[()]
-    scene = json.loads(_plain(f["scene"].attrs["json"]))
+    scene = ResolvedScene(json.loads(_plain(f["scene"].attrs["json"])))
+    given = f["scene"].attrs.get("given_json")
     blade = {k: _plain(v) for k, v in f["blade"].attrs.items()}
     run = {k: _plain(v) for k, v in f["run"].attrs.items()}
     run["effects"] = list(run.get("effects", []))
@@ -436,11 +523,28 @@ def _read_run(f: h5py.File, path: Path) -> RunData:
         tensile=tensile,
         final_plastic=final_plastic,
         properties=properties,
+        given_scene=json.loads(_plain(given)) if given is not None else None,
+        summary=_read_summary(path.parent / "summary.json"),
         path=path,
     )
 
 
+def _read_summary(path: Path) -> dict[str, Any] | None:
+    """A run folder's summary.json, None where there is none or it is not a JSON object."""
+    try:
+        digest = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return digest if isinstance(digest, dict) else None
+
+
 # --------------------------------------------------------------------------- summary
+
+
+def simulated_time(result: RunResult) -> float:
+    """The time the creping stage reached (s): its duration, or less where the whole web
+    had debonded first (or the run was stopped)."""
+    return float(result.steps * result.time_step)
 
 
 EXPLOSION_FRACTION = 0.25
@@ -459,6 +563,7 @@ def summary(result: RunResult, analysis: object | None) -> dict[str, Any]:
         particles=int(result.particles),
         steps=int(result.steps),
         duration=float(scene.numerics.duration),
+        simulated_time=simulated_time(result),
         time_step=float(result.time_step),
         stability_limit=float(result.stability_limit),
         wall_time=float(result.wall_time),
@@ -487,6 +592,9 @@ def summary(result: RunResult, analysis: object | None) -> dict[str, Any]:
     values["crepe_periods"] = crepe_periods(fields.get("profile_s"), wavelength)
     values["crepe_formed"] = crepe_formed(values.get("amplitude", math.nan),
                                           float(scene.web.thickness))
+    values["fold_height"] = profile_fold_height(fields)
+    values["folds_without_period"] = folds_without_period(
+        wavelength, values["fold_height"], float(scene.web.thickness))
     if result.tensile is not None:
         values.update(
             stretch=float(result.tensile.stretch),
@@ -515,6 +623,30 @@ def crepe_periods(profile_s: np.ndarray | None, wavelength: float) -> float:
     return float(profile_s[-1] - profile_s[0]) / wavelength
 
 
+def profile_fold_height(analysis: Mapping[str, Any]) -> float:
+    """:func:`~crepe_model.analysis.fold_height` of an analysis's final profile (nan if none)."""
+    from .analysis import fold_height
+
+    s, z = analysis.get("profile_s"), analysis.get("profile_z")
+    if s is None or z is None:
+        return math.nan
+    return fold_height(np.asarray(s, dtype=float), np.asarray(z, dtype=float))
+
+
+def folds_without_period(wavelength: float | None, height: float, thickness: float) -> bool:
+    """Whether the profile has no crepe wavelength although its folds are tall enough for a
+    crepe (:func:`crepe_formed`'s criterion): they are further apart than the search window
+    of 1.5 periods in the profile allows, not absent."""
+    no_wavelength = wavelength is None or not math.isfinite(wavelength)
+    return bool(no_wavelength and crepe_formed(height, thickness))
+
+
+FOLDS_WITHOUT_PERIOD = ("the folds are tall (fold_height), but further apart than a period "
+                        "the final profile can tell (the wavelength is searched down to 1.5 "
+                        "periods in it): a longer web or run would show their wavelength")
+"""Why a profile with tall folds has no wavelength (summary, notes, spectrum.png)."""
+
+
 def crepe_formed(amplitude: float, thickness: float) -> bool:
     """Whether the profile holds a crepe: an amplitude of at least NO_CREPE_AMPLITUDE of the
     web's thickness (the CrepingUnit's criterion); a smaller one is noise on a flat sheet."""
@@ -524,12 +656,14 @@ def crepe_formed(amplitude: float, thickness: float) -> bool:
 
 
 SUMMARY_UNITS = {  # the headline numbers of a run: summary key -> (display unit, per SI unit)
+    "simulated_time": ("us", 1e6),
     "creping_force_mean": ("N/m", 1.0),
     "creping_force_max": ("N/m", 1.0),
     "wavelength": ("mm", 1e3),
     "amplitude": ("mm", 1e3),
+    "fold_height": ("mm", 1e3),
     "delamination_length_max": ("mm", 1e3),
-    "energy_balance_error": ("% of the work done", 1e2),
+    "energy_balance_error": ("% of the work done + the initial stored energy", 1e2),
     "particle_steps_per_second": ("particle-steps/s", 1.0),
     "stretch": ("%", 1e2),
     "initial_modulus": ("MPa", 1e-6),
@@ -560,14 +694,29 @@ def headline(digest: Mapping[str, Any]) -> list[str]:
         else:
             shown = str(value).lower()
         lines.append(f"  {key:28s} {shown}")
+    if digest.get("folds_without_period"):
+        lines.append(f"  note: no wavelength, yet no flat sheet: {FOLDS_WITHOUT_PERIOD}")
     if digest.get("wavelength") is not None and digest.get("crepe_formed") is False:
         lines.append("  note: the amplitude is below a quarter of the web's thickness: that "
                      "is noise on a flat sheet, not a crepe (crepe_formed false)")
+    lines += ended_early_note(digest)
     periods = digest.get("crepe_periods")
     if periods is not None and periods < SURE_PERIODS:
         lines.append(f"  note: the final profile holds {periods:.2g} periods of this wavelength; "
                      "a longer web or run makes it surer")
     return lines
+
+
+def ended_early_note(digest: Mapping[str, Any]) -> list[str]:
+    """A note when a finished run's creping stage ended before its duration: the whole web
+    had debonded (a failed or stopped run says why it ended itself)."""
+    reached, duration = digest.get("simulated_time"), digest.get("duration")
+    if reached is None or duration is None or "error" in digest or "interrupted" in digest:
+        return []
+    if reached >= duration * (1.0 - 1e-9):
+        return []
+    return [f"  note: creping ended at {reached * 1e6:.4g} us of the {duration * 1e6:.4g} us "
+            "duration: the whole web had debonded (simulated_time)"]
 
 
 def write_atomically(path: Path, text: str) -> None:

@@ -20,14 +20,13 @@ import math
 import numbers
 import re
 import tomllib
-import warnings
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from crepe_model.errors import SceneError
+from crepe_model.errors import SceneError, warn
 from crepe_model.units import (
     ANGLE,
     DIMENSIONLESS,
@@ -54,6 +53,7 @@ __all__ = [
     "NumericsSpec",
     "PlasticitySpec",
     "ProcessSpec",
+    "ResolvedScene",
     "Scene",
     "SelfContactSpec",
     "TensileTestSpec",
@@ -199,7 +199,9 @@ class TensileTestSpec:
 
 @dataclass(frozen=True)
 class Scene:
-    """A fully resolved, validated scene. ``source`` is not part of equality."""
+    """A fully resolved, validated scene. ``source`` and ``given`` (the scene as the user
+    gave it: the raw nested dict after the overrides, before the defaults; None for one made
+    from a resolved dict) are not part of equality."""
 
     web: WebSpec
     adhesive: AdhesiveSpec
@@ -212,6 +214,7 @@ class Scene:
     basis_weight_variation: BasisWeightVariationSpec | None = None
     layers: LayersSpec | None = None
     source: str = field(default="<dict>", compare=False)
+    given: dict | None = field(default=None, compare=False, repr=False)
 
     @property
     def layer_count(self) -> int:
@@ -632,17 +635,26 @@ def scene_from_dict(
 ) -> Scene:
     """Validate and resolve a raw scene dict (as parsed from TOML) into a :class:`Scene`.
     ``in_si``: the numbers are SI by construction (a resolved scene, or one the library
-    builds from checked values), so none is warned of as a unit left out."""
+    builds from checked values), so none is warned of as a unit left out. Overrides of a
+    :class:`ResolvedScene` dict are refused: its derived defaults would stay stale."""
     if not isinstance(data, Mapping):
         raise SceneError(f"{source}: a scene must be a table of tables, got {format_value(data)}")
+    resolved = isinstance(data, ResolvedScene)
+    if resolved and overrides:
+        raise SceneError(
+            f"{source}: overrides {dict(overrides)} cannot be applied to a resolved scene dict "
+            "(its defaults, such as critical_separation = 0.01 h, are filled in and would not "
+            "follow); override the run's given_scene (crepe_model.load_run(DIR).given_scene) "
+            "or the scene file instead")
     data = plain(data)
-    loader = _Loader(source, warn_of_bare_numbers=not in_si)
+    loader = _Loader(source, warn_of_bare_numbers=not (in_si or resolved))
     for key, value in (overrides or {}).items():
         loader.apply_override(data, key, plain(value))
     loader.drop_replaced(data)
     loader.check_structure(data)
     values = loader.convert(data)
-    return loader.build_scene(values, data)
+    scene = loader.build_scene(values, data)
+    return scene if resolved else dataclasses.replace(scene, given=plain(data))
 
 
 def plain(value: object) -> object:
@@ -658,8 +670,15 @@ def plain(value: object) -> object:
     return copy.deepcopy(value)
 
 
-def resolved_dict(scene: Scene) -> dict[str, dict[str, float | int]]:
-    """Plain nested dict of the resolved scene (SI numbers, defaults filled, None omitted).
+class ResolvedScene(dict):
+    """A resolved scene dict (:func:`resolved_dict`, ``load_run(DIR).scene``): every default
+    filled in, so :func:`scene_from_dict` refuses overrides of it (a derived default such as
+    critical_separation = 0.01 h would not follow a new thickness)."""
+
+
+def resolved_dict(scene: Scene) -> ResolvedScene:
+    """Plain nested dict of the resolved scene (SI numbers, defaults filled, None omitted),
+    marked as a :class:`ResolvedScene`.
 
     ``scene_from_dict(resolved_dict(s)) == s`` holds for every loaded scene.
     """
@@ -675,7 +694,7 @@ def resolved_dict(scene: Scene) -> dict[str, dict[str, float | int]]:
         "layers": scene.layers,
         "numerics": scene.numerics,
     }
-    result: dict[str, dict[str, float | int]] = {}
+    result = ResolvedScene()
     for name, spec in tables.items():
         if spec is None:
             continue
@@ -949,7 +968,7 @@ class _Loader:
                 raise self.error(table, key, reason + _meant_with_unit(raw, spec), raw)
         untypical = untypical_bare_number(raw, value, spec) if self.warn_of_bare_numbers else None
         if untypical is not None:
-            warnings.warn(str(self.error(table, key, untypical, raw)), UserWarning, stacklevel=2)
+            warn(str(self.error(table, key, untypical, raw)))
         return value
 
     def _to_si(self, table: str, key: str, spec: Field, raw: object) -> float:
@@ -1048,12 +1067,11 @@ class _Loader:
         """A region as long as the web leaves the web at one basis weight (Sec. 4.3)."""
         if variation.length < web.length:
             return
-        warnings.warn(str(self.error(
+        warn(str(self.error(
             "basis_weight_variation", "length",
             f"not shorter than the web ([web] length = {shown_length(web.length)}): the whole "
             "web is one region, of one basis weight, not the mean basis weight around which the "
-            "regions alternate", raw["basis_weight_variation"]["length"])), UserWarning,
-            stacklevel=2)
+            "regions alternate", raw["basis_weight_variation"]["length"])))
 
     def _check_resolved(self, table: str, key: str, spacings: int, length: float, raw: dict,
                         web: WebSpec, numerics: NumericsSpec) -> None:

@@ -1,7 +1,6 @@
 """Run a scene: build the system, pick the step, drive the compiled loop, collect results."""
 
 import time as wallclock
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -13,8 +12,8 @@ from .effects.bending import apply_bending
 from .effects.interlayer import broken_fraction
 from .effects.plasticity import apply_plastic_axial, apply_plastic_bending, state_arrays
 from .effects.self_contact import apply_self_contact, grown
-from .energy import energy_balance, energy_balance_error, energy_balance_scale
-from .errors import InstabilityError, SimulationError, UserInterruptError
+from .energy import BALANCE_SCALE, energy_balance, energy_balance_error, energy_balance_scale
+from .errors import InstabilityError, SimulationError, UserInterruptError, warn
 from .integrator import (
     ENERGY_COLUMNS,
     Clock,
@@ -172,7 +171,8 @@ def collapse_message(system: ParticleSystem, clock: Clock, dt: float) -> str:
 
 
 ENERGY_GUARD = 0.05
-"""Largest energy-balance residual, as a fraction of the work done, before a run is stopped:
+"""Largest energy-balance residual, as a fraction of the work done plus the initial stored
+energy (:data:`crepe_model.energy.BALANCE_SCALE`), before a run is stopped:
 an explicit step that has become unstable somewhere can create energy without any particle
 reaching the blow-up speed."""
 
@@ -204,7 +204,7 @@ def check_energy(recorder, system: ParticleSystem, clock: Clock, dt: float,
     raise InstabilityError(
         f"energy balance broken at step {round(broken / dt)} (t = {broken:.6g} s, the first "
         f"record past {ENERGY_GUARD:.0%}; stopped at t = {clock.time[0]:.6g} s): the residual "
-        f"reached {error:.0%} of the work done, so the explicit step (time_step = {dt:.4g} s, "
+        f"reached {error:.0%} of {BALANCE_SCALE}, so the explicit step (time_step = {dt:.4g} s, "
         f"{dt / limit.limit:.0%} of the stability limit {limit.limit:.4g} s of the undeformed "
         f"web) has become unstable somewhere; the shortest link, {shortest} between particles "
         f"{i} and {j}{in_layer(system, i)} (at ({pos[i, 0]:.4g}, {pos[i, 1]:.4g}) m), is at "
@@ -291,10 +291,9 @@ def warn_of_records_below_the_step(numerics: NumericsSpec, dt: float, source: st
     """A record interval shorter than the step records every step: the force records are
     then per-step peaks, not interval means (creping_force_max changes meaning)."""
     if numerics.record_interval < dt * (1.0 - 1e-9):
-        warnings.warn(f"{source}: [numerics] record_interval = {numerics.record_interval:.4g} "
-                      f"s is shorter than the time step {dt:.4g} s: every step is recorded, "
-                      "and the force records are single steps, not interval means",
-                      stacklevel=2)
+        warn(f"{source}: [numerics] record_interval = {numerics.record_interval:.4g} s is "
+             f"shorter than the time step {dt:.4g} s: every step is recorded, and the force "
+             "records are single steps, not interval means")
 
 
 def first_chunk(n_steps: int, particles: int) -> int:
@@ -337,7 +336,7 @@ def drive(state: RunState, progress: Callable[[int, int], None] | None = None,
         # what was recorded up to the failure or the stop is kept, for the user to look at
         state.wall_time += wallclock.perf_counter() - started
         error = caught
-        if isinstance(caught, KeyboardInterrupt):
+        if not isinstance(caught, SimulationError | UserInterruptError):  # a bare Ctrl-C
             error = UserInterruptError(
                 f"interrupted at t = {clock.time[0]:.6g} s of {state.duration:.6g} s "
                 f"(step {int(clock.step[0])} of {state.n_steps})")
@@ -455,8 +454,8 @@ def creping_stage(scene: Scene, progress: Callable[[int, int], None] | None = No
             if (not restarts_after(error, numerics.time_step is not None)
                     or state.restarts == AUTO_RESTARTS):
                 raise
-            warnings.warn(f"{error}; restarting with time_step = {0.5 * state.clock.dt:.4g} "
-                          "s (automatic step halved)", RuntimeWarning, stacklevel=2)
+            warn(f"{error}; restarting with time_step = {0.5 * state.clock.dt:.4g} s "
+                 "(automatic step halved)", RuntimeWarning)
             restarts, state = state.restarts + 1, None
 
 
@@ -487,7 +486,7 @@ def run_scene(scene: Scene, progress: Callable[[int, int], None] | None = None,
             result.tensile = tensile_test(state.system, scene, report)
         except (SimulationError, KeyboardInterrupt) as caught:
             error = caught
-            if isinstance(caught, (KeyboardInterrupt, UserInterruptError)):
+            if isinstance(caught, KeyboardInterrupt):  # a UserInterruptError too
                 error = UserInterruptError(
                     f"interrupted during the tensile test: the creping run is complete (t = "
                     f"{result.time[-1]:.6g} s), the tensile test is not")

@@ -8,7 +8,6 @@ the blade tip (x = 0) and moving at V_in. Property arrays are per particle and p
 bonds of eq. 3.7 (Sec. 3.7).
 """
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,7 +21,7 @@ from .effects.reel import Reel, make_reel
 from .effects.relaxation import BackgroundDamping
 from .effects.self_contact import SelfContact, make_self_contact
 from .effects.walls import Blade, Yankee, blade_geometry, make_blade
-from .errors import SceneError
+from .errors import SceneError, warn
 from .inhomogeneity import (
     adhesion_profile,
     basis_weight_profile,
@@ -272,11 +271,11 @@ def warn_about_the_duration(scene: Scene) -> None:
     us = lambda seconds: f"{seconds * 1e6:.4g} us"  # noqa: E731
     run = f"[numerics] duration = {us(duration)}"
     if gap >= speed * duration:
-        warnings.warn(
+        warn(
             f"{scene.source}: [blade] initial_gap = {gap * 1e6:.4g} um: the web reaches the "
             f"blade only at t = initial_gap / yankee_speed = {us(gap / speed)}, not before the "
             f"end of the run ({run}), so nothing is creped; give initial_gap < "
-            f"{speed * duration * 1e6:.4g} um or a longer duration", stacklevel=2)
+            f"{speed * duration * 1e6:.4g} um or a longer duration")
 
 
 def build_creping_system(scene: Scene) -> ParticleSystem:

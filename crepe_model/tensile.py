@@ -30,7 +30,6 @@ import copy
 import os
 import threading
 import time
-import warnings
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -42,7 +41,7 @@ from .effects.bending import make_bending_triples
 from .effects.plasticity import Plasticity
 from .effects.relaxation import BackgroundDamping
 from .effects.self_contact import make_self_contact
-from .errors import SimulationError, UserInterruptError
+from .errors import SimulationError, UserInterruptError, warn
 from .integrator import Particles
 from .scene import Scene
 from .simulate import internal_forces, run_system
@@ -97,12 +96,12 @@ def warn_of_a_partial_sheet(start: int, particles: int, scene: Scene) -> None:
     if start == 0:
         return
     creping = (scene.web.length + scene.blade.initial_gap) / scene.process.yankee_speed
-    warnings.warn(
+    warn(
         f"{scene.source}: the tensile test pulls only the {particles - start} of {particles} "
         f"particles that debonded by the end of creping ([numerics] duration = "
         f"{scene.numerics.duration:.4g} s); the whole web takes about {creping:.3g} s "
         "((length + initial_gap) / yankee_speed) and more to leave the Yankee",
-        RuntimeWarning, stacklevel=2)
+        RuntimeWarning)
 
 
 def slice_plasticity(plastic: Plasticity, start: int, stop: int) -> Plasticity:
@@ -309,11 +308,11 @@ def warn_unless_at_rest(residual: float, relaxation: float, dt: float, source: s
     chunk = relaxation / MAX_RELAXATIONS
     short = (f"; it is shorter than the step, {dt:.3g} s, so nothing relaxed" if chunk < dt
              else "")
-    warnings.warn(
+    warn(
         f"{source}: the creped sheet was not at rest after {relaxation:.3g} s of relaxation (its "
         f"kinetic energy was {residual:.2g} of its peak, above {STILL_MOVING:g}); the test pulls "
         f"it moving. Raise [tensile_test] relaxation_time ({chunk:.3g} s, repeated "
-        f"{MAX_RELAXATIONS} times){short}", RuntimeWarning, stacklevel=2)
+        f"{MAX_RELAXATIONS} times){short}", RuntimeWarning)
 
 
 PULL_THREADS = "CREPE_MODEL_PULL_THREADS"

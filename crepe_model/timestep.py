@@ -13,7 +13,6 @@ speed from crossing more than a quarter of the self-contact distance per step. A
 energy balance breaks down is stopped (:mod:`crepe_model.simulate`).
 """
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,7 +22,7 @@ from .effects.bending import bending_stiffness_rows
 from .effects.cohesive import cohesive_stiffness_rows
 from .effects.interlayer import interlayer_stiffness_rows
 from .effects.self_contact import self_contact_stiffness_rows
-from .errors import SimulationError
+from .errors import SceneError, warn
 from .system import ParticleSystem
 
 SAFETY = 0.7
@@ -127,21 +126,21 @@ def automatic_step(system: ParticleSystem) -> tuple[float, str]:
 def choose_time_step(system: ParticleSystem, requested: float | None,
                      source: str = "") -> tuple[float, StepLimit]:
     """The step to run: SAFETY x limit for ``None`` ("auto"), else ``requested`` if stable
-    (a SimulationError naming the scene file ``source`` if not)."""
+    (a SceneError naming the scene file ``source`` if not: the run is refused before its
+    first step)."""
     limit = stability_limit(system)
     if requested is None:
         return automatic_step(system)[0], limit
     if requested > limit.limit:
-        raise SimulationError(
+        raise SceneError(
             f"{source + ': ' if source else ''}[numerics] time_step = {requested:.4g} s is "
             f"above the stability limit {limit.limit:.4g} s of this scene (set {limit.where}); "
             f"use a step below the limit or time_step = \"auto\" ({SAFETY} x limit)"
         )
     if requested > NEAR_LIMIT * limit.limit:
-        warnings.warn(
+        warn(
             f"{source + ': ' if source else ''}[numerics] time_step = {requested:.4g} s is "
             f"{requested / limit.limit:.0%} of the stability limit {limit.limit:.4g} s of the "
             f"initial state: links shortened at the blade lower it as the crepe forms, and a "
-            f"run this close to it can go unstable (\"auto\" takes {SAFETY} x limit)",
-            stacklevel=2)
+            f"run this close to it can go unstable (\"auto\" takes {SAFETY} x limit)")
     return requested, limit

@@ -7,7 +7,7 @@ import pytest
 from conftest import creping_dict
 
 from crepe_model.analysis import self_crossings
-from crepe_model.errors import SimulationError
+from crepe_model.errors import SceneError, SimulationError
 from crepe_model.results import energy_balance_error
 from crepe_model.scene import scene_from_dict
 from crepe_model.simulate import run_scene
@@ -70,7 +70,7 @@ def test_unsafe_time_step_is_refused_before_running(small_scene):
     system = build_creping_system(small_scene)
     limit = stability_limit(system).limit
     data = creping_dict(time_step=1.5 * limit)
-    with pytest.raises(SimulationError, match="stability limit"):
+    with pytest.raises(SceneError, match="stability limit"):  # was a SimulationError
         run_scene(scene_from_dict(data))
 
 

@@ -132,12 +132,12 @@ def bond_state(bonds, pos):
 def test_a_step_too_long_for_stiff_bonds_names_the_bonds():
     """The refusal named only the limit; a user who set an absurd bond stiffness was told to
     take a smaller step."""
-    from crepe_model.errors import SimulationError
+    from crepe_model.errors import SceneError
 
     data = copy.deepcopy(THREE_LAYERS)
     data["layers"] = {"bond_stiffness": 1e15}
     data["numerics"]["time_step"] = "1 ns"
-    with pytest.raises(SimulationError, match=r"^<dict>: \[numerics\] time_step = 1e-09 s is "
+    with pytest.raises(SceneError, match=r"^<dict>: \[numerics\] time_step = 1e-09 s is "
                        r"above the stability limit .* by the inter-layer bonds \(\[layers\] "
                        r"bond_stiffness\)"):
         run_scene(scene_from_dict(data))

@@ -13,6 +13,7 @@ import pytest
 from PIL import Image
 
 from crepe_model import plots
+from crepe_model.errors import CrepeError
 from crepe_model.results import (
     RUN_FILE,
     energy_balance,
@@ -391,3 +392,115 @@ def test_a_wavelength_of_noise_is_not_called_a_crepe() -> None:
     assert lines[-1].startswith("  note: the amplitude is below a quarter of the web's")
     assert not any("note" in line for line in headline(
         {"wavelength": 1e-3, "amplitude": 1e-4, "crepe_formed": True}))
+
+
+def test_a_fresh_run_converts_in_memory_to_what_its_file_reads_back(tmp_path: Path) -> None:
+    from crepe_model.api import Run
+    from crepe_model.results import as_run_data
+
+    result, analysis = make_result(), make_analysis()
+    result.tensile = make_tensile()
+    digest = summary(result, analysis)
+    save_run(result, analysis, tmp_path)
+    write_summary(digest, tmp_path / "summary.json")
+    saved, fresh = load_run(tmp_path), as_run_data(Run(result, analysis, digest))
+    assert fresh.path is None and saved.summary == fresh.summary == json.loads(
+        (tmp_path / "summary.json").read_text())
+    for name in ("observables", "energies", "analysis", "scene", "blade", "run", "tensile",
+                 "properties", "final_plastic"):
+        a, b = getattr(saved, name), getattr(fresh, name)
+        assert a.keys() == b.keys(), name
+        for key in a:
+            np.testing.assert_array_equal(a[key], b[key], err_msg=f"{name}[{key}]")
+            assert type(a[key]) is type(b[key]), f"{name}[{key}]"
+    for name in ("time", "snapshot_time", "snapshot_position", "snapshot_bonded",
+                 "final_position", "final_velocity", "final_bonded"):
+        np.testing.assert_array_equal(getattr(saved, name), getattr(fresh, name))
+    with pytest.raises(CrepeError, match="run = dict: expected a crepe_model.Run"):
+        plots.plot_energy({}, tmp_path)
+
+
+def make_tensile() -> SimpleNamespace:
+    """Stand-in for a ``TensileResult``."""
+    strain = np.linspace(0.0, 0.2, 30)
+    position = np.column_stack([np.linspace(0.0, 1e-3, 11), np.zeros(11)])
+    return SimpleNamespace(
+        strain=strain, stress=9e6 * (strain / 0.2) ** 2 + 1e5, stretch=0.2,
+        initial_modulus=5e6, inflection_strain=math.nan, relaxed_position=position,
+        stretched_position=position * 1.2, residual_kinetic_fraction=1e-5,
+        relaxation_time=1e-4, relaxation_wall_time=1.0, wall_time=2.0, pulling_speed=1.0,
+        rate_extrapolated=True, quasi_static_change=0.01)
+
+
+def test_every_dataset_of_the_records_names_its_unit(tmp_path: Path) -> None:
+    result = make_result()
+    result.tensile = make_tensile()
+    save_run(result, make_analysis(), tmp_path)
+    with h5py.File(tmp_path / RUN_FILE) as f:
+        for name, element in f["observables"].items():
+            expected = "J" if name.startswith("energy_") else (
+                "m" if name == "delamination_length" else "N m-1")
+            assert element["value"].attrs["unit"] == expected, name
+            assert element["time"].attrs["unit"] == "s", name
+        assert {name: f["analysis"][name].attrs["unit"] for name in f["analysis"]} == {
+            "profile_s": "m", "profile_z": "m", "wavenumber": "m-1", "spectrum": "m"}
+        assert {name: f["tensile"][name].attrs["unit"] for name in f["tensile"]} == {
+            "strain": "1", "stress": "Pa", "relaxed_position": "m", "stretched_position": "m"}
+
+
+def test_the_readme_documents_the_energy_ledger_and_the_balance_scale() -> None:
+    from crepe_model.integrator import ENERGY_ROLES
+    from crepe_model.results import headline
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    rows = {line.split("|")[1].strip(" `"): line.split("|")[2].strip()
+            for line in readme.splitlines() if line.startswith("| `") and line.count("|") >= 5}
+    for column, role in ENERGY_ROLES.items():
+        assert rows.get(column) == role, column
+    shown = headline({"energy_balance_error": 0.01})[0]
+    assert "initial stored energy" in shown  # not "% of the work done": kinetic counts too
+
+
+def test_plotting_into_a_folder_removes_another_run_s_figures(tmp_path: Path) -> None:
+    (tmp_path / "tensile.png").write_bytes(b"an earlier run's test")
+    (tmp_path / "notes.png").write_bytes(b"the user's own")
+    save_run(make_result(), make_analysis(), tmp_path)
+    drawn = plots.plot_all(load_run(tmp_path), tmp_path)
+    assert not (tmp_path / "tensile.png").exists()  # this run has no tensile test
+    assert (tmp_path / "notes.png").exists()  # not a figure plot_all draws
+    assert all(path.exists() for path in drawn)
+
+
+def test_tall_folds_too_far_apart_for_a_period_are_not_called_no_crepe(tmp_path) -> None:
+    # Fig. 3.7 at creping ratio 0.1: folds of 0.1-0.17 mm, "no crepe formed"
+    from crepe_model.analysis import dominant_wave
+    from crepe_model.results import headline
+
+    s = np.arange(0.0, 3.45e-3, 20e-6)
+    z = 1.5e-4 * np.sin(np.pi * s / s[-1]) ** 2  # one fold as long as the profile
+    wavenumber, spectrum, wavelength, amplitude = dominant_wave(s, z)
+    assert math.isnan(wavelength)
+    analysis = SimpleNamespace(**{**vars(make_analysis(crepe=False)), "profile_s": s,
+                                  "profile_z": z, "wavenumber": wavenumber,
+                                  "spectrum": spectrum})
+    result = make_result()
+    digest = summary(result, analysis)
+    assert digest["crepe_formed"] is False and digest["wavelength"] is None  # as defined
+    assert digest["fold_height"] == pytest.approx(7.5e-5)
+    assert digest["folds_without_period"] is True
+    assert any("further apart than a period" in line for line in headline(digest))
+    save_run(result, analysis, tmp_path)
+    title = plots.no_wavelength_title(load_run(tmp_path))
+    assert title.startswith("no wavelength: folds 0.075 mm tall (1.5 h)")
+    flat = summary(result, make_analysis(crepe=False))
+    assert flat["folds_without_period"] is False
+
+
+def test_a_comparison_with_no_laboratory_file_is_refused(tmp_path: Path) -> None:
+    import crepe_model
+
+    save_run(make_result(), make_analysis(), tmp_path)  # it raised IndexError
+    for lab in ([], ()):
+        with pytest.raises(CrepeError, match=r"^lab = (\[\]|\(\)): expected at least one "
+                           "laboratory CSV file"):
+            crepe_model.compare_to_lab(tmp_path, lab)

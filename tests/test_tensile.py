@@ -222,8 +222,12 @@ def test_compare_finds_its_own_curve_identical(tested, tmp_path):
     assert set(figures) == {"initial_modulus", "stretch", "end_strain", "peak_load",
                             "inflection_strain"}
     inflection = figures.pop("inflection_strain")
-    for row in figures.values():
-        assert abs(row["relative_difference"]) < 1e-9
+    for name in ("initial_modulus", "stretch"):
+        assert abs(figures[name]["relative_difference"]) < 1e-9, name
+    for name in ("end_strain", "peak_load"):  # the stop load against a break: not compared
+        assert figures[name]["relative_difference"] is None
+        assert "stops at its stop load" in figures[name]["reason"]
+    assert "n/a*: not compared: the simulation stops at its stop load" in done.stdout
     # the run's own inflection (found after the grip's start-up) is the lab's, or neither has
     assert inflection["simulation"] == inflection["laboratory"]
     assert figures["stretch"]["simulation"] == pytest.approx(test.stretch)
@@ -246,7 +250,7 @@ def test_compare_to_lab_from_python_is_crepe_compare(tested, tmp_path):
     result = crepe_model.compare_to_lab(outcome, [lab])
     assert result["load"] == "stress" and result["specimens"] == [str(lab)]
     assert result["figures"]["stretch"]["simulation"] == pytest.approx(test.stretch)
-    for name in ("initial_modulus", "stretch", "end_strain", "peak_load"):
+    for name in ("initial_modulus", "stretch"):
         assert abs(result["figures"][name]["relative_difference"]) < 1e-9, name
     from crepe_model.compare import as_json
 
@@ -278,7 +282,10 @@ def test_compare_reads_a_tension_per_width_and_stops_at_the_break(tested, tmp_pa
                          test.strain[first - 1 : first + 1])
     assert figures["stretch"]["laboratory"] == pytest.approx(expected)
     assert figures["stretch"]["simulation"] == pytest.approx(test.stretch)
-    assert figures["peak_load"]["relative_difference"] == pytest.approx(-0.5)
+    # the simulation's peak is its stop load, the lab's its break: no relative difference
+    assert np.isnan(figures["peak_load"]["relative_difference"])
+    assert figures["peak_load"]["reason"] == figures["end_strain"]["reason"] is not None
+    assert figures["stretch"]["reason"] is None
 
 
 def test_compare_takes_the_mean_over_specimens(tested, tmp_path):
@@ -313,7 +320,7 @@ def test_compare_takes_the_mean_over_specimens(tested, tmp_path):
     peaks = np.array([0.9, 1.2, 1.1]) * test.stress[-1]
     assert peak["laboratory"] == pytest.approx(peaks.mean())
     assert peak["laboratory_std"] == pytest.approx(peaks.std(ddof=1))
-    assert peak["relative_difference"] == pytest.approx(test.stress[-1] / peaks.mean() - 1)
+    assert peak["relative_difference"] is None and "its break" in peak["reason"]
     assert (tmp_path / "c.png").stat().st_size > 0
 
 

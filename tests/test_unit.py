@@ -882,8 +882,6 @@ def test_the_declared_input_ranges_are_what_the_unit_takes_without_a_discard():
     assert unit.BY_NAME["yankee_speed"].declared_range == (0.0, None)
 
 
-@pytest.mark.xfail(strict=True, reason="needs unit_settings in crepe_model/cli.py to call "
-                   "unit.bare_number_warning (not this change's file to edit)")
 @pytest.mark.parametrize("command", ["eval", "table"])
 def test_unit_set_warns_of_a_bare_number_meant_in_the_display_unit(tmp_path, command):
     """--set basis_weight=20 was 20000 g/m2, taken silently (exit 0)."""

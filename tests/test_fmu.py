@@ -652,7 +652,8 @@ def test_cross_check_folder_reproduces_its_reference(fmu, tmp_path):
     reference = read_csv(folder / "CrepingUnit_ref.csv")
     result = build_fmu.simulate_cross_check(folder)
     assert validate_result(result, reference, stop_time=10.0) == 0
-    assert set(reference.dtype.names) == {"time", *fmu_hosts.OUTPUTS, "model_status"}
+    assert set(reference.dtype.names) == {"time", *fmu_hosts.OUTPUTS, "model_status",
+                                          "reel_status"}
     assert {int(s) for s in reference["model_status"]} >= {unit.CLAMPED}
     first_clamped = reference["time"][reference["model_status"] == unit.CLAMPED][0]
     assert f"`model_status` 2 from the output at t = {first_clamped:g} s on" in (

@@ -91,11 +91,14 @@ def as_scene(scene: Scene | str | Path | Mapping[str, object],
                          'to values, e.g. {"blade.angle": "90 deg"}')
     if isinstance(scene, Scene):
         if overrides:
+            given = ("the scene as it was given: run(scene.given, overrides)"
+                     if scene.given is not None else
+                     "a saved run's scene as it was given: run(load_run(DIR).given_scene, "
+                     "overrides)")
             raise SceneError(
                 f"{scene.source}: overrides {dict(overrides)} cannot be applied to a loaded "
                 "Scene (its defaults are already resolved); give the scene file or dict "
-                "instead, e.g. run('scene.toml', overrides), or the scene as it was given: "
-                "run(scene.given, overrides)")
+                f"instead, e.g. run('scene.toml', overrides), or {given}")
         return scene
     if isinstance(scene, Mapping):
         return scene_from_dict(scene, overrides=overrides)

@@ -283,7 +283,7 @@ def dry_run(sweep, out: Path) -> int:
     for number, (key, point) in enumerate(todo, 1):
         try:
             check = check_scene(sweep.scene(point))
-        except (UserInterruptError, KeyboardInterrupt) as error:
+        except KeyboardInterrupt as error:  # a UserInterruptError from the run, or Ctrl-C
             how = f": {error}" if isinstance(error, UserInterruptError) else "; nothing was written"
             raise UserInterruptError(f"dry run stopped at point {number} of {len(todo)} to run "
                                      f"({key}){how}") from None

@@ -396,7 +396,8 @@ def untypical_bare_number(raw: object, value: float, spec: Field) -> str | None:
         return None
     unit = typical.unit or si_unit(spec.dimension)
     scale = to_si(f"1 {unit}", spec.dimension, "unit")
-    reason = (f"a bare number is in {si_unit(spec.dimension)}, so this is "
+    bare = f"in {si_unit(spec.dimension)}" if si_unit(spec.dimension) else "a plain fraction"
+    reason = (f"a bare number is {bare}, so this is "
               f"{format_si(value, spec.dimension)}; it is usually "
               f"{typical.low / scale:g}-{typical.high / scale:g} {unit}")
     if typical.unit is not None and typical.low <= value * scale <= typical.high:

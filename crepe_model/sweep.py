@@ -44,13 +44,12 @@ import signal
 import statistics
 import time
 import uuid
-import warnings
 from collections.abc import Callable
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import CrepeError, SceneError, UserInterruptError
+from .errors import CrepeError, SceneError, UserInterruptError, warn
 from .results import code_hash, writable_directory, write_atomically
 from .scene import (
     SCHEMA,
@@ -536,10 +535,10 @@ def dask_completed(client, scheduler: str, futures):
                     "same command again")
             elif checked - with_worker > NO_WORKER_WAIT and not warned:
                 warned = True  # a batch or adaptive cluster's workers may still be queued
-                warnings.warn(f"--scheduler {scheduler}: no worker has joined the Dask cluster "
+                warn(f"--scheduler {scheduler}: no worker has joined the Dask cluster "
                               f"in {NO_WORKER_WAIT:g} s; the sweep waits for one (start one: "
                               f"dask worker {scheduler}; Ctrl-C stops the sweep, keeping its "
-                              "stored points)", stacklevel=2)
+                              "stored points)")
         if not finished:
             time.sleep(0.05)
 
@@ -563,8 +562,7 @@ def planned_points(sweep: Sweep, points_dir: Path) -> tuple[list[tuple[str, dict
         if all(key != k for k, _ in todo):  # two points may resolve to one scene
             todo.append((key, point))
     for problem, count in stale.items():
-        warnings.warn(f"{points_dir}: {count} stored point(s) {problem}: computing them again",
-                      stacklevel=2)
+        warn(f"{points_dir}: {count} stored point(s) {problem}: computing them again")
     return todo, done
 
 
@@ -598,8 +596,7 @@ def stored_point(path: Path) -> dict | None:
                 and isinstance(record.get("summary"), dict)):
             return record
         problem = "without its overrides and summary"
-    warnings.warn(f"{path}: a damaged stored point, {problem}: computing it again",
-                  stacklevel=2)
+    warn(f"{path}: a damaged stored point, {problem}: computing it again")
     return None
 
 
@@ -631,8 +628,8 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, scheduler: str | No
     try:
         lost = compute_points(sweep, todo, workers, scheduler, stored, failed)
         if lost:
-            warnings.warn(f"a sweep worker process died: running its {len(lost)} lost "
-                          "point(s) once more", stacklevel=2)
+            warn(f"a sweep worker process died: running its {len(lost)} lost "
+                          "point(s) once more")
             lost = compute_points(sweep, lost, workers, scheduler, stored, failed)
         failed += [(point, WORKER_DIED) for _, point in lost]
     except ClusterLostError as error:

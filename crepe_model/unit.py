@@ -314,17 +314,23 @@ def check_inputs(values: dict[str, float], window: dict[str, tuple[float, float]
 def bare_number_warning(name: str, raw: object, value: float) -> str | None:
     """Why a bare number set for the input or parameter ``name`` (read in SI, ``value``)
     looks like a unit left out (``yankee_speed=1500``: 1500 m/s), as a scene file warns of
-    one (:func:`crepe_model.scene.untypical_bare_number`), against the variable's range in
-    its display unit; None if ``raw`` has a unit, lies in that range or the variable has
-    no display unit."""
+    one (:func:`crepe_model.scene.untypical_bare_number`): outside the variable's valid
+    range, where the same number in its display unit lies inside it; None otherwise (a value
+    with a unit, one in the range, one that would be off the range in either unit, or a
+    variable without a display unit)."""
     from .cli import UNIT_DIMENSIONS
     from .scene import Field, Typical, untypical_bare_number
+    from .units import is_bare_number, to_si
 
     v = BY_NAME[name]
-    if not v.display_unit:
+    if not v.display_unit or not is_bare_number(raw):
+        return None
+    dimension = UNIT_DIMENSIONS[v.unit]
+    meant = float(raw) * to_si(f"1 {v.display_unit}", dimension, name)
+    if not v.minimum <= meant <= v.maximum:
         return None
     typical = Typical(v.minimum, v.maximum, v.display_unit)
-    return untypical_bare_number(raw, value, Field(UNIT_DIMENSIONS[v.unit], typical=typical))
+    return untypical_bare_number(raw, value, Field(dimension, typical=typical))
 
 
 def quantized(inputs: dict[str, float]) -> dict[str, float]:

@@ -11,6 +11,7 @@ A crash of the model can then never take the host down: the instance reports it 
 a new worker at the next evaluation.
 """
 
+import contextlib
 import json
 import os
 import subprocess
@@ -78,6 +79,11 @@ class Worker:
                 line = process.stdout.readline()
             except OSError:
                 line = ""
+            except BaseException:  # Ctrl-C while it ran: its reply would answer the next
+                process.kill()  # request, so the worker goes, and the next one starts anew
+                process.wait()
+                del self.processes[package_root]
+                raise
             if not line:
                 code = process.wait()
                 del self.processes[package_root]
@@ -109,7 +115,13 @@ def serve() -> None:
     from . import integrator
     from .unit import evaluate
 
-    for line in sys.stdin:
+    with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C of the host's terminal: it goes
+        answer(sys.stdin, replies, evaluate, integrator)
+
+
+def answer(requests, replies, evaluate, integrator) -> None:
+    """Reply to each request until stdin closes."""
+    for line in requests:
         request = json.loads(line)
         try:
             response, formed = evaluate(request["inputs"], request["material"],

@@ -11,7 +11,6 @@ with the bare damage front.
 """
 
 import math
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -23,7 +22,7 @@ from .effects.bending import make_bending_triples
 from .effects.cohesive import make_cohesive_links
 from .effects.plasticity import make_plasticity
 from .effects.relaxation import BackgroundDamping
-from .errors import CrepeError
+from .errors import CrepeError, warn
 from .integrator import Particles
 from .scene import SCHEMA, SUBLAYERS_MAX, Scene, scene_from_dict, untypical_bare_number
 from .simulate import internal_forces, run_scene, run_system
@@ -118,7 +117,7 @@ class Parameter:
         table, key = self.scene_key.rsplit(".", 1)
         reason = untypical_bare_number(raw, value, SCHEMA[table].fields[key])
         if reason is not None:
-            warnings.warn(f"--param {name}={raw}: {reason}", UserWarning, stacklevel=3)
+            warn(f"--param {name}={raw}: {reason}")
 
     def problem(self, value: float) -> str | None:
         """Why ``value`` is refused, or None."""

@@ -53,7 +53,7 @@ def fmu_origin(resources: Path, table_file: str) -> dict:
     (:func:`crepe_model.unit.unit_origin`)."""
     try:
         code = json.loads((resources / ORIGIN_FILE).read_text())
-    except OSError:  # not an FMU's resources: the code is hashed here
+    except (OSError, ValueError):  # not an FMU's resources (or damaged): hashed here
         code = None
     return unit_origin(table_file, code, fmu_guid(resources))
 

@@ -2,6 +2,7 @@
 with overrides, Ctrl-C in a loop, plots of a fresh run, errors by their names."""
 
 import json
+import re
 import warnings
 from contextlib import contextmanager
 from pathlib import Path
@@ -147,3 +148,11 @@ def test_the_package_s_warnings_point_at_the_caller():
         crepe_model.load_scene(FIG3_7, {"web.density": 0.5})  # a bare 0.5: in kg/m3
     assert caught and all(Path(w.filename) == Path(__file__) for w in caught), \
         [(w.filename, w.lineno) for w in caught]
+
+
+def test_overrides_of_a_scene_made_from_a_resolved_one_point_at_the_given_scene():
+    scene = scene_from_dict(resolved_dict(load_scene(FIG3_7)))
+    assert scene.given is None
+    with pytest.raises(crepe_model.SceneError, match=re.escape(
+            "run(load_run(DIR).given_scene, overrides)")):
+        crepe_model.run(scene, {"web.thickness": "60 um"})

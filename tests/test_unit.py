@@ -865,6 +865,19 @@ def test_a_bare_number_set_in_the_display_unit_is_warned_of(name, raw, meant):
     assert unit.bare_number_warning(name, repr(v.start), v.start) is None  # typical SI
 
 
+@pytest.mark.parametrize("name, raw", [("yankee_speed", "14"), ("basis_weight", "0.03"),
+                                       ("creping_ratio", "0.1"), ("creping_angle", "1.2")])
+def test_a_bare_si_number_near_the_range_is_not_taken_for_a_unit_left_out(name, raw):
+    """A value just off the valid range in SI, and off it in the display unit too, is no
+    unit left out: it was warned of as one (yankee_speed=14: "usually 900-3000 m/min")."""
+    assert unit.bare_number_warning(name, raw, float(raw)) is None
+
+
+def test_a_bare_fraction_is_named_so():
+    assert "a bare number is a plain fraction, so this is 25" in unit.bare_number_warning(
+        "creping_ratio", "25", 25.0)
+
+
 def test_the_declared_input_ranges_are_what_the_unit_takes_without_a_discard():
     """min/max were the clamping box (900-3000 m/min): a strict master refused a stop."""
     for name in unit.INPUTS:
@@ -891,3 +904,36 @@ def test_unit_set_warns_of_a_bare_number_meant_in_the_display_unit(tmp_path, com
     done = crepe("unit", command, "--set", setting, *extra)
     meant = '"20 g/m2"' if command == "eval" else '"2000 MPa"'
     assert f"warning: --set {setting}:" in done.stderr and meant in done.stderr, done.stderr
+
+
+def test_a_worker_interrupted_during_an_evaluation_is_dropped(monkeypatch, tmp_path):
+    """Ctrl-C while the host waited for a reply left the worker registered, its reply
+    pending: it would have answered the next request with this one's outputs."""
+    import io
+
+    from crepe_model import unit_worker
+
+    class Interrupted:
+        killed = False
+        stdin = io.StringIO()
+
+        class stdout:  # noqa: N801 (the pipe's attribute name)
+            @staticmethod
+            def readline() -> str:
+                raise KeyboardInterrupt
+
+        def poll(self) -> int | None:
+            return -9 if self.killed else None
+
+        def kill(self) -> None:
+            self.killed = True
+
+        def wait(self) -> int:
+            return -9
+
+    worker, process, root = unit_worker.Worker(), Interrupted(), str(tmp_path)
+    worker.processes[root] = process
+    monkeypatch.setattr(worker, "start", lambda root: pytest.fail("no new worker here"))
+    with pytest.raises(KeyboardInterrupt):
+        worker.evaluate({}, {}, 1, package_root=root)
+    assert process.killed and root not in worker.processes

@@ -191,3 +191,13 @@ def test_help_shows_the_whole_docstring_and_explains_every_argument(script):
     assert " ".join(docstring.split()) in " ".join(done.stdout.split())
     parser = load_study(script.stem).parser()
     assert [a.dest for a in parser._actions if not a.help] == []
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--nodes", "243"], ["--nodes 243", "243 nodes (0 to 242)"]),
+    (["--nodes", "-1"], ["--nodes", "-1"]),
+    (["--table", "missing.json"], ["missing.json", "cannot read a response table"])])
+def test_table_nodes_refuses_nodes_or_a_table_it_cannot_check(tmp_path, args, words):
+    line = error_line(study("table_nodes", *args, "--work-dir", tmp_path))
+    for word in words:
+        assert word in line

@@ -536,9 +536,9 @@ def dask_completed(client, scheduler: str, futures):
             elif checked - with_worker > NO_WORKER_WAIT and not warned:
                 warned = True  # a batch or adaptive cluster's workers may still be queued
                 warn(f"--scheduler {scheduler}: no worker has joined the Dask cluster "
-                              f"in {NO_WORKER_WAIT:g} s; the sweep waits for one (start one: "
-                              f"dask worker {scheduler}; Ctrl-C stops the sweep, keeping its "
-                              "stored points)")
+                     f"in {NO_WORKER_WAIT:g} s; the sweep waits for one (start one: "
+                     f"dask worker {scheduler}; Ctrl-C stops the sweep, keeping its "
+                     "stored points)")
         if not finished:
             time.sleep(0.05)
 
@@ -629,7 +629,7 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, scheduler: str | No
         lost = compute_points(sweep, todo, workers, scheduler, stored, failed)
         if lost:
             warn(f"a sweep worker process died: running its {len(lost)} lost "
-                          "point(s) once more")
+                 "point(s) once more")
             lost = compute_points(sweep, lost, workers, scheduler, stored, failed)
         failed += [(point, WORKER_DIED) for _, point in lost]
     except ClusterLostError as error:

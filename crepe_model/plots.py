@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import functools
 import math
+import textwrap
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,6 +30,7 @@ from matplotlib.ticker import MaxNLocator
 from .compare import STRESS, fit_rise
 from .integrator import ENERGY_ROLES
 from .results import (
+    FOLDS_WITHOUT_PERIOD,
     RunData,
     as_run_data,
     energy_balance,
@@ -390,9 +392,8 @@ def no_wavelength_title(data: RunData) -> str:
     thickness = float(data.scene.get("web", {}).get("thickness", math.nan))
     if not folds_without_period(None, height, thickness):
         return "no crepe formed: no dominant wavelength within the profile"
-    return (f"no wavelength: folds {height * MM:.2g} mm tall ({height / thickness:.2g} h), but "
-            "further apart than 1.5 periods\nin this profile (the search window): a longer "
-            "web or run would show their wavelength")
+    return textwrap.fill(f"no wavelength: folds {height * MM:.2g} mm tall "
+                         f"({height / thickness:.2g} h): {FOLDS_WITHOUT_PERIOD}", 100)
 
 
 ROLE_STYLES = {"stored": "-", "dissipated": "--", "work": ":", "internal": "-."}

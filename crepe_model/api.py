@@ -116,21 +116,30 @@ system (an unstable time step, the records' memory) come first, alone."""
 @contextmanager
 def progress_bar(scene: Scene, label: str) -> Iterator[Callable[[int, int], None]]:
     """A tqdm bar over steps (simulated time, particle-steps per second, ETA): yields the
-    ``progress`` callback for :func:`~crepe_model.simulate.run_scene`. A run refused before its
-    first step leaves no empty bar behind: the bar shows from BAR_DELAY on."""
+    ``progress`` callback for :func:`~crepe_model.simulate.run_scene`. The bar is made at the
+    first update from BAR_DELAY on: a run refused before its first step leaves no empty bar
+    behind, and a line written before the bar (a warning, an error) is not drawn after one."""
+    import time
+
     from tqdm import tqdm
 
-    bar = tqdm(total=1, unit="step", desc=label, mininterval=1.0, dynamic_ncols=True,
-               delay=BAR_DELAY)
+    opened = time.perf_counter()
+    bars: list[tqdm] = []
     n = scene.particle_count
     duration_us = scene.numerics.duration * 1e6
-    start: list[float] = []  # (steps, elapsed, steps planned) at the first update
+    start: list[float] = []  # (steps, time, steps planned) at the first update
 
     def update(done: int, total: int) -> None:
-        elapsed = bar.format_dict["elapsed"]
+        now = time.perf_counter()
         if not start or total > start[2]:  # compile time excluded from the rate; a run
-            start[:] = (done, elapsed, total)  # restarted at a smaller step starts again
-        span = elapsed - start[1]
+            start[:] = (done, now, total)  # restarted at a smaller step starts again
+        if not bars:
+            if now - opened < BAR_DELAY:
+                return
+            bars.append(tqdm(total=total, unit="step", desc=label, mininterval=1.0,
+                             dynamic_ncols=True))
+        bar = bars[0]
+        span = now - start[1]
         rate = (done - start[0]) * n / span if span > 0 else 0.0
         early = total < start[2]  # creping ended before the duration: the whole web debonded
         bar.total = total
@@ -145,8 +154,8 @@ def progress_bar(scene: Scene, label: str) -> Iterator[Callable[[int, int], None
     try:
         yield update
     finally:
-        bar.leave = bar.n > 0
-        bar.close()
+        for bar in bars:
+            bar.close()
 
 
 def save_partial_run(error: SimulationError | UserInterruptError, out_dir: Path) -> str:

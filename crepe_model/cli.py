@@ -280,28 +280,31 @@ def dry_run(sweep, out: Path) -> int:
 
     todo, done = planned_points(sweep, out / "points")
     creping, failed = 0.0, 0
-    for number, (key, point) in enumerate(todo, 1):
-        try:
-            check = check_scene(sweep.scene(point))
-        except KeyboardInterrupt as error:  # a UserInterruptError from the run, or Ctrl-C
-            how = f": {error}" if isinstance(error, UserInterruptError) else "; nothing was written"
-            raise UserInterruptError(f"dry run stopped at point {number} of {len(todo)} to run "
-                                     f"({key}){how}") from None
-        except CrepeError as error:  # this point cannot run; the others are still listed
-            failed += 1
-            print(f"to run  {key}  {json.dumps(point)}  refused: {error}")
-            continue
-        if check.refusal is not None:
-            failed += 1
-            print(f"to run  {key}  {json.dumps(point)}  refused: {check.refusal}")
-            continue
-        if check.failure is not None:
-            failed += 1
-            print(f"to run  {key}  {json.dumps(point)}  calibration run failed: "
-                  f"{calibration_failure(check)}")
-            continue
-        creping += check.creping_wall_time
-        print(f"to run  {key}  {json.dumps(point)}  creping about {check.creping_wall_time:.3g} s")
+    number, key = 0, ""
+    try:
+        for number, (key, point) in enumerate(todo, 1):  # noqa: B007 (named when stopped)
+            try:
+                check = check_scene(sweep.scene(point))
+            except CrepeError as error:  # this point cannot run; the others are still listed
+                failed += 1
+                print(f"to run  {key}  {json.dumps(point)}  refused: {error}")
+                continue
+            if check.refusal is not None:
+                failed += 1
+                print(f"to run  {key}  {json.dumps(point)}  refused: {check.refusal}")
+                continue
+            if check.failure is not None:
+                failed += 1
+                print(f"to run  {key}  {json.dumps(point)}  calibration run failed: "
+                      f"{calibration_failure(check)}")
+                continue
+            creping += check.creping_wall_time
+            print(f"to run  {key}  {json.dumps(point)}  creping about "
+                  f"{check.creping_wall_time:.3g} s")
+    except KeyboardInterrupt as error:  # a UserInterruptError from the run, or Ctrl-C
+        how = f": {error}" if isinstance(error, UserInterruptError) else "; nothing was written"
+        raise UserInterruptError(f"dry run stopped at point {number} of {len(todo)} to run "
+                                 f"({key}){how}") from None
     for key, record in done.items():
         print(f"stored  {key}  {json.dumps(record['overrides'])}")
     tensile = ("; the tensile tests are not estimated"
@@ -887,8 +890,11 @@ def main(argv: list[str] | None = None) -> int:
 
 def run_command(command: Callable[[], int | None]) -> int:
     """Run a command (the CLI's, or a study script's ``main``): user errors print one line
-    and give status 2; Ctrl-C (130) and SIGTERM (143) stop it keeping what was computed."""
+    and give status 2; Ctrl-C (130) and SIGTERM (143) stop it keeping what was computed.
+    Standard output goes out line by line, into a pipe too (``crepe sweep --dry-run | tee``)."""
     warnings.showwarning = show_warning
+    if callable(getattr(sys.stdout, "reconfigure", None)):
+        sys.stdout.reconfigure(line_buffering=True)
     previous = signal.signal(signal.SIGTERM, stop_like_ctrl_c)
     try:
         return command() or 0

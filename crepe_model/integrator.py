@@ -8,7 +8,7 @@ time), so a scene pays only for the effects it uses.
 Order within a step: explicit forces at (r^t, v^t) from axial links, bending, cohesive zone,
 inter-layer bonds (3.7) and self-contact (2.15); the reel condition; then one pass over the
 particles:
-v^{t+dt} = v^t + dt f/m (2.16, 2.17), the implicit wall contacts (Yankee, blade) correct
+v^{t+dt} = v^t + dt f/m (2.16, 2.17), the implicit blade contact (2.11) corrects
 v^{t+dt}, r^{t+dt} = r^t + dt v^{t+dt} (2.18).
 """
 
@@ -19,6 +19,7 @@ import numpy as np
 from .effects import ledger
 from .effects.axial import apply_axial, axial_energy
 from .effects.bending import apply_bending, bending_energy
+from .effects.blade import blade_contact, blade_energy
 from .effects.cohesive import apply_cohesive, cohesive_energy
 from .effects.compiled import kernel, loop_kernel
 from .effects.interlayer import apply_interlayer, interlayer_energy
@@ -26,12 +27,11 @@ from .effects.plasticity import apply_plastic_axial, apply_plastic_bending, plas
 from .effects.reel import apply_reel
 from .effects.relaxation import apply_background_damping
 from .effects.self_contact import OVERFLOW, apply_self_contact, self_contact_energy
-from .effects.walls import blade_contact, wall_energy, yankee_contact
 
 Particles = namedtuple("Particles", "pos vel force mass free")
 Particles.__doc__ = """Positions and velocities (N, 2), force buffer (N, 2), masses (N,), and
 free (N, 2) uint8: 0 for a velocity component that is prescribed (clamps, grips, the reel);
-walls act only on particles free in both directions."""
+the blade acts only on particles free in both directions."""
 
 Clock = namedtuple("Clock", "dt time step fault speed_limit width")
 Clock.__doc__ = """dt (s); time (1,), step (1,) counters; fault (2,) [particle, step];
@@ -67,7 +67,7 @@ ENERGY_ROLES = {
                      "dissipated_interlayer"), "dissipated"),
     **dict.fromkeys(("work_substrate", "work_prescribed", "work_wall_normal"), "work"),
     "work_plastic": "internal",  # the plastic stresses' work, split into stored and dissipated
-    # the penalty energy k d^2/2 of the implicit wall contacts: their exact work on the web is
+    # the penalty energy k d^2/2 of the implicit blade contact: its exact work on the web is
     # booked in work_wall_normal, so counting this as stored too would count it twice
     "wall_stored": "internal",
 }
@@ -119,21 +119,13 @@ def kinetic_energy(particles):
 
 
 @kernel
-def record(
-    recorder, clock, particles, axial, bending, cohesive, yankee, blade, contact, plastic,
-    bonds, acc,
+def measure_energies(
+    energies, time, particles, axial, bending, cohesive, blade, contact, plastic, bonds, acc,
 ):
-    """Append one row of time series: interval-mean and peak force, delamination, energies."""
-    row = recorder.count[0]
-    if row >= recorder.time.size:
-        return
+    """Fill ``energies`` (one row of :data:`ENERGY_COLUMNS`, J) from the state at ``time``
+    and the ledger's integrated columns ``acc``."""
+    energies[:] = 0.0
     pos = particles.pos
-    recorder.time[row] = clock.time[0]
-    steps = max(recorder.interval[2], 1.0)
-    recorder.creping_force[row] = recorder.interval[0] / steps / clock.width
-    recorder.creping_force_peak[row] = recorder.interval[1] / clock.width
-    recorder.interval[:] = 0.0
-    energies = recorder.energies[row]
     energies[0] = kinetic_energy(particles)
     if plastic is None:
         energies[1] = axial_energy(axial, pos)
@@ -143,21 +135,38 @@ def record(
         energies[1], energies[2] = plastic_stored_energy(plastic)
         energies[7] = acc[ledger.WORK_PLASTIC] - energies[1] - energies[2]
     if cohesive is not None:
-        stored, fractured = cohesive_energy(cohesive, pos, clock.time[0])
-        energies[3] = stored
-        energies[4] = fractured
-        debonded = 0.0
-        for k in range(cohesive.particle.size):
-            if cohesive.broken[k]:
-                debonded += cohesive.area[k]
-        recorder.delamination_length[row] = debonded / clock.width
-    energies[5] = wall_energy(yankee, blade, pos, particles.free)
+        energies[3], energies[4] = cohesive_energy(cohesive, pos, time)
+    if blade is not None:
+        energies[5] = blade_energy(blade, pos, particles.free)
     if contact is not None:
         energies[6] = self_contact_energy(contact, pos)
     if bonds is not None:
         energies[8] = interlayer_energy(bonds, pos)
     for k in range(ledger.SIZE):
         energies[len(STORED_COLUMNS) + k] = acc[k]
+
+
+@kernel
+def record(
+    recorder, clock, particles, axial, bending, cohesive, blade, contact, plastic, bonds, acc,
+):
+    """Append one row of time series: interval-mean and peak force, delamination, energies."""
+    row = recorder.count[0]
+    if row >= recorder.time.size:
+        return
+    recorder.time[row] = clock.time[0]
+    steps = max(recorder.interval[2], 1.0)
+    recorder.creping_force[row] = recorder.interval[0] / steps / clock.width
+    recorder.creping_force_peak[row] = recorder.interval[1] / clock.width
+    recorder.interval[:] = 0.0
+    measure_energies(recorder.energies[row], clock.time[0], particles, axial, bending,
+                     cohesive, blade, contact, plastic, bonds, acc)
+    if cohesive is not None:
+        debonded = 0.0
+        for k in range(cohesive.particle.size):
+            if cohesive.broken[k]:
+                debonded += cohesive.area[k]
+        recorder.delamination_length[row] = debonded / clock.width
     recorder.count[0] = row + 1
 
 
@@ -177,7 +186,7 @@ def snapshot(recorder, clock, particles, cohesive):
 
 
 @kernel
-def integrate_particles(particles, yankee, blade, recorder, acc, dt, speed_limit):
+def integrate_particles(particles, blade, recorder, acc, dt, speed_limit):
     """Eqs. 2.16-2.18 per particle: v += dt f/m, wall contacts on v, r += dt v; the force
     buffer is cleared for the next step. Prescribed velocity components are kept and book
     the work of their constraint force -f. Returns the index of a blown-up particle or -1."""
@@ -186,10 +195,9 @@ def integrate_particles(particles, yankee, blade, recorder, acc, dt, speed_limit
     force = particles.force
     limit2 = speed_limit * speed_limit
     prescribed_power = 0.0
-    wall_work = 0.0
+    blade_work = 0.0
     friction_loss = 0.0
     push = 0.0
-    yankee_depth = 0.0
     blade_depth = 0.0
     for i in range(pos.shape[0]):
         if particles.free[i, 0] and particles.free[i, 1]:
@@ -197,14 +205,10 @@ def integrate_particles(particles, yankee, blade, recorder, acc, dt, speed_limit
             vel[i, 1] += dt * force[i, 1] / particles.mass[i]
             if not (vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1] < limit2):
                 return i
-            if yankee is not None:
-                work, depth = yankee_contact(yankee, i, pos, vel, particles.mass, dt)
-                wall_work += work
-                yankee_depth = max(yankee_depth, depth)
             if blade is not None:
                 fx, work, lost, depth = blade_contact(blade, i, pos, vel, particles.mass, dt)
                 push -= fx
-                wall_work += work
+                blade_work += work
                 friction_loss += lost
                 blade_depth = max(blade_depth, depth)
         else:
@@ -218,10 +222,8 @@ def integrate_particles(particles, yankee, blade, recorder, acc, dt, speed_limit
         force[i, 0] = 0.0
         force[i, 1] = 0.0
     acc[ledger.WORK_PRESCRIBED] += prescribed_power * dt
-    acc[ledger.WORK_WALL_NORMAL] += wall_work
+    acc[ledger.WORK_WALL_NORMAL] += blade_work
     acc[ledger.DISSIPATED_FRICTION] += friction_loss
-    if yankee is not None and yankee_depth > yankee.max_penetration[0]:
-        yankee.max_penetration[0] = yankee_depth
     if blade is not None and blade_depth > blade.max_penetration[0]:
         blade.max_penetration[0] = blade_depth
     recorder.interval[0] += push
@@ -232,8 +234,8 @@ def integrate_particles(particles, yankee, blade, recorder, acc, dt, speed_limit
 
 @loop_kernel
 def advance(
-    n_steps, clock, particles, axial, bending, cohesive, yankee, blade, contact, reel,
-    background, plastic, bonds, recorder, acc,
+    n_steps, clock, particles, axial, bending, cohesive, blade, contact, reel, background,
+    plastic, bonds, recorder, acc,
 ):
     """Run up to n_steps steps; returns RUNNING, BLOWN_UP, NEIGHBOUR_OVERFLOW or
     LINK_COLLAPSED (clock.fault then holds the particle or link and the step)."""
@@ -270,8 +272,7 @@ def advance(
                 return NEIGHBOUR_OVERFLOW
         if reel is not None and cohesive is not None:
             apply_reel(reel, cohesive, vel, particles.free)
-        blown = integrate_particles(particles, yankee, blade, recorder, acc, dt,
-                                    clock.speed_limit)
+        blown = integrate_particles(particles, blade, recorder, acc, dt, clock.speed_limit)
         if blown >= 0:
             clock.fault[0] = blown
             clock.fault[1] = clock.step[0]
@@ -280,8 +281,8 @@ def advance(
         clock.step[0] += 1
         clock.time[0] = clock.step[0] * dt
         if clock.step[0] % recorder.record_every == 0:
-            record(recorder, clock, particles, axial, bending, cohesive, yankee, blade, contact,
-                   plastic, bonds, acc)
+            record(recorder, clock, particles, axial, bending, cohesive, blade, contact, plastic,
+                   bonds, acc)
         if clock.step[0] % recorder.snapshot_every == 0:
             snapshot(recorder, clock, particles, cohesive)
     return RUNNING

@@ -174,22 +174,30 @@ ENERGY_GUARD = 0.05
 """Largest energy-balance residual, as a fraction of the work done plus the initial stored
 energy (:data:`crepe_model.energy.BALANCE_SCALE`), before a run is stopped:
 an explicit step that has become unstable somewhere can create energy without any particle
-reaching the blow-up speed."""
+reaching the blow-up speed. Checked at the end of every chunk of compiled steps (at most
+CHUNK_SECONDS of wall time and 1/CHUNKS of the run), whatever the record interval."""
 
 
-def check_energy(recorder, system: ParticleSystem, clock: Clock, dt: float,
-                 limit: StepLimit) -> None:
+def check_energy(state: "RunState", now: np.ndarray) -> None:
     """Stop the run when its energy balance has broken down, saying when (the first record
-    past the guard), where (the shortest link and its particles) and why."""
+    past the guard: the state at the check is recorded when it is the first), where (the
+    shortest link and its particles) and why. ``now`` is a row of ENERGY_COLUMNS to measure
+    the present state into."""
+    system, recorder, clock, dt = state.system, state.recorder, state.clock, state.clock.dt
+    integrator.measure_energies(now, clock.time[0], *system.recorded_args(), state.acc)
     rows = int(recorder.count[0])
-    if rows < 2:
+    energies = {name: np.append(recorder.energies[:rows, k], now[k])
+                for k, name in enumerate(ENERGY_COLUMNS)}
+    if energy_balance_error(energies) <= ENERGY_GUARD:
         return
+    if recorder.time[rows - 1] < clock.time[0]:  # kept with the records, for the user
+        integrator.record(recorder, clock, *system.recorded_args(), state.acc)
+        rows = int(recorder.count[0])
     energies = {name: recorder.energies[:rows, k] for k, name in enumerate(ENERGY_COLUMNS)}
     error = energy_balance_error(energies)
-    if error <= ENERGY_GUARD:
-        return
     residual = np.abs(energy_balance(energies)) / energy_balance_scale(energies)
     broken = float(recorder.time[int(np.argmax(~(residual <= ENERGY_GUARD)))])  # or NaN
+    limit = state.limit
     pos = system.particles.pos
     first, second = system.axial.first, system.axial.second
     ratios = np.hypot(*(pos[second] - pos[first]).T) / system.axial.rest_length
@@ -197,8 +205,8 @@ def check_energy(recorder, system: ParticleSystem, clock: Clock, dt: float,
     ratio = float(ratios[shortest])
     i, j = int(first[shortest]), int(second[shortest])
     lowered = ""
-    if ratio < 1.0:
-        compressed = stability_limit(system, ratio).limit
+    compressed = stability_limit(system, ratio).limit if ratio < 1.0 else limit.limit
+    if compressed < 0.99 * limit.limit:
         lowered = (f"; links that short would bring the limit down to {compressed:.4g} s (the "
                    "bending stiffness grows as (a0/l)^3 and its dashpots as a0/l)")
     raise InstabilityError(
@@ -277,9 +285,7 @@ def start_run(
     started = wallclock.perf_counter()
     advance(0, clock, *system.effect_args(), recorder, acc)
     compile_time = wallclock.perf_counter() - started
-    integrator.record(recorder, clock, system.particles, system.axial, system.bending,
-                      system.cohesive, system.yankee, system.blade, system.self_contact,
-                      system.plastic, system.bonds, acc)
+    integrator.record(recorder, clock, *system.recorded_args(), acc)
     integrator.snapshot(recorder, clock, system.particles, system.cohesive)
     chunk = first_chunk(n_steps, n)
     return RunState(system, scene, recorder, clock, acc, duration, n_steps, limit,
@@ -309,6 +315,7 @@ def drive(state: RunState, progress: Callable[[int, int], None] | None = None,
     as its ``partial``; one stopped with Ctrl-C (between chunks of compiled steps) raises
     UserInterruptError with the records up to the stop and the ``state`` to go on from."""
     system, clock, recorder, dt = state.system, state.clock, state.recorder, state.clock.dt
+    now = np.zeros(len(ENERGY_COLUMNS))  # the energies at the end of a chunk
     started = wallclock.perf_counter()
     try:
         while not state.finished:
@@ -325,7 +332,7 @@ def drive(state: RunState, progress: Callable[[int, int], None] | None = None,
                 raise InstabilityError(blow_up_message(system, clock, dt, state.limit))
             if status == integrator.LINK_COLLAPSED:
                 raise SimulationError(collapse_message(system, clock, dt))
-            check_energy(recorder, system, clock, dt, state.limit)
+            check_energy(state, now)
             if progress is not None:
                 progress(int(clock.step[0]), state.n_steps)
             if checkpoint is not None:
@@ -388,8 +395,8 @@ def collect_result(state: RunState) -> RunResult:
         blade_normal=blade.normal.copy() if blade is not None else np.array([-1.0, 0.0]),
         edge_length=blade.edge_length if blade is not None else 0.0,
         max_blade_penetration=float(blade.max_penetration[0]) if blade is not None else 0.0,
-        max_yankee_penetration=(float(system.yankee.max_penetration[0])
-                                if system.yankee is not None else 0.0),
+        max_yankee_penetration=(float(system.cohesive.max_penetration[0])
+                                if system.cohesive is not None else 0.0),
         min_self_contact_gap=float(contact.min_gap[0]) if contact is not None else 1.0,
         neighbour_rebuilds=int(contact.counts[2]) if contact is not None else 0,
         interlayer_broken_fraction=(broken_fraction(system.bonds)

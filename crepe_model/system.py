@@ -14,13 +14,13 @@ import numpy as np
 
 from .effects.axial import AxialLinks, make_axial_links
 from .effects.bending import BendingTriples, make_bending_triples
+from .effects.blade import Blade, blade_geometry, make_blade
 from .effects.cohesive import CohesiveLinks, make_cohesive_links
 from .effects.interlayer import InterlayerBonds, make_interlayer_bonds
 from .effects.plasticity import Plasticity, make_plasticity
 from .effects.reel import Reel, make_reel
 from .effects.relaxation import BackgroundDamping
 from .effects.self_contact import SelfContact, make_self_contact
-from .effects.walls import Blade, Yankee, blade_geometry, make_blade
 from .errors import SceneError, warn
 from .inhomogeneity import (
     adhesion_profile,
@@ -44,7 +44,6 @@ class ParticleSystem:
     axial: AxialLinks
     bending: BendingTriples | None
     cohesive: CohesiveLinks | None
-    yankee: Yankee | None
     blade: Blade | None
     self_contact: SelfContact | None
     reel: Reel | None
@@ -62,7 +61,7 @@ class ParticleSystem:
         """Names of the effects in the step, in the order they act."""
         present = {
             "axial": self.axial, "bending": self.bending, "cohesive_zone": self.cohesive,
-            "self_contact": self.self_contact, "yankee_contact": self.yankee,
+            "self_contact": self.self_contact,
             "blade_contact": self.blade, "creping_ratio": self.reel,
             "background_damping": self.background, "plasticity": self.plastic,
             "interlayer_bonds": self.bonds,
@@ -72,8 +71,16 @@ class ParticleSystem:
     def effect_args(self) -> tuple:
         """Positional effect arguments of :func:`crepe_model.integrator.advance`."""
         return (
-            self.particles, self.axial, self.bending, self.cohesive, self.yankee, self.blade,
+            self.particles, self.axial, self.bending, self.cohesive, self.blade,
             self.self_contact, self.reel, self.background, self.plastic, self.bonds,
+        )
+
+    def recorded_args(self) -> tuple:
+        """Positional effect arguments of :func:`crepe_model.integrator.record` and
+        :func:`crepe_model.integrator.measure_energies` (after the recorder or row)."""
+        return (
+            self.particles, self.axial, self.bending, self.cohesive, self.blade,
+            self.self_contact, self.plastic, self.bonds,
         )
 
 
@@ -327,7 +334,7 @@ def build_creping_system(scene: Scene) -> ParticleSystem:
         leading = np.arange(layers) * n + n - 1
         reel = make_reel(leading, n - 1, scene.process.reel_speed, blade.direction)
     return ParticleSystem(
-        particles, axial, bending, cohesive, None, blade,
+        particles, axial, bending, cohesive, blade,
         contact, reel, None, web_plasticity(scene, props, layers), np.full(total, a0), w,
         float(np.sqrt(props.youngs_modulus / props.density).max()), v_in,
         interlayer_bonds(scene, rest, n, layers), layers,

@@ -138,7 +138,7 @@ def cut_sheet(system: ParticleSystem, start: int, stop: int, friction: float) ->
     particles = Particles(p.pos[start:stop].copy(), np.zeros((n, 2)), np.zeros((n, 2)),
                           p.mass[start:stop].copy(), np.ones((n, 2), dtype=np.uint8))
     return ParticleSystem(
-        particles, axial, bending, None, None, None, contact, None, None,
+        particles, axial, bending, None, None, contact, None, None,
         slice_plasticity(system.plastic, start, stop), system.spacing[start:stop].copy(),
         system.width, system.wave_speed, 0.0,
     )

@@ -5,8 +5,8 @@ across it: bending, cohesive opening and self-contact) the Gershgorin row sums g
 stiffness K and a damping C bounding the largest eigenvalues of the linearised system. A
 damped oscillator under symplectic Euler is stable for dt < (2/omega)(sqrt(1+zeta^2) - zeta),
 omega = sqrt(K/m), zeta = C/(2 m omega) (2/omega for zeta = 0, 2m/C for zeta >> 1). The
-limit is the smallest over particles and directions. The blade and Yankee penalties are
-integrated implicitly (:mod:`crepe_model.effects.walls`) and do not limit the step.
+limit is the smallest over particles and directions. The blade penalty is integrated
+implicitly (:mod:`crepe_model.effects.blade`) and does not limit the step.
 ``time_step = "auto"`` takes SAFETY times the limit (for a plastic web, the limit with links
 shortened to PLASTIC_COMPRESSION a0), and also keeps a particle moving at the fastest web
 speed from crossing more than a quarter of the self-contact distance per step. A run whose

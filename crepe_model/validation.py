@@ -288,8 +288,7 @@ def buckle_system(p: dict[str, float]) -> tuple[ParticleSystem, float]:
     omega = (4.73 / (2.0 * b0)) ** 2 * np.sqrt(e_mod * h**2 / (12.0 * rho))
     system = ParticleSystem(
         Particles(pos, np.zeros((n, 2)), np.zeros((n, 2)), mass, free),
-        make_axial_links(*links), make_bending_triples(*triples), cohesive,
-        None, None, None, None,
+        make_axial_links(*links), make_bending_triples(*triples), cohesive, None, None, None,
         BackgroundDamping(omega), None, np.full(n, a0), 1.0, float(np.sqrt(e_mod / rho)), 0.0,
     )
     return system, omega
@@ -425,7 +424,7 @@ def cantilever_system(p: dict[str, float]) -> tuple[ParticleSystem, float]:
     system = ParticleSystem(
         Particles(pos, np.zeros((count, 2)), np.zeros((count, 2)), np.full(count, rho * h * a0),
                   free),
-        make_axial_links(*links), make_bending_triples(*triples), None, None, None, None, None,
+        make_axial_links(*links), make_bending_triples(*triples), None, None, None, None,
         BackgroundDamping(2.0 * omega), plastic, np.full(count, a0), 1.0,
         float(np.sqrt(e1 / rho)), 0.0,
     )

@@ -250,6 +250,18 @@ def test_the_progress_bar_follows_a_restart_at_a_smaller_step(monkeypatch, capsy
     assert "t=15.0/20 us" in shown and "30000/40000" in shown, shown
 
 
+def test_a_line_written_before_the_first_update_draws_no_bar(capsys):
+    """A warning written (above the bar) before the first update drew the delayed bar, which
+    was then never ended: the error of a run failing before its first update went on its
+    line."""
+    from crepe_model import api
+
+    scene = scene_from_dict(creping_dict(duration="20 us"))
+    with api.progress_bar(scene, "early"):
+        api.report_line("warning: a line before the first update")
+    assert capsys.readouterr().err == "warning: a line before the first update\n"
+
+
 def test_a_very_long_run_starts_with_a_chunk_that_answers_ctrl_c_soon():
     """A 0.2 s run's first chunk was 1e6 steps (minutes), so Ctrl-C and SIGTERM waited."""
     from crepe_model.simulate import CHUNKS, FIRST_CHUNK_PARTICLE_STEPS, first_chunk

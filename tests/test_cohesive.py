@@ -86,6 +86,16 @@ def test_compression_is_carried_reversibly():
     assert links.peak_n[0] == 0.0
 
 
+def test_the_deepest_penetration_into_the_yankee_is_kept():
+    """The summary's max_yankee_penetration read a Yankee wall that no scene builds (always
+    0); the web goes into the Yankee through the adhesive layer in compression."""
+    links = single_link()
+    traction(links, 0.0, -0.3 * CRITICAL)
+    traction(links, 0.0, -0.1 * CRITICAL)
+    traction(links, 0.0, 0.5 * CRITICAL)
+    assert links.max_penetration[0] == pytest.approx(0.3 * CRITICAL)
+
+
 def test_a_link_failing_with_one_mode_unloaded_books_the_work_done_on_it():
     """Shear past the peak traction, back half way along the secant, then open until the
     mixed-mode criterion fails the link: the fracture energy booked is the work done on it,

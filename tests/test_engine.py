@@ -1,5 +1,6 @@
 """The assembled engine on short runs: stability, conservation, contact, time-step safety."""
 
+import re
 import warnings
 
 import numpy as np
@@ -34,6 +35,13 @@ def test_blade_is_not_penetrated(small_run):
     depth = -(rel @ small_run.blade_normal)
     along = rel @ small_run.blade_direction
     assert np.all(depth[along <= small_run.edge_length] < 1e-3 * h)
+
+
+def test_the_deepest_yankee_penetration_is_reported(small_run):
+    """max_yankee_penetration was always 0 (it read a wall no scene builds)."""
+    deepest_seen = float(np.max(-small_run.snapshot_position[:, :, 1]))
+    assert 0.0 < deepest_seen <= small_run.max_yankee_penetration
+    assert small_run.max_yankee_penetration < small_run.scene.web.thickness
 
 
 def test_web_never_passes_through_itself(small_run):
@@ -87,20 +95,37 @@ def test_a_duration_that_creps_nothing_is_warned_about():
             build_creping_system(scene_from_dict(creping_dict(duration=duration)))
 
 
-def test_blow_up_stops_and_says_where():
-    # a step far beyond the limit with the check bypassed must be caught at once
+def unstable_run(guard: bool) -> SimulationError:
+    """A step three times the limit, with the time-step check bypassed."""
     scene = scene_from_dict(creping_dict(duration="2 us"))
     system = build_creping_system(scene)
     limit = stability_limit(system)
-    from crepe_model.simulate import run_system
+    from crepe_model import simulate
 
-    with pytest.raises(SimulationError, match=r"blow-up at step \d+ .*particle \d+") as caught:
-        run_system(system, scene, 2e-6, 3.0 * limit.limit, limit, 1e-7, 1e-6)
+    with pytest.MonkeyPatch.context() as patch:
+        if not guard:
+            patch.setattr(simulate, "ENERGY_GUARD", np.inf)
+        with pytest.raises(SimulationError) as caught:
+            simulate.run_system(system, scene, 2e-6, 3.0 * limit.limit, limit, 1e-7, 1e-6)
+    return caught.value
+
+
+def test_blow_up_stops_and_says_where():
+    # without the energy guard, the blow-up (a particle past the speed limit) is caught at once
+    error = unstable_run(guard=False)
+    assert re.search(r"blow-up at step \d+ .*particle \d+", str(error)), error
     # the records up to the blow-up are kept, finite, and end before the duration
-    partial = caught.value.partial
-    assert 0 < partial.steps < round(2e-6 / (3.0 * limit.limit))
+    partial = error.partial
+    assert 0 < partial.steps < round(2e-6 / partial.time_step)
     assert partial.time[-1] < 2e-6 and np.isfinite(partial.creping_force).all()
     assert np.isfinite(partial.snapshot_position).all()
+
+
+def test_the_energy_guard_stops_an_unstable_step_before_it_blows_up():
+    blown_up = unstable_run(guard=False).partial.steps
+    error = unstable_run(guard=True)
+    assert "energy balance broken" in str(error) and 0 < error.partial.steps <= blown_up
+    assert np.isfinite(error.partial.final_position).all()
 
 
 def test_the_records_do_not_depend_on_how_the_loop_is_chunked(monkeypatch):

@@ -142,6 +142,20 @@ def test_unstable_plastic_step_is_stopped_by_the_energy_guard():
     assert j == i + 1
 
 
+def test_the_energy_guard_does_not_wait_for_a_coarse_record():
+    """It read only the records: with one record per run, the scene above went on to its end
+    (20 us) before it was stopped, although it had broken down by 5 us."""
+    data = unstable_plastic_dict()
+    data["numerics"]["record_interval"] = data["numerics"]["duration"]
+    with pytest.raises(SimulationError, match="energy balance broken") as info:
+        run_scene(scene_from_dict(data))
+    stopped = float(re.search(r"stopped at t = (\S+) s", str(info.value)).group(1))
+    assert stopped < 0.5 * 20e-6
+    partial = info.value.partial
+    assert partial.time[-1] == pytest.approx(stopped)  # the state at the check is recorded
+    assert energy_balance_error(partial.energies) > 0.05
+
+
 def test_plastic_creping_conserves_energy():
     data = creping_dict(duration="20 us")
     data["web"]["plasticity"] = {"plastic_modulus": "20 MPa", "yield_stress": "1 MPa"}

@@ -177,12 +177,15 @@ def test_workers_are_refused_with_a_scheduler(tmp_path, command):
 
 
 def test_ctrl_c_in_a_dry_run_says_which_calibration_it_stopped(tmp_path):
-    sweep = make_sweep(tmp_path)  # 3001 particles: a calibration run of some seconds
-    sweep.write_text('base = "base.toml"\n[vary]\n"numerics.particles" = [3001, 3002]\n')
-    proc = start_crepe("sweep", sweep, "--dry-run", "-o", tmp_path / "out")
+    sweep = make_sweep(tmp_path)  # 3001 and 30001 particles: calibration runs of seconds
+    sweep.write_text('base = "base.toml"\n[vary]\n"numerics.particles" = [3001, 30001]\n')
+    # each line as it comes, into a pipe, without PYTHONUNBUFFERED (it came at the end)
+    quiet = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    proc = start_crepe("sweep", sweep, "--dry-run", "-o", tmp_path / "out", env=quiet)
     try:
         first = proc.stdout.readline()
         assert first.startswith("to run  "), proc.stderr.read()
+        time.sleep(0.5)  # the first point's line is printed whole
         proc.send_signal(signal.SIGINT)  # in the second point's calibration run
         stdout, stderr = proc.communicate(timeout=120)
     finally:

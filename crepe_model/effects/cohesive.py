@@ -24,11 +24,13 @@ CohesiveLinks = namedtuple(
     "CohesiveLinks",
     "particle node_start area strength critical_separation "
     "max_separation_n max_separation_t mode_I_energy mode_II_energy "
-    "peak_n peak_t broken broken_at_n broken_at_t substrate_velocity",
+    "peak_n peak_t broken broken_at_n broken_at_t substrate_velocity max_penetration",
 )
 CohesiveLinks.__doc__ = """Per bonded particle: node start (m), area w a0 (m2), sigma_c (Pa),
 delta_c (m), delta_m per mode (m), G_IC, G_IIC (N/m); state: largest separations reached (m),
-broken flag, separations at failure; substrate_velocity: length-1 array, V_in (m/s)."""
+broken flag, separations at failure; substrate_velocity: length-1 array, V_in (m/s);
+max_penetration: length-1 array, the deepest a particle has gone below the Yankee surface
+(m)."""
 
 
 def make_cohesive_links(
@@ -58,6 +60,7 @@ def make_cohesive_links(
         broken_at_n=np.zeros(n),
         broken_at_t=np.zeros(n),
         substrate_velocity=np.array([substrate_velocity], dtype=np.float64),
+        max_penetration=np.zeros(1),
     )
 
 
@@ -103,6 +106,8 @@ def apply_cohesive(links, pos, force, ledger_acc, time, dt):
         if sep_n < 0.0:
             # the adhesive layer squeezed between web and Yankee: bonded or not, reversible
             force[i, 1] -= strength * sep_n / critical * links.area[k]
+            if -sep_n > links.max_penetration[0]:
+                links.max_penetration[0] = -sep_n
         if links.broken[k]:
             continue
         sep_t = pos[i, 0] - (links.node_start[k, 0] + shift)

@@ -1,7 +1,8 @@
-"""Rigid-wall penalty contacts: the doctor blade (eq. 2.11, Coulomb friction, finite edge) and
-the Yankee surface (the substrate penalty of Sec. 2.2.3).
+"""The doctor blade: rigid-wall penalty contact, eq. 2.11, with Coulomb friction and a finite
+edge. (The Yankee surface pushes the web back through the adhesive layer in compression,
+:mod:`crepe_model.effects.cohesive`.)
 
-Both walls are rigid and each contact involves one particle, so the penalty normal force
+The blade is rigid and each contact involves one particle, so the penalty normal force
 k_c d_p is integrated implicitly (backward Euler on that particle's normal coordinate): the
 force is k_c times the penetration at the end of the step. The law is eq. 2.11 unchanged;
 the implicit treatment makes the stiff penalty (k_c = 1000 k_a by default) unconditionally
@@ -27,10 +28,6 @@ Blade.__doc__ = """Blade: tip (2,), face direction u (2,), normal n (2,), edge l
 k_c (N/m),
 mu_f, and a length-1 array recording the deepest penetration seen (m)."""
 
-Yankee = namedtuple("Yankee", "stiffness max_penetration")
-Yankee.__doc__ = """Yankee surface y = 0: penalty stiffness (N/m), deepest penetration seen (m)."""
-
-
 def blade_geometry(angle: float) -> tuple[np.ndarray, np.ndarray]:
     """Face direction u and pocket normal n for a creping angle delta (rad)."""
     direction = np.array([-np.cos(angle), np.sin(angle)])
@@ -54,17 +51,6 @@ def implicit_normal_force(stiffness, penetration, normal_velocity, mass, dt):
     if predicted <= 0.0:
         return 0.0
     return stiffness * predicted / (1.0 + stiffness * dt * dt / mass)
-
-
-@inline_kernel
-def yankee_contact(yankee, i, pos, vel, mass, dt):
-    """Frictionless Yankee penalty on particle i (after its explicit update); returns the
-    work of the normal force (J) and the penetration at the end of the step (m)."""
-    f_n = implicit_normal_force(yankee.stiffness, -pos[i, 1], vel[i, 1], mass[i], dt)
-    if f_n <= 0.0:
-        return 0.0, 0.0
-    vel[i, 1] += dt * f_n / mass[i]
-    return f_n * vel[i, 1] * dt, f_n / yankee.stiffness
 
 
 @inline_kernel
@@ -100,19 +86,16 @@ def blade_contact(blade, i, pos, vel, mass, dt):
 
 
 @kernel
-def wall_energy(yankee, blade, pos, free):
-    """Penalty energy k d^2 / 2 stored in the Yankee and blade contacts of free particles (J)."""
+def blade_energy(blade, pos, free):
+    """Penalty energy k_c d^2 / 2 stored in the blade contacts of free particles (J)."""
     energy = 0.0
     for i in range(pos.shape[0]):
         if not (free[i, 0] and free[i, 1]):
             continue
-        if yankee is not None and pos[i, 1] < 0.0:
-            energy += 0.5 * yankee.stiffness * pos[i, 1] ** 2
-        if blade is not None:
-            rx = pos[i, 0] - blade.tip[0]
-            ry = pos[i, 1] - blade.tip[1]
-            depth = -(rx * blade.normal[0] + ry * blade.normal[1])
-            along = rx * blade.direction[0] + ry * blade.direction[1]
-            if depth > 0.0 and along <= blade.edge_length:
-                energy += 0.5 * blade.stiffness * depth * depth
+        rx = pos[i, 0] - blade.tip[0]
+        ry = pos[i, 1] - blade.tip[1]
+        depth = -(rx * blade.normal[0] + ry * blade.normal[1])
+        along = rx * blade.direction[0] + ry * blade.direction[1]
+        if depth > 0.0 and along <= blade.edge_length:
+            energy += 0.5 * blade.stiffness * depth * depth
     return energy

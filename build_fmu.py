@@ -24,6 +24,21 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
+
+
+def not_a_checkout(root: Path) -> str | None:
+    """Why ``root`` is not a crepe_model source checkout to build from (None: it is)."""
+    missing = [name for name in ("pyproject.toml", "crepe_model/__init__.py")
+               if not (root / name).is_file()]
+    if not missing:
+        return None
+    return (f"{root}: no {' and no '.join(missing)}; build_fmu.py builds the FMUs from a source "
+            "checkout of crepe_model: run the one in the checkout")
+
+
+if __name__ == "__main__" and (refused := not_a_checkout(ROOT)):
+    print(f"error: {refused}", file=sys.stderr)
+    sys.exit(2)
 sys.path.insert(0, str(ROOT))
 
 from crepe_model.cli import Parser  # noqa: E402

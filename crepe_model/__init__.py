@@ -38,3 +38,8 @@ def __getattr__(name: str):
     if name not in _EXPORTS:
         raise AttributeError(f"module 'crepe_model' has no attribute {name!r}")
     return getattr(import_module(f".{_EXPORTS[name]}", __name__), name)
+
+
+def __dir__() -> list[str]:
+    """The module's names with the public ones not imported yet (``dir``, completion)."""
+    return sorted({*globals(), *__all__})

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 from .checkpoint import STOPPED_DIR
 from .errors import CrepeError, SceneError, SimulationError, UserInterruptError, retold
-from .scene import Scene, load_scene, scene_from_dict
+from .scene import Scene, check_overrides, load_scene, scene_from_dict
 
 if TYPE_CHECKING:
     from .analysis import CrepeAnalysis
@@ -86,9 +86,7 @@ def as_scene(scene: Scene | str | Path | Mapping[str, object],
     """A scene from a TOML file, a scene dict (the file's tables) or a loaded Scene, with
     ``overrides`` (dotted keys, numbers in SI or strings with a unit: ``{"blade.angle":
     "90 deg"}``) applied to a file or dict."""
-    if overrides is not None and not isinstance(overrides, Mapping):
-        raise SceneError(f"overrides = {overrides!r}: expected a mapping of dotted scene keys "
-                         'to values, e.g. {"blade.angle": "90 deg"}')
+    check_overrides(overrides)
     if isinstance(scene, Scene):
         if overrides:
             given = ("the scene as it was given: run(scene.given, overrides)"
@@ -161,16 +159,20 @@ def progress_bar(scene: Scene, label: str) -> Iterator[Callable[[int, int], None
 def save_partial_run(error: SimulationError | UserInterruptError, out_dir: Path) -> str:
     """Write what a failed or interrupted run computed to ``out_dir/failed`` or
     ``out_dir/interrupted`` (a good ``run.h5`` already in ``out_dir`` is left alone), with
-    its summary and the message; say where it is. An interrupted run's records are sound, so
-    they are analysed (profile, wavelength) as far as they go, and so are those of a run whose
-    tensile test failed after creping; a run that failed while creping is not analysed (its
-    last records may hold the blow-up)."""
+    its summary and the message; say where it is. The figures drawn there of a run saved
+    before are removed: they are not of these records. An interrupted run's records are
+    sound, so they are analysed (profile, wavelength) as far as they go, and so are those of a
+    run whose tensile test failed after creping; a run that failed while creping is not
+    analysed (its last records may hold the blow-up)."""
     from .analysis import analyse
+    from .plots import RUN_FIGURES
     from .results import save_run, summary, write_summary
 
     stopped = isinstance(error, UserInterruptError)
     where = out_dir / (STOPPED_DIR if stopped else FAILED_DIR)
     where.mkdir(parents=True, exist_ok=True)
+    for name in RUN_FIGURES:
+        (where / name).unlink(missing_ok=True)
     analysis = analyse(error.partial) if stopped or error.creping_complete else None
     h5 = save_run(error.partial, analysis, where)
     note = {"interrupted": str(error)} if stopped else {"error": str(error)}

@@ -2,7 +2,7 @@
 scene with and without self-contact and of the elasto-plastic creping stage of the Fig. 3.7
 scene, and where a step goes: each force effect's kernel timed alone, in a compiled loop, on a
 copy of the state the run left (a developed crepe), the rest of the step (particle update with
-the walls, reel, records) being what the whole step costs beyond them."""
+the blade, reel, records) being what the whole step costs beyond them."""
 
 import copy
 import time as wallclock

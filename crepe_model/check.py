@@ -15,11 +15,11 @@ from .memory import (
     record_bytes,
     system_bytes,
 )
-from .scene import INTEGER, SCHEMA, Scene, resolved_dict
+from .scene import HASHED_DIGITS, INTEGER, SCHEMA, Scene, resolved_dict
 from .simulate import AUTO_RESTARTS, restarts_after, run_system
 from .system import ParticleSystem, build_creping_system
 from .timestep import StepLimit, automatic_step, choose_time_step, stability_limit
-from .units import format_si
+from .units import DIMENSIONLESS, format_si
 
 MEMORY, STEP = "its memory", "its time step"
 """What a run is refused for (SceneCheck.refused_for): records that do not fit, or a given
@@ -66,6 +66,8 @@ def step_or_refusal(system: ParticleSystem,
     try:
         return (*choose_time_step(system, scene.numerics.time_step, scene.source), None)
     except SceneError as error:
+        if scene.numerics.time_step is None:  # the automatic step is refused: there is none
+            raise
         return scene.numerics.time_step, stability_limit(system), error
 
 
@@ -139,7 +141,12 @@ def resolved_lines(scene: Scene) -> list[str]:
                 if isinstance(value, dict):
                     continue
                 dimension = fields[key].dimension
-                shown = value if dimension in (INTEGER, "") else format_si(value, dimension)
+                if dimension == INTEGER:
+                    shown = value
+                elif dimension == DIMENSIONLESS:  # as hashed: 0.2, not 0.2000000000000001
+                    shown = f"{value:.{HASHED_DIGITS}g}"
+                else:
+                    shown = format_si(value, dimension)
                 lines.append(f"  {key} = {shown}")
             lines += [f'  {key} = "auto"' for key, field in fields.items()
                       if field.auto and key not in content]  # None in the scene: "auto"

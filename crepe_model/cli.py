@@ -239,10 +239,11 @@ def command_compare(args: argparse.Namespace) -> None:
     scale, unit = (1e-6, "MPa") if result["load"] == "stress" else (1.0, "N/m")
     shown = {"initial_modulus": (scale, unit), "stretch": (100.0, "%"),
              "end_strain": (100.0, "%"), "peak_load": (scale, unit),
-             "inflection_strain": (100.0, "%")}
+             "inflection_strain": (100.0, "%"), "stretch_from_zero_load": (100.0, "%")}
     count = len(result["specimens"])
     over = f"the mean of {count} specimens" if count > 1 else "one specimen"
-    print(f"{'':17s} {'simulation':>11s} {'laboratory':>11s} {'lab std':>9s} {'n':>3s} "
+    width = max(17, *map(len, result["figures"]))  # stretch_from_zero_load: a longer name
+    print(f"{'':{width}s} {'simulation':>11s} {'laboratory':>11s} {'lab std':>9s} {'n':>3s} "
           f"{'difference':>10s}  (laboratory: {over})")
     def cell(value: float, spec: str, width: int) -> str:
         return f"{value:{spec}}" if math.isfinite(value) else f"{'-':>{width}s}"
@@ -252,7 +253,7 @@ def command_compare(args: argparse.Namespace) -> None:
         factor, shown_unit = shown[name]
         difference = (f"{'n/a*':>10s}" if row.get("reason")
                       else cell(row['relative_difference'], '+10.1%', 10))
-        print(f"{name:17s} {cell(row['simulation'] * factor, '11.4g', 11)} "
+        print(f"{name:{width}s} {cell(row['simulation'] * factor, '11.4g', 11)} "
               f"{cell(row['laboratory'] * factor, '11.4g', 11)} "
               f"{cell(row['laboratory_std'] * factor, '9.3g', 9)} {row['specimens']:3d} "
               f"{difference}  {shown_unit}")
@@ -260,9 +261,11 @@ def command_compare(args: argparse.Namespace) -> None:
           "specimen, no std)")
     for reason in sorted(reasons):
         print(f"n/a*: not compared: {reason}")
-    print(f"stop load {result['stop_load'] * scale:.4g} {unit} (stop_stress_ratio x yield_stress"
-          f"{'' if result['load'] == 'stress' else ' x thickness'}): the stretch of both curves "
-          "is their strain at that load; end_strain is the strain at the highest load")
+    per_ratio = f"yield_stress{'' if result['load'] == 'stress' else ' x thickness'}"
+    print(f"stop load {result['stop_load'] * scale:.4g} {unit} (stop_stress_ratio x {per_ratio}"
+          "): the stretch of both curves is their strain at that load; end_strain is the strain "
+          "at the highest load")
+    print_compare_notes(result, scale, unit, per_ratio)
     if args.json:
         Path(args.json).write_text(json.dumps(as_json(result), indent=2))
         print(args.json)
@@ -270,6 +273,24 @@ def command_compare(args: argparse.Namespace) -> None:
         from .plots import plot_comparison
 
         print(plot_comparison(result, Path(args.plot)))
+
+
+def print_compare_notes(result: dict, scale: float, unit: str, per_ratio: str) -> None:
+    """``crepe compare``'s notes: a simulated curve that starts in compression, and the stop
+    ratio the laboratory's specimens reach where some break below the stop load."""
+    compressed = result["compressed_start"]
+    if compressed is not None:
+        start = compressed["start_load"] * scale
+        print(f"note: the simulated curve starts in compression ({start:.4g} {unit} at zero "
+              "strain, the relaxed sheet held at its ends) and reaches zero "
+              f"load at {compressed['zero_load_strain']:.2%} strain; its stretch counts from the "
+              "held length, the laboratory's from zero load: stretch_from_zero_load = (1 + "
+              "stretch) / (1 + zero-load strain) - 1 sets the two on one footing")
+    ratio = result["reachable_stop_ratio"]
+    if ratio is not None:
+        print(f"hint: a laboratory specimen breaks below the stop load, so it has no stretch; "
+              f"rerun with [tensile_test] stop_stress_ratio at most about {ratio:.3g} (the "
+              f"lowest specimen peak load / ({per_ratio}))")
 
 
 def dry_run(sweep, out: Path) -> int:
@@ -370,7 +391,7 @@ def command_bench(args: argparse.Namespace) -> None:
     ratio = rows["with self-contact"] / rows["without self-contact"]
     print(f"self-contact costs {ratio:.2f}x per particle-step")
     print("(indented, in ns/particle-step: each force effect timed alone on the state the best "
-          "run left, and the rest of the step: particle update with the walls, reel and "
+          "run left, and the rest of the step: particle update with the blade, reel and "
           "records, ~0 where the effects timed alone took as long as the whole step: timing "
           "noise; n = sublayers of the elasto-plastic web)")
 
@@ -716,13 +737,14 @@ def count(minimum: int) -> Callable[[str], int]:
 
 class ShowVersion(argparse.Action):
     """``--version``: the package's version, the hash of its compiled code (which keys the
-    kernel cache, checkpoints and response tables) and the versions it runs on, for a bug
-    report."""
+    kernel cache and response tables), the ``code_hash`` of all its modules (as summaries,
+    checkpoints and FMU states record it) and the versions it runs on, for a bug report."""
 
     def __init__(self, option_strings: list[str], dest: str, **kwargs) -> None:
         super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS,
-                         help="print the version, the compiled code's hash and the versions "
-                              "of Python, numpy and numba, and exit")
+                         help="print the version, the compiled code's hash, the code_hash "
+                              "runs record and the versions of Python, numpy and numba, and "
+                              "exit")
 
     def __call__(self, parser, namespace, values, option_string=None) -> None:
         import platform
@@ -733,9 +755,10 @@ class ShowVersion(argparse.Action):
         from . import __version__
         from .effects.compiled import source_tree_hash
 
-        print(f"crepe_model {__version__} (compiled code {source_tree_hash()}), Python "
-              f"{platform.python_version()}, numpy {numpy.__version__}, numba "
-              f"{numba.__version__}")
+        # code_hash as results.code_hash() gives it, without importing the kernels
+        print(f"crepe_model {__version__} (compiled code {source_tree_hash()}), code_hash "
+              f"{source_tree_hash(every_module=True)}, Python {platform.python_version()}, "
+              f"numpy {numpy.__version__}, numba {numba.__version__}")
         parser.exit()
 
 

@@ -26,6 +26,12 @@ decreases and then increases), by the noise-aware rule of
 start-up). A laboratory curve of more than LAB_BINS
 samples is first averaged into LAB_BINS strain bins.
 
+A simulated curve that starts in compression (the relaxed sheet held at its ends) counts its
+stretch from the held length, a laboratory's from zero load: the comparison then adds the
+stretch counted from zero load, (1 + stretch)/(1 + zero_load_strain) - 1
+(:func:`compressed_start`). A specimen that breaks below the run's stop load has no stretch:
+:func:`reachable_stop_ratio` gives the stop_stress_ratio it would reach.
+
 A grade is usually tested on several specimens (ISO 12625-4; the thesis's Fig. 5.4 repeats
 each test ten times): given several files, each figure of the simulation is set against the
 mean over the specimens, with their sample standard deviation.
@@ -43,7 +49,14 @@ from pathlib import Path
 import numpy as np
 
 from .errors import CrepeError, SceneError, warn
-from .tensile import FIT_RISE, inflection_strain, initial_modulus, stop_strain
+from .tensile import (
+    FIT_RISE,
+    inflection_strain,
+    initial_modulus,
+    stop_strain,
+    stretch_from_zero_load,
+    zero_load_strain,
+)
 from .units import DIMENSIONLESS, to_si
 
 STRESS = "[mass]/[length]/[time]**2"
@@ -294,6 +307,29 @@ def specimen_paths(lab_paths: str | Path | Sequence[str | Path]) -> list[str | P
     return paths
 
 
+def compressed_start(simulated: Curve, stretch: float) -> dict | None:
+    """Where the simulated curve starts in compression (the relaxed sheet held at its ends):
+    its load at zero strain, the strain at which the load reaches zero, and the stretch
+    counted from there, :func:`~crepe_model.tensile.stretch_from_zero_load`, as a
+    laboratory's specimen counts it; None for a curve that starts at or above zero."""
+    if simulated.load[0] >= 0.0:
+        return None
+    zero = zero_load_strain(simulated.strain, simulated.load)
+    return {"start_load": float(simulated.load[0]), "zero_load_strain": zero,
+            "stretch_from_zero_load": stretch_from_zero_load(stretch, zero)}
+
+
+def reachable_stop_ratio(lab_figures: list[CurveFigures], scene: dict,
+                         dimension: str) -> float | None:
+    """The largest stop_stress_ratio whose stop load every specimen reaches before its
+    break: the lowest specimen peak load over sigma_y (x h for a tension); None when every
+    specimen reaches the run's stop load."""
+    if all(math.isfinite(found.stretch) for found in lab_figures):
+        return None
+    per_ratio = as_load(scene["web"]["plasticity"]["yield_stress"], scene, dimension)
+    return min(found.peak_load for found in lab_figures) / per_ratio
+
+
 def compare(tensile: dict, scene: dict, lab_paths: str | Path | Sequence[str | Path]) -> dict:
     """Simulated and laboratory curves and their figures: each figure of the simulation
     against the mean over the laboratory's specimens (one CSV file each; the thesis's
@@ -310,9 +346,14 @@ def compare(tensile: dict, scene: dict, lab_paths: str | Path | Sequence[str | P
                              [getattr(found, name) for found in lab_figures],
                              NOT_COMPARABLE.get(name))
             for name in CurveFigures.__dataclass_fields__}
+    compressed = compressed_start(simulated, sim_figures.stretch)
+    if compressed is not None:  # the stretch from zero load, against the specimens' own
+        rows["stretch_from_zero_load"] = figure_row(
+            compressed["stretch_from_zero_load"], [found.stretch for found in lab_figures])
     return {"load": "stress" if dimension == STRESS else "tension", "stop_load": stop,
             "figures": rows, "simulated": simulated, "laboratory": labs,
-            "specimens": [str(path) for path in paths]}
+            "specimens": [str(path) for path in paths], "compressed_start": compressed,
+            "reachable_stop_ratio": reachable_stop_ratio(lab_figures, scene, dimension)}
 
 
 def _finite_or_none(value):
@@ -326,4 +367,6 @@ def as_json(result: dict) -> dict:
     figures = {name: {k: _finite_or_none(v) for k, v in row.items()}
                for name, row in result["figures"].items()}
     return {"load": result["load"], "stop_load": result["stop_load"],
-            "specimens": result["specimens"], "figures": figures}
+            "specimens": result["specimens"], "figures": figures,
+            "compressed_start": result["compressed_start"],
+            "reachable_stop_ratio": result["reachable_stop_ratio"]}

@@ -41,27 +41,64 @@ def fabric_height(x: np.ndarray, fabric: FormingFabricSpec) -> np.ndarray:
     return fabric.amplitude * (1.0 - np.cos(2.0 * np.pi * x / fabric.wavelength + fabric.phase))
 
 
+CHORD_SAMPLES = 64
+"""Points at which the chord is sampled over (x0, x0 + a0] to find its first crossing of a0."""
+
+
+def newton_on_fabric(x0: float, spacing: float, fabric: FormingFabricSpec) -> float:
+    """Newton on |P(x) - P(x0)| = a0 (chord ``spacing``) from x0 + a0: a root, behind x0 on
+    steep flanks (dy/dx is bounded by 2 pi A0/l0)."""
+    y0 = fabric_height(np.array([x0]), fabric)[0]
+    x = x0 + spacing
+    for _ in range(50):
+        y = fabric_height(np.array([x]), fabric)[0]
+        slope = (fabric.amplitude * 2.0 * np.pi / fabric.wavelength
+                 * np.sin(2.0 * np.pi * x / fabric.wavelength + fabric.phase))
+        length = np.hypot(x - x0, y - y0)
+        step = (length - spacing) / (((x - x0) + (y - y0) * slope) / length)
+        x -= step
+        if abs(step) < 1e-15 * spacing:
+            break
+    return x
+
+
+def _next_on_fabric(x0: float, spacing: float, fabric: FormingFabricSpec) -> float:
+    """The first x > x0 whose point on the curve is ``spacing`` (a0, chord) from x0's:
+    :func:`newton_on_fabric` where it is that one; else (steep flanks) bisection in the
+    first of CHORD_SAMPLES brackets of (x0, x0 + a0] where the chord reaches a0
+    (chord(x0) = 0 < a0 <= chord(x0 + a0))."""
+    y0 = fabric_height(np.array([x0]), fabric)[0]
+
+    def chord(x):
+        return np.hypot(x - x0, fabric_height(x, fabric) - y0)
+
+    x = newton_on_fabric(x0, spacing, fabric)
+    samples = x0 + spacing * np.arange(1, CHORD_SAMPLES + 1) / CHORD_SAMPLES
+    reached = chord(samples) >= spacing  # chord(x0 + a0) >= a0 but for rounding (flat web)
+    crossing = int(np.argmax(reached)) if reached.any() else CHORD_SAMPLES - 1
+    low = x0 if crossing == 0 else samples[crossing - 1]
+    if low < x <= samples[crossing] and abs(chord(np.array([x]))[0] - spacing) <= 1e-9 * spacing:
+        return x  # (rounding in x - x0 grows along a long web: 1e-12 a0 sent good roots away)
+    high = samples[crossing]
+    while True:
+        mid = 0.5 * (low + high)
+        if not low < mid < high:
+            return high
+        if chord(np.array([mid]))[0] < spacing:
+            low = mid
+        else:
+            high = mid
+
+
 def fabric_positions(
     particles: int, spacing: float, fabric: FormingFabricSpec, leading_x: float
 ) -> np.ndarray:
     """Particles a0 apart (chord length) along the wire-mark curve y(x) = fabric_height(x),
-    x measured upstream from the leading end at ``leading_x``; (N, 2) m, leading end last."""
+    each the first point upstream of the one before at that chord, x measured upstream from
+    the leading end at ``leading_x``; (N, 2) m, leading end last."""
     s_curve = np.zeros(particles)  # the curve parameter (upstream distance along x)
     for k in range(1, particles):
-        x0 = s_curve[k - 1]
-        y0 = fabric_height(np.array([x0]), fabric)[0]
-        x = x0 + spacing
-        for _ in range(50):  # Newton on |P(x) - P(x0)| = a0; dy/dx is bounded by 2 pi A0/l0
-            y = fabric_height(np.array([x]), fabric)[0]
-            slope = (fabric.amplitude * 2.0 * np.pi / fabric.wavelength
-                     * np.sin(2.0 * np.pi * x / fabric.wavelength + fabric.phase))
-            chord = np.hypot(x - x0, y - y0)
-            derivative = ((x - x0) + (y - y0) * slope) / chord
-            step = (chord - spacing) / derivative
-            x -= step
-            if abs(step) < 1e-15 * spacing:
-                break
-        s_curve[k] = x
+        s_curve[k] = _next_on_fabric(s_curve[k - 1], spacing, fabric)
     pos = np.empty((particles, 2))
     pos[::-1, 0] = leading_x - s_curve
     pos[::-1, 1] = fabric_height(s_curve, fabric)

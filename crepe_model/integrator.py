@@ -187,7 +187,7 @@ def snapshot(recorder, clock, particles, cohesive):
 
 @kernel
 def integrate_particles(particles, blade, recorder, acc, dt, speed_limit):
-    """Eqs. 2.16-2.18 per particle: v += dt f/m, wall contacts on v, r += dt v; the force
+    """Eqs. 2.16-2.18 per particle: v += dt f/m, the blade contact (2.11) on v, r += dt v; the force
     buffer is cleared for the next step. Prescribed velocity components are kept and book
     the work of their constraint force -f. Returns the index of a blown-up particle or -1."""
     pos = particles.pos

@@ -27,7 +27,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Polygon
 from matplotlib.ticker import MaxNLocator
 
-from .compare import STRESS, fit_rise
+from .compare import STRESS, TENSION, fit_rise, stop_load
 from .integrator import ENERGY_ROLES
 from .results import (
     FOLDS_WITHOUT_PERIOD,
@@ -345,7 +345,7 @@ def _finite(value: object) -> float:
 def plot_spectrum(data: RunData | Run, out_dir: Path) -> list[Path]:
     """Crepe profile z(s) and its amplitude spectrum -> ``spectrum.png``.
 
-    The spectrum is drawn against the wavenumber 1/lambda (cycles per mm); the dominant
+    The spectrum is drawn against the wavenumber 1/lambda (crepes per mm); the dominant
     wavelength of the analysis is marked at 1/lambda.
     """
     a = data.analysis
@@ -376,7 +376,7 @@ def plot_spectrum(data: RunData | Run, out_dir: Path) -> list[Path]:
             bottom.legend(fontsize=8)
         else:
             bottom.set_title(no_wavelength_title(data), fontsize=8)
-        bottom.set_xlabel("wavenumber 1/wavelength (1/mm)")
+        bottom.set_xlabel("wavenumber 1/wavelength (crepes per mm)")
         bottom.set_ylabel("amplitude (mm)")
         bottom.grid(alpha=0.3)
     else:
@@ -611,8 +611,10 @@ def plot_tensile(data: RunData | Run, out_dir: Path) -> list[Path]:
     if np.isfinite(test["inflection_strain"]):
         top.axvline(test["inflection_strain"] * 100.0, color="0.6", ls=":", lw=0.8,
                     label="inflection (first minimum of the tangent modulus)")
+    stop = stop_load(data.scene, STRESS)
     top.axvline(test["stretch"] * 100.0, color="tab:red", lw=0.8,
-                label=f"stretch {test['stretch'] * 100:.3g}%")
+                label=f"stretch {test['stretch'] * 100:.3g}% at the stop load {stop / 1e6:.3g} "
+                f"MPa ({stop_load(data.scene, TENSION):.3g} N/m)")
     # from 0, or from the residual compression the held relaxation left at zero strain
     top.set_ylim(min(0.0, 1.1 * stress.min() / 1e6), 1.1 * stress.max() / 1e6)
     top.axhline(0.0, color="0.6", lw=0.6)
@@ -742,10 +744,11 @@ def key_unit(key: str) -> str:
 
 
 def plot_trends(series: dict[str, dict[str, list[tuple[str, list[float], list[float]]]]],
-                path: Path) -> Path:
+                path: Path, missing: dict[str, int] | None = None, points: int = 0) -> Path:
     """Each output against each varied key, a line per combination of the other keys (the
     sweep's trends, as Figs. 2.12-2.13 and 3.7-3.8 draw them); x in SI units (angles in
-    degrees)."""
+    degrees). ``missing``: per output, how many of the ``points`` have no value (not drawn),
+    said at the foot of the figure."""
     keys = list(series)
     outputs = [o for o in TREND_UNITS if any(o in series[k] for k in keys)]
     fig = _figure(3.2 * max(len(keys), 1), 2.4 * max(len(outputs), 1))
@@ -772,5 +775,10 @@ def plot_trends(series: dict[str, dict[str, list[tuple[str, list[float], list[fl
             if row == 0 and len(labels) > 1:
                 ax.legend([Line2D([], [], color=colours[label], marker="o", ms=3, lw=1)
                            for label in labels], labels, fontsize=5)
-    fig.tight_layout()
+    gaps = [f"{output} {count}" for output, count in (missing or {}).items() if count]
+    fig.tight_layout(rect=(0.0, 0.04 if gaps else 0.0, 1.0, 1.0))
+    if gaps:
+        fig.text(0.5, 0.005, textwrap.fill(f"of {points} points, without a value (not drawn): "
+                                           + ", ".join(gaps), 120),
+                 ha="center", va="bottom", fontsize=6)
     return _save(fig, Path(path))

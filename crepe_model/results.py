@@ -51,6 +51,7 @@ from .energy import (
     energy_balance_scale,
 )
 from .errors import CrepeError
+from .integrator import steps_per
 from .scene import ResolvedScene, resolved_dict, scene_hash
 from .simulate import RunResult
 from .system import PROPERTY_UNITS, particle_properties
@@ -589,6 +590,8 @@ def summary(result: RunResult, analysis: object | None) -> dict[str, Any]:
     wavelength = values.get("wavelength", math.nan)
     values["amplitude_to_wavelength"] = (
         values.get("amplitude", math.nan) / wavelength if wavelength else math.nan)
+    # crepes per metre (SI); the headline adds per cm and per inch
+    values["crepe_frequency"] = 1.0 / wavelength if wavelength and wavelength > 0 else math.nan
     values["crepe_periods"] = crepe_periods(fields.get("profile_s"), wavelength)
     values["crepe_formed"] = crepe_formed(values.get("amplitude", math.nan),
                                           float(scene.web.thickness))
@@ -596,6 +599,7 @@ def summary(result: RunResult, analysis: object | None) -> dict[str, Any]:
     values["folds_without_period"] = folds_without_period(
         wavelength, values["fold_height"], float(scene.web.thickness))
     if result.tensile is not None:
+        stop_stress = float(result.tensile.stop_stress)
         values.update(
             stretch=float(result.tensile.stretch),
             initial_modulus=float(result.tensile.initial_modulus),
@@ -607,6 +611,10 @@ def summary(result: RunResult, analysis: object | None) -> dict[str, Any]:
             pulling_speed=float(result.tensile.pulling_speed),
             rate_extrapolated=bool(result.tensile.rate_extrapolated),
             quasi_static_change=float(result.tensile.quasi_static_change),
+            tensile_start_stress=float(result.tensile.start_stress),
+            zero_load_strain=float(result.tensile.zero_load_strain),
+            tensile_stop_stress=stop_stress,
+            tensile_stop_tension=stop_stress * float(scene.web.thickness),
         )
     return _json_safe(values)
 
@@ -661,6 +669,7 @@ SUMMARY_UNITS = {  # the headline numbers of a run: summary key -> (display unit
     "creping_force_max": ("N/m", 1.0),
     "wavelength": ("mm", 1e3),
     "amplitude": ("mm", 1e3),
+    "crepe_frequency": ("crepes/m", 1.0),
     "fold_height": ("mm", 1e3),
     "delamination_length_max": ("mm", 1e3),
     "energy_balance_error": ("% of the work done + the initial stored energy", 1e2),
@@ -673,7 +682,8 @@ SUMMARY_UNITS = {  # the headline numbers of a run: summary key -> (display unit
 }
 
 
-CREPE_SHAPE = ("wavelength", "amplitude", "amplitude_to_wavelength")  # None: no crepe formed
+CREPE_SHAPE = ("wavelength", "amplitude", "amplitude_to_wavelength",
+               "crepe_frequency")  # None: no crepe formed
 NO_WAVELENGTH = "none (no crepe wavelength in the final profile)"
 """How the summary shows a crepe shape it has none of: no crepe formed, or the spectrum still
 rises at the longest wave the profile can tell (1.5 periods)."""
@@ -693,7 +703,7 @@ def headline(digest: Mapping[str, Any]) -> list[str]:
             shown = f"{value * scale:.4g} {unit}".rstrip()
         else:
             shown = str(value).lower()
-        lines.append(f"  {key:28s} {shown}")
+        lines.append(f"  {key:28s} {shown}{headline_detail(key, digest)}")
     if digest.get("folds_without_period"):
         lines.append(f"  note: no wavelength, yet no flat sheet: {FOLDS_WITHOUT_PERIOD}")
     if digest.get("wavelength") is not None and digest.get("crepe_formed") is False:
@@ -707,13 +717,33 @@ def headline(digest: Mapping[str, Any]) -> list[str]:
     return lines
 
 
+INCH = 0.0254
+"""m per inch."""
+
+
+def headline_detail(key: str, digest: Mapping[str, Any]) -> str:
+    """What a headline number needs said beside it: the load the stretch is read at, the
+    crepe frequency in the mill's units."""
+    value = digest.get(key)
+    if key == "stretch" and value is not None and digest.get("tensile_stop_stress") is not None:
+        return (f" at the stop load {digest['tensile_stop_stress'] * 1e-6:.4g} MPa "
+                f"({digest['tensile_stop_tension']:.4g} N/m)")
+    if key == "crepe_frequency" and value is not None:
+        return f" ({value * 1e-2:.4g} per cm, {value * INCH:.4g} per inch)"
+    return ""
+
+
 def ended_early_note(digest: Mapping[str, Any]) -> list[str]:
-    """A note when a finished run's creping stage ended before its duration: the whole web
-    had debonded (a failed or stopped run says why it ended itself)."""
+    """A note when a finished run's creping stage ended a step or more before its duration
+    (rounded to whole time steps): the whole web had debonded (a failed or stopped run says
+    why it ended itself)."""
     reached, duration = digest.get("simulated_time"), digest.get("duration")
     if reached is None or duration is None or "error" in digest or "interrupted" in digest:
         return []
-    if reached >= duration * (1.0 - 1e-9):
+    # a full run takes steps_per(duration, time_step) steps: up to half a step off duration
+    step = digest.get("time_step")
+    full = duration if step is None else steps_per(duration, step) * step
+    if reached >= full * (1.0 - 1e-9):
         return []
     return [f"  note: creping ended at {reached * 1e6:.4g} us of the {duration * 1e6:.4g} us "
             "duration: the whole web had debonded (simulated_time)"]

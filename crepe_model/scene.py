@@ -18,6 +18,7 @@ import hashlib
 import json
 import math
 import numbers
+import os
 import re
 import tomllib
 from collections.abc import Callable, Iterable, Mapping
@@ -32,6 +33,7 @@ from crepe_model.units import (
     DIMENSIONLESS,
     describe_dimension,
     example_unit,
+    format_like,
     format_si,
     format_value,
     is_bare_number,
@@ -331,13 +333,20 @@ def _sublayers(value: float) -> str | None:
 
 def _meant_with_unit(raw: object, spec: Field) -> str:
     """For a bare number out of range that would be in range in the unit of the messages'
-    example (``angle = 90``, read as 90 rad): a hint that it was read in SI; else empty."""
+    example, or else of ``typical`` (``angle = 90``, read as 90 rad; ``creping_ratio = 20``,
+    a fraction of 20): a hint that it was read in SI; else empty."""
     if not is_bare_number(raw) or spec.dimension == INTEGER:
         return ""
-    unit = example_unit(spec.dimension)
+    unit = example_unit(spec.dimension) or (spec.typical.unit if spec.typical else None)
     if not unit or spec.check(to_si(f"{raw} {unit}", spec.dimension, "value")) is not None:
         return ""
-    return f'; a bare number is in {si_unit(spec.dimension)}: did you mean "{raw} {unit}"?'
+    return f'; {_read_bare(spec.dimension)}: did you mean "{raw} {unit}"?'
+
+
+def _read_bare(dimension: str) -> str:
+    """How a bare number is read: "a bare number is in m" ("... is a plain fraction")."""
+    unit = si_unit(dimension)
+    return f"a bare number is {f'in {unit}' if unit else 'a plain fraction'}"
 
 
 @dataclass(frozen=True)
@@ -396,8 +405,7 @@ def untypical_bare_number(raw: object, value: float, spec: Field) -> str | None:
         return None
     unit = typical.unit or si_unit(spec.dimension)
     scale = to_si(f"1 {unit}", spec.dimension, "unit")
-    bare = f"in {si_unit(spec.dimension)}" if si_unit(spec.dimension) else "a plain fraction"
-    reason = (f"a bare number is {bare}, so this is "
+    reason = (f"{_read_bare(spec.dimension)}, so this is "
               f"{format_si(value, spec.dimension)}; it is usually "
               f"{typical.low / scale:g}-{typical.high / scale:g} {unit}")
     if typical.unit is not None and typical.low <= value * scale <= typical.high:
@@ -419,6 +427,8 @@ INTERVALS = Typical(1e-12, 1e-3, "us")
 """Record and snapshot intervals."""
 SEPARATIONS = Typical(1e-9, 1e-3, "um")
 """Critical separations and distances (adhesive, self-contact, inter-layer bonds)."""
+ENERGIES = Typical(1e-2, 1e4, None)
+"""Fracture energies of the Yankee coating, N/m (the thesis's: 10-300 N/m)."""
 PATTERN_LENGTHS = Typical(1e-6, 0.1, "um")
 """Wavelengths of the Chapter 4 patterns (wire mark, adhesion)."""
 
@@ -430,7 +440,8 @@ SCHEMA: dict[str, Table] = {
             "thickness": Field(LENGTH, None, _positive, typical=Typical(1e-6, 5e-3, "um")),
             # or from basis_weight
             "density": Field(DENSITY, None, _positive, typical=Typical(10.0, 3000.0, "g/cm^3")),
-            "basis_weight": Field(AREAL_MASS, None, _positive),
+            "basis_weight": Field(AREAL_MASS, None, _positive,
+                                  typical=Typical(1e-3, 0.5, "g/m^2")),
             "youngs_modulus": Field(PRESSURE, REQUIRED, _positive,
                                     typical=Typical(1e5, 1e11, "MPa")),
             "viscosity": Field(VISCOSITY, 20.0, _non_negative),
@@ -449,8 +460,8 @@ SCHEMA: dict[str, Table] = {
     "adhesive": Table(
         required=True,
         fields={
-            "mode_I_energy": Field(PER_LENGTH, REQUIRED, _positive),
-            "mode_II_energy": Field(PER_LENGTH, REQUIRED, _positive),
+            "mode_I_energy": Field(PER_LENGTH, REQUIRED, _positive, typical=ENERGIES),
+            "mode_II_energy": Field(PER_LENGTH, REQUIRED, _positive, typical=ENERGIES),
             # default 0.01 E
             "strength": Field(PRESSURE, None, _positive, typical=Typical(1e3, 1e9, "MPa")),
             "critical_separation": Field(LENGTH, None, _positive,
@@ -479,7 +490,8 @@ SCHEMA: dict[str, Table] = {
         required=True,
         fields={
             "yankee_speed": Field(SPEED, REQUIRED, _positive, typical=SPEEDS),
-            "creping_ratio": Field(DIMENSIONLESS, None, _unit_interval),
+            "creping_ratio": Field(DIMENSIONLESS, None, _unit_interval,
+                                   typical=Typical(0.0, 1.0, "%")),  # its range: a bare 20 is 20 %
             "reel_speed": Field(SPEED, None, _positive, typical=SPEEDS),
         },
     ),
@@ -549,6 +561,9 @@ RESOLVED_LENGTHS = (
 """Length scales of the Chapter 4 inhomogeneities and the fewest particle spacings a0 each
 must span: a sinusoid needs 4 points a period, a region of one basis weight 2 particles."""
 
+INT64 = 2**63
+"""A 64-bit integer's bound: the largest integer key, and the steps a run can count."""
+
 _REL_TOL = 1e-9  # agreement required when a derived value is restated (see _build_scene)
 _INT_RE = re.compile(r"^\s*[+-]?\d+\s*$")
 
@@ -607,6 +622,12 @@ def sheet_from_basis_weight(basis_weight):
 
 def load_scene(path: str | Path, overrides: Mapping[str, object] | None = None) -> Scene:
     """Load, validate and resolve a scene file; ``overrides`` maps "table.key" to raw values."""
+    if isinstance(path, Mapping):
+        raise SceneError("load_scene: expected a scene file path (a str or Path), got a dict; "
+                         "scene_from_dict(data, overrides=...) loads a scene dict")
+    if not isinstance(path, str | os.PathLike):
+        raise SceneError("load_scene: expected a scene file path (a str or Path), got "
+                         f"{format_value(path)} ({type(path).__name__})")
     return scene_from_dict(read_toml(Path(path), "scene file"), source=str(path),
                            overrides=overrides)
 
@@ -624,7 +645,7 @@ def read_toml(path: Path, what: str) -> dict:
         raise SceneError(f"{path}: cannot read the {what} ({exc.strerror or exc})") from None
     except UnicodeDecodeError as exc:
         raise SceneError(f"{path}: the {what} is not UTF-8 text ({exc.reason})") from None
-    except tomllib.TOMLDecodeError as exc:
+    except ValueError as exc:  # a TOMLDecodeError, or an integer of over 4300 digits
         raise SceneError(f"{path}: invalid TOML: {exc}") from None
 
 
@@ -638,6 +659,7 @@ def scene_from_dict(
     ``in_si``: the numbers are SI by construction (a resolved scene, or one the library
     builds from checked values), so none is warned of as a unit left out. Overrides of a
     :class:`ResolvedScene` dict are refused: its derived defaults would stay stale."""
+    check_overrides(overrides)
     if not isinstance(data, Mapping):
         raise SceneError(f"{source}: a scene must be a table of tables, got {format_value(data)}")
     resolved = isinstance(data, ResolvedScene)
@@ -656,6 +678,13 @@ def scene_from_dict(
     values = loader.convert(data)
     scene = loader.build_scene(values, data)
     return scene if resolved else dataclasses.replace(scene, given=plain(data))
+
+
+def check_overrides(overrides: object) -> None:
+    """Refuse ``overrides`` that are not None or a mapping of dotted keys to values."""
+    if overrides is not None and not isinstance(overrides, Mapping):
+        raise SceneError(f"overrides = {overrides!r}: expected a mapping of dotted scene keys "
+                         'to values, e.g. {"blade.angle": "90 deg"}')
 
 
 def plain(value: object) -> object:
@@ -749,7 +778,7 @@ def parse_override_args(items: Iterable[str], option: str = "--set",
         raw = raw.strip()
         try:
             overrides[key] = tomllib.loads(f"v = {raw}")["v"]
-        except tomllib.TOMLDecodeError:
+        except ValueError:  # not TOML (or an integer of over 4300 digits): a bare string
             overrides[key] = raw
     return overrides
 
@@ -767,6 +796,13 @@ def _table_content(data: Mapping, name: str) -> object:
     return node
 
 _MISSING = object()
+
+
+def _is_value_key(path: tuple[str, ...]) -> bool:
+    """Whether ``path`` names a key of a scene table (web.plasticity.yield_stress), not a
+    table: an override cannot set a key inside it, even where the scene leaves it out."""
+    table = SCHEMA.get(".".join(path[:-1]))
+    return table is not None and path[-1] in table.fields
 
 
 ALTERNATIVES = {  # (table, key) -> the keys that give the same quantity another way
@@ -843,7 +879,7 @@ class _Loader:
         node = data
         for depth, part in enumerate(path[:-1]):
             node = node.setdefault(part, {})
-            if not isinstance(node, dict):
+            if not isinstance(node, dict) or _is_value_key(path[: depth + 1]):
                 where = ".".join(path[: depth + 1])
                 raise SceneError(
                     f"{self.source}: override {dotted}: {where} is a value, not a table"
@@ -984,11 +1020,18 @@ class _Loader:
                              "too") from None
 
     def _to_int(self, table: str, key: str, raw: object) -> int:
+        """An integer, or a number without a fraction (1e9, "1e3"), below 2^63."""
         if isinstance(raw, numbers.Integral) and not isinstance(raw, bool):
-            return int(raw)
-        if isinstance(raw, str) and _INT_RE.match(raw):
-            return int(raw)
-        raise self.error(table, key, "expected an integer (no fraction, no unit)", raw)
+            value = int(raw)
+        elif isinstance(raw, str) and _INT_RE.match(raw):
+            value = int(raw)
+        elif is_bare_number(raw) and float(raw).is_integer():
+            value = int(float(raw))
+        else:
+            raise self.error(table, key, "expected an integer (no fraction, no unit)", raw)
+        if abs(value) >= INT64:
+            raise self.error(table, key, f"must be an integer below 2^63 ({INT64:.3g})", raw)
+        return value
 
     # ---- cross-key rules and derived defaults
 
@@ -1120,15 +1163,15 @@ class _Loader:
     def _check_blade_edge(self, blade: BladeSpec, raw: dict, web: WebSpec) -> None:
         """A blade face no longer than the sheet is thick lets the web pass over it."""
         if blade.edge_length <= web.thickness:
+            given = raw.get("edge_length", blade.edge_length)
             raise self.error(
                 "blade", "edge_length",
-                f"must be > the web thickness ({format_si(web.thickness, LENGTH)}), or the web "
-                "passes over the blade", raw.get("edge_length", blade.edge_length),
+                f"must be > the web thickness ({format_like(web.thickness, LENGTH, given)}), or "
+                "the web passes over the blade", given,
             )
 
     def _numerics(self, v: dict, raw: dict) -> NumericsSpec:
         duration = v["duration"]
-        limit = f"must be <= duration ({format_si(duration, TIME)})"
         for key, divisor in (
             ("time_step", None),
             ("record_interval", 2000),
@@ -1138,7 +1181,15 @@ class _Loader:
                 if divisor is not None:
                     v[key] = duration / divisor
             elif v[key] > duration:
-                raise self.error("numerics", key, limit, raw[key], related=("duration",))
+                raise self.error("numerics", key,
+                                 f"must be <= duration ({format_like(duration, TIME, raw[key])})",
+                                 raw[key], related=("duration",))
+        if v["time_step"] is not None and not duration / v["time_step"] < INT64:
+            raise self.error(
+                "numerics", "time_step",
+                f"duration ({format_si(duration, TIME)}) / time_step = "
+                f"{duration / v['time_step']:.3g} steps, more than the {INT64:.3g} (2^63) a "
+                "run can count", raw["time_step"], related=("duration",))
         return NumericsSpec(**v)
 
     def _web(self, v: dict, raw: dict) -> WebSpec:
@@ -1218,8 +1269,8 @@ class _Loader:
             raise self.error(
                 "process",
                 "reel_speed",
-                f"must be > 0 and <= yankee_speed ({format_si(v_in, SPEED)}) so that the "
-                "creping ratio is in [0, 1)",
+                f"must be > 0 and <= yankee_speed ({format_like(v_in, SPEED, raw['reel_speed'])})"
+                " so that the creping ratio is in [0, 1)",
                 raw["reel_speed"],
                 related=("yankee_speed",),
             )
@@ -1300,7 +1351,8 @@ class _Loader:
             raise self.error(
                 "self_contact",
                 "critical_distance",
-                f"must be < the web thickness ({format_si(web.thickness, LENGTH)})",
+                "must be < the web thickness "
+                f"({format_like(web.thickness, LENGTH, raw['critical_distance'])})",
                 raw["critical_distance"],
             )
         return SelfContactSpec(**v)

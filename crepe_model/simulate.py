@@ -448,7 +448,8 @@ def creping_stage(scene: Scene, progress: Callable[[int, int], None] | None = No
     while True:
         if state is None:
             system = build_creping_system(scene)
-            dt, limit = choose_time_step(system, numerics.time_step, scene.source)
+            dt, limit = choose_time_step(system, numerics.time_step, scene.source,
+                                         numerics.duration)
             warn_of_records_below_the_step(numerics, dt, scene.source)
             state = start_run(system, scene, numerics.duration, dt * 0.5**restarts, limit,
                               numerics.record_interval, numerics.snapshot_interval,

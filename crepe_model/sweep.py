@@ -52,6 +52,7 @@ from pathlib import Path
 from .errors import CrepeError, SceneError, UserInterruptError, warn
 from .results import code_hash, writable_directory, write_atomically
 from .scene import (
+    HASHED_DIGITS,
     SCHEMA,
     Scene,
     load_scene,
@@ -66,7 +67,8 @@ DESIGNS = ("product", "one_at_a_time")
 """How the points are laid out: the Cartesian product, or one key at a time from the base."""
 
 OUTPUTS = ("wavelength", "amplitude", "creping_force_mean", "stretch", "initial_modulus")
-"""Summary keys whose impact factors are tabulated (those a run produced)."""
+"""Summary keys whose impact factors are tabulated (those the runs give:
+:func:`produced_outputs`)."""
 
 NO_WORKER_WAIT = 60.0
 """Seconds a Dask cluster may be without the workers it had before a sweep on it stops
@@ -176,8 +178,15 @@ def make_sweep(base: str | Path, vary: object, tie: object = None, design: str =
     tie = check_ties(source, vary, tie)
     sweep = Sweep(base, vary, source, read_base(base, source), tie, design)
     for key, values in vary.items():  # a bad key or value is refused here, before any run
+        value_of_hash: dict[str, object] = {}
         for i in range(len(values)):
-            check_setting(sweep, key, i)
+            digest = scene_hash(check_setting(sweep, key, i))
+            if digest in value_of_hash:
+                raise CrepeError(f'{source}: [vary] "{key}": the values '
+                                 f"{value_of_hash[digest]!r} and {values[i]!r} are the same "
+                                 f"scene (SI values to {HASHED_DIGITS} significant digits); "
+                                 "give each value once")
+            value_of_hash[digest] = values[i]
     for point in sweep.points():
         checked_scene(sweep, point, f"[vary] point {json.dumps(point)}")
     return sweep
@@ -225,19 +234,20 @@ def check_vary_list(source: Path, key: str, values: object) -> None:
         seen.add(json.dumps(value))
 
 
-def check_setting(sweep: Sweep, key: str, i: int) -> None:
-    """Value i of a varied key with its tied values on the base scene; a refusal names the
-    [tie."KEY"] values when the varied value alone is fine, else the [vary] entry."""
+def check_setting(sweep: Sweep, key: str, i: int) -> Scene:
+    """The scene of value i of a varied key with its tied values on the base scene; a refusal
+    names the [tie."KEY"] values when the varied value alone is fine, else the [vary] entry."""
     value = sweep.vary[key][i]
     named = f'[vary] "{key}" = {value!r}'
     try:
-        sweep.scene(sweep.setting(key, i))
+        return sweep.scene(sweep.setting(key, i))
     except CrepeError:
         if key in sweep.tie:
             checked_scene(sweep, {key: value}, named)  # raises if the varied value is at fault
             tied = ", ".join(f'"{k}" = {v[i]!r}' for k, v in sweep.tie[key].items())
             named = f'[tie."{key}"] {tied} (with "{key}" = {value!r})'
         checked_scene(sweep, sweep.setting(key, i), named)
+        raise  # checked_scene raises the refusal, named; this is not reached
 
 
 def checked_scene(sweep: Sweep, overrides: dict, named: str) -> None:
@@ -798,13 +808,30 @@ def trend_series(sweep: Sweep, rows: list[dict]
             lines = []
             for label, points in groups.items():
                 kept = sorted((x, row[output]) for x, row in points
-                              if isinstance(row.get(output), int | float)
-                              and math.isfinite(row[output]) and math.isfinite(x))
+                              if has_value(row.get(output)) and math.isfinite(x))
                 if kept:
                     lines.append((label, [x for x, _ in kept], [y for _, y in kept]))
             if lines:
                 series[key][output] = lines
     return series
+
+
+def has_value(value: object) -> bool:
+    """Whether a point's output is a number (None or NaN: not found, e.g. no crepe)."""
+    return isinstance(value, int | float) and math.isfinite(value)
+
+
+def produced_outputs(rows: list[dict]) -> list[str]:
+    """The OUTPUTS the points' runs give (stretch and initial_modulus only with
+    [tensile_test]), with or without a value at every point."""
+    return [output for output in OUTPUTS if any(output in row for row in rows)]
+
+
+def missing_outputs(rows: list[dict]) -> dict[str, int]:
+    """Per output the runs give, how many points have no value of it (impact.md and
+    trends.png say so)."""
+    return {output: sum(not has_value(row.get(output)) for row in rows)
+            for output in produced_outputs(rows)}
 
 
 def impact_factors(sweep: Sweep, rows: list[dict]) -> dict[str, dict[str, float]]:
@@ -823,11 +850,26 @@ FIGURES = ("impact.png", "trends.png")
 """The sweep's figures: one a run does not draw is removed, not left from an earlier run."""
 
 
-def impact_markdown(sweep: Sweep, pairs: dict[str, dict[str, list[float]]]) -> str:
+def missing_line(rows: list[dict]) -> str:
+    """How many of the points have no crepe wavelength, and no value of the other outputs
+    (nothing without points)."""
+    if not rows:
+        return ""
+    missing = missing_outputs(rows)
+    others = ", ".join(f"{output} {count}" for output, count in missing.items()
+                       if output != "wavelength" and count)
+    return (f"{missing.get('wavelength', 0)} of {len(rows)} points had no crepe wavelength "
+            "(no crepe formed, or folds further apart than the final profile can tell)"
+            + (f"; points without {others}" if others else "") + ".\n")
+
+
+def impact_markdown(sweep: Sweep, pairs: dict[str, dict[str, list[float]]],
+                    rows: list[dict]) -> str:
     """impact.md: the mean over the pairs (the thesis's number), then the median and how
-    many pairs are positive (how settled its sign is); a key whose minimum is 0 has a row
-    saying its impact is undefined."""
-    outputs = [o for o in OUTPUTS if any(o in v for v in pairs.values())]
+    many pairs are positive (how settled its sign is), every output a column; a key whose
+    minimum is 0 has a row saying its impact is undefined; then how many points had no
+    crepe wavelength (:func:`missing_line`)."""
+    outputs = produced_outputs(rows)
     header = ["| parameter | " + " | ".join(outputs) + " |", "|---|" + "---|" * len(outputs)]
     undefined = zero_minimum_keys(sweep)
     zero_note = (f"\n{UNDEFINED}: {', '.join(undefined)} start(s) at 0, so the relative "
@@ -848,18 +890,18 @@ def impact_markdown(sweep: Sweep, pairs: dict[str, dict[str, list[float]]]) -> s
     design = ("each parameter alone, the others at the base scene's values"
               if sweep.design == "one_at_a_time"
               else "the Cartesian product of the parameters' values")
-    if not outputs:
+    if not any(pairs.values()):
         return (f"Design: {design}.\n\nNo impact factors: they need a varied key that takes "
                 "two or more numbers (a minimum and a maximum), and two points that differ "
                 "only in it, with the outputs computed at both; so no impact.png either.\n"
-                + zero_note)
+                + zero_note + "\n" + missing_line(rows))
     return (f"Design: {design}.\n\n"
             "Impact factors (relative change of the output over relative change of the "
             "parameter, minimum to maximum, as the thesis's impact tables give them), mean "
             "over the pairs of points that differ only in the parameter; "
             f"{MISSING_PAIR}: no such pair with the output at both\n\n" + "\n".join(mean)
             + "\n\nMedian over the pairs (positive pairs / pairs)\n\n" + "\n".join(median)
-            + "\n" + zero_note)
+            + "\n" + zero_note + "\n" + missing_line(rows))
 
 
 def table_columns(sweep: Sweep, rows: list[dict]) -> list[str]:
@@ -920,7 +962,7 @@ def write_tables(sweep: Sweep, outcome: SweepOutcome, out_dir: Path) -> list[Pat
     writers: dict[str, Callable[[Path], object]] = {
         "points.csv": lambda path: write_csv(path, columns, flat),
         "points.parquet": lambda path: write_parquet(path, sweep, rows, columns, flat),
-        "impact.md": lambda path: path.write_text(impact_markdown(sweep, pairs)),
+        "impact.md": lambda path: path.write_text(impact_markdown(sweep, pairs, rows)),
     }
     impacts = impact_factors(sweep, rows)
     if any(impacts.values()):
@@ -929,7 +971,8 @@ def write_tables(sweep: Sweep, outcome: SweepOutcome, out_dir: Path) -> list[Pat
         writers["impact.png"] = lambda path: plot_impact(named, path)
     series = trend_series(sweep, rows)
     if any(series.values()):  # some key takes more than one value, with outputs
-        writers["trends.png"] = lambda path: plot_trends(series, path)
+        writers["trends.png"] = lambda path: plot_trends(series, path, missing_outputs(rows),
+                                                         len(rows))
     return write_together(Path(out_dir), writers)
 
 

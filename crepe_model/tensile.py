@@ -67,6 +67,9 @@ class TensileResult:
     pulling_speed: float  # m/s, of the (slower) pull this curve comes from
     rate_extrapolated: bool  # extrapolated to zero speed from pulling_speed and twice it
     quasi_static_change: float  # largest change of stretch and modulus on halving (nan: given)
+    start_stress: float  # Pa, what the relaxed sheet held at its ends carries at zero strain
+    zero_load_strain: float  # strain where the stress first reaches zero (0: starts at >= 0)
+    stop_stress: float  # Pa, stop_stress_ratio x yield_stress: where the pull stops
 
 
 def creped_range(system: ParticleSystem) -> tuple[int, int]:
@@ -371,6 +374,38 @@ def stop_strain(strain: np.ndarray, stress: np.ndarray, stop_stress: float) -> f
     return float(np.interp(stop_stress, stress[k - 1:k + 1], strain[k - 1:k + 1]))
 
 
+def zero_load_strain(strain: np.ndarray, stress: np.ndarray) -> float:
+    """The strain at which a curve that starts in compression first reaches zero stress
+    (:func:`stop_strain` at 0); 0 for one that starts at or above zero."""
+    return stop_strain(strain, stress, 0.0) if stress[0] < 0.0 else 0.0
+
+
+def stretch_from_zero_load(stretch: float, zero_load: float) -> float:
+    """The stretch counted from the length at zero load instead of the held length:
+    (1 + stretch) / (1 + zero_load_strain) - 1."""
+    return (1.0 + stretch) / (1.0 + zero_load) - 1.0
+
+
+COMPRESSED_START = 0.01
+"""A curve starting in compression is warned of when its stretch counted from zero load is
+this much strain (one percentage point) below its stretch."""
+
+
+def warn_of_a_compressed_start(start_stress: float, zero_load: float, stretch: float,
+                               source: str) -> None:
+    """A sheet that the held relaxation leaves in compression starts its curve below zero:
+    its stretch counts from the held length, not from zero load as a laboratory's does
+    (warned of when that is COMPRESSED_START or more of strain)."""
+    taken_up = stretch - stretch_from_zero_load(stretch, zero_load)
+    if start_stress >= 0.0 or taken_up < COMPRESSED_START:
+        return
+    warn(f"{source}: the tensile curve starts in compression ({start_stress / 1e6:.3g} MPa at "
+         f"zero strain, the relaxed sheet held at its ends): the stretch {stretch:.2%} counts "
+         f"from the held length; the load reaches zero at {zero_load:.2%} strain "
+         f"(zero_load_strain), and counted from there the stretch is "
+         f"{stretch_from_zero_load(stretch, zero_load):.2%}", RuntimeWarning)
+
+
 def stop_curve(strain: np.ndarray, stress: np.ndarray, stop_stress: float,
                fit_rise: float) -> Curve | None:
     """The curve up to the first sample at or above ``stop_stress`` (None if none is, or if it
@@ -580,6 +615,8 @@ def tensile_test(system: ParticleSystem, scene: Scene,
                    f"({steps * ready.sheet.particles.mass.size:.3g} particle-steps)")
         curve = last.curve()
         change, wall = float("nan"), last.wall_time
+    zero_load = zero_load_strain(curve.strain, curve.stress)
+    warn_of_a_compressed_start(float(curve.stress[0]), zero_load, curve.stretch, scene.source)
     return TensileResult(
         strain=curve.strain, stress=curve.stress, stretch=curve.stretch,
         initial_modulus=curve.initial_modulus,
@@ -589,4 +626,6 @@ def tensile_test(system: ParticleSystem, scene: Scene,
         relaxation_time=ready.relaxation_time, relaxation_wall_time=ready.wall_time,
         wall_time=wall, pulling_speed=last.speed,
         rate_extrapolated=spec.pulling_speed is None, quasi_static_change=change,
+        start_stress=float(curve.stress[0]), zero_load_strain=zero_load,
+        stop_stress=ready.stop_stress,
     )

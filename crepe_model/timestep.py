@@ -13,6 +13,7 @@ speed from crossing more than a quarter of the self-contact distance per step. A
 energy balance breaks down is stopped (:mod:`crepe_model.simulate`).
 """
 
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,6 +24,7 @@ from .effects.cohesive import cohesive_stiffness_rows
 from .effects.interlayer import interlayer_stiffness_rows
 from .effects.self_contact import self_contact_stiffness_rows
 from .errors import SceneError, warn
+from .scene import INT64
 from .system import ParticleSystem
 
 SAFETY = 0.7
@@ -59,10 +61,12 @@ SET_BY = {  # element -> the scene keys that set its stiffness (or damping)
 
 
 def critical_step(stiffness: np.ndarray, damping: np.ndarray, mass: np.ndarray) -> np.ndarray:
-    """Per-particle stability limit of a damped oscillator under symplectic Euler (s)."""
-    omega = np.sqrt(np.maximum(stiffness, 1e-300) / mass)
-    zeta = damping / (2.0 * mass * omega)
-    return 2.0 / omega * (np.sqrt(1.0 + zeta**2) - zeta)
+    """Per-particle stability limit of a damped oscillator under symplectic Euler (s); a
+    scene far out of range (a mass of 0) gives 0 or NaN, refused by the caller, not warned of."""
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        omega = np.sqrt(np.maximum(stiffness, 1e-300) / mass)
+        zeta = damping / (2.0 * mass * omega)
+        return 2.0 / omega * (np.sqrt(1.0 + zeta**2) - zeta)
 
 
 PLASTIC_COMPRESSION = 0.5
@@ -124,13 +128,28 @@ def automatic_step(system: ParticleSystem) -> tuple[float, str]:
 
 
 def choose_time_step(system: ParticleSystem, requested: float | None,
-                     source: str = "") -> tuple[float, StepLimit]:
+                     source: str = "", duration: float = 0.0) -> tuple[float, StepLimit]:
     """The step to run: SAFETY x limit for ``None`` ("auto"), else ``requested`` if stable
-    (a SceneError naming the scene file ``source`` if not: the run is refused before its
-    first step)."""
+    (a SceneError naming the scene file ``source`` if not, or if the automatic step is below
+    the normal floats or too small to count the steps of ``duration`` (s) in 64 bits: the
+    run is refused before its first step)."""
     limit = stability_limit(system)
     if requested is None:
-        return automatic_step(system)[0], limit
+        dt, reason = automatic_step(system)
+        where = f"{source + ': ' if source else ''}[numerics] time_step = \"auto\" would be "
+        if not dt >= sys.float_info.min:  # 0, subnormal or NaN: no step can integrate it
+            raise SceneError(
+                f"{where}{dt:.4g} s ({reason}; the limit {limit.limit:.4g} s is set "
+                f"{limit.where}), too small for a float: a value of the scene many orders of "
+                "magnitude out of its physical range makes it so; check [web] thickness, "
+                "density, youngs_modulus and length and the keys named")
+        if not duration / dt < INT64:
+            raise SceneError(
+                f"{where}{dt:.4g} s ({reason}; the limit is set {limit.where}): "
+                f"[numerics] duration / time_step = {duration / dt:.3g} steps, more than the "
+                f"{INT64:.3g} (2^63) a run can count; a value of the scene far out "
+                "of its physical range makes it so")
+        return dt, limit
     if requested > limit.limit:
         raise SceneError(
             f"{source + ': ' if source else ''}[numerics] time_step = {requested:.4g} s is "

@@ -7,6 +7,7 @@ Conversion happens once, at load time; the simulation only ever sees SI floats.
 
 from __future__ import annotations
 
+import decimal
 import json
 import math
 import re
@@ -19,6 +20,7 @@ __all__ = [
     "ANGLE",
     "DIMENSIONLESS",
     "describe_dimension",
+    "format_like",
     "format_si",
     "format_value",
     "rounded_up",
@@ -72,6 +74,8 @@ _NUMBER_RE = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*(.*?
 _BARE_POWER_RE = re.compile(r"(?<=[A-Za-zµμ])([23])(?![\d.])")
 _PER_LENGTH_RE = re.compile(r"/\s*(\d+(?:\.\d+)?)\s*([A-Za-zµμ]+)\b(?!\s*\))")
 """A divisor with a number, as testers write a tension per strip width: N/15mm, N/50 mm."""
+_NOT_FINITE_RE = re.compile(r"^\s*[+-]?(?:nan|inf(?:inity)?)\b", re.IGNORECASE)
+"""A string of a NaN or an infinity, with or without a unit ("nan m", "inf", "-Infinity")."""
 _REPLACEMENTS = {"²": "**2", "³": "**3", "·": "*", "⋅": "*", "×": "*"}
 _UNIT_TEXT_RE = re.compile(r"^(?:1|[A-Za-zµμ%°(][\wµμ%°²³·⋅×*/^()\s.-]*)$")
 """What a unit may be written with: no second number in front, no sums, no '=' or ','."""
@@ -143,8 +147,9 @@ def format_value(value: object) -> str:
         return "true" if value else "false"
     if isinstance(value, str):
         return json.dumps(value, ensure_ascii=False)
-    if isinstance(value, float | int):
-        return repr(value)
+    if isinstance(value, int) and abs(value) >= 10**21:  # 1 and 400 zeros: its size
+        big = decimal.Decimal(value)
+        return f"{big:.6e} (an integer of {big.adjusted() + 1} digits)"
     return repr(value)
 
 
@@ -154,6 +159,22 @@ def format_si(value: float, dimension: str) -> str:
         return f"{value:.6g} rad ({math.degrees(value):.6g} deg)"
     unit = si_unit(dimension)
     return f"{value:.6g} {unit}" if unit else f"{value:.6g}"
+
+
+def format_like(value: float, dimension: str, given: object) -> str:
+    """:func:`format_si`, and also in the unit of the scene value ``given`` if it has one
+    (a limit next to a "5500 fpm": ``'25.4 m/s = 5000 fpm'``)."""
+    shown = format_si(value, dimension)
+    match = _NUMBER_RE.match(given) if isinstance(given, str) else None
+    if match is None or not match.group(2) or dimension == ANGLE:
+        return shown
+    try:
+        unit = to_si(f"1 {match.group(2)}", dimension, "unit")
+    except SceneError:
+        return shown
+    if unit == 1.0:  # given in SI already
+        return shown
+    return f"{shown} = {value / unit:.6g} {match.group(2)}"
 
 
 def _normalise_unit(unit: str) -> str:
@@ -191,13 +212,16 @@ def to_si(value: object, dimension: str, key: str, source: str | None = None) ->
         if isinstance(value, bool):
             raise _ConversionError(f"expected {expected}, not a boolean")
         if isinstance(value, int | float):
-            number = float(value)
+            try:
+                number = float(value)
+            except OverflowError:  # an int beyond the floats (10**400)
+                number = math.inf
         elif isinstance(value, str):
             number = _parse_string(value, dimension, expected)
         else:
             raise _ConversionError(f"expected {expected}")
         if not math.isfinite(number):
-            raise _ConversionError(f"expected {expected}; the value must be finite")
+            raise _ConversionError(_not_finite(expected))
     except _ConversionError as problem:
         prefix = f"{source}: " if source else ""
         raise SceneError(f"{prefix}{key} = {format_value(value)}: {problem}") from None
@@ -218,8 +242,15 @@ class _ConversionError(Exception):
     """Internal: reason a value could not be converted."""
 
 
+def _not_finite(expected: str) -> str:
+    """The reason given for a NaN or an infinity."""
+    return f"expected {expected}; the value must be a finite number"
+
+
 def _parse_string(text: str, dimension: str, expected: str) -> float:
     match = _NUMBER_RE.match(text)
+    if match is None and _NOT_FINITE_RE.match(text):
+        raise _ConversionError(_not_finite(expected))
     if match is None:
         raise _ConversionError(f'cannot read it as "<number> <unit>"; expected {expected}')
     magnitude = float(match.group(1))
@@ -250,6 +281,13 @@ def _parse_string(text: str, dimension: str, expected: str) -> float:
         if dimension == DIMENSIONLESS:
             if base.units != ureg.dimensionless:
                 raise pint.DimensionalityError(quantity.units, "dimensionless")
+            ratios = [power for name, power in quantity.unit_items()
+                      if ureg.Unit(name).dimensionless]
+            if sum(abs(power) for power in ratios) > 1:  # "20 %%": 0.002, not 0.2
+                raise _ConversionError(
+                    f"{unit_text!r} is a product of ratios, so this would be "
+                    f"{float(base.magnitude):g}; give one ratio unit, e.g. "
+                    f"\"{match.group(1)} %\"")
             return float(base.magnitude)
         if quantity.dimensionality != _dimensionality(dimension):
             raise pint.DimensionalityError(quantity.units, dimension)

@@ -39,7 +39,8 @@ def test_blade_is_not_penetrated(small_run):
 
 def test_the_deepest_yankee_penetration_is_reported(small_run):
     """max_yankee_penetration was always 0 (it read a wall no scene builds)."""
-    deepest_seen = float(np.max(-small_run.snapshot_position[:, :, 1]))
+    # (measured at the start of each step: the state after the last one is not)
+    deepest_seen = float(np.max(-small_run.snapshot_position[:-1, :, 1]))
     assert 0.0 < deepest_seen <= small_run.max_yankee_penetration
     assert small_run.max_yankee_penetration < small_run.scene.web.thickness
 

@@ -548,14 +548,19 @@ def test_host_processes_exit_cleanly_twenty_times(fmu, host):
     assert codes == [0] * 20
 
 
+# pythonfmu 0.6.9's finalizer can abort a host at exit after a correct run ("corrupted
+# double-linked list", README: Exit of a Python host; once in CI here, table mode): the
+# hosts of tests not about exits end as the README tells a script to, with os._exit(0)
 TABLE_HOST = """
-import sys
+import os, sys
 sys.path.insert(0, sys.argv[2])
 from fmu_hosts import LowLevel
 host = LowLevel(sys.argv[1])
 host.fmu.doStep(0.0, 0.1)
 print(host.get()["model_status"], "numba" in sys.modules)
 host.free()
+sys.stdout.flush()
+os._exit(0)  # what the test reads is printed; exits are test_host_processes_exit_cleanly's
 """
 
 
@@ -601,7 +606,7 @@ def test_live_evaluation_reuses_kernels_across_extractions_and_exits_cleanly(fmu
 
 
 RELOADING_HOST = """
-import shutil, sys
+import os, shutil, sys
 sys.path.insert(0, sys.argv[2])
 from fmpy import extract
 from fmu_hosts import LowLevel
@@ -613,6 +618,8 @@ for _ in range(2):
     host.free()
     shutil.rmtree(folder)  # as simulate_fmu does at the end of each run
 print(*forces)
+sys.stdout.flush()
+os._exit(0)
 """
 
 

@@ -3,14 +3,17 @@
 
 import copy
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from crepe_model.analysis import first_stage_maximum
+from crepe_model.check import check_scene
 from crepe_model.errors import SceneError
+from crepe_model.inhomogeneity import fabric_positions, newton_on_fabric
 from crepe_model.results import energy_balance_error
-from crepe_model.scene import resolved_dict, scene_from_dict, scene_hash
+from crepe_model.scene import load_scene, resolved_dict, scene_from_dict, scene_hash
 from crepe_model.simulate import internal_forces, run_scene
 from crepe_model.system import build_creping_system, initial_shape, web_chain
 
@@ -24,6 +27,8 @@ CHAPTER4 = {
     "process": {"yankee_speed": "1200 m/min"},
     "numerics": {"particles": 201, "duration": "40 us", "record_interval": "0.1 us"},
 }
+
+FABRIC_SCENE = Path(__file__).parents[1] / "examples" / "scenes" / "fig4_4_forming_fabric.toml"
 
 
 def scene(**tables):
@@ -148,6 +153,36 @@ def test_forming_fabric_shape_is_equally_spaced_and_free_of_moment():
     # the plastic web in its wire-mark shape: axial and sublayer bending forces vanish
     weight = s.web.youngs_modulus * s.web.thickness * s.web.width * 1e-9
     assert np.abs(internal_forces(system)).max() < weight
+
+
+def test_a_steep_wire_mark_is_followed_forward_without_folding_back():
+    # 0.7 mm over 1 mm with a0 = 100 um: Newton from x0 + a0 lands on a root behind x0 on
+    # the flanks, which folded the chain onto itself (a blow-up at step 0)
+    s = load_scene(FABRIC_SCENE, {"numerics.particles": 81, "forming_fabric.amplitude": "0.7 mm",
+                                  "forming_fabric.wavelength": "1 mm"})
+    pos = fabric_positions(81, s.rest_spacing, s.forming_fabric, -s.blade.initial_gap)
+    assert np.all(np.diff(pos[::-1, 0]) < 0)  # the curve parameter grows upstream
+    assert np.hypot(*np.diff(pos, axis=0).T) == pytest.approx(s.rest_spacing, rel=1e-9)
+    assert np.hypot(*(pos[2:] - pos[:-2]).T).min() > 0.1 * s.rest_spacing
+    check = check_scene(s, calibration_steps=10)
+    assert check.failure is None and check.calibration_steps == 10
+
+
+def plain_newton_positions(particles: int, spacing: float, fabric) -> np.ndarray:
+    """The curve parameter of the code before the steep-flank fix: Newton from x0 + a0."""
+    s_curve = np.zeros(particles)
+    for k in range(1, particles):
+        s_curve[k] = newton_on_fabric(s_curve[k - 1], spacing, fabric)
+    return s_curve
+
+
+def test_an_ordinary_wire_mark_keeps_its_positions_to_the_bit():
+    """The fix for steep flanks must not move the particles of ordinary scenes (a first
+    version moved 9943 of 20001 by up to 4.6e-16 m: the response to them is compiled)."""
+    s = load_scene(FABRIC_SCENE, {"numerics.particles": 20001})
+    pos = fabric_positions(20001, s.rest_spacing, s.forming_fabric, -s.blade.initial_gap)
+    expected = plain_newton_positions(20001, s.rest_spacing, s.forming_fabric)
+    np.testing.assert_array_equal(pos[::-1, 0], -s.blade.initial_gap - expected)
 
 
 def test_zero_amplitude_fabric_is_the_flat_web():

@@ -19,6 +19,7 @@ from crepe_model.results import (
     energy_balance,
     energy_balance_error,
     load_run,
+    run_data,
     save_run,
     summary,
     write_summary,
@@ -398,8 +399,7 @@ def test_a_fresh_run_converts_in_memory_to_what_its_file_reads_back(tmp_path: Pa
     from crepe_model.api import Run
     from crepe_model.results import as_run_data
 
-    result, analysis = make_result(), make_analysis()
-    result.tensile = make_tensile()
+    result, analysis = with_a_tensile_test(), make_analysis()
     digest = summary(result, analysis)
     save_run(result, analysis, tmp_path)
     write_summary(digest, tmp_path / "summary.json")
@@ -429,12 +429,25 @@ def make_tensile() -> SimpleNamespace:
         initial_modulus=5e6, inflection_strain=math.nan, relaxed_position=position,
         stretched_position=position * 1.2, residual_kinetic_fraction=1e-5,
         relaxation_time=1e-4, relaxation_wall_time=1.0, wall_time=2.0, pulling_speed=1.0,
-        rate_extrapolated=True, quasi_static_change=0.01)
+        rate_extrapolated=True, quasi_static_change=0.01, start_stress=1e5,
+        zero_load_strain=0.0)
+
+
+def with_a_tensile_test() -> RunResult:
+    """:func:`make_result` of a plastic web with a [tensile_test] and its curve."""
+    result = make_result()
+    given = {**SCENE, "web": {**SCENE["web"], "plasticity": {"plastic_modulus": "10 MPa",
+                                                              "yield_stress": "3 MPa"}},
+             "tensile_test": {}}
+    result.scene, result.tensile = scene_from_dict(given), make_tensile()
+    spec = result.scene
+    result.tensile.stop_stress = (spec.tensile_test.stop_stress_ratio
+                                  * spec.web.plasticity.yield_stress)
+    return result
 
 
 def test_every_dataset_of_the_records_names_its_unit(tmp_path: Path) -> None:
-    result = make_result()
-    result.tensile = make_tensile()
+    result = with_a_tensile_test()
     save_run(result, make_analysis(), tmp_path)
     with h5py.File(tmp_path / RUN_FILE) as f:
         for name, element in f["observables"].items():
@@ -504,3 +517,56 @@ def test_a_comparison_with_no_laboratory_file_is_refused(tmp_path: Path) -> None
         with pytest.raises(CrepeError, match=r"^lab = (\[\]|\(\)): expected at least one "
                            "laboratory CSV file"):
             crepe_model.compare_to_lab(tmp_path, lab)
+
+
+def test_a_run_rounded_to_whole_steps_did_not_end_early() -> None:
+    """A full run takes round(duration / dt) steps, so it can reach up to half a step short
+    of its duration: that is no early end (the note said the whole web had debonded)."""
+    from crepe_model.results import ended_early_note
+
+    dt = 80e-6 / 1000.4  # a full run: 1000 steps, 0.4 of a step short of the duration
+    full = {"simulated_time": 1000 * dt, "duration": 80e-6, "time_step": dt, "steps": 1000}
+    assert full["simulated_time"] < 80e-6 * (1.0 - 1e-9)
+    assert ended_early_note(full) == []
+    early = dict(full, simulated_time=600 * dt, steps=600)
+    assert ended_early_note(early) == [
+        "  note: creping ended at 47.98 us of the 80 us duration: the whole web had debonded "
+        "(simulated_time)"]
+
+
+def test_the_summary_gives_crepes_per_length_and_the_stretch_s_stop_load() -> None:
+    """The mill counts crepes per cm or inch; the stretch is the strain at the stop load."""
+    from crepe_model.results import headline
+
+    result = with_a_tensile_test()
+    values = summary(result, make_analysis())
+    assert values["crepe_frequency"] == pytest.approx(4000.0)  # 1 / (0.25 mm)
+    assert values["tensile_start_stress"] == 1e5 and values["zero_load_strain"] == 0.0
+    stop = result.scene.tensile_test.stop_stress_ratio * result.scene.web.plasticity.yield_stress
+    assert values["tensile_stop_stress"] == pytest.approx(stop)
+    assert values["tensile_stop_tension"] == pytest.approx(stop * 50e-6)
+    lines = {line.split()[0]: line for line in headline(values)}
+    assert lines["crepe_frequency"].endswith("4000 crepes/m (40 per cm, 101.6 per inch)")
+    assert lines["stretch"].endswith(
+        f"20 % at the stop load {stop / 1e6:.4g} MPa ({stop * 50e-6:.4g} N/m)")
+    assert summary(make_result(), make_analysis(crepe=False))["crepe_frequency"] is None
+
+
+def test_tensile_and_spectrum_figures_name_the_stop_load_and_crepes_per_mm(monkeypatch) -> None:
+    result = with_a_tensile_test()
+    tensile = drawn(monkeypatch, lambda: plots.plot_tensile(result, Path(".")))
+    stop = result.scene.tensile_test.stop_stress_ratio * result.scene.web.plasticity.yield_stress
+    labels = [t.get_text() for t in tensile.axes[0].get_legend().get_texts()]
+    assert (f"stretch 20% at the stop load {stop / 1e6:.3g} MPa ({stop * 50e-6:.3g} N/m)"
+            in labels)
+    spectrum = drawn(monkeypatch, lambda: plots.plot_spectrum(
+        run_data(result, make_analysis()), Path(".")))
+    assert spectrum.axes[1].get_xlabel() == "wavenumber 1/wavelength (crepes per mm)"
+
+
+def test_trends_say_how_many_points_had_no_value(monkeypatch) -> None:
+    series = {"blade.angle": {"stretch": [("", [1.4, 1.5], [0.2, 0.25])]}}
+    fig = drawn(monkeypatch, lambda: plots.plot_trends(
+        series, Path("trends.png"), {"wavelength": 3, "stretch": 0}, 4))
+    assert [t.get_text() for t in fig.texts] == [
+        "of 4 points, without a value (not drawn): wavelength 3"]

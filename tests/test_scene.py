@@ -405,7 +405,8 @@ ERROR_CASES = [
     ("blade", "edge_length", 0, "> 0"),
     ("blade", "contact_stiffness", -1.0, "> 0"),
     ("blade", "initial_gap", "-1 um", ">= 0"),
-    ("blade", "edge_length", "50 um", "> the web thickness (5e-05 m), or the web passes over"),
+    ("blade", "edge_length", "50 um",
+     "> the web thickness (5e-05 m = 50 um), or the web passes over"),
     ("process", "yankee_speed", 0, "> 0"),
     ("process", "yankee_speed", "-1200 m/min", "> 0"),
     ("process", "yankee_speed", "1200 m", "expected a speed"),
@@ -420,7 +421,7 @@ ERROR_CASES = [
     ("self_contact", "stiffness", 0, "> 0"),
     ("numerics", "particles", 2, ">= 3"),
     ("numerics", "particles", 600.5, "integer"),
-    ("numerics", "particles", 601.0, "integer"),
+    ("numerics", "particles", 601.5, "integer"),
     ("numerics", "particles", True, "integer"),
     ("numerics", "particles", "many", "integer"),
     ("numerics", "time_step", 0, "> 0"),
@@ -456,7 +457,8 @@ def test_example_messages(tmp_path: Path) -> None:
     path = write(tmp_path, modified(FULL, "process", "creping_ratio", 1.2))
     with pytest.raises(SceneError) as info:
         load_scene(path)
-    assert str(info.value) == f"{path}: [process] creping_ratio = 1.2: must be in [0, 1)"
+    assert str(info.value) == (f"{path}: [process] creping_ratio = 1.2: must be in [0, 1); a "
+                               'bare number is a plain fraction: did you mean "1.2 %"?')
 
 
 @pytest.mark.parametrize(

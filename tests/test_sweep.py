@@ -595,6 +595,9 @@ def test_a_damaged_stored_point_is_warned_about_and_computed_again(tmp_path):
      '[vary] blade.angle = ...: quote a dotted key, "blade.angle" = [...]'),
     ('"blades.angle" = ["80 deg"]',
      """sweep.toml: [vary] "blades.angle" = '80 deg': """),
+    # spelt two ways (it ran as one point, silently)
+    ('"blade.angle" = ["80 deg", 1.3962634015954636]',
+     """[vary] "blade.angle": the values '80 deg' and 1.3962634015954636 are the same scene"""),
 ])
 def test_a_bad_vary_entry_is_named(tmp_path, vary, message):
     sweep = make_sweep(tmp_path)
@@ -1061,3 +1064,24 @@ def test_a_point_a_broken_pool_never_settles_is_counted_lost(monkeypatch):
     with pytest.raises(BrokenProcessPool):
         never.result()
     assert sweep_module.worker_died(never.exception()) and time.time() - started < 10
+
+
+def test_impact_md_keeps_every_output_and_counts_the_points_without_a_wavelength(tmp_path):
+    """No pair had a wavelength or an amplitude, and impact.md silently left both out. The
+    outputs the runs do not give (stretch and modulus without [tensile_test]) stay out."""
+    from crepe_model.sweep import SweepOutcome, write_tables
+
+    sweep = write_sweep(tmp_path, '"process.creping_ratio" = [0.2, 0.3]\n'
+                                  '"blade.angle" = ["80 deg", "90 deg"]')
+    rows = synthetic_rows(sweep)
+    for number, row in enumerate(rows):  # a crepe at one point only: no pair has one
+        row["creping_force_mean"] = 100.0 * (1 + number)
+        row["wavelength"] = 1e-3 if number == 0 else (None if number % 2 else float("nan"))
+        row["amplitude"] = 1e-4 if number == 0 else None
+    (tmp_path / "out").mkdir()
+    write_tables(sweep, SweepOutcome(rows, 0, 4), tmp_path / "out")
+    impact = (tmp_path / "out" / "impact.md").read_text()
+    assert "| parameter | wavelength | amplitude | creping_force_mean |\n" in impact
+    assert "| blade.angle | n/a | n/a | " in impact
+    assert ("3 of 4 points had no crepe wavelength (no crepe formed, or folds further apart "
+            "than the final profile can tell); points without amplitude 3.") in impact

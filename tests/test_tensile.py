@@ -1,6 +1,7 @@
 """Relaxation and the virtual tensile test of the creped sheet (Secs. 3.4-3.5)."""
 
 import re
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -687,3 +688,98 @@ def test_the_test_fits_its_initial_modulus_over_the_fixed_rise():
     assert test.initial_modulus == initial_modulus(test.strain, test.stress, FIT_RISE * sigma_y)
     old = initial_modulus(test.strain, test.stress, 0.1 * 0.6 * sigma_y)
     assert abs(old - test.initial_modulus) > 0.05 * test.initial_modulus
+
+
+def test_a_curve_that_starts_in_compression_says_where_its_load_reaches_zero():
+    """A held relaxation can leave the sheet compressed (a synthetic curve: -1.51 MPa at zero
+    strain, zero load at 6.6%): the stretch counts from the held length, a laboratory's from
+    zero load. Below a point of strain taken up, that is not worth a warning (the packaged
+    table's nodes: -0.018 MPa, 0.3% strain)."""
+    from crepe_model.tensile import (
+        stretch_from_zero_load,
+        warn_of_a_compressed_start,
+        zero_load_strain,
+    )
+
+    strain = np.linspace(0.0, 0.3, 31)
+    assert zero_load_strain(strain, 1e6 * (strain - 0.066)) == pytest.approx(0.066)
+    assert zero_load_strain(strain, 1e6 * strain) == 0.0  # starts at zero: no shift
+    assert stretch_from_zero_load(0.312, 0.066) == pytest.approx(1.312 / 1.066 - 1.0)
+    with pytest.warns(RuntimeWarning, match=re.escape(
+            "scene.toml: the tensile curve starts in compression (-1.51 MPa at zero strain, "
+            "the relaxed sheet held at its ends): the stretch 31.20% counts from the held "
+            "length; the load reaches zero at 6.60% strain (zero_load_strain), and counted "
+            "from there the stretch is 23.08%")):
+        warn_of_a_compressed_start(-1.51e6, 0.066, 0.312, "scene.toml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        warn_of_a_compressed_start(-1.84e4, 0.0032, 0.2093, "scene.toml")
+
+
+def test_the_test_reports_the_stress_it_starts_from(tested):
+    test = tested.tensile
+    assert test.start_stress == test.stress[0] > 0.0  # the Fig. 3.7 sheet starts in tension
+    assert test.zero_load_strain == 0.0
+    digest = summary(tested, None)
+    assert digest["tensile_start_stress"] == test.start_stress
+    assert digest["zero_load_strain"] == 0.0
+
+
+COMPARED_SCENE = {"web": {"thickness": 38e-6, "plasticity": {"yield_stress": 30e6}},
+                  "tensile_test": {"stop_stress_ratio": 0.3}}
+"""The scene keys crepe compare reads: an 18 g/m2 sheet stopped at 342 N/m."""
+
+
+def compared(monkeypatch, capsys, tmp_path, stress, lab_rows, header):
+    """``crepe compare`` of a saved run whose curve is ``stress`` against one specimen: the
+    printed lines and the JSON written."""
+    import json
+
+    import crepe_model.api
+    from crepe_model.cli import main
+    from crepe_model.compare import compare
+
+    strain = np.linspace(0.0, 0.3, len(stress))
+    tensile = {"strain": strain, "stress": np.asarray(stress), "inflection_strain": np.nan}
+    monkeypatch.setattr(crepe_model.api, "compare_to_lab",
+                        lambda run, lab: compare(tensile, COMPARED_SCENE, lab))
+    lab = write_curve(tmp_path / "lab.csv", header, lab_rows)
+    assert main(["compare", str(tmp_path), str(lab), "--json", str(tmp_path / "c.json")]) == 0
+    return capsys.readouterr().out, json.loads((tmp_path / "c.json").read_text())
+
+
+def test_compare_counts_a_compressed_simulated_start_from_zero_load(monkeypatch, capsys,
+                                                                    tmp_path):
+    from crepe_model.tensile import stop_strain
+
+    strain = np.linspace(0.0, 0.3, 61)
+    stress = 1e8 * (strain + 0.05) ** 2 - 1.51e6 * 1.25  # -1.64 MPa at 0, zero at 7.8%
+    lab = [(100 * e, s / 1e6) for e, s in zip(strain, 1e8 * strain**2, strict=True)]
+    out, result = compared(monkeypatch, capsys, tmp_path, stress, lab,
+                           "strain [%],stress [MPa]")
+    zero = np.sqrt(1.51e6 * 1.25 / 1e8) - 0.05
+    start = result["compressed_start"]
+    assert start["start_load"] == pytest.approx(stress[0])
+    assert start["zero_load_strain"] == pytest.approx(zero, abs=2e-4)
+    stretch = stop_strain(strain, stress, 9e6)
+    row = result["figures"]["stretch_from_zero_load"]
+    assert row["simulation"] == pytest.approx((1 + stretch) / (1 + start["zero_load_strain"]) - 1)
+    assert row["laboratory"] == result["figures"]["stretch"]["laboratory"]
+    assert f"note: the simulated curve starts in compression ({stress[0] / 1e6:.4g} MPa" in out
+    assert f"reaches zero load at {start['zero_load_strain']:.2%} strain" in out
+    assert out.count("stretch_from_zero_load") == 2  # its row, and the note that defines it
+
+
+def test_compare_names_the_stop_ratio_a_specimen_that_breaks_early_reaches(monkeypatch,
+                                                                           capsys, tmp_path):
+    """A specimen breaking at 140 N/m never reaches the 342 N/m stop load: no stretch."""
+    strain = np.linspace(0.0, 0.3, 31)
+    lab = [(e, 140.0 * e / 0.3) for e in strain]  # tension per width, breaking at 140 N/m
+    out, result = compared(monkeypatch, capsys, tmp_path, 1e8 * strain**2 + 1e5, lab,
+                           "strain [1],tension [N/m]")
+    assert result["figures"]["stretch"]["laboratory"] is None
+    assert result["reachable_stop_ratio"] == pytest.approx(140.0 / (30e6 * 38e-6))
+    assert result["compressed_start"] is None and "starts in compression" not in out
+    assert ("hint: a laboratory specimen breaks below the stop load, so it has no stretch; "
+            "rerun with [tensile_test] stop_stress_ratio at most about 0.123 (the lowest "
+            "specimen peak load / (yield_stress x thickness))") in out

@@ -7,16 +7,23 @@ Compiled kernels are cached in one folder per version of the package's source, n
 the source: an FMU importer extracts the package to a new temporary folder on every load,
 and a kernel that inlines a helper from another module must be recompiled when that module
 changes. The folder is ``$CREPE_MODEL_CACHE_DIR`` or ``~/.cache/crepe_model`` (under
-``$XDG_CACHE_HOME`` if set), then ``numba/<hash of the modules defining kernels>/``.
+``$XDG_CACHE_HOME`` if set), then ``numba/<hash of the modules defining kernels>/``. A
+``$CREPE_MODEL_CACHE_DIR`` that cannot be written to is a :class:`CrepeError` (raised where
+the first kernel module is imported); an unwritable default folder gives a warning and a
+per-user folder under the system's temporary directory instead.
 """
 
+import functools
 import hashlib
 import os
 import re
+import tempfile
 from pathlib import Path
 
 from numba import njit
 from numba.core.caching import CacheImpl, InTreeCacheLocator
+
+from ..errors import CrepeError, warn
 
 PACKAGE = Path(__file__).resolve().parents[1]
 
@@ -37,13 +44,45 @@ def source_tree_hash(package: Path = PACKAGE, every_module: bool = False) -> str
     return digest.hexdigest()[:16]
 
 
+@functools.cache
 def cache_root() -> Path:
-    """Where this version of the package keeps its compiled kernels."""
-    base = os.environ.get("CREPE_MODEL_CACHE_DIR")
-    if not base:
-        xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-        base = str(Path(xdg) / "crepe_model")
-    return Path(base) / "numba" / source_tree_hash()
+    """Where this version of the package keeps its compiled kernels (made here if missing)."""
+    given = os.environ.get("CREPE_MODEL_CACHE_DIR")
+    if given:
+        root = Path(given) / "numba" / source_tree_hash()
+        problem = unusable(root)
+        if problem:
+            raise CrepeError(f"CREPE_MODEL_CACHE_DIR={given}: cannot keep the compiled kernels "
+                             f"there ({problem}); give a writable folder, or unset it")
+        return root
+    xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    default = Path(xdg) / "crepe_model"
+    problem = unusable(default / "numba" / source_tree_hash())
+    if not problem:
+        return default / "numba" / source_tree_hash()
+    user = f"-{os.getuid()}" if hasattr(os, "getuid") else ""
+    fallback = Path(tempfile.gettempdir()) / f"crepe_model{user}"
+    root = fallback / "numba" / source_tree_hash()
+    second = unusable(fallback, private=True) or unusable(root)
+    if second:
+        raise CrepeError(f"cannot keep the compiled kernels in {default} ({problem}) nor in "
+                         f"{fallback} ({second}); set CREPE_MODEL_CACHE_DIR to a writable folder")
+    warn(f"compiled kernels kept in {fallback}, not {default} ({problem}): they may be compiled "
+         "again after a reboot; set CREPE_MODEL_CACHE_DIR to a writable folder to keep them")
+    return root
+
+
+def unusable(folder: Path, private: bool = False) -> str | None:
+    """Why ``folder`` cannot hold compiled kernels (None: it can, and now exists): it cannot be
+    made or written to, or, ``private`` (made for this user only), it is another user's."""
+    try:
+        folder.mkdir(mode=0o700 if private else 0o777, parents=True, exist_ok=True)
+        if private and hasattr(os, "getuid") and folder.stat().st_uid != os.getuid():
+            return f"{folder} belongs to another user"
+        tempfile.TemporaryFile(dir=folder).close()
+    except OSError as error:
+        return error.strerror or str(error)
+    return None
 
 
 class PackageCacheLocator(InTreeCacheLocator):

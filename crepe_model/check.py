@@ -15,7 +15,7 @@ from .memory import (
     record_bytes,
     system_bytes,
 )
-from .scene import HASHED_DIGITS, INTEGER, SCHEMA, Scene, resolved_dict
+from .scene import INTEGER, SCHEMA, Scene, hashed_value, resolved_dict
 from .simulate import AUTO_RESTARTS, restarts_after, run_system
 from .system import ParticleSystem, build_creping_system
 from .timestep import StepLimit, automatic_step, choose_time_step, stability_limit
@@ -144,7 +144,7 @@ def resolved_lines(scene: Scene) -> list[str]:
                 if dimension == INTEGER:
                     shown = value
                 elif dimension == DIMENSIONLESS:  # as hashed: 0.2, not 0.2000000000000001
-                    shown = f"{value:.{HASHED_DIGITS}g}"
+                    shown = hashed_value(value)
                 else:
                     shown = format_si(value, dimension)
                 lines.append(f"  {key} = {shown}")

@@ -222,7 +222,7 @@ def simulate_cross_check(folder: Path):
 
 CROSS_CHECK_README = """# CrepingUnit cross-check (FMI 2.0 co-simulation, linux64)
 
-Written by `python build_fmu.py --cross-check cross-check` (crepe_model). The FMU runs in
+Written by `python build_fmu.py --cross-check examples/cross-check` (crepe_model). The FMU runs in
 table mode (`fidelity = 0`, the default): its outputs interpolate the response table
 shipped inside it. `CrepingUnit_in.csv` ramps and steps the five inputs. From t = 6 s the
 Yankee speed ramps from 26.7 to 55 m/s, reached at t = 8 s (fmpy interpolates the input
@@ -230,8 +230,9 @@ linearly); past 50 m/s, from t = 7.65 s, it is above the valid range and is clam
 (`model_status` 2 from the output at t = 7.8 s on).
 `CrepingUnit_ref.csv` is the fmpy result with the options of `CrepingUnit_ref.opt`.
 Simulated with: fmpy `simulate_fmu(fmu, start_time, stop_time, step_size, output_interval =
-step_size, input = CrepingUnit_in.csv)`; the FMU needs a Python host with numpy (see the
-crepe_model README, "FMU").
+step_size, input = CrepingUnit_in.csv)`; the FMU needs a Python host whose environment has
+the packages of its `resources/requirements.txt` (numpy, numba, pint, h5py; see the
+crepe_model README, "Target environment").
 """
 
 

@@ -11,6 +11,7 @@ from importlib import resources
 
 import numpy as np
 
+from .effects import ledger
 from .effects.axial import apply_axial
 from .effects.bending import apply_bending
 from .effects.cohesive import apply_cohesive
@@ -18,7 +19,6 @@ from .effects.compiled import kernel
 from .effects.interlayer import apply_interlayer
 from .effects.plasticity import apply_plastic_axial, apply_plastic_bending
 from .effects.self_contact import apply_self_contact
-from .integrator import ENERGY_COLUMNS, STORED_COLUMNS
 from .scene import Scene, load_scene
 from .simulate import run_system
 from .system import ParticleSystem, build_creping_system
@@ -103,7 +103,7 @@ def effect_costs(system: ParticleSystem, dt: float, time: float, step_cost: floa
     costs = {}
     for which in (TIMED[name] for name in system.effects if name in TIMED):
         state = copy.deepcopy(system)
-        acc = np.zeros(len(ENERGY_COLUMNS) - len(STORED_COLUMNS))
+        acc = np.zeros(ledger.SIZE)
         args = (state.particles, state.axial, state.bending, state.cohesive, state.self_contact,
                 state.plastic, state.bonds, acc, dt, time)
         repeat_effect(which, 1, *args)  # compile or load

@@ -38,8 +38,9 @@ def save_checkpoint(state, path: Path) -> Path:
 
     record = {"format": FORMAT, "code": source_tree_hash(every_module=True),
               "scene_hash": scene_hash(state.scene), "state": state}
-    with atomic_path(Path(path)) as tmp:
-        tmp.write_bytes(pickle.dumps(record, protocol=pickle.HIGHEST_PROTOCOL))
+    pickled = pickle.dumps(record, protocol=pickle.HIGHEST_PROTOCOL)
+    with atomic_path(Path(path), len(pickled)) as tmp:
+        tmp.write_bytes(pickled)
     return Path(path)
 
 

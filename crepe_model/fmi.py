@@ -30,6 +30,14 @@ UNITS: dict[str, tuple[dict[str, int], dict[str, float]]] = {
 }
 
 
+def time_slack(time: float, step_size: float) -> float:
+    """How far two communication times near ``time`` may lie apart and still be one point,
+    rounding aside: a thousandth of the step and 1e-9 of the time, whichever is less, and at
+    least a few ulp of ``time``. A relative tolerance alone grows with the clock (1.7 s at
+    1e-9 on epoch seconds, 1.7e9 s), larger than a millisecond step."""
+    return max(min(1e-9 * max(abs(time), 1.0), 1e-3 * step_size), 4.0 * math.ulp(time))
+
+
 def moment(time: float) -> str:
     """A communication time as a log shows it: to 15 digits, so that millisecond steps on a
     large clock (epoch seconds, 1.7e9 s) stay apart."""
@@ -243,7 +251,8 @@ class GuardedSlave:
     which the next call crashes the host; so a value for an output, for a reference no
     variable has, of the wrong type or for a fixed parameter after initialisation is ignored
     and logged as an error, and the next doStep is discarded with the same message; so is a
-    state that fmi2SetFMUstate cannot restore (the instance keeps its own). A doStep is also
+    state that fmi2SetFMUstate cannot restore (the instance keeps its own), and so is a
+    second fmi2Terminate. A doStep is also
     discarded outside Step Mode (before initialisation, after fmi2Terminate), for a step size
     that is not > 0 and for a step that starts before the last one ended (or before the
     experiment's start): the outputs depend on the history, so going back in time takes a
@@ -291,6 +300,14 @@ class GuardedSlave:
         self.clock = self.start_time
 
     def terminate(self) -> None:
+        """fmi2Terminate, once: FMI 2.0 does not allow it in the Terminated state, and
+        pythonfmu lets it return nothing but OK or Fatal, so a second one is refused (an
+        error logged, see :meth:`refuse`)."""
+        if self.mode == "terminated":
+            self.refuse("fmi2Terminate: the instance is already terminated; after "
+                        "fmi2Terminate only fmi2FreeInstance or fmi2Reset may follow (and "
+                        "the getters and FMU state calls)")
+            return
         self.mode = "terminated"
 
     def allowed_refs(self, kind: str, setting: bool) -> frozenset[int]:
@@ -398,12 +415,9 @@ class GuardedSlave:
         return None
 
     def on_time(self, current_time: float, step_size: float) -> bool:
-        """Whether a step starts where the last one ended, rounding aside: within a
-        thousandth of the step (and 1e-9 of the time), however large the time (a master on
-        epoch seconds, 1.7e9 s, got 1.7 s of slack from a relative tolerance alone)."""
-        slack = max(min(1e-9 * max(abs(self.clock), 1.0), 1e-3 * step_size),
-                    4.0 * math.ulp(self.clock))
-        return abs(current_time - self.clock) <= slack
+        """Whether a step starts where the last one ended, rounding aside
+        (:func:`time_slack`), however large the time."""
+        return abs(current_time - self.clock) <= time_slack(self.clock, step_size)
 
     def last_end(self) -> str:
         if self.clock == self.start_time:

@@ -5,9 +5,10 @@ argument; an effect the scene does not enable is passed as ``None`` and numba co
 specialisation of the loop without it (the ``is not None`` branches are pruned at compile
 time), so a scene pays only for the effects it uses.
 
-Order within a step: explicit forces at (r^t, v^t) from axial links, bending, cohesive zone,
-inter-layer bonds (3.7) and self-contact (2.15); the reel condition; then one pass over the
-particles:
+Order within a step: the explicit forces of the sum 2.15 at (r^t, v^t) from axial links
+(2.1, 2.2) and bending (2.3-2.5), or in their place their elasto-plastic versions
+(Sec. 3.2.1), the cohesive zone, inter-layer bonds (3.7), background damping (quasi-static
+runs only) and self-contact (2.12-2.14); the reel condition; then one pass over the particles:
 v^{t+dt} = v^t + dt f/m (2.16, 2.17), the implicit blade contact (2.11) corrects
 v^{t+dt}, r^{t+dt} = r^t + dt v^{t+dt} (2.18).
 """
@@ -74,7 +75,6 @@ ENERGY_ROLES = {
 """Role of each column in the energy balance: stored + dissipated - work is conserved."""
 
 RUNNING = 0
-FINISHED = 1
 BLOWN_UP = 2
 NEIGHBOUR_OVERFLOW = 3
 LINK_COLLAPSED = 4

@@ -26,10 +26,12 @@ from __future__ import annotations
 import contextlib
 import copy
 import dataclasses
+import errno
 import functools
 import json
 import math
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
@@ -207,17 +209,39 @@ UMASK = os.umask(0o022)
 os.umask(UMASK)  # read once at import: the process's file-creation mask, unchanged
 
 
+def unwritable(path: Path, error: OSError, needed: float | None = None) -> CrepeError:
+    """The error for a file that could not be written: which file, why in a line (HDF5's
+    reports run over several), and on a full disk how much it needed and how much is free."""
+    text = str(error)
+    if error.errno == errno.ENOSPC or "No space left on device" in text:
+        free = shutil.disk_usage(path.parent).free
+        size = f"it needs about {needed / 2**20:.3g} MiB, " if needed is not None else ""
+        return CrepeError(f"{path}: cannot write it, the disk is full ({size}"
+                          f"{free / 2**20:.3g} MiB are free in {path.parent}): free some space "
+                          "or write the results elsewhere (crepe run -o DIR)")
+    reason = error.strerror or (text.splitlines()[0] if text else type(error).__name__)
+    return CrepeError(f"{path}: cannot write it ({reason})")
+
+
 @contextlib.contextmanager
-def atomic_path(path: Path) -> Iterator[Path]:
-    """Yield a temporary path next to ``path``; move it onto ``path`` if the block succeeds."""
+def atomic_path(path: Path, needed: float | None = None) -> Iterator[Path]:
+    """Yield a temporary path next to ``path``; move it onto ``path`` if the block succeeds.
+    A write that fails (a full disk: ``needed`` bytes, where known) is a CrepeError naming
+    ``path`` (:func:`unwritable`); the file there before is left as it was."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as error:
+        raise unwritable(path, error, needed) from None
     os.close(fd)
     os.chmod(name, 0o666 & ~UMASK)  # as open() would make it (mkstemp makes it private)
     tmp = Path(name)
     try:
         yield tmp
         os.replace(tmp, path)
+    except OSError as error:
+        tmp.unlink(missing_ok=True)
+        raise unwritable(path, error, needed) from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
@@ -337,7 +361,7 @@ def run_data(result: RunResult, analysis: object | None,
     return RunData(
         snapshot_time=np.asarray(result.snapshot_time, dtype=float),
         snapshot_position=np.asarray(result.snapshot_position, dtype=float),
-        snapshot_bonded=np.asarray(result.snapshot_bonded).astype(bool),
+        snapshot_bonded=np.asarray(result.snapshot_bonded).astype(bool, copy=False),
         time=np.asarray(result.time, dtype=float),
         observables={name: np.asarray(getattr(result, name), dtype=float)
                      for name in TRACE_OBSERVABLES},
@@ -398,11 +422,28 @@ def save_run(result: RunResult, analysis: object | None, directory: Path) -> Pat
     return write_run_data(run_data(result, analysis), scene_hash(result.scene), directory)
 
 
+def run_data_bytes(data: RunData) -> float:
+    """The bytes of a run's arrays, about the size of its run.h5 (stored uncompressed)."""
+    arrays = [data.snapshot_time, data.snapshot_position, data.snapshot_bonded, data.time,
+              data.final_position, data.final_velocity, data.final_bonded,
+              *data.observables.values(), *data.energies.values(), *data.properties.values(),
+              *data.final_plastic.values(),
+              *(value for group in (data.analysis, data.tensile) for value in group.values()
+                if isinstance(value, np.ndarray))]
+    series = len(data.observables) + len(data.energies)  # each with its step and time
+    return float(sum(np.asarray(array).nbytes for array in arrays)
+                 + 16.0 * series * data.time.size + 16.0 * 2 * data.snapshot_time.size)
+
+
 def write_run_data(data: RunData, digest: str, directory: Path) -> Path:
-    """Write a run's :class:`RunData` (its scene's hash ``digest``) as ``directory/run.h5``."""
+    """Write a run's :class:`RunData` (its scene's hash ``digest``) as ``directory/run.h5``.
+    The figures ``crepe plot`` drew there of the run.h5 it replaces are removed: they are not
+    of these records (``crepe run -o DIR`` again, with another scene, without --plots)."""
+    from .plots import RUN_FIGURES
+
     path = Path(directory) / RUN_FILE
     dt = float(data.run["time_step"])
-    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+    with atomic_path(path, run_data_bytes(data)) as tmp, h5py.File(tmp, "w") as f:
         f.attrs["creator"] = "crepe_model"
         f.attrs["version"] = _version()
 
@@ -420,7 +461,7 @@ def write_run_data(data: RunData, digest: str, directory: Path) -> Path:
         _write_fields(web, data.properties, PROPERTY_UNITS)  # time-independent
         _write_series(web, "position", data.snapshot_time, data.snapshot_position, dt, "m")
         _write_series(web, "bonded", data.snapshot_time,
-                      data.snapshot_bonded.astype(np.uint8), dt, "1")
+                      np.asarray(data.snapshot_bonded, dtype=bool).view(np.uint8), dt, "1")
 
         obs = f.create_group("observables")
         for name, values in data.observables.items():
@@ -453,6 +494,8 @@ def write_run_data(data: RunData, digest: str, directory: Path) -> Path:
         for name, value in data.run.items():
             if name != "effects":
                 run.attrs[name] = value
+    for name in RUN_FIGURES:
+        (path.parent / name).unlink(missing_ok=True)
     return path
 
 

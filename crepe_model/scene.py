@@ -24,6 +24,7 @@ import tomllib
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 
@@ -611,7 +612,12 @@ def pull_speed_problem(speed: float, stop_stress_ratio: float, web: WebSpec, par
             'a lab tester\'s mm/min: pulling_speed = "auto" shows it')
 
 
-def sheet_from_basis_weight(basis_weight):
+FloatOrArray = TypeVar("FloatOrArray", float, np.ndarray)
+"""A number, or an array of them (the result is of the same kind)."""
+
+
+def sheet_from_basis_weight(basis_weight: FloatOrArray
+                            ) -> tuple[FloatOrArray, FloatOrArray]:
     """Thickness (m) and density (kg/m^3) of a sheet of basis weight BW (kg/m^2): the
     thesis's empirical relation h[um] = BW[g/m^2] + 20, rho = BW / h (Secs. 3.6.3, 4.3.1:
     12 g/m2 -> 32 um, 375 kg/m3; 18 g/m2 -> 38 um, 474 kg/m3). Works on arrays too."""
@@ -921,6 +927,12 @@ class _Loader:
     def check_structure(self, data: dict) -> None:
         """Refuse unknown tables and keys, and missing required tables."""
         allowed_tables = ", ".join(name for name in SCHEMA if "." not in name)
+        if "base" in data and ("vary" in data or "tie" in data):
+            raise SceneError(
+                f"{self.source}: a sweep file (base = {format_value(data['base'])} with [vary]), "
+                "not a scene: run it with 'crepe sweep FILE' ('--dry-run' lists its points and "
+                "their cost), or give its base scene"
+            )
         for name, content in data.items():
             table = SCHEMA.get(name)
             if table is None:

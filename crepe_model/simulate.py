@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import integrator
+from .effects import ledger
 from .effects.axial import COLLAPSE, apply_axial
 from .effects.bending import apply_bending
 from .effects.interlayer import broken_fraction
@@ -82,10 +83,13 @@ class RunResult:
 
 def internal_forces(system: ParticleSystem) -> np.ndarray:
     """The web's internal forces (N) on every particle in its present state: axial, bending
-    (elastic or plastic) and self-contact. Evaluating them changes no state (the plastic
-    strain increments are zero)."""
+    (elastic or plastic) and self-contact (eqs. 2.12-2.14; its friction is capped at what stops
+    the sliding within a step, taken here as 1 s, so it is negligible for a sheet at rest).
+    A plastic web's stresses (eqs. 3.1-3.6) are brought up to the present positions, one step
+    ahead of them after a chunk of steps; a second call gives the same forces, and the
+    plastic work of that update is not booked."""
     force = np.zeros_like(system.particles.pos)
-    scratch = np.zeros(len(ENERGY_COLUMNS) - len(integrator.STORED_COLUMNS))
+    scratch = np.zeros(ledger.SIZE)
     pos, vel = system.particles.pos, system.particles.vel
     if system.plastic is None:
         apply_axial(system.axial, pos, vel, force, scratch, 0.0)
@@ -281,7 +285,7 @@ def start_run(
         dt, np.zeros(1), np.zeros(1, dtype=np.int64), np.zeros(2, dtype=np.int64),
         10.0 * (system.wave_speed + system.substrate_speed), system.width,
     )
-    acc = np.zeros(len(ENERGY_COLUMNS) - len(integrator.STORED_COLUMNS))
+    acc = np.zeros(ledger.SIZE)
     started = wallclock.perf_counter()
     advance(0, clock, *system.effect_args(), recorder, acc)
     compile_time = wallclock.perf_counter() - started
@@ -367,7 +371,10 @@ def run_system(
 
 
 def collect_result(state: RunState) -> RunResult:
-    """The records of a run (up to its present step) and the system's final state."""
+    """The records of a run (up to its present step) and the system's final state. The
+    snapshots, by far the largest records, are views of the recorder's, not copies: a run
+    only appends to them, and a copy doubled the memory a long run with many snapshots
+    peaks at (memory.record_bytes, which ``crepe check`` and the refusal count, once)."""
     system, recorder, clock = state.system, state.recorder, state.clock
     n = system.particles.mass.size
     rows = int(recorder.count[0])
@@ -385,8 +392,8 @@ def collect_result(state: RunState) -> RunResult:
         energies={name: recorder.energies[:rows, k].copy()
                   for k, name in enumerate(ENERGY_COLUMNS)},
         snapshot_time=recorder.snapshot_time[:shots].copy(),
-        snapshot_position=recorder.snapshot_pos[:shots].copy(),
-        snapshot_bonded=recorder.snapshot_bonded[:shots].astype(bool),
+        snapshot_position=recorder.snapshot_pos[:shots],
+        snapshot_bonded=recorder.snapshot_bonded[:shots].view(bool),  # its flags are 0 or 1
         final_position=system.particles.pos.copy(),
         final_velocity=system.particles.vel.copy(),
         final_bonded=bonded_particles(system),

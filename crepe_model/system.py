@@ -35,6 +35,14 @@ from .units import rounded_up
 
 IMPERFECTION = 1e-4  # largest initial lift of a particle off the Yankee, in thicknesses
 
+LinkArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+"""Links as :func:`~crepe_model.effects.axial.make_axial_links` takes them: first and second
+particle, rest length a0 (m), stiffness k_a (N/m) and damping c_a (N s/m), one per link."""
+TripleArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+"""Bending triples as :func:`~crepe_model.effects.bending.make_bending_triples` takes them:
+left, centre and right particle, k_b/a0 (N m), c_a h^2/(12 a0) (N s) and the rest turning
+angle (rad), one entry per triple."""
+
 
 @dataclass
 class ParticleSystem:
@@ -58,7 +66,9 @@ class ParticleSystem:
 
     @property
     def effects(self) -> list[str]:
-        """Names of the effects in the step, in the order they act."""
+        """Names of the enabled effects, in a fixed listing order that is not the order they
+        act in (plasticity replaces the axial and bending forces; the step's order is that of
+        :func:`crepe_model.integrator.advance`)."""
         present = {
             "axial": self.axial, "bending": self.bending, "cohesive_zone": self.cohesive,
             "self_contact": self.self_contact,
@@ -68,14 +78,21 @@ class ParticleSystem:
         }
         return [name for name, effect in present.items() if effect is not None]
 
-    def effect_args(self) -> tuple:
+    def effect_args(self) -> tuple[
+        Particles, AxialLinks, BendingTriples | None, CohesiveLinks | None, Blade | None,
+        SelfContact | None, Reel | None, BackgroundDamping | None, Plasticity | None,
+        InterlayerBonds | None,
+    ]:
         """Positional effect arguments of :func:`crepe_model.integrator.advance`."""
         return (
             self.particles, self.axial, self.bending, self.cohesive, self.blade,
             self.self_contact, self.reel, self.background, self.plastic, self.bonds,
         )
 
-    def recorded_args(self) -> tuple:
+    def recorded_args(self) -> tuple[
+        Particles, AxialLinks, BendingTriples | None, CohesiveLinks | None, Blade | None,
+        SelfContact | None, Plasticity | None, InterlayerBonds | None,
+    ]:
         """Positional effect arguments of :func:`crepe_model.integrator.record` and
         :func:`crepe_model.integrator.measure_energies` (after the recorder or row)."""
         return (
@@ -96,7 +113,8 @@ class ChainProperties:
     width: float
 
 
-def chain_elements(props: ChainProperties, offset: int = 0, rest_angle: np.ndarray | None = None):
+def chain_elements(props: ChainProperties, offset: int = 0, rest_angle: np.ndarray | None = None
+                   ) -> tuple[LinkArrays, TripleArrays]:
     """Links (2.1, 2.2) and bending triples (2.3-2.5) of one chain; link values are averages.
     The triples' rest turning angles are 0 (flat) unless given."""
     n = props.thickness.size
@@ -213,16 +231,18 @@ def stacked(rest: np.ndarray, spacing: float, layers: int) -> np.ndarray:
     return np.concatenate([rest + (0.0, k * spacing) for k in range(layers)])
 
 
-def layer_elements(props: ChainProperties, rest_angle: np.ndarray, layers: int):
+def layer_elements(props: ChainProperties, rest_angle: np.ndarray, layers: int
+                   ) -> tuple[LinkArrays, TripleArrays]:
     """Links and triples of every layer, each a chain of its own."""
     chains = [chain_elements(props, k * props.thickness.size, rest_angle) for k in range(layers)]
     join = lambda parts: tuple(map(np.concatenate, zip(*parts, strict=True)))  # noqa: E731
     return join([c[0] for c in chains]), join([c[1] for c in chains])
 
 
-def interlayer_bonds(scene: Scene, rest: np.ndarray, n: int, layers: int):
+def interlayer_bonds(scene: Scene, rest: np.ndarray, n: int, layers: int
+                     ) -> InterlayerBonds | None:
     """Eq. 3.7 bonds between each particle and the one above it in the next layer, measured
-    in the lower layer's local frame."""
+    in the lower layer's local frame (None without [layers])."""
     if scene.layers is None:
         return None
     lower = np.arange((layers - 1) * n)

@@ -1,4 +1,6 @@
-"""Explicit time-step safety: the stability limit of the semi-implicit Euler step.
+"""Explicit time-step safety: the stability limit of the semi-implicit Euler step (eqs.
+2.16-2.18; the thesis checks its ~1 ns step against the wave and contact time scales,
+Sec. 2.2.5).
 
 For each particle and each direction (along the sheet: axial links and cohesive shear;
 across it: bending, cohesive opening and self-contact) the Gershgorin row sums give a

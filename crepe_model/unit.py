@@ -14,16 +14,19 @@ particle model live, at the resolutions of :data:`FIDELITIES`, for each new setp
 (quantized to :data:`RESOLUTION`), caching results per instance.
 """
 
+import base64
+import bisect
 import copy
 import hashlib
 import math
 import sys
 import traceback
+from array import array
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
 
-from .fmi import ForeignStateError, Variable, moment, start_values
+from .fmi import ForeignStateError, Variable, moment, start_values, time_slack
 
 MIN_PER_S = 60.0
 DEG = math.pi / 180.0
@@ -404,6 +407,93 @@ def shown_material(material: dict, names: list[str]) -> str:
                      else f"{name} = {material.get(name)!r}" for name in names)
 
 
+def packed(column: array) -> str:
+    """An array's numbers as base64 text of their little-endian bytes (exact)."""
+    if sys.byteorder == "big" and column.itemsize > 1:
+        column = array(column.typecode, column)
+        column.byteswap()
+    return base64.b64encode(column.tobytes()).decode("ascii")
+
+
+def unpacked(typecode: str, text: str) -> array:
+    """The array :func:`packed` wrote; ValueError for text that is not one."""
+    column = array(typecode)
+    column.frombytes(base64.b64decode(text.encode("ascii"), validate=True))
+    if sys.byteorder == "big" and column.itemsize > 1:
+        column.byteswap()
+    return column
+
+
+class DelayLine:
+    """The reel delay line: a record (time, reel-side outputs, status) at each change of the
+    reel side, oldest first. Only the records within reel_delay of the last step are kept,
+    but those are all needed: an input changing at every 1 ms step for a reel_delay of
+    3600 s is 3.6e6 records. So they are kept as flat columns of numbers (41 bytes a
+    record, no object per record): a copy for an FMU state copies three arrays, and the
+    serialised form is their bytes, not a JSON number per value."""
+
+    def __init__(self, times: array | None = None, outputs: array | None = None,
+                 statuses: array | None = None) -> None:
+        self.times = times if times is not None else array("d")
+        self.outputs = outputs if outputs is not None else array("d")  # REEL_SIDE per record
+        self.statuses = statuses if statuses is not None else array("b")
+        self.head = 0  # the records before it are dropped (removed in bulk, see drop_before)
+        if not len(self.outputs) == len(REEL_SIDE) * len(self.times) == len(
+                REEL_SIDE) * len(self.statuses):
+            raise ValueError(f"a delay line of {len(self.times)} times, {len(self.outputs)} "
+                             f"outputs and {len(self.statuses)} statuses; {len(REEL_SIDE)} "
+                             "outputs and one status per time are required")
+
+    def __len__(self) -> int:
+        return len(self.times) - self.head
+
+    def append(self, time: float, outputs: list[float], status: int) -> None:
+        self.times.append(time)
+        self.outputs.extend(outputs)
+        self.statuses.append(status)
+
+    def oldest(self) -> tuple[list[float], int]:
+        """The outputs and status of the oldest record kept."""
+        width = len(REEL_SIDE)
+        return (self.outputs[self.head * width:(self.head + 1) * width].tolist(),
+                self.statuses[self.head])
+
+    def ends_with(self, outputs: list[float], status: int) -> bool:
+        """Whether the newest record has these outputs and status."""
+        return (len(self) > 0 and self.statuses[-1] == status
+                and self.outputs[-len(REEL_SIDE):].tolist() == outputs)
+
+    def drop_before(self, cutoff: float) -> None:
+        """Drop the records superseded at ``cutoff``: all but the last one made before it
+        (and the later ones)."""
+        if self.head + 1 >= len(self.times) or self.times[self.head + 1] >= cutoff:
+            return  # nothing superseded (most steps)
+        self.head = bisect.bisect_left(self.times, cutoff, self.head + 1) - 1
+        if self.head > 1024 and 2 * self.head > len(self.times):  # amortised: O(1) a record
+            del self.times[:self.head]
+            del self.outputs[:len(REEL_SIDE) * self.head]
+            del self.statuses[:self.head]
+            self.head = 0
+
+    def copy(self) -> "DelayLine":
+        """The kept records, in arrays of their own."""
+        return DelayLine(self.times[self.head:],
+                         self.outputs[len(REEL_SIDE) * self.head:], self.statuses[self.head:])
+
+    def to_json(self) -> dict[str, str]:
+        """The kept records, JSON-ready and exact (:func:`packed` columns)."""
+        line = self.copy() if self.head else self  # a snapshot's copy keeps no dropped ones
+        return {"times": packed(line.times), "outputs": packed(line.outputs),
+                "statuses": packed(line.statuses)}
+
+    @classmethod
+    def from_json(cls, data: dict[str, str]) -> "DelayLine":
+        """The delay line :meth:`to_json` wrote; ValueError (or KeyError, TypeError) for
+        data that is not one."""
+        return cls(unpacked("d", data["times"]), unpacked("d", data["outputs"]),
+                   unpacked("b", data["statuses"]))
+
+
 class CrepingUnit:
     """The unit's state: values of every variable, the live-result cache and the reel
     delay line. ``initialize`` after setting parameters, then ``step`` per communication
@@ -422,7 +512,7 @@ class CrepingUnit:
         # the material parameters start at the table's: a unit starts in table mode
         self.values: dict[str, float | int] = start_values(VARIABLES) | table_material(table_file)
         self.cache: dict[str, list] = {}  # key of (quantized inputs, material, fidelity)
-        self.history: list[list] = []  # [time, reel-side outputs, status] at each change
+        self.history = DelayLine()
         self.problem = ""  # a parameter error: every step is refused until initialised again
         self.table = None
         self.last_interpolation: tuple = (None, {}, False)  # (inputs, response, formed)
@@ -437,26 +527,45 @@ class CrepingUnit:
             self.known_origin = self.origin_source()
         return self.known_origin
 
-    def state(self) -> dict:
-        """Everything needed to resume (a JSON-ready deep copy), with its origin."""
+    def snapshot(self) -> dict:
+        """Everything needed to resume, with its origin: a copy in memory, as an FMU state
+        holds it (the delay line a :class:`DelayLine` copy); :meth:`state` is its JSON-ready
+        form."""
         return copy.deepcopy({"origin": self.origin(), "values": self.values,
-                              "cache": self.cache, "history": self.history,
-                              "problem": self.problem, "clamped": self.clamped,
-                              "stopped": self.stopped})
+                              "cache": self.cache, "problem": self.problem,
+                              "clamped": self.clamped, "stopped": self.stopped}
+                             ) | {"history": self.history.copy()}
+
+    @staticmethod
+    def json_ready(snapshot: dict) -> dict:
+        """A :meth:`snapshot` as JSON-ready data (the delay line :meth:`DelayLine.to_json`);
+        data that is JSON-ready already (a state read back) as it is."""
+        history = snapshot.get("history")
+        if not isinstance(history, DelayLine):
+            return snapshot
+        return snapshot | {"history": history.to_json()}
+
+    def state(self) -> dict:
+        """Everything needed to resume (a JSON-ready copy), with its origin."""
+        return self.json_ready(self.snapshot())
 
     def restore(self, state: dict) -> None:
-        """Resume from :meth:`state` (``values`` is updated in place: the FMI getters and
-        setters hold it). A state of another origin (code, table, material, FMU build) is
-        refused with ForeignStateError naming what differs, the unit unchanged: its live-result
-        cache is never served by other code."""
+        """Resume from :meth:`state` or :meth:`snapshot` (``values`` is updated in place: the
+        FMI getters and setters hold it). A state of another origin (code, table, material,
+        FMU build) is refused with ForeignStateError naming what differs, the unit unchanged:
+        its live-result cache is never served by other code."""
         difference = origin_difference(state.get("origin"), self.origin())
         if difference:
             raise ForeignStateError(difference)
-        state = copy.deepcopy(state)
+        history = state["history"]
+        history = (history.copy() if isinstance(history, DelayLine)
+                   else DelayLine.from_json(history))
+        state = copy.deepcopy({key: state[key]
+                               for key in ("values", "cache", "problem", "clamped", "stopped")})
         self.values.clear()
         self.values.update(state["values"])
         self.cache = state["cache"]
-        self.history = state["history"]
+        self.history = history
         self.problem = state["problem"]
         self.clamped = state["clamped"]
         self.stopped = state["stopped"]
@@ -500,7 +609,7 @@ class CrepingUnit:
         error refuses the unit (see :meth:`refuse`) and raises UnitInputError, as does an
         input error (the unit is not refused for that; model_status reads REFUSED until a
         step with possible inputs)."""
-        self.history, self.clamped, self.stopped = [], {}, False
+        self.history, self.clamped, self.stopped = DelayLine(), {}, False
         try:
             check_parameters(self.values)
             self.check_table_material()
@@ -570,9 +679,9 @@ class CrepingUnit:
         self.values.update({name: response[name] for name in BLADE_SIDE})
         self.values["model_status"] = status
         reel = [response[name] for name in REEL_SIDE]
-        if not self.history or self.history[-1][1:] != [reel, status]:  # the reel side changes
-            self.history.append([time, reel, status])
-        reel, self.values["reel_status"] = self.delayed(time + step_size)
+        if not self.history.ends_with(reel, status):  # the reel side changes
+            self.history.append(time, reel, status)
+        reel, self.values["reel_status"] = self.delayed(time + step_size, step_size)
         self.values.update(zip(REEL_SIDE, reel, strict=True))
         return True, messages
 
@@ -589,15 +698,14 @@ class CrepingUnit:
                      "runs again")]
         return [("warning", f"input yankee_speed = {speed}: the Yankee runs again")]
 
-    def delayed(self, time: float) -> tuple[list[float], int]:
-        """Reel-side outputs of the sheet that left the blade at time - reel_delay, and the
-        status of their evaluation (before the first record: the first record, the steady
-        state the run started from). A record made at t holds from just after t, as the
-        blade side shows it from the end of that step on: the reel-side series is the blade
-        side's, reel_delay later."""
+    def delayed(self, time: float, step_size: float) -> tuple[list[float], int]:
+        """Reel-side outputs at ``time`` (the end of a step of ``step_size``) of the sheet
+        that left the blade at time - reel_delay, and the status of their evaluation (before
+        the first record: the first record, the steady state the run started from). A record
+        made at t holds from just after t, as the blade side shows it from the end of that
+        step on: the reel-side series is the blade side's, reel_delay later. "Just after" is
+        beyond rounding (:func:`crepe_model.fmi.time_slack`), however large the clock."""
         cutoff = time - float(self.values["reel_delay"])
-        cutoff -= 1e-12 * max(1.0, abs(cutoff))  # a record at the cutoff itself is not seen
-        while len(self.history) > 1 and self.history[1][0] < cutoff:
-            self.history.pop(0)  # superseded: no later step can see it
-        _, reel, status = self.history[0]
-        return list(reel), status
+        cutoff -= time_slack(time, step_size)  # a record at the cutoff itself is not seen
+        self.history.drop_before(cutoff)  # superseded: no later step can see them
+        return self.history.oldest()

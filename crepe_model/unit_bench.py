@@ -100,7 +100,7 @@ import json, sys, time
 from fmpy import extract
 t0 = time.perf_counter()
 from crepe_model.unit_bench import Instance
-folder = extract(sys.argv[1])
+folder = extract(sys.argv[1], unzipdir=sys.argv[2])
 first = Instance(sys.argv[1], folder, "first", {"fidelity": 1})
 t1 = time.perf_counter()
 second = Instance(sys.argv[1], folder, "second", {"fidelity": 1})  # the same, warm worker
@@ -115,26 +115,33 @@ def startup(path: str, cache_dir: str | None = None) -> dict:
     """A fresh host process: instantiate + first live evaluation, then the same evaluation
     by a second instance of the same extraction (its own result cache, so it evaluates
     again, in the worker process the first one started: the evaluation itself); ``workers``
-    is how many worker processes the host started (1)."""
+    is how many worker processes the host started (1). The host extracts the FMU to a
+    folder removed here, however it ends (an abort at exit cannot remove its own)."""
     env = dict(os.environ)
     if cache_dir:
         env["CREPE_MODEL_CACHE_DIR"] = cache_dir
-    out = subprocess.run([sys.executable, "-c", STARTUP, path], capture_output=True,
-                         text=True, env=env, check=True)
+    with tempfile.TemporaryDirectory(prefix="crepe_unit_bench_") as unzipdir:
+        out = subprocess.run([sys.executable, "-c", STARTUP, path, unzipdir],
+                             capture_output=True, text=True, env=env, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def bench(path: str) -> dict:
+    """Every measurement of the module docstring; the FMU is extracted to a temporary folder
+    that is removed at the end, also when a measurement fails."""
     from fmpy import extract
 
-    unzipdir = extract(path)
     warm = startup(path)  # also warms the default cache
     warm = startup(path)
     with tempfile.TemporaryDirectory() as empty:
         cold = startup(path, empty)
+    with tempfile.TemporaryDirectory(prefix="crepe_unit_bench_") as unzipdir:
+        extract(path, unzipdir=unzipdir)
+        cycles = table_cycles(path, unzipdir)
+        setpoints = fast_setpoints(path, unzipdir)
     return {
-        "table_cycles_per_second": table_cycles(path, unzipdir),
-        "fast_new_setpoint_seconds": fast_setpoints(path, unzipdir),
+        "table_cycles_per_second": cycles,
+        "fast_new_setpoint_seconds": setpoints,
         "warm_first_evaluation_seconds": warm["first"],
         "evaluation_seconds": warm["evaluation"],
         "warm_overhead_seconds": warm["first"] - warm["evaluation"],

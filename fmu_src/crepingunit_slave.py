@@ -151,7 +151,15 @@ class CrepingUnit(GuardedSlave, Fmi2Slave):
         return ok
 
     def _get_fmu_state(self):
-        return {"unit": self.unit.state(), "clock": self.clock}
+        return {"unit": self.unit.snapshot(), "clock": self.clock}
+
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        """fmi2SerializeFMUstate: the state as JSON, its delay line as packed columns (a
+        state read back by fmi2DeSerializeFMUstate is JSON-ready already)."""
+        if isinstance(state, dict) and isinstance(state.get("unit"), dict):
+            state = {**state, "unit": UnitModel.json_ready(state["unit"])}
+        return json.dumps(state).encode()
 
     def restore_state(self, state):
         unit, clock = state["unit"], state["clock"]

@@ -1,9 +1,14 @@
 """Three hosts for an FMU: fmpy's low-level FMU2Slave API, fmpy's simulate_fmu, and Open
 Simulation Platform's libcosim (libcosimpy). Each runs the same input schedule and returns
 the outputs after every step. Run as a script (``python fmu_hosts.py HOST FMU``) it is the
-host process of the exit-code test: a short run, instances freed, then a normal exit."""
+host process of the exit-code test: a short run, instances freed, then a normal exit.
+A host removes the folders it extracts the FMU to when it frees the instance (or, if a test
+fails before that, when the instance is collected or the process exits normally)."""
 
+import shutil
 import sys
+import tempfile
+import weakref
 from ctypes import byref
 
 import numpy as np
@@ -59,7 +64,10 @@ def collecting_callbacks(messages: list, categories: list | None = None):
 
 
 class LowLevel:
-    """One FMU2Slave instance, set up and initialised, with name-based access."""
+    """One FMU2Slave instance, set up and initialised, with name-based access. Without
+    ``unzipdir`` it extracts the FMU to a temporary folder of its own and removes it in
+    :meth:`free` (at the latest when it is collected or the process exits normally); a
+    given ``unzipdir`` belongs to the caller."""
 
     def __init__(self, path: str, name: str = "unit", start: dict | None = None,
                  messages: list | None = None, unzipdir: str | None = None,
@@ -71,7 +79,13 @@ class LowLevel:
         self.messages = messages if messages is not None else []
         self.categories: list[str] = []  # of the messages, in order
         self.start_time = start_time
-        self.unzipdir = unzipdir or extract(path)
+        if unzipdir is None:
+            unzipdir = tempfile.mkdtemp(prefix="crepe_fmu_host_")
+            self.remove_extraction = weakref.finalize(self, shutil.rmtree, unzipdir, True)
+            extract(path, unzipdir=unzipdir)
+        else:
+            self.remove_extraction = None
+        self.unzipdir = unzipdir
         self.fmu = FMU2Slave(guid=self.description.guid, unzipDirectory=self.unzipdir,
                              modelIdentifier=self.description.coSimulation.modelIdentifier,
                              instanceName=name)
@@ -101,8 +115,11 @@ class LowLevel:
         return values
 
     def free(self) -> None:
+        """Terminate and free the instance; remove the folder it extracted."""
         self.fmu.terminate()
         self.fmu.freeInstance()
+        if self.remove_extraction is not None:
+            self.remove_extraction()
 
 
 def run_low_level(path: str, schedule: list[dict], steps: int, start: dict | None = None):

@@ -94,10 +94,25 @@ def test_table5_1_study_sets_the_model_against_the_grades(tmp_path):
     assert module.ranks([3.0, 1.0, 3.0, 2.0]) == [3.5, 1.0, 3.5, 2.0]
     assert module.spearman([1.0, 2.0, 3.0, 4.0], [10.0, 20.0, 25.0, 40.0]) == pytest.approx(1.0)
     assert module.spearman([1.0, 2.0, 3.0, 4.0], [4.0, 3.0, 2.0, 1.0]) == pytest.approx(-1.0)
-    # a "model" that returns the laboratory's means (in SI) ranks the grades as they are
-    columns = ["point", "web.basis_weight", "stretch", "initial_modulus", "wavelength"]
-    rows = [[name, f"{lab['basis_weight']} g/m^2", lab["stretch"][0] / 100.0,
-             lab["initial_modulus"][0] * 1e6, lab["wavelength"][0] * 1e-6]
+    # a modulus is a tension over a thickness, the model's over its h = 34.3 um (the stop
+    # tension over the stop stress), the lab's over its caliper; the stretch counts from the
+    # zero load the laboratory starts at
+    model = module.model_figures({"stretch": 0.26, "zero_load_strain": 0.05,
+                                  "initial_modulus": 13.65e6, "wavelength": 864e-6,
+                                  "tensile_stop_tension": 97.95,
+                                  "tensile_stop_stress": 97.95 / 34.3e-6})
+    assert model["tension_stiffness"] == pytest.approx(13.65 * 34.3)  # N/m, not x 50 um
+    assert model["thickness"] == pytest.approx(34.3)
+    assert model["stretch"] == pytest.approx(100.0 * (1.26 / 1.05 - 1.0))
+    lab = module.lab_figures(module.LABORATORY["grade 1"])
+    assert lab["tension_stiffness"] == pytest.approx((15.81 * 50.0, 1.33 * 50.0))
+    # a "model" that returns the laboratory's means (in SI), with the caliper as its
+    # thickness (the stop tension over the stop stress), ranks the grades as they are
+    columns = ["point", "web.basis_weight", "stretch", "zero_load_strain", "initial_modulus",
+               "wavelength", "tensile_stop_tension", "tensile_stop_stress"]
+    rows = [[name, f"{lab['basis_weight']} g/m^2", lab["stretch"][0] / 100.0, 0.0,
+             lab["initial_modulus"][0] * 1e6, lab["wavelength"][0] * 1e-6,
+             lab["strength"][0], lab["strength"][0] / (lab["caliper"] * 1e-6)]
             for name, lab in module.LABORATORY.items()]
     with (tmp_path / "points.csv").open("w", newline="") as f:
         csv.writer(f).writerows([columns, *rows])
@@ -105,7 +120,10 @@ def test_table5_1_study_sets_the_model_against_the_grades(tmp_path):
                           text=True)
     assert done.returncode == 0, done.stderr
     assert "| model against laboratory | +1.00 | +1.00 | +1.00 |" in done.stdout
-    assert "| grade 1 | 14.3 | 18.32 +- 2.02 | 18.32 |" in done.stdout
+    # grade 1: 15.81 +- 1.33 MPa over its 50 um caliper is 790.5 +- 66.5 N/m
+    assert ("| grade 1 | 14.3 | 97.95 +- 7.05 | 18.32 +- 2.02 | 18.32 (+0.0 sd) | "
+            "790.5 +- 66.5 | 790.5 (+0.0 sd) | 249 +- 45 | 249 (+0.0 sd) | "
+            "15.81 +- 1.33 (over 50) | 15.81 (over 50) |") in done.stdout
     assert (tmp_path / "grades.md").read_text() == done.stdout
 
 

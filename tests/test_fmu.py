@@ -4,6 +4,7 @@ independent instances, reset, FMU state, bad inputs, clean exits and reused numb
 
 import json
 import math
+import os
 import re
 import subprocess
 import sys
@@ -131,7 +132,7 @@ def test_reset_returns_to_the_start_values(fmu):
     host.fmu.doStep(0.1, 0.1)
     assert host.get() != first
     host.fmu.reset()
-    assert host.get() == at_start  # read 0 with model_status 0, "computed live"
+    assert host.get() == at_start  # the outputs at the start values, as after instantiation
     host.initialise({})
     host.fmu.doStep(0.0, 0.1)
     assert host.get() == first
@@ -540,12 +541,25 @@ def test_ecos_gives_the_same_outputs_and_leaves_later_instances_working(fmu):
     assert fmu_hosts.run_ecos(fmu, SCHEDULE, 6) == first
 
 
+def host_environment(tmp_path: Path) -> dict[str, str]:
+    """The environment of a host process: its temporary files (fmpy's and libcosim's
+    extraction folders) in a folder of ``tmp_path``, which pytest removes, since a host
+    that aborts or ends with os._exit(0) cannot remove them."""
+    folder = tmp_path / "host_tmp"
+    folder.mkdir(exist_ok=True)
+    return {**os.environ, "TMPDIR": str(folder)}
+
+
 @pytest.mark.parametrize("host", HOST_PARAMS)
-def test_host_processes_exit_cleanly_twenty_times(fmu, host):
+def test_host_processes_exit_cleanly_twenty_times(fmu, host, tmp_path):
+    """... and remove what they extracted (the low-level host left an FMU folder in the
+    temporary directory at every run: 1183 of them, 1.7 GB, had piled up)."""
     script = str(Path(__file__).parent / "fmu_hosts.py")
-    codes = [subprocess.run([sys.executable, script, host, fmu], capture_output=True).returncode
-             for _ in range(20)]
+    env = host_environment(tmp_path)
+    codes = [subprocess.run([sys.executable, script, host, fmu], capture_output=True,
+                            env=env).returncode for _ in range(20)]
     assert codes == [0] * 20
+    assert list((tmp_path / "host_tmp").iterdir()) == []
 
 
 # pythonfmu 0.6.9's finalizer can abort a host at exit after a correct run ("corrupted
@@ -564,10 +578,10 @@ os._exit(0)  # what the test reads is printed; exits are test_host_processes_exi
 """
 
 
-def test_table_mode_compiles_nothing(fmu):
+def test_table_mode_compiles_nothing(fmu, tmp_path):
     """fidelity 0 interpolates with numpy: numba is not even imported in the host."""
     out = subprocess.run([sys.executable, "-c", TABLE_HOST, fmu, str(Path(__file__).parent)],
-                         capture_output=True, text=True)
+                         capture_output=True, text=True, env=host_environment(tmp_path))
     assert out.returncode == 0, out.stderr
     status, numba_loaded = out.stdout.split()
     assert int(status) in (unit.INTERPOLATED, unit.NO_CREPE) and numba_loaded == "False"
@@ -623,11 +637,12 @@ os._exit(0)
 """
 
 
-def test_live_evaluation_works_again_after_the_first_extraction_is_deleted(fmu):
+def test_live_evaluation_works_again_after_the_first_extraction_is_deleted(fmu, tmp_path):
     """A host that loads the FMU again (simulate_fmu twice) got zeros from the second load
     on: the warm worker read its scene from the first extraction, deleted since."""
     out = subprocess.run([sys.executable, "-c", RELOADING_HOST, fmu,
-                          str(Path(__file__).parent)], capture_output=True, text=True)
+                          str(Path(__file__).parent)], capture_output=True, text=True,
+                         env=host_environment(tmp_path))
     assert out.returncode == 0, out.stderr
     first, second = (float(x) for x in out.stdout.split())
     assert first > 0 and second == first
@@ -753,3 +768,99 @@ def test_bench_times_the_evaluation_itself_in_the_warm_worker(fmu):
     measured = startup(fmu)
     assert measured["workers"] == 1  # the second instance evaluates in the first's worker
     assert measured["first"] > 0.0 and measured["evaluation"] > 0.0
+
+
+def changes(rows: list[dict], name: str) -> list[int]:
+    """The steps (0-based) at whose end ``name`` differs from the step before."""
+    return [k for k in range(1, len(rows)) if rows[k][name] != rows[k - 1][name]]
+
+
+@pytest.mark.parametrize("start", [0.0, 1.7e9])
+def test_the_reel_side_is_the_blade_side_reel_delay_later_on_any_clock(fmu, start):
+    """On an epoch clock (1.7e9 s) the reel side lagged one 1 ms step more than reel_delay
+    (5 ms): the delay line's "just after a record" slack was relative, 1.7 ms there."""
+    host = LowLevel(fmu, start={"reel_delay": 0.005}, start_time=start)
+    rows = []
+    for k in range(12):
+        if k == 2:
+            host.set({"yankee_speed": 25.0})
+        host.fmu.doStep(start + k * 1e-3, 1e-3)
+        rows.append(host.get())
+    host.free()
+    assert changes(rows, "creping_force") == [2]  # the blade side at the end of the step
+    assert changes(rows, "stretch") == [7]  # 5 steps (reel_delay) later, at any clock
+
+
+def test_a_long_delay_line_is_saved_compactly_without_an_object_per_record(fmu):
+    """getFMUstate deep-copied the delay line, lists per record (0.156 s after 20000 changing
+    1 ms steps with reel_delay 3600 s, serializeFMUstate 0.241 s and 1.4 MB: ~100 bytes a
+    record). Its records are all needed (each shows at the reel later), so a state is linear
+    in them, but at 41 bytes a record in memory and 55 serialised."""
+    import tracemalloc
+
+    host = LowLevel(fmu, start={"reel_delay": 3600.0})
+    steps = 5000
+    for k in range(steps):
+        host.set({"yankee_speed": 20.0 + 1e-3 * (k % 1000)})  # a new reel side at each step
+        host.fmu.doStep(k * 1e-3, 1e-3)
+    host.fmu.freeFMUstate(host.fmu.getFMUstate())  # the state's origin is found once
+    tracemalloc.start()  # the slave runs in this interpreter: its allocations are traced
+    state = host.fmu.getFMUstate()
+    copied = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert copied / steps < 48  # bytes a record: the columns copied, nothing per record
+    serialized = host.fmu.serializeFMUstate(state)
+    assert len(serialized) / steps < 60
+    host.fmu.freeFMUstate(state)
+    host.free()
+
+
+def test_fmu_state_is_exact_across_a_dropping_delay_line(fmu):
+    """Rollback and a serialize round trip replay identically after the delay line has
+    dropped (and compacted away) records no step can see any more."""
+    host = LowLevel(fmu, start={"reel_delay": 0.5})
+    vr = host.vars["reel_status"].valueReference
+
+    def run(first: int, steps: int) -> list:
+        rows = []
+        for k in range(first, first + steps):
+            host.set({"yankee_speed": 20.0 + 0.01 * (k % 7), "creping_ratio": 0.2 + 1e-4 * k})
+            host.fmu.doStep(k * 1e-3, 1e-3)
+            rows.append((host.get(), host.fmu.getInteger([vr])[0]))
+        return rows
+
+    run(0, 2500)  # 2000 records dropped, the front compacted away
+    state = host.fmu.getFMUstate()
+    serialized = host.fmu.serializeFMUstate(state)
+    reference = run(2500, 700)
+    assert len(changes([row for row, _ in reference], "stretch")) > 600
+    host.fmu.setFMUstate(state)
+    assert run(2500, 700) == reference
+    restored = host.fmu.deSerializeFMUstate(serialized)
+    assert host.fmu.serializeFMUstate(restored) == serialized  # a state read back, again
+    host.fmu.setFMUstate(restored)
+    assert run(2500, 700) == reference
+    host.fmu.freeFMUstate(state)
+    host.fmu.freeFMUstate(restored)
+    host.free()
+
+
+def test_a_second_terminate_is_refused_with_an_error(fmu):
+    """fmi2Terminate in the Terminated state returned fmi2OK without a word; FMI 2.0 does
+    not allow it (pythonfmu cannot return fmi2Error there: it is logged)."""
+    host = LowLevel(fmu)
+    host.fmu.doStep(0.0, 0.1)
+    host.fmu.terminate()
+    assert host.messages == []
+    host.fmu.terminate()
+    assert host.messages == [(3, "fmi2Terminate: the instance is already terminated; after "
+                                 "fmi2Terminate only fmi2FreeInstance or fmi2Reset may follow "
+                                 "(and the getters and FMU state calls)")]
+    assert host.categories == ["logStatusError"]
+    host.fmu.reset()  # a reset instance can be terminated again, once
+    host.initialise({})
+    host.fmu.doStep(0.0, 0.1)
+    host.fmu.terminate()
+    assert len(host.messages) == 1
+    host.fmu.freeInstance()
+    host.remove_extraction()

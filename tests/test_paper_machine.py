@@ -6,6 +6,7 @@ then run the scenario over 120 s at 0.1 s steps (events at 12, 48 and 84 s)."""
 
 import importlib.util
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -59,8 +60,11 @@ def runs(fmu_dir, tmp_path_factory) -> tuple[dict[str, pm.Result], Path]:
     command = [sys.executable, str(EXAMPLE / "paper_machine.py"), "--master", "both",
                "--duration", str(SHORT.duration), "--step", str(SHORT.step),
                "--fmu-dir", str(fmu_dir), "-o", str(out)]
-    done = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    host_tmp = tmp_path_factory.mktemp("host_tmp")  # what an aborted host leaves, removed
+    done = subprocess.run(command, capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "TMPDIR": str(host_tmp)})
     assert done.returncode == 0, done.stdout + done.stderr
+    assert list(host_tmp.iterdir()) == []  # fmpy's and libcosim's extractions removed
     assert "fmpy vs libcosim: largest difference 0 " in done.stdout, done.stdout
     return {master: pm.Result.read_csv(out / f"paper_machine_{master}.csv", master)
             for master in ("fmpy", "libcosim")}, out
@@ -180,7 +184,8 @@ def test_unusable_fmus_are_one_line_errors(fmu_dir, tmp_path, case):
         words = [f"--fmu-dir {where}: ", "CrepingUnit.fmu"]
     command = [sys.executable, str(EXAMPLE / "paper_machine.py"), "--duration", "10",
                "--no-plots", "--fmu-dir", str(where), "-o", str(tmp_path / "out")]
-    done = subprocess.run(command, capture_output=True, text=True, timeout=120)
+    done = subprocess.run(command, capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "TMPDIR": str(tmp_path)})
     assert done.returncode == 2, done.stdout + done.stderr
     assert done.stderr.startswith("error: ") and done.stderr.count("\n") == 1, done.stderr
     for word in words:

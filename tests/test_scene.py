@@ -862,3 +862,14 @@ def test_scenes_the_library_builds_in_si_are_not_warned_of() -> None:
         scene_from_dict(modified(FULL, "numerics", "duration", 0.5), in_si=True)
     with pytest.warns(UserWarning, match='did you mean "0.5 us"'):
         scene_from_dict(modified(FULL, "numerics", "duration", 0.5))
+
+
+def test_a_sweep_file_given_as_a_scene_is_named_as_a_sweep_file():
+    """`crepe check` or `crepe run` on a sweep file says what it is and which command runs it,
+    not that `base` is an unknown top-level key."""
+    sweep = Path(__file__).parents[1] / "examples" / "sweeps" / "table5_1_grades.toml"
+    with pytest.raises(SceneError) as refused:
+        load_scene(sweep)
+    message = str(refused.value)
+    assert "a sweep file" in message and "crepe sweep" in message
+    assert "unknown top-level key" not in message

@@ -12,6 +12,8 @@ from pathlib import Path
 import pytest
 from conftest import crepe, small_scene_toml
 
+from crepe_model.sweep import load_sweep
+
 ROOT = Path(__file__).parents[1]
 STUDIES = sorted((ROOT / "examples" / "studies").glob("*.py"))
 SCENES = ROOT / "examples" / "scenes"
@@ -157,16 +159,58 @@ def test_work_precision_refuses_points_it_cannot_read(tmp_path, values, outputs,
     assert str(tmp_path / "points.csv") in line and words in line
 
 
+GRADE_1_STOP = {"zero_load_strain": 0.0, "tensile_stop_tension": 97.95,
+                "tensile_stop_stress": 97.95 / 34.3e-6}
+"""The tensile outputs table5_1_grades.py reads besides SWEEP_OUTPUTS: grade 1 (14.3 g/m^2,
+h = 34.3 um) stopped at its Table 5.1 strength."""
+
+
 @pytest.mark.parametrize("key, values, outputs, words", [
     ("blade.angle", ["80 deg", "85 deg"], {}, ["web.basis_weight", "varies blade.angle"]),
     ("web.basis_weight", ["14.3 g/m^2"], {}, ["no point for", "grade 2"]),
-    ("web.basis_weight", ["14.3 g/m^2"], {"stretch": None}, ["no column stretch"])])
+    ("web.basis_weight", ["14.3 g/m^2"], {"stretch": None}, ["no column stretch"]),
+    ("web.basis_weight", ["14.3 g/m^2"], {"tensile_stop_tension": None},
+     ["no column tensile_stop_tension"])])
 def test_table5_1_refuses_a_sweep_of_other_points(tmp_path, key, values, outputs, words):
-    write_points(tmp_path, key, values, **outputs)
+    write_points(tmp_path, key, values, **(GRADE_1_STOP | outputs))
     line = error_line(study("table5_1_grades", tmp_path))
     assert str(tmp_path / "points.csv") in line
     for word in words:
         assert word in line
+
+
+def test_table5_1_stops_each_grade_at_its_breaking_load():
+    """The laboratory's stretch is at break, the model's at its stop load: the sweep stopped
+    every grade at the base's 0.3 sigma_y h (309-361 N/m), 3-4x the grades' strengths
+    (85-112 N/m). Each grade's stop_stress_ratio is now its strength / (sigma_y h)."""
+    module = load_study("table5_1_grades")
+    ratios = module.grade_stop_ratios()
+    # Table 5.1 strengths over sigma_y = 30 MPa x h = BW + 20 um
+    assert ratios["grade 1"] == pytest.approx(97.95 / (30e6 * 34.3e-6))
+    assert ratios["grade 2"] == pytest.approx(107.14 / (30e6 * 40.1e-6))
+    assert ratios["grade 3"] == pytest.approx(111.76 / (30e6 * 36.9e-6))
+    assert ratios["grade 4"] == pytest.approx(85.4 / (30e6 * 37.9e-6))
+    sweep = load_sweep(module.SWEEP_FILE)
+    by_weight = {f"{lab['basis_weight']} g/m^2": grade for grade, lab in module.LABORATORY.items()}
+    points = sweep.points()
+    assert sorted(by_weight[p["web.basis_weight"]] for p in points) == sorted(module.LABORATORY)
+    for point in points:
+        stop = sweep.scene(point).tensile_test.stop_stress_ratio
+        grade = by_weight[point["web.basis_weight"]]
+        assert stop == pytest.approx(ratios[grade], rel=module.STOP_TOLERANCE)
+
+
+def test_table5_1_refuses_points_stopped_above_the_breaking_load(tmp_path):
+    """The old sweep's points, stopped at 0.3 sigma_y h = 308.7 N/m for grade 1, were compared
+    with the laboratory's stretch at break (97.95 N/m)."""
+    module = load_study("table5_1_grades")
+    weights = [f"{lab['basis_weight']} g/m^2" for lab in module.LABORATORY.values()]
+    write_points(tmp_path, "web.basis_weight", weights,
+                 **(GRADE_1_STOP | {"tensile_stop_tension": 308.7}))
+    line = error_line(study("table5_1_grades", tmp_path))
+    assert ("grade 1 (14.3 g/m^2) was pulled to 308.7 N/m, not to its breaking load 97.95 N/m"
+            in line)
+    assert f"stop_stress_ratio = {97.95 / (30e6 * 34.3e-6):.6g} for grade 1" in line
 
 
 def test_region_forces_refuses_a_run_without_basis_weight_variation(tmp_path):

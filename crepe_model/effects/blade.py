@@ -35,7 +35,8 @@ def blade_geometry(angle: float) -> tuple[np.ndarray, np.ndarray]:
     return direction, normal
 
 
-def make_blade(tip, angle: float, edge_length: float, stiffness: float, friction: float) -> Blade:
+def make_blade(tip: tuple[float, float] | np.ndarray, angle: float, edge_length: float,
+               stiffness: float, friction: float) -> Blade:
     """Blade with its tip at ``tip`` on the Yankee surface."""
     direction, normal = blade_geometry(angle)
     return Blade(

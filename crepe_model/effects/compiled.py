@@ -5,9 +5,10 @@ semantics are kept, so the blow-up check of the loop still sees non-finite value
 
 Compiled kernels are cached in one folder per version of the package's source, not next to
 the source: an FMU importer extracts the package to a new temporary folder on every load,
-and a kernel that inlines a helper from another module must be recompiled when that module
-changes. The folder is ``$CREPE_MODEL_CACHE_DIR`` or ``~/.cache/crepe_model`` (under
-``$XDG_CACHE_HOME`` if set), then ``numba/<hash of the modules defining kernels>/``. A
+and a kernel that inlines a helper or reads a constant from another module must be
+recompiled when that module changes. The folder is ``$CREPE_MODEL_CACHE_DIR`` or
+``~/.cache/crepe_model`` (under ``$XDG_CACHE_HOME`` if set), then
+``numba/<hash of the compiled code>/`` (:func:`source_tree_hash`). A
 ``$CREPE_MODEL_CACHE_DIR`` that cannot be written to is a :class:`CrepeError` (raised where
 the first kernel module is imported); an unwritable default folder gives a warning and a
 per-user folder under the system's temporary directory instead.
@@ -31,16 +32,26 @@ PACKAGE = Path(__file__).resolve().parents[1]
 KERNEL_DECORATOR = re.compile(rb"^@(inline_|vector_|loop_)?kernel\b", re.MULTILINE)
 
 
+def compiled_code(package: Path = PACKAGE) -> list[Path]:
+    """The modules whose source the compiled kernels depend on, in path order: every module
+    of the ``effects`` subpackage (the kernels, these decorators, and modules without a
+    kernel whose globals the kernels read, such as ``ledger``'s slot indices: numba freezes a
+    global's value into the compiled code) and every other module defining a kernel
+    (``integrator``, ``bench``). Kernels must read globals only from these modules
+    (tests/test_cache_key.py checks every name a kernel reads through an import)."""
+    return [path for path in sorted(package.rglob("*.py"))
+            if path.relative_to(package).parts[0] == "effects"
+            or KERNEL_DECORATOR.search(path.read_bytes())]
+
+
 def source_tree_hash(package: Path = PACKAGE, every_module: bool = False) -> str:
-    """SHA-256 over the relative paths and contents of the package's compiled code: this
-    file and every module defining a kernel (editing any other module keeps the cache); with
+    """SHA-256 over the relative paths and contents of the package's compiled code
+    (:func:`compiled_code`: editing any other module keeps the cache); with
     ``every_module``, over all of the package's modules."""
     digest = hashlib.sha256()
-    for path in sorted(package.rglob("*.py")):
-        text = path.read_bytes()
-        if every_module or path.name == "compiled.py" or KERNEL_DECORATOR.search(text):
-            digest.update(path.relative_to(package).as_posix().encode())
-            digest.update(text)
+    for path in sorted(package.rglob("*.py")) if every_module else compiled_code(package):
+        digest.update(path.relative_to(package).as_posix().encode())
+        digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
 
 

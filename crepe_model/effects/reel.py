@@ -13,7 +13,8 @@ Reel.__doc__ = """Leading particle indices (one per layer), the cohesive link wh
 switches the condition on, prescribed velocity V_out u (2,), and a length-1 flag set then."""
 
 
-def make_reel(particles, bond: int, speed: float, direction: np.ndarray) -> Reel:
+def make_reel(particles: int | np.ndarray, bond: int, speed: float, direction: np.ndarray
+              ) -> Reel:
     """Reel condition on ``particles`` once cohesive link ``bond`` has failed."""
     return Reel(np.atleast_1d(np.asarray(particles, dtype=np.int64)), int(bond),
                 speed * np.asarray(direction, dtype=np.float64), np.zeros(1, dtype=np.uint8))

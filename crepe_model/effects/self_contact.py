@@ -224,7 +224,7 @@ def rebuild(contact, pos):
 
 
 @inline_kernel
-def push_apart(contact, pos, vel, mass, force, c, a, b, s, nx, ny, distance, dt):
+def push_apart(contact, vel, mass, force, c, a, b, s, nx, ny, distance, dt):
     """Barrier force and friction between particle c and the point (1-s) a + s b.
 
     Returns the power dissipated by friction (W)."""
@@ -275,7 +275,7 @@ def apply_self_contact(contact, pos, vel, mass, force, ledger_acc, dt):
         py = pos[a, 1] + s * (pos[b, 1] - pos[a, 1])
         nx = (pos[c, 0] - px) / distance
         ny = (pos[c, 1] - py) / distance
-        dissipated += push_apart(contact, pos, vel, mass, force, c, a, b, s, nx, ny, distance, dt)
+        dissipated += push_apart(contact, vel, mass, force, c, a, b, s, nx, ny, distance, dt)
     for p in range(contact.counts[N_VERTEX]):
         d = contact.vertex_first[p]
         b = contact.vertex_second[p]
@@ -287,7 +287,7 @@ def apply_self_contact(contact, pos, vel, mass, force, ledger_acc, dt):
         if faces_segment_of(contact, pos, d, b) or faces_segment_of(contact, pos, b, d):
             continue
         dissipated += push_apart(
-            contact, pos, vel, mass, force, d, b, b, 1.0, dx / distance, dy / distance,
+            contact, vel, mass, force, d, b, b, 1.0, dx / distance, dy / distance,
             distance, dt,
         )
     ledger_acc[ledger.DISSIPATED_FRICTION] += dissipated * dt

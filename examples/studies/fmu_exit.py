@@ -9,7 +9,9 @@ mode), takes two steps, has one discarded (a NaN input) and asks the FMU's statu
 (fmi2GetBooleanStatus, fmi2GetRealStatus), takes one more step and then exits in
 one of three ways: leaving the instance unfreed, after terminate() and freeInstance(), or
 with os._exit(0) after flushing its output. The table gives the exit statuses of each way
-(134: aborted, "corrupted double-linked list").
+(134: aborted, "corrupted double-linked list"). A host that aborts or ends with os._exit(0)
+cannot remove the folder it extracted the FMU to, so the study gives each one a temporary
+folder and removes it.
 """
 
 import argparse
@@ -18,6 +20,7 @@ import math
 import os
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 from crepe_model.cli import Parser, run_command
@@ -26,8 +29,9 @@ from crepe_model.errors import CrepeError
 WAYS = ("unfreed", "freed", "os._exit")
 
 
-def host(fmu: Path, way: str) -> None:
-    """One host process: steps, a discarded step, a step, and the exit ``way``."""
+def host(fmu: Path, way: str, unzipdir: Path) -> None:
+    """One host process: the FMU extracted to ``unzipdir`` (the caller's to remove), steps, a
+    discarded step, a step, and the exit ``way``."""
     from ctypes import byref
 
     from fmpy import extract, read_model_description
@@ -38,7 +42,8 @@ def host(fmu: Path, way: str) -> None:
 
     description = read_model_description(str(fmu))
     refs = {v.name: v.valueReference for v in description.modelVariables}
-    slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(fmu)),
+    slave = FMU2Slave(guid=description.guid,
+                      unzipDirectory=extract(str(fmu), unzipdir=str(unzipdir)),
                       modelIdentifier=description.coSimulation.modelIdentifier,
                       instanceName="exit")
     slave.instantiate()
@@ -69,10 +74,17 @@ def exit_statuses(fmu: Path, runs: int) -> dict[str, collections.Counter]:
     """The exit statuses of ``runs`` host processes for each way of exiting."""
     statuses = {}
     for way in WAYS:
-        done = [subprocess.run([sys.executable, __file__, str(fmu), "--host", way],
-                               capture_output=True, text=True).returncode for _ in range(runs)]
-        statuses[way] = collections.Counter(done)
+        statuses[way] = collections.Counter(host_status(fmu, way) for _ in range(runs))
     return statuses
+
+
+def host_status(fmu: Path, way: str) -> int:
+    """The exit status of one host process exiting ``way``; the folder it extracted the FMU
+    to is removed however it ended."""
+    with tempfile.TemporaryDirectory(prefix="fmu_exit_") as unzipdir:
+        return subprocess.run([sys.executable, __file__, str(fmu), "--host", way,
+                               "--unzip-dir", unzipdir], capture_output=True,
+                              text=True).returncode
 
 
 def parser() -> argparse.ArgumentParser:
@@ -84,6 +96,8 @@ def parser() -> argparse.ArgumentParser:
                                                        "(default 6)")
     p.add_argument("--host", choices=WAYS, help="be one host process that exits this way (the "
                                                 "study starts these itself)")
+    p.add_argument("--unzip-dir", type=Path, help="with --host: the folder to extract the FMU "
+                                                  "to (the study makes and removes it)")
     return p
 
 
@@ -94,7 +108,9 @@ def main() -> None:
     if args.runs < 1:
         raise CrepeError(f"--runs {args.runs}: give at least 1")
     if args.host:
-        host(args.fmu, args.host)
+        if args.unzip_dir is None:
+            raise CrepeError("--host: give --unzip-dir, the folder to extract the FMU to")
+        host(args.fmu, args.host, args.unzip_dir)
         return
     print("exit way | runs | exit statuses (134: aborted)")
     for way, counts in exit_statuses(args.fmu, args.runs).items():

@@ -23,6 +23,7 @@ if TYPE_CHECKING:
     from .analysis import CrepeAnalysis
     from .results import RunData
     from .simulate import RunResult
+    from .sweep import PointEstimate, SweepEstimate
 
 FAILED_DIR = "failed"
 """Where a saved run that failed keeps its records, inside its output folder (one that was
@@ -396,13 +397,19 @@ def as_sweep(sweep: Any, vary: Mapping[str, list] | None = None,
 def study(sweep: Any, output_dir: str | Path | None = None, *,
           vary: Mapping[str, list] | None = None,
           tie: Mapping[str, Mapping[str, list]] | None = None, design: str | None = None,
-          workers: int = 1, scheduler: str | None = None, progress: bool = True) -> Study:
+          workers: int = 1, scheduler: str | None = None, progress: bool = True,
+          dry_run: bool = False, report: Callable[[PointEstimate], None] | None = None
+          ) -> Study | SweepEstimate:
     """Run a parametric study as ``crepe sweep`` does (``sweep`` as in :func:`as_sweep`):
     every point not stored yet in ``output_dir`` (default ``runs/<file name>``), in ``workers``
-    local processes or on the Dask cluster at ``scheduler``; then its tables. A point that
-    fails is in ``outcome.failed`` and not stored. Stopped with Ctrl-C, the tables of the
-    stored points are written and the UserInterruptError says where."""
-    from .sweep import run_sweep, write_tables
+    local processes or on the Dask cluster at ``scheduler``; then its tables; a
+    :class:`Study`. A point that fails is in ``outcome.failed`` and not stored. Stopped with
+    Ctrl-C, the tables of the stored points are written and the UserInterruptError says where.
+    With ``dry_run``, as ``crepe sweep --dry-run``: nothing is run or written, and the
+    :class:`~crepe_model.sweep.SweepEstimate` says which points are stored and which are to
+    run, with the creping time of each from a calibration run (``report`` gets each
+    :class:`~crepe_model.sweep.PointEstimate` as it is made)."""
+    from .sweep import estimate, run_sweep, write_tables
 
     if isinstance(workers, bool) or not isinstance(workers, numbers.Integral) or workers < 1:
         raise CrepeError(f"workers = {workers!r}: expected a whole number >= 1 (local worker "
@@ -411,6 +418,11 @@ def study(sweep: Any, output_dir: str | Path | None = None, *,
     check_run_arguments(output_dir, progress)
     plan = as_sweep(sweep, vary, tie, design)
     out = Path(output_dir) if output_dir is not None else Path("runs") / plan.source.stem
+    if dry_run:
+        return estimate(plan, out, report)
+    if report is not None:
+        raise CrepeError("report is for a dry run (dry_run=True): it gets each point's "
+                         "estimate; a study's progress is its bar (progress=True)")
     bar = point_bar(len(plan.points()), plan.source.stem) if progress else nullcontext(None)
     try:
         with bar as update:

@@ -230,7 +230,7 @@ def command_compare(args: argparse.Namespace) -> None:
     """A run's virtual tensile test against laboratory curves (one file per specimen): the
     same figures for both, the laboratory's as the mean over its specimens."""
     from .api import compare_to_lab
-    from .compare import as_json
+    from .compare import as_json, notes, ratio_basis
 
     writable_outputs(("--json", args.json), ("--plot", args.plot))
     drawable(args.plot)
@@ -261,11 +261,11 @@ def command_compare(args: argparse.Namespace) -> None:
           "specimen, no std)")
     for reason in sorted(reasons):
         print(f"n/a*: not compared: {reason}")
-    per_ratio = f"yield_stress{'' if result['load'] == 'stress' else ' x thickness'}"
-    print(f"stop load {result['stop_load'] * scale:.4g} {unit} (stop_stress_ratio x {per_ratio}"
+    print(f"stop load {result['stop_load'] * scale:.4g} {unit} (stop_stress_ratio x "
+          f"{ratio_basis(result)}"
           "): the stretch of both curves is their strain at that load; end_strain is the strain "
           "at the highest load")
-    print_compare_notes(result, scale, unit, per_ratio)
+    print(*notes(result, scale, unit), sep="\n")
     if args.json:
         Path(args.json).write_text(json.dumps(as_json(result), indent=2))
         print(args.json)
@@ -273,68 +273,6 @@ def command_compare(args: argparse.Namespace) -> None:
         from .plots import plot_comparison
 
         print(plot_comparison(result, Path(args.plot)))
-
-
-def print_compare_notes(result: dict, scale: float, unit: str, per_ratio: str) -> None:
-    """``crepe compare``'s notes: a simulated curve that starts in compression, and the stop
-    ratio the laboratory's specimens reach where some break below the stop load."""
-    compressed = result["compressed_start"]
-    if compressed is not None:
-        start = compressed["start_load"] * scale
-        print(f"note: the simulated curve starts in compression ({start:.4g} {unit} at zero "
-              "strain, the relaxed sheet held at its ends) and reaches zero "
-              f"load at {compressed['zero_load_strain']:.2%} strain; its stretch counts from the "
-              "held length, the laboratory's from zero load: stretch_from_zero_load = (1 + "
-              "stretch) / (1 + zero-load strain) - 1 sets the two on one footing")
-    ratio = result["reachable_stop_ratio"]
-    if ratio is not None:
-        print(f"hint: a laboratory specimen breaks below the stop load, so it has no stretch; "
-              f"rerun with [tensile_test] stop_stress_ratio at most about {ratio:.3g} (the "
-              f"lowest specimen peak load / ({per_ratio}))")
-
-
-def dry_run(sweep, out: Path) -> int:
-    """What a sweep would run: each distinct scene, stored or to run, and the creping time of
-    those to run from a calibration run of each (``crepe check``); nothing is written."""
-    from .check import calibration_failure, check_scene
-    from .sweep import planned_points
-
-    todo, done = planned_points(sweep, out / "points")
-    creping, failed = 0.0, 0
-    number, key = 0, ""
-    try:
-        for number, (key, point) in enumerate(todo, 1):  # noqa: B007 (named when stopped)
-            try:
-                check = check_scene(sweep.scene(point))
-            except CrepeError as error:  # this point cannot run; the others are still listed
-                failed += 1
-                print(f"to run  {key}  {json.dumps(point)}  refused: {error}")
-                continue
-            if check.refusal is not None:
-                failed += 1
-                print(f"to run  {key}  {json.dumps(point)}  refused: {check.refusal}")
-                continue
-            if check.failure is not None:
-                failed += 1
-                print(f"to run  {key}  {json.dumps(point)}  calibration run failed: "
-                      f"{calibration_failure(check)}")
-                continue
-            creping += check.creping_wall_time
-            print(f"to run  {key}  {json.dumps(point)}  creping about "
-                  f"{check.creping_wall_time:.3g} s")
-    except KeyboardInterrupt as error:  # a UserInterruptError from the run, or Ctrl-C
-        how = f": {error}" if isinstance(error, UserInterruptError) else "; nothing was written"
-        raise UserInterruptError(f"dry run stopped at point {number} of {len(todo)} to run "
-                                 f"({key}){how}") from None
-    for key, record in done.items():
-        print(f"stored  {key}  {json.dumps(record['overrides'])}")
-    tensile = ("; the tensile tests are not estimated"
-               if sweep.scene().tensile_test is not None else "")
-    unknown = (f" ({failed} not estimated: refused, or their calibration run failed)"
-               if failed else "")
-    print(f"creping of the points to run: about {creping:.3g} s of one core{unknown}{tensile}")
-    print(f"points: total {len(todo) + len(done)}, to compute {len(todo)}, cached {len(done)}")
-    return 0
 
 
 def local_workers(args: argparse.Namespace) -> int:
@@ -355,8 +293,10 @@ def command_sweep(args: argparse.Namespace) -> int:
     workers = local_workers(args)
     plan = as_sweep(args.sweep, design=args.design)
     out = Path(args.output) if args.output else Path("runs") / Path(args.sweep).stem
-    if args.dry_run:
-        return dry_run(plan, out)
+    if args.dry_run:  # each point's line as it is estimated
+        estimate = study(plan, out, dry_run=True, report=lambda point: print(point.line()))
+        print("\n".join(estimate.totals()))
+        return 0
     done = study(plan, out, workers=workers, scheduler=args.scheduler)
     for path in done.tables:
         print(path)
@@ -554,6 +494,21 @@ def stored_rows(path: str, check: Callable[[list], list], given_as: str = "--row
         raise CrepeError(f"{given_as} {path}: cannot read it ({exc.strerror})") from None
 
 
+def report_files(output: str) -> tuple[Path, Path]:
+    """(the markdown report, the JSON of its rows written beside it) of ``crepe unit
+    accuracy`` and ``table-error``, checked writable before anything runs; a ``-o`` ending in
+    .json is refused: the rows (hours of runs) would be overwritten by the report."""
+    report = Path(output)
+    if report.suffix.lower() == ".json":
+        raise CrepeError(f"-o {output}: the report is markdown, and the JSON of its rows is "
+                         f"written beside it as {report.with_suffix('.json')}: the report "
+                         f"would overwrite the rows; give a .md file, e.g. -o "
+                         f"{report.with_suffix('.md')}")
+    rows = report.with_suffix(".json")
+    writable_outputs(("-o", output), ("-o (its rows)", str(rows)))
+    return report, rows
+
+
 def command_unit_accuracy(args: argparse.Namespace) -> None:
     """Cost and error of every fidelity against the reference, at points off the grid."""
     from .response_table import OFF_GRID, accuracy_markdown, accuracy_study, reused_live_rows
@@ -563,10 +518,9 @@ def command_unit_accuracy(args: argparse.Namespace) -> None:
     if args.rows:
         command = f"crepe unit accuracy --rows {args.rows} -o {args.output}"
         live_rows = stored_rows(args.rows, lambda rows: reused_live_rows(rows, OFF_GRID))
-    output = Path(args.output)
-    writable_outputs(("-o", args.output))
+    output, rows_file = report_files(args.output)
     rows = accuracy_study(workers=args.workers, live_rows=live_rows)
-    output.with_suffix(".json").write_text(json.dumps(rows, indent=1))  # every run, in full
+    rows_file.write_text(json.dumps(rows, indent=1))  # every run, in full
     text = accuracy_markdown(rows, command, reused_from=args.rows)
     output.write_text(text)
     print(text)
@@ -594,8 +548,7 @@ def command_unit_table_error(args: argparse.Namespace) -> None:
         raise CrepeError(str(exc)) from None
     command = " ".join(["crepe unit table-error", *([args.table] if args.table else []),
                         "-o", args.output])
-    output = Path(args.output)
-    writable_outputs(("-o", args.output))
+    output, rows_file = report_files(args.output)
     if args.rows:
         command += f" --rows {args.rows}"
         rows = stored_rows(args.rows, lambda rows: reused_model_rows(rows, table))
@@ -611,7 +564,7 @@ def command_unit_table_error(args: argparse.Namespace) -> None:
             bar.close()
         print(f"{len(rows)} model runs ({computed} computed, {len(rows) - computed} stored in "
               f"{Path(args.work_dir) / 'points'})")
-    output.with_suffix(".json").write_text(json.dumps(rows, indent=1))  # the model runs
+    rows_file.write_text(json.dumps(rows, indent=1))  # the model runs
     text = interpolation_markdown(with_interpolation(table, rows), command, provenance(table),
                                   args.rows)
     output.write_text(text)
@@ -763,10 +716,19 @@ class ShowVersion(argparse.Action):
 
 
 def parser() -> argparse.ArgumentParser:
-    """The argument parser."""
+    """The argument parser: one ``add_<command>_parser`` per subcommand."""
     p = Parser(prog="crepe", description="Particle-dynamics creping simulator")
     p.add_argument("--version", action=ShowVersion)
     sub = p.add_subparsers(dest="command", required=True)
+    for add in (add_run_parser, add_check_parser, add_demo_parser, add_plot_parser,
+                add_validate_parser, add_compare_parser, add_sweep_parser, add_bench_parser,
+                add_unit_parser):
+        add(sub)
+    return p
+
+
+def add_run_parser(sub: argparse._SubParsersAction) -> None:
+    """``crepe run``: run a scene file."""
     run = sub.add_parser("run", help="run a scene file")
     run.add_argument("scene")
     run.add_argument("-o", "--output", help="results directory (default runs/<scene name>)")
@@ -782,6 +744,10 @@ def parser() -> argparse.ArgumentParser:
                      help='save the run\'s state that often (wall time, e.g. "10 min"), for '
                           "--resume after a kill or crash")
     run.set_defaults(func=command_run)
+
+
+def add_check_parser(sub: argparse._SubParsersAction) -> None:
+    """``crepe check``: what a scene will run and cost."""
     check = sub.add_parser("check", help="what a scene will run and cost, before running it")
     check.add_argument("scene")
     check.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -789,14 +755,26 @@ def parser() -> argparse.ArgumentParser:
     check.add_argument("--calibration-steps", type=count(1), default=10_000,
                        help="steps timed to estimate the cost (default 10000)")
     check.set_defaults(func=command_check)
+
+
+def add_demo_parser(sub: argparse._SubParsersAction) -> None:
+    """``crepe demo``: the built-in example."""
     demo = sub.add_parser("demo", help="run the built-in example (Fig. 2.10) and plot it")
     demo.add_argument("-o", "--output", default="runs/demo")
     demo.add_argument("--resume", action="store_true",
                       help="go on from the checkpoint a stopped demo left in DIR/interrupted")
     demo.set_defaults(func=command_demo)
+
+
+def add_plot_parser(sub: argparse._SubParsersAction) -> None:
+    """``crepe plot``: plot a results directory."""
     plot = sub.add_parser("plot", help="plot a results directory")
     plot.add_argument("directory")
     plot.set_defaults(func=command_plot)
+
+
+def add_validate_parser(sub: argparse._SubParsersAction) -> None:
+    """``crepe validate``: a validation case."""
     val = sub.add_parser("validate", help="run a validation case",
                          epilog_source=validation_parameters_help,
                          formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -805,6 +783,10 @@ def parser() -> argparse.ArgumentParser:
     val.add_argument("--json", help="write the report as JSON")
     val.add_argument("--plot", help="write the load-deflection curve (cantilever) as PNG")
     val.set_defaults(func=command_validate)
+
+
+def add_compare_parser(sub: argparse._SubParsersAction) -> None:
+    """``crepe compare``: a run's tensile test against laboratory curves."""
     compare = sub.add_parser("compare", help="a run's tensile test against a laboratory curve")
     compare.add_argument("run", help="results directory of a run with [tensile_test]")
     compare.add_argument("lab", nargs="+", help="CSV, one per specimen: 'strain [%%]' and "
@@ -812,6 +794,10 @@ def parser() -> argparse.ArgumentParser:
     compare.add_argument("--json", help="write the figures as JSON")
     compare.add_argument("--plot", help="write both curves as PNG")
     compare.set_defaults(func=command_compare)
+
+
+def add_sweep_parser(sub: argparse._SubParsersAction) -> None:
+    """``crepe sweep``: a parametric study."""
     sweep = sub.add_parser("sweep", help="run a parametric study (resumable)")
     sweep.add_argument("sweep", help="sweep file: base scene and [vary] lists")
     sweep.add_argument("-o", "--output", help="results directory (default runs/<sweep name>)")
@@ -826,14 +812,30 @@ def parser() -> argparse.ArgumentParser:
                        help="list the points, stored or to run, with the creping time of "
                             "those to run (calibrated as crepe check does); run nothing")
     sweep.set_defaults(func=command_sweep)
+
+
+def add_bench_parser(sub: argparse._SubParsersAction) -> None:
+    """``crepe bench``: the engine's cost."""
     bench = sub.add_parser("bench", help="benchmark the engine on the Fig. 2.10 scene (with "
                            "and without self-contact) and the Fig. 3.7 elasto-plastic one")
     bench.add_argument("--duration", default="200 us", help='simulated time (default "200 us")')
     bench.add_argument("--repeat", type=count(1), default=3,
                        help="runs per case, the best kept (default 3)")
     bench.set_defaults(func=command_bench)
+
+
+def add_unit_parser(sub: argparse._SubParsersAction) -> None:
+    """``crepe unit``: the CrepingUnit without an FMU, one ``add_unit_<command>_parser`` per
+    subcommand."""
     unit = sub.add_parser("unit", help="the CrepingUnit (the FMU's model) without an FMU")
     unit_sub = unit.add_subparsers(dest="unit_command", required=True)
+    for add in (add_unit_eval_parser, add_unit_table_parser, add_unit_accuracy_parser,
+                add_unit_table_error_parser, add_unit_bench_parser):
+        add(unit_sub)
+
+
+def add_unit_eval_parser(unit_sub: argparse._SubParsersAction) -> None:
+    """``crepe unit eval``: outputs at one setpoint."""
     evaluate = unit_sub.add_parser("eval", help="outputs at one setpoint, as JSON",
                                    epilog_source=unit_settings_help,
                                    formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -841,6 +843,10 @@ def parser() -> argparse.ArgumentParser:
                           help='an input or parameter, e.g. --set "yankee_speed=1500 m/min" '
                                "--set fidelity=1")
     evaluate.set_defaults(func=command_unit_eval)
+
+
+def add_unit_table_parser(unit_sub: argparse._SubParsersAction) -> None:
+    """``crepe unit table``: build the response table."""
     table = unit_sub.add_parser("table", help="build the response table of fidelity 0")
     table.add_argument("-o", "--output", default="runs/response_table/response_table.json",
                        help="the table file (default runs/response_table/response_table.json; "
@@ -864,13 +870,23 @@ def parser() -> argparse.ArgumentParser:
     table.add_argument("--scheduler", help="a Dask scheduler address, e.g. tcp://host:8786 "
                                            "(the nodes run on that cluster)")
     table.set_defaults(func=command_unit_table)
+
+
+def add_unit_accuracy_parser(unit_sub: argparse._SubParsersAction) -> None:
+    """``crepe unit accuracy``: cost and error of each fidelity."""
     accuracy = unit_sub.add_parser("accuracy", help="cost and error of each fidelity")
-    accuracy.add_argument("-o", "--output", default="runs/fidelity.md")
+    accuracy.add_argument("-o", "--output", default="runs/fidelity.md",
+                          help="the markdown report (default runs/fidelity.md); the JSON of "
+                               "its runs is written beside it, as FILE.json")
     accuracy.add_argument("--workers", type=count(1), default=os.cpu_count() or 1)
     accuracy.add_argument("--rows", metavar="FILE.json",
                           help="take the particle runs from an earlier study's JSON (written "
                                "next to its -o file) and evaluate only the table again")
     accuracy.set_defaults(func=command_unit_accuracy)
+
+
+def add_unit_table_error_parser(unit_sub: argparse._SubParsersAction) -> None:
+    """``crepe unit table-error``: a table against the model."""
     table_error = unit_sub.add_parser(
         "table-error", help="how far a response table is from the particle model, inside "
                             "its window")
@@ -889,14 +905,19 @@ def parser() -> argparse.ArgumentParser:
     table_error.add_argument("--rows", metavar="FILE.json",
                              help="take the model runs from an earlier report's JSON (written "
                                   "next to its -o file) and interpolate only this table")
-    table_error.add_argument("-o", "--output", default="runs/table_error.md")
+    table_error.add_argument("-o", "--output", default="runs/table_error.md",
+                             help="the markdown report (default runs/table_error.md); the "
+                                  "JSON of its runs is written beside it, as FILE.json")
     table_error.set_defaults(func=command_unit_table_error)
+
+
+def add_unit_bench_parser(unit_sub: argparse._SubParsersAction) -> None:
+    """``crepe unit bench``: what the FMU costs."""
     unit_bench = unit_sub.add_parser("bench", help="what the FMU costs, through fmpy")
     unit_bench.add_argument("--fmu", default="dist/CrepingUnit.fmu",
                             help="the CrepingUnit FMU to measure (default "
                                  "dist/CrepingUnit.fmu, as python build_fmu.py writes it)")
     unit_bench.set_defaults(func=command_unit_bench)
-    return p
 
 
 def show_warning(message, category, filename, lineno, file=None, line=None) -> None:

@@ -591,16 +591,40 @@ def ratio_below(ratio: float, digits: int = 4) -> str:
     return f"{math.floor(ratio * scale * (1.0 - 1e-12)) / scale:.{digits}g}"
 
 
+def ratio_basis(result: dict) -> str:
+    """What a stop_stress_ratio multiplies for this comparison's load: yield_stress, or
+    yield_stress x thickness for a tension per width."""
+    return "yield_stress" + ("" if result["load"] == "stress" else " x thickness")
+
+
 def notes(result: dict, scale: float, unit: str) -> list[str]:
-    """``crepe compare``'s notes on the figures' definitions: the load rise each curve's
-    initial modulus is fitted over and the strains and samples that took, and the
-    stop_stress_ratio at the specimens' mean break (``scale`` x load is in ``unit``)."""
-    per_ratio = "yield_stress" + ("" if result["load"] == "stress" else " x thickness")
+    """``crepe compare``'s notes (``scale`` x load is in ``unit``): a simulated curve that
+    starts in compression; the stop ratio the specimens reach where some break below the stop
+    load; the load rise each curve's initial modulus is fitted over and the strains and
+    samples that took; and the stop_stress_ratio at the specimens' mean break."""
+    per_ratio = ratio_basis(result)
+    found = []
+    compressed = result["compressed_start"]
+    if compressed is not None:
+        found.append(
+            f"note: the simulated curve starts in compression "
+            f"({compressed['start_load'] * scale:.4g} {unit} at zero strain, the relaxed sheet "
+            f"held at its ends) and reaches zero load at {compressed['zero_load_strain']:.2%} "
+            "strain; its stretch counts from the held length, the laboratory's from zero load: "
+            "stretch_from_zero_load = (1 + stretch) / (1 + zero-load strain) - 1 sets the two "
+            "on one footing")
+    reachable = result["reachable_stop_ratio"]
+    if reachable is not None:
+        found.append(
+            "hint: a laboratory specimen breaks below the stop load, so it has no stretch; "
+            f"rerun with [tensile_test] stop_stress_ratio at most {ratio_below(reachable)} (the "
+            f"lowest specimen peak load / ({per_ratio}))")
     windows = result["fit_windows"]
     described = [("simulation", windows["simulation"])] + [
         (f"specimen {Path(path).name}", window)
         for path, window in zip(result["specimens"], windows["laboratory"], strict=True)]
-    return [f"initial modulus: the least-squares slope from the first sample until the load "
+    return [*found,
+            f"initial modulus: the least-squares slope from the first sample until the load "
             f"has risen by {result['fit_rise'] * scale:.4g} {unit} ({FIT_RISE} x {per_ratio}), "
             f"over at least {FIT_SAMPLES} samples; fitted over:",
             *(f"  {name}: strain {100 * w.strain_from:.3g} to {100 * w.strain_to:.3g} %, "

@@ -232,54 +232,71 @@ def stored_point_path(work_dir: str | Path, fidelity: int, material: dict[str, f
             / f"f{fidelity}-{source_tree_hash()}-{digest(material)}-{digest(inputs)}.json")
 
 
+def node_record_problem(record: object) -> str | None:
+    """What a stored grid node's record lacks (its inputs, material, wall time, and its
+    response or the error of its run), or None."""
+    if (isinstance(record, dict) and isinstance(record.get("inputs"), dict)
+            and isinstance(record.get("material"), dict)
+            and isinstance(record.get("wall_time"), int | float)
+            and (isinstance(record.get("error"), str)
+                 or isinstance(record.get("response"), dict)
+                 and set(RESPONSE) <= set(record["response"]) and "formed" in record)):
+        return None
+    return "without its inputs, material, wall time, and response or error"
+
+
 def evaluate_stored(points: list[dict[str, float]], material: dict[str, float], fidelity: int,
                     work_dir: str | Path, workers: int = 1, scheduler: str | None = None,
                     progress: Callable[[int, int], None] | None = None,
                     what: tuple[str, str] = ("table build", "grid points")
                     ) -> tuple[list[dict], int]:
     """The particle model at every point (:func:`evaluate_point`, with the material), in
-    point order, and how many were computed now. Each finished run is written atomically
-    under ``work_dir/points`` (:func:`stored_point_path`) and taken from there the next time,
-    so an interrupted study resumes. Runs go to ``workers`` local processes, or to the Dask
-    cluster at ``scheduler``. Ctrl-C raises UserInterruptError saying what is stored;
-    ``what`` is (the study, its runs) as the message names them."""
-    from .results import writable_directory, write_atomically
-    from .sweep import ClusterLostError, connection_lost, scheduler_lost, worker_pool
+    point order, and how many were computed now. Each finished run is stored under
+    ``work_dir/points`` (:func:`stored_point_path`) and taken from there the next time, so an
+    interrupted study resumes; a damaged stored run is warned about and computed again, and a
+    run lost with its worker process is run once more
+    (:func:`crepe_model.sweep.run_through_store`). Runs go to ``workers`` local processes, or
+    to the Dask cluster at ``scheduler``. Ctrl-C raises UserInterruptError saying what is
+    stored, a run lost twice a CrepeError; ``what`` is (the study, its runs) as the messages
+    name them."""
+    from .errors import warn
+    from .results import writable_directory
+    from .sweep import ClusterLostError, run_through_store, stored_record
 
-    stored = writable_directory(Path(work_dir) / "points")
-    paths = [stored_point_path(work_dir, fidelity, material, inputs) for inputs in points]
-    results: dict[int, dict] = {}
-    for index, (inputs, path) in enumerate(zip(points, paths, strict=True)):
-        if path.exists():
-            record = json.loads(path.read_text())
-            if record["inputs"] == inputs and record["material"] == material:
-                results[index] = record
-    todo = [i for i in range(len(points)) if i not in results]
-    if todo:
-        try:
-            with worker_pool(workers, scheduler) as (submit, completed):
-                futures = {submit(evaluate_point, points[i], material, fidelity): i
-                           for i in todo}
-                for future in completed(futures):
-                    index = futures[future]
-                    try:
-                        outputs = future.result()
-                    except Exception as error:
-                        if scheduler is not None and connection_lost(error):
-                            raise scheduler_lost(scheduler) from None
-                        raise
-                    results[index] = {**outputs, "material": material}
-                    write_atomically(paths[index], json.dumps(results[index]))
-                    if progress is not None:
-                        progress(len(results), len(points))
-        except (KeyboardInterrupt, ClusterLostError) as error:
-            study, things = what
-            kept = (f"{len(results)} of {len(points)} {things} are stored in {stored}; the same "
-                    "command resumes without computing them again")
-            if isinstance(error, ClusterLostError):
-                raise CrepeError(f"{error}; {kept}") from None
-            raise UserInterruptError(f"{study} interrupted: {kept}") from None
-    return [results[i] for i in range(len(points))], len(todo)
+    store = writable_directory(Path(work_dir) / "points")
+    keys = [stored_point_path(work_dir, fidelity, material, inputs).stem for inputs in points]
+    done: dict[str, dict] = {}
+    todo: dict[str, tuple] = {}
+    for key, inputs in zip(keys, points, strict=True):
+        path = store / f"{key}.json"
+        record = stored_record(path, node_record_problem)
+        if record is not None and record["inputs"] == inputs and record["material"] == material:
+            done[key] = record
+            continue
+        if record is not None:
+            warn(f"{path}: a stored point of other inputs or material than its name's: "
+                 "computing it again")
+        todo[key] = (inputs, material, fidelity)
+    study, things = what
+    total = len(done) + len(todo)
+
+    def kept() -> str:
+        return (f"{len(done)} of {total} {things} are stored in {store}; the same command "
+                "resumes without computing them again")
+
+    failed: list[tuple[str, str]] = []
+    try:
+        run_through_store(evaluate_point, todo, store, done, failed,
+                          lambda key, outputs: {**outputs, "material": material}, workers,
+                          scheduler, progress, what)
+    except ClusterLostError as error:
+        raise CrepeError(f"{error}; {kept()}") from None
+    except KeyboardInterrupt:
+        raise UserInterruptError(f"{study} interrupted: {kept()}") from None
+    if failed:  # evaluate_point keeps a run's own errors: these are workers lost twice
+        raise CrepeError(f"{study}: {len(failed)} of {total} {things} could not be computed: "
+                         f"{failed[0][1]}; {kept()}")
+    return [done[key] for key in keys], len(todo)
 
 
 def build_table(out: Path, work_dir: Path, grid: dict[str, list[float]] | None = None,

@@ -286,7 +286,7 @@ def check_ties(path: Path, vary: dict[str, list], tie) -> dict[str, dict[str, li
 def run_point(base: str, overrides: dict) -> dict:
     """Run one point of the scene file ``base`` (creping, and the tensile test if the scene
     has one); its summary."""
-    return run_scene(load_scene(base, overrides), overrides)
+    return summary_of_scene(load_scene(base, overrides), overrides)
 
 
 def run_planned_point(sweep: Sweep, overrides: dict, planned_hash: str,
@@ -307,11 +307,12 @@ def run_planned_point(sweep: Sweep, overrides: dict, planned_hash: str,
         raise CrepeError(f"{sweep.base} (point {json.dumps(overrides)}): this worker resolves "
                          f"it to scene {resolved_hash}, not the planned {planned_hash} (another "
                          "crepe_model version?); install the sweep's version on every worker")
-    return run_scene(scene, overrides)
+    return summary_of_scene(scene, overrides)
 
 
-def run_scene(scene: Scene, overrides: dict) -> dict:
-    """Run a point's scene; its warnings name the point, not just the base."""
+def summary_of_scene(scene: Scene, overrides: dict) -> dict:
+    """Run a point's scene (:func:`crepe_model.api.run`); its summary. Its warnings name the
+    point, not just the base."""
     from .api import run
 
     named = dataclasses.replace(scene, source=f"{scene.source} (point {json.dumps(overrides)})")
@@ -557,12 +558,12 @@ def planned_points(sweep: Sweep, points_dir: Path) -> tuple[list[tuple[str, dict
     """(the distinct scenes still to run, as (scene hash, overrides); the stored results by
     scene hash, with this sweep's overrides). A stored point of another scene (misfiled) or
     made by other code (another crepe_model version, a modified source) is computed again, and
-    the counts of those said."""
+    the counts of those said; a damaged one is warned about (:func:`stored_record`)."""
     todo, done = [], {}
     stale: dict[str, int] = {}
     for point in sweep.points():
         key = scene_hash(sweep.scene(point))
-        record = stored_point(points_dir / f"{key}.json")
+        record = stored_record(points_dir / f"{key}.json", point_record_problem)
         problem = stale_problem(record, key) if record is not None else None
         if problem and all(key != k for k, _ in todo):  # a file counted once
             stale[problem] = stale.get(problem, 0) + 1
@@ -592,9 +593,18 @@ def stale_problem(record: dict, key: str) -> str | None:
     return None
 
 
-def stored_point(path: Path) -> dict | None:
-    """A stored point's record (overrides and summary), or None if there is none; a damaged
-    one (not whole JSON, or without them) is warned about and computed again."""
+def point_record_problem(record: object) -> str | None:
+    """What a stored sweep point's record lacks (its overrides and summary), or None."""
+    if (isinstance(record, dict) and isinstance(record.get("overrides"), dict)
+            and isinstance(record.get("summary"), dict)):
+        return None
+    return "without its overrides and summary"
+
+
+def stored_record(path: Path, problem_of: Callable[[object], str | None]) -> dict | None:
+    """A run's record stored at ``path`` by :func:`run_through_store`, or None if there is
+    none; a damaged one (not whole JSON, or what ``problem_of`` finds wrong in it: the parts
+    its caller needs missing) is warned about, and None: it is computed again."""
     if not path.exists():
         return None
     try:
@@ -602,10 +612,9 @@ def stored_point(path: Path) -> dict | None:
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
         problem = f"unreadable ({error})"
     else:
-        if (isinstance(record, dict) and isinstance(record.get("overrides"), dict)
-                and isinstance(record.get("summary"), dict)):
+        problem = problem_of(record)
+        if problem is None:
             return record
-        problem = "without its overrides and summary"
     warn(f"{path}: a damaged stored point, {problem}: computing it again")
     return None
 
@@ -614,34 +623,29 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, scheduler: str | No
               progress: Callable[[int, int], None] | None = None) -> SweepOutcome:
     """Run every point not stored yet; store each as it finishes (the output directory is
     checked to be writable first: no point is computed for nothing). Points lost with a
-    worker process that died are run once more, then counted as failed. A Dask cluster that
-    stops serving the sweep (ClusterLostError) is a CrepeError, after the tables of the stored
-    points are written."""
+    worker process that died are run once more, then counted as failed
+    (:func:`run_through_store`). A Dask cluster that stops serving the sweep
+    (ClusterLostError) is a CrepeError, after the tables of the stored points are written."""
     check_scheduler_given(scheduler)
     points_dir = writable_directory(Path(out_dir) / "points")
-    todo, done = planned_points(sweep, points_dir)
-    failed: list[tuple[dict, str]] = []
+    planned, done = planned_points(sweep, points_dir)
+    point_of = dict(planned)
+    failed: list[tuple[str, str]] = []  # (scene hash, message)
     cached = len(done)
-    total = cached + len(todo)
-
-    def stored(key: str, record: dict) -> None:
-        write_atomically(points_dir / f"{key}.json", json.dumps(record, indent=1))
-        done[key] = record
-        if progress is not None:
-            progress(len(done), total)
+    total = cached + len(planned)
 
     def outcome() -> SweepOutcome:
-        return SweepOutcome(stored_rows(sweep, done), len(done) - cached, cached, failed)
+        return SweepOutcome(rows_of_stored_points(sweep, done), len(done) - cached, cached,
+                            [(point_of[key], message) for key, message in failed])
 
     if progress is not None:
         progress(cached, total)
     try:
-        lost = compute_points(sweep, todo, workers, scheduler, stored, failed)
-        if lost:
-            warn(f"a sweep worker process died: running its {len(lost)} lost "
-                 "point(s) once more")
-            lost = compute_points(sweep, lost, workers, scheduler, stored, failed)
-        failed += [(point, WORKER_DIED) for _, point in lost]
+        run_through_store(
+            run_planned_point, {key: (sweep, point, key, code_hash()) for key, point in planned},
+            points_dir, done, failed, lambda key, summary: {"overrides": point_of[key],
+                                                            "summary": summary},
+            workers, scheduler, progress, ("sweep", "point(s)"))
     except ClusterLostError as error:
         raise CrepeError(f"{error}; {kept_points(sweep, outcome(), total, out_dir)}") from None
     except KeyboardInterrupt:
@@ -663,31 +667,170 @@ def kept_points(sweep: Sweep, outcome: SweepOutcome, total: int, out_dir: Path) 
             "them again")
 
 
-def compute_points(sweep: Sweep, todo: list[tuple[str, dict]], workers: int,
-                   scheduler: str | None, stored: Callable[[str, dict], None],
-                   failed: list[tuple[dict, str]]) -> list[tuple[str, dict]]:
-    """Run the points ``todo`` (scene hash, overrides) in one pool: ``stored`` gets each
-    finished one, ``failed`` each one refused; return those lost with a worker that died."""
-    lost: list[tuple[str, dict]] = []
+@dataclass(frozen=True)
+class PointEstimate:
+    """One distinct scene of a sweep in a dry run: its hash, its overrides, whether it is
+    stored, and for one to run the creping time of one core a calibration run gives (as
+    ``crepe check``), or why there is none (``problem``: refused, or its calibration run
+    failed)."""
+
+    key: str
+    overrides: dict
+    stored: bool
+    creping_wall_time: float | None = None
+    problem: str | None = None
+
+    def line(self) -> str:
+        """The point as ``crepe sweep --dry-run`` lists it."""
+        where = f"{self.key}  {json.dumps(self.overrides)}"
+        if self.stored:
+            return f"stored  {where}"
+        if self.problem is not None:
+            return f"to run  {where}  {self.problem}"
+        return f"to run  {where}  creping about {self.creping_wall_time:.3g} s"
+
+
+@dataclass(frozen=True)
+class SweepEstimate:
+    """What a sweep would run (:func:`estimate`): its distinct scenes, those to run first (in
+    the sweep's order), then those stored; and whether its scenes have tensile tests (not
+    estimated)."""
+
+    points: list[PointEstimate]
+    tensile_test: bool
+
+    @property
+    def to_run(self) -> list[PointEstimate]:
+        return [p for p in self.points if not p.stored]
+
+    @property
+    def stored(self) -> list[PointEstimate]:
+        return [p for p in self.points if p.stored]
+
+    @property
+    def creping_wall_time(self) -> float:
+        """s of one core: the creping of the points to run that could be estimated."""
+        return sum(p.creping_wall_time for p in self.to_run if p.creping_wall_time is not None)
+
+    @property
+    def not_estimated(self) -> int:
+        """Points to run without an estimate: refused, or their calibration run failed."""
+        return sum(p.creping_wall_time is None for p in self.to_run)
+
+    def totals(self) -> list[str]:
+        """The two lines ``crepe sweep --dry-run`` ends with."""
+        unknown = (f" ({self.not_estimated} not estimated: refused, or their calibration run "
+                   "failed)" if self.not_estimated else "")
+        tensile = "; the tensile tests are not estimated" if self.tensile_test else ""
+        return [f"creping of the points to run: about {self.creping_wall_time:.3g} s of one "
+                f"core{unknown}{tensile}",
+                f"points: total {len(self.points)}, to compute {len(self.to_run)}, cached "
+                f"{len(self.stored)}"]
+
+    def __repr__(self) -> str:
+        return "\n".join([*(p.line() for p in self.points), *self.totals()])
+
+
+def estimate(sweep: Sweep, out_dir: str | Path,
+             report: Callable[[PointEstimate], None] | None = None) -> SweepEstimate:
+    """What a sweep would run in ``out_dir``: each distinct scene, stored there or to run,
+    and the creping time of those to run from a calibration run of each
+    (:func:`crepe_model.check.check_scene`); nothing is written. ``report`` gets each point
+    as it is estimated (those to run, then those stored). Ctrl-C raises UserInterruptError
+    naming the point whose calibration it stopped."""
+    from .check import calibration_failure, check_scene
+
+    todo, done = planned_points(sweep, Path(out_dir) / "points")
+    points: list[PointEstimate] = []
+
+    def add(point: PointEstimate) -> None:
+        points.append(point)
+        if report is not None:
+            report(point)
+
+    number, key = 0, ""
+    try:
+        for number, (key, overrides) in enumerate(todo, 1):  # noqa: B007 (named when stopped)
+            try:
+                check = check_scene(sweep.scene(overrides))
+            except CrepeError as error:  # this point cannot run; the others are still listed
+                add(PointEstimate(key, overrides, False, problem=f"refused: {error}"))
+                continue
+            if check.refusal is not None:
+                add(PointEstimate(key, overrides, False, problem=f"refused: {check.refusal}"))
+            elif check.failure is not None:
+                add(PointEstimate(key, overrides, False, problem="calibration run failed: "
+                                  f"{calibration_failure(check)}"))
+            else:
+                add(PointEstimate(key, overrides, False, check.creping_wall_time))
+    except KeyboardInterrupt as error:  # a UserInterruptError from the run, or Ctrl-C
+        how = f": {error}" if isinstance(error, UserInterruptError) else "; nothing was written"
+        raise UserInterruptError(f"dry run stopped at point {number} of {len(todo)} to run "
+                                 f"({key}){how}") from None
+    for key, record in done.items():
+        add(PointEstimate(key, record["overrides"], True))
+    return SweepEstimate(points, sweep.scene().tensile_test is not None)
+
+
+def run_through_store(run: Callable[..., object], todo: dict[str, tuple], store: Path,
+                      done: dict[str, dict], failed: list[tuple[str, str]],
+                      record: Callable[[str, object], dict], workers: int = 1,
+                      scheduler: str | None = None,
+                      progress: Callable[[int, int], None] | None = None,
+                      what: tuple[str, str] = ("sweep", "point(s)")) -> None:
+    """The resumable runner of the sweeps and the response-table studies: ``run(*todo[key])``
+    for every key, in ``workers`` local processes or on the Dask cluster at ``scheduler``.
+    Each result, as ``record(key, result)``, is written atomically to ``store/<key>.json`` (the
+    caller's key: a sweep's scene hash, a table node's name; :func:`stored_record` reads it
+    back) and put in ``done`` as it finishes, then ``progress(len(done), len(done) + keys to
+    run)`` is called. Keys lost with a worker process that died are run once more. The keys
+    that fail go to ``failed`` with the message: ``run``'s CrepeError, or WORKER_DIED for one
+    lost twice (not stored: the next call runs them again). Ctrl-C and ClusterLostError go to
+    the caller, ``done`` and ``failed`` holding what is stored and what failed so far;
+    ``what`` is (the study, its runs) as the warning of a lost worker names them."""
+    total = len(done) + len(todo)
+
+    def stored(key: str, result: object) -> None:
+        finished = record(key, result)
+        write_atomically(store / f"{key}.json", json.dumps(finished, indent=1))
+        done[key] = finished
+        if progress is not None:
+            progress(len(done), total)
+
+    lost = compute_in_pool(run, todo, workers, scheduler, stored, failed)
+    if lost:
+        study, things = what
+        warn(f"a {study} worker process died: running its {len(lost)} lost {things} once more")
+        lost = compute_in_pool(run, {key: todo[key] for key in lost}, workers, scheduler,
+                               stored, failed)
+    failed += [(key, WORKER_DIED) for key in lost]
+
+
+def compute_in_pool(run: Callable[..., object], todo: dict[str, tuple], workers: int,
+                    scheduler: str | None, stored: Callable[[str, object], None],
+                    failed: list[tuple[str, str]]) -> list[str]:
+    """Run ``run(*todo[key])`` for every key in one pool: ``stored`` gets each finished one,
+    ``failed`` each one refused (key, message); return the keys lost with a worker that
+    died."""
+    lost: list[str] = []
     if not todo:
         return lost
     with worker_pool(workers, scheduler) as (submit, completed):
-        futures = {submit(run_planned_point, sweep, point, key, code_hash()): (key, point)
-                   for key, point in todo}
+        futures = {submit(run, *args): key for key, args in todo.items()}
         for future in completed(futures):
-            key, point = futures[future]
+            key = futures[future]
             try:
-                summary = future.result()
+                result = future.result()
             except CrepeError as error:
-                failed.append((point, str(error)))
+                failed.append((key, str(error)))
             except Exception as error:
                 if scheduler is not None and connection_lost(error):
                     raise scheduler_lost(scheduler) from None
                 if not worker_died(error):
                     raise
-                lost.append((key, point))
+                lost.append(key)
             else:
-                stored(key, {"overrides": point, "summary": summary})
+                stored(key, result)
     return lost
 
 
@@ -699,7 +842,7 @@ def worker_died(error: Exception) -> bool:
     return isinstance(error, BrokenProcessPool) or type(error).__name__ == "KilledWorker"
 
 
-def stored_rows(sweep: Sweep, done: dict) -> list[dict]:
+def rows_of_stored_points(sweep: Sweep, done: dict) -> list[dict]:
     """The points-table rows of the stored points, in the sweep's order."""
     rows = []
     for point in sweep.points():

@@ -3,6 +3,7 @@ saved the same way, and user errors raised before anything runs."""
 
 import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -159,6 +160,37 @@ def test_a_study_from_python_is_the_sweep_file_s_study(tmp_path):
         with pytest.raises(CrepeError, match=f"workers = {workers!r}: expected a whole number"):
             crepe_model.study(base, tmp_path / "never", vary=vary, workers=workers)
     assert not (tmp_path / "never").exists()
+
+
+def test_a_dry_run_from_python_is_the_commands(tmp_path):
+    # the sweep's cost estimate lived in the CLI alone
+    base = tmp_path / "base.toml"
+    base.write_text(small_scene_toml("creping_ratio = 0.3", "3 us"))
+    vary = {"blade.angle": ["80 deg", "90 deg"]}
+    (tmp_path / "sweep.toml").write_text(f'base = "base.toml"\n[vary]\n"blade.angle" = '
+                                         f'{json.dumps(vary["blade.angle"])}\n')
+    out = tmp_path / "out"
+    seen = []
+    plan = crepe_model.study(base, out, vary=vary, dry_run=True, report=seen.append)
+    assert not out.exists()  # nothing written
+    assert seen == plan.points and len(plan.to_run) == 2 and plan.stored == []
+    assert [p.overrides for p in plan.to_run] == [{"blade.angle": a} for a in vary["blade.angle"]]
+    assert plan.not_estimated == 0 and all(p.creping_wall_time > 0 for p in plan.to_run)
+    assert plan.creping_wall_time == sum(p.creping_wall_time for p in plan.to_run)
+    done = crepe("sweep", tmp_path / "sweep.toml", "-o", out, "--dry-run")
+    assert done.returncode == 0, done.stderr
+    listed = done.stdout.splitlines()
+    assert len(listed) == len(repr(plan).splitlines()) == 4
+    for cli_line, line in zip(listed, repr(plan).splitlines(), strict=True):
+        # the same lines but for the measured creping times
+        number = r"[0-9.e+-]+"
+        assert re.sub(number, "#", cli_line) == re.sub(number, "#", line)
+    crepe_model.study(base, out, vary=vary, progress=False)
+    again = crepe_model.study(base, out, vary=vary, dry_run=True)
+    assert (len(again.to_run), len(again.stored)) == (0, 2)
+    assert again.totals()[-1] == "points: total 2, to compute 0, cached 2"
+    with pytest.raises(CrepeError, match="report is for a dry run"):
+        crepe_model.study(base, out, vary=vary, report=print)
 
 
 def test_numpy_numbers_are_taken_as_the_same_numbers(tmp_path):

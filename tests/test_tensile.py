@@ -781,5 +781,5 @@ def test_compare_names_the_stop_ratio_a_specimen_that_breaks_early_reaches(monke
     assert result["reachable_stop_ratio"] == pytest.approx(140.0 / (30e6 * 38e-6))
     assert result["compressed_start"] is None and "starts in compression" not in out
     assert ("hint: a laboratory specimen breaks below the stop load, so it has no stretch; "
-            "rerun with [tensile_test] stop_stress_ratio at most about 0.123 (the lowest "
+            "rerun with [tensile_test] stop_stress_ratio at most 0.1228 (the lowest "
             "specimen peak load / (yield_stress x thickness))") in out

@@ -387,6 +387,104 @@ def test_a_refined_grid_reuses_the_nodes_it_keeps(tmp_path):
             assert table.outputs[0, index] == 1000 + added.index(inputs)
 
 
+def small_grid() -> dict[str, list[float]]:
+    """The smallest grid a table can have: each input's valid range, 32 nodes."""
+    return {name: [unit.BY_NAME[name].minimum, unit.BY_NAME[name].maximum]
+            for name in unit.INPUTS}
+
+
+MADE_UP_FORCE = 123.0
+"""The creping force :func:`made_up_node` gives."""
+
+DYING = {"marker": None, "always": False}
+"""How :func:`dying_node` dies: once per ``marker`` file, or ``always``."""
+
+
+def made_up_node(inputs: dict, material: dict, fidelity: int) -> dict:
+    """A grid node's record as evaluate_point makes it, its outputs made up (MADE_UP_FORCE)
+    instead of a particle run."""
+    response = dict.fromkeys(unit.RESPONSE, 0.0) | {"creping_force": MADE_UP_FORCE}
+    return {"inputs": inputs, "response": response, "formed": True, "wall_time": 0.5}
+
+
+def dying_node(inputs: dict, material: dict, fidelity: int) -> dict:
+    """A grid node whose worker process is killed while it runs it: the first time (its
+    DYING marker file not made yet), or every time; else :func:`made_up_node`."""
+    import os
+    import signal
+
+    marker = DYING["marker"]
+    if DYING["always"] or not marker.exists():
+        marker.write_text("died")
+        os.kill(os.getpid(), signal.SIGKILL)
+    return made_up_node(inputs, material, fidelity)
+
+
+def test_a_damaged_stored_node_is_warned_about_and_computed_again(tmp_path, monkeypatch):
+    # a truncated node file stopped crepe unit table with a JSONDecodeError traceback
+    from crepe_model import response_table
+
+    monkeypatch.setattr(response_table, "evaluate_point", made_up_node)
+    material, grid = unit.default_material(), small_grid()
+    points = grid_points(grid)
+    store_made_up_nodes(tmp_path / "work", points, material, skip=-1)
+    truncated = stored_point_path(tmp_path / "work", unit.FAST, material, points[0])
+    truncated.write_text(truncated.read_text()[:20])
+    partial = stored_point_path(tmp_path / "work", unit.FAST, material, points[1])
+    partial.write_text(json.dumps({"inputs": points[1]}))  # whole JSON, parts missing
+    out = tmp_path / "table.json"
+    with pytest.warns(UserWarning) as caught:
+        build_table(out, tmp_path / "work", grid, unit.FAST, material, workers=1)
+    messages = [str(w.message) for w in caught]
+    assert [m.split(": ")[0] for m in messages] == [str(truncated), str(partial)]
+    assert all("a damaged stored point" in m and "computing it again" in m for m in messages)
+    table = load_table(out)
+    assert table.meta["nodes_computed"] == 2
+    assert table.outputs[0, :2].tolist() == [MADE_UP_FORCE] * 2
+    assert table.outputs[0, 2] == 2  # store_made_up_nodes's, kept
+    assert json.loads(truncated.read_text())["response"]["creping_force"] == MADE_UP_FORCE
+    assert truncated.name.startswith(f"f{unit.FAST}-")  # the node's name, as before
+
+
+def test_a_table_node_whose_worker_dies_is_run_once_more(tmp_path, monkeypatch):
+    # the sweep ran a point lost with its worker once more; the table build re-raised
+    from crepe_model import response_table
+
+    monkeypatch.setattr(response_table, "evaluate_point", dying_node)
+    monkeypatch.setitem(DYING, "marker", tmp_path / "died")
+    material, grid = unit.default_material(), small_grid()
+    store_made_up_nodes(tmp_path / "work", grid_points(grid), material, skip=0)
+    out = tmp_path / "table.json"
+    with pytest.warns(UserWarning, match="a table build worker process died: running its 1 "
+                                         "lost grid points once more"):
+        build_table(out, tmp_path / "work", grid, unit.FAST, material, workers=1)
+    assert (tmp_path / "died").exists()  # it did die once
+    table = load_table(out)
+    assert table.meta["nodes_computed"] == 1 and table.outputs[0, 0] == MADE_UP_FORCE
+
+
+def test_a_table_node_whose_worker_dies_twice_stops_the_build_keeping_the_others(
+        tmp_path, monkeypatch):
+    from crepe_model import response_table
+    from crepe_model.errors import CrepeError
+
+    monkeypatch.setattr(response_table, "evaluate_point", dying_node)
+    monkeypatch.setitem(DYING, "marker", tmp_path / "died")
+    monkeypatch.setitem(DYING, "always", True)
+    material, grid = unit.default_material(), small_grid()
+    store_made_up_nodes(tmp_path / "work", grid_points(grid), material, skip=0)
+    out = tmp_path / "table.json"
+    with pytest.warns(UserWarning, match="running its 1 lost grid points once more"), \
+            pytest.raises(CrepeError) as refused:
+        build_table(out, tmp_path / "work", grid, unit.FAST, material, workers=1)
+    assert str(refused.value) == (
+        "table build: 1 of 32 grid points could not be computed: its worker process died "
+        "(killed from outside, or out of memory), and again when it was run once more; 31 of "
+        f"32 grid points are stored in {tmp_path / 'work' / 'points'}; the same command "
+        "resumes without computing them again")
+    assert not out.exists()
+
+
 def test_table_command_makes_the_table_for_the_set_material(tmp_path):
     material = unit.default_material() | {"viscosity": 30.0}
     store_made_up_nodes(tmp_path / "work", grid_points(DEFAULT_GRID), material, skip=-1)
@@ -544,6 +642,22 @@ def test_accuracy_study_refuses_rows_it_cannot_score_against(tmp_path, content, 
     done = crepe("unit", "accuracy", "--rows", rows, "-o", tmp_path / "new.md")
     assert done.returncode == 2 and all(w in done.stderr for w in words), done.stderr
     assert "Traceback" not in done.stderr and not (tmp_path / "new.md").exists()
+
+
+@pytest.mark.parametrize("command", [["accuracy", "--rows", "ROWS"],
+                                     ["table-error", "--rows", "ROWS"], ["accuracy"]])
+def test_a_report_given_as_json_is_refused_before_it_overwrites_the_rows(tmp_path, command):
+    # -o rows.json wrote the rows there, then the markdown report over them (rc 0)
+    rows = tmp_path / "study.json"
+    rows.write_text(json.dumps(made_up_study(2.0)))
+    before = rows.read_text()
+    args = [str(rows) if word == "ROWS" else word for word in command]
+    done = crepe("unit", *args, "-o", rows, timeout=120)  # not the hours of runs
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+    assert done.stderr == (f"error: -o {rows}: the report is markdown, and the JSON of its "
+                           f"rows is written beside it as {rows}: the report would overwrite "
+                           f"the rows; give a .md file, e.g. -o {rows.with_suffix('.md')}\n")
+    assert rows.read_text() == before and not rows.with_suffix(".md").exists()
 
 
 def test_table_build_runs_its_nodes_on_a_dask_cluster(tmp_path, dask_cluster):

@@ -10,7 +10,7 @@ import numbers
 import os
 import shutil
 from collections.abc import Callable, Iterator, Mapping
-from contextlib import contextmanager, nullcontext
+from contextlib import contextmanager, nullcontext, suppress
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -22,7 +22,7 @@ from .scene import Scene, check_overrides, load_scene, scene_from_dict
 if TYPE_CHECKING:
     from .analysis import CrepeAnalysis
     from .results import RunData
-    from .simulate import RunResult
+    from .simulate import RunResult, RunState
     from .sweep import PointEstimate, SweepEstimate
 
 FAILED_DIR = "failed"
@@ -157,35 +157,52 @@ def progress_bar(scene: Scene, label: str) -> Iterator[Callable[[int, int], None
             bar.close()
 
 
+RESUME_HINT = "(from Python, the same crepe_model.run with resume=True)"
+
+
+def left_as_it_was(out_dir: Path) -> str:
+    """The clause saying that the run.h5 in ``out_dir``, if there is one, is left alone."""
+    from .results import RUN_FILE
+
+    run_file = out_dir / RUN_FILE
+    return f"; {run_file}, of the run before, is left as it was" if run_file.is_file() else ""
+
+
 def save_partial_run(error: SimulationError | UserInterruptError, out_dir: Path) -> str:
     """Write what a failed or interrupted run computed to ``out_dir/failed`` or
     ``out_dir/interrupted`` (a good ``run.h5`` already in ``out_dir`` is left alone), with
-    its summary and the message; say where it is. The figures drawn there of a run saved
-    before are removed: they are not of these records. An interrupted run's records are
-    sound, so they are analysed (profile, wavelength) as far as they go, and so are those of a
-    run whose tensile test failed after creping; a run that failed while creping is not
-    analysed (its last records may hold the blow-up)."""
+    its summary and the message; say where it is (or, where it cannot be written, as on a
+    full disk, why, and that the run.h5 in ``out_dir`` is left alone). Writing the records
+    removes the figures drawn there of a run saved before: they are not of these records. An
+    interrupted run's records are sound, so they are analysed (profile, wavelength) as far as
+    they go, and so are those of a run whose tensile test failed after creping; a run that
+    failed while creping is not analysed (its last records may hold the blow-up)."""
     from .analysis import analyse
-    from .plots import RUN_FIGURES
     from .results import save_run, summary, write_summary
 
     stopped = isinstance(error, UserInterruptError)
     where = out_dir / (STOPPED_DIR if stopped else FAILED_DIR)
-    where.mkdir(parents=True, exist_ok=True)
-    for name in RUN_FIGURES:
-        (where / name).unlink(missing_ok=True)
     analysis = analyse(error.partial) if stopped or error.creping_complete else None
-    h5 = save_run(error.partial, analysis, where)
-    note = {"interrupted": str(error)} if stopped else {"error": str(error)}
-    write_summary(summary(error.partial, analysis) | note, where / "summary.json")
+    try:
+        h5 = save_run(error.partial, analysis, where)
+        note = {"interrupted": str(error)} if stopped else {"error": str(error)}
+        write_summary(summary(error.partial, analysis) | note, where / "summary.json")
+    except CrepeError as unsaved:  # a full disk: results.unwritable says it in a line
+        with suppress(OSError):
+            where.rmdir()  # made for these records, and empty
+        return (f"{unsaved}; so what was computed up to the "
+                f"{'stop' if stopped else 'failure'} is not kept{left_as_it_was(out_dir)}")
     told = (f"what was computed up to the {'stop' if stopped else 'failure'} is in {h5} (its "
             f"last record: t = {error.partial.time[-1]:.6g} s); 'crepe plot {where}' draws it")
     if stopped and error.state is not None:
         from .checkpoint import CHECKPOINT, save_checkpoint
 
-        save_checkpoint(error.state, where / CHECKPOINT)
-        told += ("; the same command with --resume goes on from there (from Python, the same "
-                 "crepe_model.run with resume=True)")
+        try:
+            save_checkpoint(error.state, where / CHECKPOINT)
+        except CrepeError as unsaved:
+            return (f"{told}; but its checkpoint is not: {unsaved}; --resume cannot go on from "
+                    "this stop")
+        told += f"; the same command with --resume goes on from there {RESUME_HINT}"
     return told
 
 
@@ -264,51 +281,263 @@ def check_run_arguments(output_dir: object, progress: object) -> None:
         raise CrepeError(f"progress = {progress!r}: expected True or False")
 
 
+class LatestState:
+    """The ``checkpoint`` callback of a run's creping stage: it keeps the latest state (the
+    resumed one before the first chunk) and passes it on to ``periodic``
+    (``checkpoint_every``), so that a stop after creping has finished can save that state."""
+
+    def __init__(self, state: RunState | None, periodic: Callable[[RunState], None] | None):
+        self.state, self.periodic = state, periodic
+
+    def __call__(self, state: RunState) -> None:
+        self.state = state
+        if self.periodic is not None:
+            self.periodic(state)
+
+
+def stopped_after_creping(state: RunState, out_dir: Path, saved: bool, plots: bool,
+                          kept: str) -> UserInterruptError:
+    """The error of a run stopped after its creping stage had finished: while it was analysed
+    or saved, its finished state is written to ``out_dir/interrupted/checkpoint.pkl``, for
+    --resume to analyse and save it without creping again (an earlier stop's records there are
+    removed: the checkpoint is newer); once it was ``saved`` (its plots being drawn) the run
+    is kept as it is. ``kept``: the clause saying the run.h5 there before is left alone, if
+    it is (:func:`left_as_it_was`)."""
+    from .checkpoint import CHECKPOINT, save_checkpoint
+
+    if saved:
+        removed_unfinished(out_dir)
+        unplotted = f": its plots are not all drawn; 'crepe plot {out_dir}' draws them"
+        return UserInterruptError(f"interrupted after the run was saved in {out_dir}"
+                                  f"{unplotted if plots else ''}")
+    stopped = (f"interrupted after creping had finished (t = {state.clock.time[0]:.6g} s), "
+               "before the run was analysed and saved")
+    where = out_dir / STOPPED_DIR
+    try:
+        checkpoint = save_checkpoint(state, where / CHECKPOINT)
+    except CrepeError as unsaved:  # a full disk: results.unwritable says it in a line
+        return UserInterruptError(f"{stopped}; {unsaved}; so the finished creping is not kept"
+                                  f"{kept}")
+    for path in where.iterdir():  # an earlier stop's records: the checkpoint is newer
+        if path.name != CHECKPOINT and path.is_file():
+            path.unlink()
+    again = " (and tests it again)" if state.scene.tensile_test is not None else ""
+    error = UserInterruptError(
+        f"{stopped}: the finished creping is in {checkpoint}; the same command with --resume "
+        f"analyses and saves it without creping again{again} {RESUME_HINT}{kept}")
+    error.state = state
+    return error
+
+
+def file_stamp(path: Path) -> tuple[int, int] | None:
+    """A file's inode and modification time, to tell whether it was replaced; None if none."""
+    try:
+        stat = path.stat()
+    except OSError:
+        return None
+    return stat.st_ino, stat.st_mtime_ns
+
+
+def run_file_scene(path: Path) -> tuple[str | None, dict[str, Any]]:
+    """The scene hash a run.h5 records and its scenes (``given``: the scene file with its
+    overrides; ``resolved``: SI, defaults filled), read from its ``/scene`` attributes alone;
+    no hash and no scenes where there is no run file to read."""
+    import json
+
+    import h5py
+
+    scenes: dict[str, Any] = {}
+    if not path.is_file():
+        return None, scenes
+    try:
+        with h5py.File(path, "r") as f:
+            attrs = dict(f["scene"].attrs)
+    except (OSError, KeyError):
+        return None, scenes
+    for name, key in (("resolved", "json"), ("given", "given_json")):
+        with suppress(TypeError, ValueError):
+            scenes[name] = json.loads(attrs.get(key))
+    digest = attrs.get("hash")
+    return (digest if isinstance(digest, str) else None), scenes
+
+
+def removed_unfinished(out_dir: Path) -> None:
+    """Remove what an unfinished run left in ``out_dir`` (a stopped run's ``interrupted/``,
+    a ``--checkpoint-every`` checkpoint), once a whole run is saved there: it is superseded,
+    and a later --resume is not to go on from it."""
+    from .checkpoint import CHECKPOINT
+
+    shutil.rmtree(out_dir / STOPPED_DIR, ignore_errors=True)
+    (out_dir / CHECKPOINT).unlink(missing_ok=True)
+
+
+def held_runs(out_dir: Path) -> list[tuple[Path, str]]:
+    """(file, scene hash) of the runs ``out_dir`` holds, as far as they can be read: its run
+    (``summary.json``, else ``run.h5``), a stopped run's (``interrupted/summary.json``, else
+    its ``run.h5``) and the checkpoints (``interrupted/`` and ``--checkpoint-every``'s)."""
+    from .checkpoint import CHECKPOINT, checkpoint_scene_hash
+    from .results import RUN_FILE
+
+    held: list[tuple[Path, str]] = []
+    for folder in (out_dir, out_dir / STOPPED_DIR):
+        summary_file = folder / "summary.json"
+        digest = recorded_summary_hash(summary_file)
+        if digest is not None:
+            held.append((summary_file, digest))
+        elif (folder / RUN_FILE).is_file():
+            digest = run_file_scene(folder / RUN_FILE)[0]
+            if digest is not None:
+                held.append((folder / RUN_FILE, digest))
+        digest = checkpoint_scene_hash(folder / CHECKPOINT)
+        if digest is not None:
+            held.append((folder / CHECKPOINT, digest))
+    return held
+
+
+def recorded_summary_hash(path: Path) -> str | None:
+    """The ``scene_hash`` of a summary.json; None where there is none to read."""
+    import json
+
+    try:
+        digest = json.loads(path.read_text(encoding="utf-8")).get("scene_hash")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return digest if isinstance(digest, str) else None
+
+
+SHOWN_DIFFERENCES = 3
+"""Scene values a refusal to overwrite another scene's run names, at most."""
+
+
+def scene_differences(stored: Mapping[str, Any], scene: Scene) -> list[str]:
+    """The values in which a saved run's scene and ``scene`` differ: as given (the scene files
+    with their overrides, ``"web.length = '8 mm' there, '9 mm' here"``) where both were
+    recorded and differ so, else as resolved (SI) at the scene hash's precision. ``stored``
+    holds the run file's ``given`` and ``resolved`` scene dicts, those it recorded."""
+    import json
+
+    from .scene import hashed_value, resolved_dict
+
+    def flat(tables: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+        values: dict[str, Any] = {}
+        for key, value in tables.items():
+            if isinstance(value, Mapping):
+                values |= flat(value, f"{prefix}{key}.")
+            else:
+                values[f"{prefix}{key}"] = value
+        return values
+
+    def shown(values: dict[str, Any], key: str) -> str:
+        value = values.get(key, "none")
+        return f"{value:.6g}" if isinstance(value, float) else (
+            value if value == "none" else json.dumps(value))
+
+    pairs = [(stored.get("given"), scene.given),
+             (stored.get("resolved"), json.loads(json.dumps(resolved_dict(scene))))]
+    for there, here in pairs:
+        if not isinstance(there, Mapping) or not isinstance(here, Mapping):
+            continue
+        there, here = flat(hashed_value(dict(there))), flat(hashed_value(dict(here)))
+        differences = [f"{key} = {shown(there, key)} there, {shown(here, key)} here"
+                       for key in sorted(there.keys() | here.keys())
+                       if there.get(key) != here.get(key)]
+        if differences:
+            return differences
+    return []
+
+
+def refuse_another_scene_s_run(out_dir: Path, scene: Scene) -> None:
+    """A CrepeError, before anything runs, where ``out_dir`` holds a run (or a stopped run's
+    records or checkpoint) of another scene than ``scene`` (its scene hash): a run saved there
+    would replace it. A re-run of the same scene into its folder goes on."""
+    from .results import RUN_FILE
+    from .scene import scene_hash
+
+    if not out_dir.is_dir():
+        return
+    mine = scene_hash(scene)
+    other = [(path, digest) for path, digest in held_runs(out_dir) if digest != mine]
+    if not other:
+        return
+    path, theirs = other[0]
+    differences: list[str] = []
+    for folder in (out_dir, out_dir / STOPPED_DIR):
+        digest, stored = run_file_scene(folder / RUN_FILE)
+        if digest == theirs:
+            differences = scene_differences(stored, scene)
+            break
+    shown = "; ".join(differences[:SHOWN_DIFFERENCES]) + (
+        "; ..." if len(differences) > SHOWN_DIFFERENCES else "")
+    raise CrepeError(
+        f"{out_dir}: holds the run of another scene ({path} is of scene {theirs}; this scene "
+        f"{scene.source}, with its --set overrides, is {mine}{': ' + shown if shown else ''}); "
+        "a run saved here would replace it: give another -o DIR (output_dir), or --overwrite "
+        "(overwrite=True) to replace it")
+
+
 def run(scene: Scene | str | Path | Mapping[str, object],
         overrides: Mapping[str, object] | None = None,
         output_dir: str | Path | None = None, *, plots: bool = False,
         progress: bool = True, resume: bool = False, checkpoint_every: str | float | None = None,
-        summary_path: str | Path | None = None) -> Run:
+        summary_path: str | Path | None = None, overwrite: bool = False) -> Run:
     """Run a scene (creping, then relaxation and the tensile test with [tensile_test]) and
     analyse it; with ``output_dir``, save it there as ``crepe run -o`` does (``plots``: and
     draw it; ``summary_path``: the summary there too), a failed or stopped run's records
-    included. ``resume`` goes on from the newest checkpoint in ``output_dir`` (a stopped run's,
+    included; a folder that holds the run of another scene is refused unless ``overwrite``.
+    ``resume`` goes on from the newest checkpoint in ``output_dir`` (a stopped run's,
     or ``checkpoint_every``'s: one saved that often, e.g. "10 min" of wall time, for a run
-    killed outright). ``overrides`` as in :func:`as_scene`. Bad input raises
+    killed outright). Stopped after creping, while the run is analysed or saved, its finished
+    state is kept for ``resume``. ``overrides`` as in :func:`as_scene`. Bad input raises
     :class:`~crepe_model.errors.SceneError` before anything runs; a blow-up raises
     :class:`~crepe_model.errors.SimulationError` saying where."""
     from .checkpoint import CHECKPOINT, PeriodicCheckpoint, find_checkpoint, load_checkpoint
-    from .results import writable_directory, writable_file
+    from .results import RUN_FILE, writable_directory, writable_file
 
     scene = as_scene(scene, overrides)
     check_run_arguments(output_dir, progress)
     if output_dir is None:
         needing = [name for name, given in (("plots", plots), ("resume", resume),
                                             ("checkpoint_every", checkpoint_every is not None),
-                                            ("summary_path", summary_path is not None)) if given]
+                                            ("summary_path", summary_path is not None),
+                                            ("overwrite", bool(overwrite))) if given]
         if needing:
             verb = "needs" if len(needing) == 1 else "need"
             raise CrepeError(f"{' and '.join(needing)} {verb} an output_dir: the run's files are "
                              "kept there (or save it later: outcome.save(DIR, plots=True))")
+    elif not overwrite:
+        refuse_another_scene_s_run(Path(output_dir), scene)
     out_dir = writable_directory(Path(output_dir)) if output_dir is not None else None
     if summary_path is not None:
         writable_file(Path(summary_path), "summary_path")
     periodic = (PeriodicCheckpoint(out_dir / CHECKPOINT, checkpoint_interval(checkpoint_every))
                 if checkpoint_every is not None else None)
     state = load_checkpoint(find_checkpoint(out_dir), scene) if resume else None
+    latest = LatestState(state, periodic)
+    earlier = file_stamp(out_dir / RUN_FILE) if out_dir is not None else None
     bar = progress_bar(scene, Path(scene.source).stem) if progress else nullcontext(None)
-    with bar as update:
-        result = run_keeping_partial(scene, out_dir, progress=update,
-                                     report=report_line if progress else None, resume=state,
-                                     checkpoint=periodic)
-    outcome = analysed(result)
-    outcome.overrides = dict(overrides or {})
-    if out_dir is not None:
-        outcome.save(out_dir, plots, summary_path)
-        if resume:  # the stopped run's records are superseded by the whole run
-            shutil.rmtree(out_dir / STOPPED_DIR, ignore_errors=True)
-        if resume or periodic is not None:
-            (out_dir / CHECKPOINT).unlink(missing_ok=True)
+    outcome = None
+    try:
+        with bar as update:
+            result = run_keeping_partial(scene, out_dir, progress=update,
+                                         report=report_line if progress else None,
+                                         resume=state, checkpoint=latest)
+        outcome = analysed(result)
+        outcome.overrides = dict(overrides or {})
+        if out_dir is not None:
+            outcome.save(out_dir, summary_path=summary_path)
+            removed_unfinished(out_dir)
+            if plots:
+                from .plots import plot_all
+
+                plot_all(outcome, out_dir)
+    except UserInterruptError:  # stopped in a stage, its records saved as it says
+        raise
+    except KeyboardInterrupt:
+        if out_dir is None or latest.state is None or not latest.state.finished:
+            raise
+        saved = outcome is not None and outcome.directory is not None
+        kept = left_as_it_was(out_dir) if file_stamp(out_dir / RUN_FILE) == earlier else ""
+        raise stopped_after_creping(latest.state, out_dir, saved, plots, kept) from None
     return outcome
 
 
@@ -417,7 +646,9 @@ def study(sweep: Any, output_dir: str | Path | None = None, *,
     workers = int(workers)
     check_run_arguments(output_dir, progress)
     plan = as_sweep(sweep, vary, tie, design)
-    out = Path(output_dir) if output_dir is not None else Path("runs") / plan.source.stem
+    from .check import default_output
+
+    out = Path(output_dir) if output_dir is not None else default_output(plan.source)
     if dry_run:
         return estimate(plan, out, report)
     if report is not None:

@@ -1,11 +1,15 @@
 """What a scene will run and what it will cost, before it runs (``crepe check``): the resolved
 scene with every default filled in and its units, the effects the step is assembled from, the
 time step and what sets its stability limit (Sec. 2.3.3), the memory of the system and of the
-records, and the creping stage's wall time extrapolated from a short calibration run."""
+records, the size of the run.h5 a run writes against the free disk space, and the creping
+stage's wall time extrapolated from a short calibration run."""
 
 import math
+import shutil
 from dataclasses import dataclass
+from pathlib import Path
 
+from .effects.plasticity import state_arrays
 from .errors import SceneError, SimulationError, UserInterruptError, retold
 from .integrator import RECORDED_SERIES, recorder_sizes, steps_per
 from .memory import (
@@ -17,7 +21,7 @@ from .memory import (
 )
 from .scene import INTEGER, SCHEMA, Scene, hashed_value, resolved_dict
 from .simulate import AUTO_RESTARTS, restarts_after, run_system
-from .system import ParticleSystem, build_creping_system
+from .system import ParticleSystem, build_creping_system, particle_properties
 from .timestep import StepLimit, automatic_step, choose_time_step, stability_limit
 from .units import DIMENSIONLESS, format_si
 
@@ -27,6 +31,10 @@ time step above the stability limit."""
 
 CALIBRATION_STEPS = 10_000
 """Steps of the calibration run that measures the cost of a particle-step."""
+
+RUN_FILE_OVERHEAD = 80 * 2**10
+"""Bytes of a run.h5 beside its arrays: HDF5's groups, dataset headers and attributes, and the
+scene's JSON (71 KiB measured on a 401-particle plastic web, 92 datasets)."""
 
 
 @dataclass
@@ -48,6 +56,10 @@ class SceneCheck:
     calibration_steps: int
     particle_step_cost: float  # s, measured on the calibration run (NaN if it failed)
     compile_time: float  # s, of the calibration run (0 with a warm cache)
+    run_file_bytes: float  # about the size of the run.h5 the run writes
+    output: Path  # where the run writes it (crepe run's default output folder)
+    free_disk_folder: Path  # the nearest existing folder to ``output``, measured
+    free_disk_bytes: float  # free on the disk of ``free_disk_folder`` (NaN if not known)
     failure: SimulationError | None = None  # how the calibration run failed, if it did
     refusal: SceneError | None = None  # why the run would be refused before its first step
     refused_for: str = ""  # what it is refused for: MEMORY or STEP
@@ -71,11 +83,47 @@ def step_or_refusal(system: ParticleSystem,
         return scene.numerics.time_step, stability_limit(system), error
 
 
-def check_scene(scene: Scene, calibration_steps: int = CALIBRATION_STEPS) -> SceneCheck:
+def default_output(source: str | Path) -> Path:
+    """The folder ``crepe run SCENE`` (``crepe sweep SWEEP``) writes to without ``-o``:
+    runs/<the file's name>."""
+    return Path("runs") / Path(source).stem
+
+
+def run_file_bytes(scene: Scene, system: ParticleSystem, records: int, snapshots: int) -> float:
+    """About the size of the scene's run.h5 (:func:`crepe_model.results.write_run_data`,
+    uncompressed): the records as they are held in memory
+    (:func:`crepe_model.memory.record_bytes`) with a step and a time column beside each of
+    their series and the two snapshot series, the per-particle properties, the final state
+    (position, velocity, bonded flag; the plastic state) and the file's own overhead; the
+    crepe analysis's few profiles and the tensile test's curves are left out."""
+    n = system.particles.mass.size
+    series = RECORDED_SERIES - 1  # every column of a record row but the time: /observables
+    columns = records * (16.0 * series - 8.0) + 24.0 * snapshots  # beyond record_bytes
+    properties = sum(values.nbytes for values in particle_properties(scene).values())
+    plastic = (sum(values.nbytes for values in state_arrays(system.plastic).values())
+               if system.plastic is not None else 0)
+    final = n * (16.0 + 16.0 + 1.0)
+    return (record_bytes(n, records, snapshots, RECORDED_SERIES) + columns + properties
+            + plastic + final + RUN_FILE_OVERHEAD)
+
+
+def free_disk(folder: Path) -> tuple[Path, float]:
+    """The nearest existing folder to ``folder`` (itself, or the parent a run would make it
+    in) and the bytes free on its disk (NaN where the system does not tell)."""
+    existing = next((path for path in (folder, *folder.parents) if path.is_dir()), Path("."))
+    try:
+        return existing, float(shutil.disk_usage(existing).free)
+    except OSError:
+        return existing, math.nan
+
+
+def check_scene(scene: Scene, calibration_steps: int = CALIBRATION_STEPS,
+                output: Path | None = None) -> SceneCheck:
     """Build the scene's system, choose its step, and time ``calibration_steps`` of it. A
     system too big for the memory is refused before it is built, as a run refuses it; records
     too big, or a given time step above the stability limit, make the ``refusal``, and no
-    calibration is run."""
+    calibration is run. The run.h5 is set against the free space of ``output`` (default
+    :func:`default_output`)."""
     numerics = scene.numerics
     check_system_fits(scene)
     system = build_creping_system(scene)
@@ -87,6 +135,9 @@ def check_scene(scene: Scene, calibration_steps: int = CALIBRATION_STEPS) -> Sce
     records, snapshots = recorder_sizes(steps, steps_per(numerics.record_interval, dt),
                                         steps_per(numerics.snapshot_interval, dt))
     n = system.particles.mass.size
+    disk_bytes = run_file_bytes(scene, system, records, snapshots)
+    output = default_output(scene.source) if output is None else Path(output)
+    free_folder, free_bytes = free_disk(output)
     calibration = min(calibration_steps, steps) if refusal is None else 0
     try:
         check_records_fit(n, records, snapshots, RECORDED_SERIES, numerics.duration,
@@ -110,8 +161,9 @@ def check_scene(scene: Scene, calibration_steps: int = CALIBRATION_STEPS) -> Sce
         limit=limit, steps=steps, system_bytes=system_bytes(scene),
         record_bytes=record_bytes(n, records, snapshots, RECORDED_SERIES),
         available_bytes=available_memory(), calibration_steps=calibration,
-        particle_step_cost=cost, compile_time=compile_time, failure=failure, refusal=refusal,
-        refused_for=refused_for,
+        particle_step_cost=cost, compile_time=compile_time, run_file_bytes=disk_bytes,
+        output=output, free_disk_folder=free_folder, free_disk_bytes=free_bytes,
+        failure=failure, refusal=refusal, refused_for=refused_for,
     )
 
 
@@ -173,6 +225,20 @@ def coarseness(scene: Scene, spacing: float) -> str:
             f"h across are not resolved; particles >= {needed} for a0 <= h")
 
 
+def disk_line(check: SceneCheck, default: bool) -> str:
+    """The run.h5's size against the free space where the run writes it (``default``:
+    :func:`default_output`, where ``crepe run`` writes without ``-o``)."""
+    where = str(check.output)
+    if check.free_disk_folder != check.output:
+        where = f"{check.free_disk_folder}, the nearest existing folder to {where}"
+    where += " (crepe run's default output)" if default else ""
+    size = f"disk: about {mebibytes(check.run_file_bytes)} for run.h5"
+    if math.isnan(check.free_disk_bytes):
+        return f"{size} (the free space in {where} is not known)"
+    fits = "fits" if check.run_file_bytes <= check.free_disk_bytes else "does NOT fit"
+    return f"{size}, of {mebibytes(check.free_disk_bytes)} free in {where} ({fits})"
+
+
 def format_check(scene: Scene, check: SceneCheck) -> str:
     """The report ``crepe check`` prints."""
     h = scene.web.thickness
@@ -187,9 +253,9 @@ def format_check(scene: Scene, check: SceneCheck) -> str:
             f"{check.calibration_steps} calibration steps (compile {check.compile_time:.1f} s): "
             f"creping about {check.creping_wall_time:.3g} s{ends} (the first steps' cost: "
             f"folding and self-contact change it later){tensile}")
-    if check.failure is not None:
+    if check.failure is not None:  # on a line of its own, whatever else is printed
         cost = (f"cost: not measured: the calibration run of {check.calibration_steps} steps "
-                "went wrong (below)")
+                f"went wrong:\n  {calibration_failure(check)}")
     if check.refusal is not None:
         cost = f"cost: not measured: the run would be refused for {check.refused_for} (below)"
     lines = [
@@ -204,6 +270,7 @@ def format_check(scene: Scene, check: SceneCheck) -> str:
         f"{mebibytes(check.record_bytes)} for the records, of "
         f"{mebibytes(check.available_bytes)} available "
         f"({'does NOT fit: refused' if check.refused_for == MEMORY else 'fits'})",
+        disk_line(check, check.output == default_output(scene.source)),
         cost,
         "the resolved scene (SI, every default filled in):",
     ]

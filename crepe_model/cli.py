@@ -36,10 +36,11 @@ def stopped_status() -> int:
 
 def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
                  overrides: list[str], plots: bool, resume: bool = False,
-                 checkpoint_every: str | None = None) -> dict:
+                 checkpoint_every: str | None = None, overwrite: bool = False) -> dict:
     """``crepe run``: :func:`crepe_model.api.run` of the scene file with the ``--set``
-    overrides, saved in ``out_dir``; its summary. A run refused or failed before it wrote
-    anything leaves none of the folders it made behind."""
+    overrides, saved in ``out_dir`` (refused where it holds another scene's run, unless
+    ``overwrite``); its summary. A run refused or failed before it wrote anything leaves none
+    of the folders it made behind."""
     from .api import run
     from .scene import parse_override_args
 
@@ -48,7 +49,7 @@ def run_and_save(scene_path: Path, out_dir: Path, summary_path: Path | None,
         writable_outputs(("--summary", str(summary_path) if summary_path else None))
         return run(scene_path, parse_override_args(overrides), out_dir, plots=plots,
                    resume=resume, checkpoint_every=checkpoint_every,
-                   summary_path=summary_path).summary
+                   summary_path=summary_path, overwrite=overwrite).summary
 
 
 @contextlib.contextmanager
@@ -76,10 +77,12 @@ def print_summary(digest: dict, out_dir: Path) -> None:
 
 
 def command_run(args: argparse.Namespace) -> None:
-    out = Path(args.output) if args.output else Path("runs") / Path(args.scene).stem
+    from .check import default_output
+
+    out = Path(args.output) if args.output else default_output(args.scene)
     digest = run_and_save(Path(args.scene), out, Path(args.summary) if args.summary else None,
                           args.set, plots=args.plots, resume=args.resume,
-                          checkpoint_every=args.checkpoint_every)
+                          checkpoint_every=args.checkpoint_every, overwrite=args.overwrite)
     print_summary(digest, out)
 
 
@@ -103,19 +106,21 @@ def command_check(args: argparse.Namespace) -> None:
 def command_demo(args: argparse.Namespace) -> None:
     out = Path(args.output)
     with resources.as_file(resources.files("crepe_model") / "data" / "demo.toml") as scene:
-        digest = run_and_save(scene, out, None, [], plots=True, resume=args.resume)
+        digest = run_and_save(scene, out, None, [], plots=True, resume=args.resume,
+                              overwrite=args.overwrite)
     print_summary(digest, out)
 
 
 def command_plot(args: argparse.Namespace) -> None:
-    from .plots import plot_all
+    from .plots import ANIMATION, animation_note, plot_all
     from .results import load_run
 
     directory = Path(args.directory)
     refuse_an_unfinished_run(directory)
-    for path in plot_all(load_run(directory), directory if directory.is_dir() else
-                         directory.parent):
-        print(path)
+    data = load_run(directory)
+    for path in plot_all(data, directory if directory.is_dir() else directory.parent):
+        note = animation_note(len(data.snapshot_time)) if path.name == ANIMATION else None
+        print(path if note is None else f"{path}\n{note}")
 
 
 def refuse_an_unfinished_run(directory: Path) -> None:
@@ -137,9 +142,10 @@ def refuse_an_unfinished_run(directory: Path) -> None:
     if (directory / STOPPED_DIR / RUN_FILE).is_file():
         raise CrepeError(f"{directory}: no {RUN_FILE} here, but the records of a stopped run: "
                          f"'crepe plot {directory / STOPPED_DIR}' draws them, and {resume}")
-    if (directory / CHECKPOINT).is_file():
-        raise CrepeError(f"{directory}: no {RUN_FILE} here, but the checkpoint of an "
-                         f"unfinished run ({directory / CHECKPOINT}): {resume}, then plot it")
+    for checkpoint in (directory / CHECKPOINT, directory / STOPPED_DIR / CHECKPOINT):
+        if checkpoint.is_file():  # DIR/interrupted/ holds only one: stopped after creping
+            raise CrepeError(f"{directory}: no {RUN_FILE} here, but the checkpoint of an "
+                             f"unfinished run ({checkpoint}): {resume}, then plot it")
 
 
 def writable_outputs(*options: tuple[str, str | None]) -> None:
@@ -288,11 +294,12 @@ def command_sweep(args: argparse.Namespace) -> int:
     """Run a parametric study; the last line counts the points. A point that fails is
     reported and not stored (a rerun retries it); the others go on. Status 2 if any failed."""
     from .api import as_sweep, study
+    from .check import default_output
     from .scene import scene_hash
 
     workers = local_workers(args)
     plan = as_sweep(args.sweep, design=args.design)
-    out = Path(args.output) if args.output else Path("runs") / Path(args.sweep).stem
+    out = Path(args.output) if args.output else default_output(args.sweep)
     if args.dry_run:  # each point's line as it is estimated
         estimate = study(plan, out, dry_run=True, report=lambda point: print(point.line()))
         print("\n".join(estimate.totals()))
@@ -727,6 +734,10 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+OVERWRITE_HELP = ("replace the run of another scene that DIR holds (without it, such a DIR is "
+                  "refused; the same scene is always run again into its DIR)")
+
+
 def add_run_parser(sub: argparse._SubParsersAction) -> None:
     """``crepe run``: run a scene file."""
     run = sub.add_parser("run", help="run a scene file")
@@ -743,6 +754,7 @@ def add_run_parser(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--checkpoint-every", metavar="TIME",
                      help='save the run\'s state that often (wall time, e.g. "10 min"), for '
                           "--resume after a kill or crash")
+    run.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
     run.set_defaults(func=command_run)
 
 
@@ -763,6 +775,7 @@ def add_demo_parser(sub: argparse._SubParsersAction) -> None:
     demo.add_argument("-o", "--output", default="runs/demo")
     demo.add_argument("--resume", action="store_true",
                       help="go on from the checkpoint a stopped demo left in DIR/interrupted")
+    demo.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
     demo.set_defaults(func=command_demo)
 
 
@@ -940,6 +953,7 @@ def run_command(command: Callable[[], int | None]) -> int:
     if callable(getattr(sys.stdout, "reconfigure", None)):
         sys.stdout.reconfigure(line_buffering=True)
     previous = signal.signal(signal.SIGTERM, stop_like_ctrl_c)
+    STOPPED_BY[0] = signal.SIGINT  # until SIGTERM says otherwise (a script's second command)
     try:
         return command() or 0
     except UserInterruptError as error:

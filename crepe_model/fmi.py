@@ -8,7 +8,8 @@ most of these; its binary never reads the file, so replacing it is safe.
 
 import json
 import math
-from collections.abc import Callable, Iterable, MutableMapping
+import traceback
+from collections.abc import Callable, Iterable, Mapping, MutableMapping
 from dataclasses import dataclass
 from xml.dom import minidom
 from xml.etree import ElementTree
@@ -209,13 +210,59 @@ def model_description(generated: str, variables: list[Variable], description: st
     return minidom.parseString(text).toprettyxml(indent="  ", encoding="UTF-8").decode()
 
 
-def range_problems(variables: Iterable[Variable], values: MutableMapping) -> list[str]:
-    """A message for each parameter outside its declared range (or not finite)."""
-    return [f"parameter {v.name} = {v.shown(float(values[v.name]))} is outside its range "
-            f"{v.range_text()}" for v in variables
-            if v.causality == "parameter" and not (
-                math.isfinite(float(values[v.name]))
-                and v.minimum <= float(values[v.name]) <= v.maximum)]
+def range_problem(v: Variable, value: object) -> str | None:
+    """Why a parameter's ``value`` is not allowed (not a finite number in its declared
+    range), or None."""
+    if (isinstance(value, int | float) and math.isfinite(value)
+            and v.minimum <= value <= v.maximum):
+        return None
+    given = v.shown(value) if isinstance(value, int | float) else repr(value)
+    return f"parameter {v.name} = {given} is outside its allowed range {v.range_text()}"
+
+
+def range_problems(variables: Iterable[Variable], values: Mapping) -> list[str]:
+    """A message for each parameter outside its declared range (or not finite), in the
+    order of ``variables`` (:func:`range_problem`)."""
+    return [problem for v in variables if v.causality == "parameter"
+            and (problem := range_problem(v, values[v.name])) is not None]
+
+
+def within(value: float, low: float, high: float, tolerance: float = 0.0) -> bool:
+    """low <= value <= high, with a relative slack of ``tolerance`` at each end."""
+    return (low * (1 - tolerance) if low >= 0 else low * (1 + tolerance)) <= value <= (
+        high * (1 + tolerance) if high >= 0 else high * (1 - tolerance))
+
+
+def clamp_inputs(variables: Iterable[Variable], values: Mapping,
+                 ranges: Mapping[str, tuple[float, float, str]] | None = None,
+                 tolerance: float = 0.0) -> tuple[dict[str, float], dict[str, str]]:
+    """The inputs among ``variables`` clamped to a range each, and a warning per input
+    clamped, by name. ``ranges`` gives each input's (low, high, what the range is called);
+    by default its declared [minimum, maximum], "its range". A value within ``tolerance``
+    (relative) of an end is taken as that end without a warning (:func:`within`). A
+    non-finite input raises ValueError (the step is refused)."""
+    clamped, warnings = {}, {}
+    for v in variables:
+        if v.causality != "input":
+            continue
+        value = float(values[v.name])
+        if not math.isfinite(value):
+            raise ValueError(f"input {v.name} = {v.shown(value)} is not finite")
+        low, high, where = ranges[v.name] if ranges else (v.minimum, v.maximum, "its range")
+        clamped[v.name] = min(max(value, low), high)
+        if not within(value, low, high, tolerance):
+            given, bound = v.shown_beside(value, clamped[v.name])
+            warnings[v.name] = (f"input {v.name} = {given} is outside {where} "
+                                f"[{v.shown(low)}, {v.shown(high)}]; clamped to {bound}")
+    return clamped, warnings
+
+
+def clamped_inputs(variables: Iterable[Variable],
+                   values: Mapping) -> tuple[dict[str, float], list[str]]:
+    """The inputs clamped to their declared range, and the warnings of the inputs clamped
+    (:func:`clamp_inputs`); a non-finite input raises ValueError (the step is refused)."""
+    clamped, warnings = clamp_inputs(variables, values)
+    return clamped, list(warnings.values())
 
 
 def first_order_lag(x: float, target: float, dt: float, tau: float) -> float:
@@ -258,9 +305,10 @@ class GuardedSlave:
     experiment's start): the outputs depend on the history, so going back in time takes a
     saved FMU state. A step that starts after the last one ended is taken with a warning.
     ``mode`` follows FMI's states ("instantiated", "initialization", "step", "terminated");
-    subclasses call :meth:`enter_step_mode` at the end of exitInitializationMode and
-    implement ``restore_state`` for ``_get_fmu_state``'s states. ``clock`` is the end of the
-    last accepted step; the FMU state must carry it.
+    subclasses call :meth:`enter_step_mode` at the end of exitInitializationMode,
+    implement :meth:`take_step` (the step itself: :meth:`do_step` refuses, warns and
+    catches around it) and ``restore_state`` for ``_get_fmu_state``'s states. ``clock`` is
+    the end of the last accepted step; the FMU state must carry it.
 
     Each message is logged with its status in its category: why a doStep was discarded under
     logStatusDiscard. pythonfmu's wrapper passes a message only if its category is one that
@@ -282,7 +330,7 @@ class GuardedSlave:
         self.misuse = ""
         self.allowed: dict[tuple, frozenset[int]] = {}  # (kind, setting, mode) -> refs
 
-    def log(self, msg: str, status=None, category: str | None = None, debug=None) -> None:
+    def log(self, msg: str, status=None, category: str | None = None) -> None:
         """Log ``msg`` as written: FMI 2.0 hands the message to the logger as a printf
         format, so a percent sign ("150 %", a traceback) is escaped."""
         kwargs = {} if status is None else {"status": status}
@@ -433,6 +481,37 @@ class GuardedSlave:
         return (f"doStep at t = {moment(current_time)} s starts after {self.last_end()}: the "
                 f"inputs are taken as held over [{moment(self.clock)}, {moment(current_time)}] s")
 
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        """fmi2DoStep: refused (Discard, :meth:`step_refusal`) or taken by the subclass's
+        :meth:`take_step`, after a warning for a gap since the last step
+        (:meth:`gap_warning`). An exception in it is logged with its traceback and discards
+        the step (pythonfmu would make it fmi2Fatal); ``clock`` moves on only when the step
+        is taken."""
+        from pythonfmu.enums import Fmi2Status
+
+        refusal = self.step_refusal(current_time, step_size)
+        if refusal:
+            self.log(refusal, Fmi2Status.discard)
+            return False
+        gap = self.gap_warning(current_time, step_size)
+        if gap:
+            self.log(gap, Fmi2Status.warning)
+        try:
+            taken = self.take_step(current_time, step_size)
+        except Exception:  # a non-finite input or a bug: logged, the step refused
+            self.log(f"doStep at t = {moment(current_time)} s: {traceback.format_exc()}",
+                     Fmi2Status.discard)
+            return False
+        if taken:
+            self.clock = current_time + step_size
+        return taken
+
+    def take_step(self, current_time: float, step_size: float) -> bool:
+        """Advance the model over [current_time, current_time + step_size] (the step is
+        allowed), logging its messages; whether the step was taken (False: discarded, the
+        reason logged with fmi2Discard)."""
+        raise NotImplementedError
+
     def _set_fmu_state(self, state) -> None:
         """fmi2SetFMUstate, all or nothing: a state this FMU cannot restore (another FMU's or
         version's, or a damaged serialization) is refused and the instance keeps its own."""
@@ -493,26 +572,15 @@ class PlantSlave(GuardedSlave):
         self.model.settle()
         self.enter_step_mode()
 
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        import traceback
+    def step_refusal(self, current_time: float, step_size: float) -> str | None:
+        """A parameter problem refuses every step, before any other reason."""
+        return self.problem or super().step_refusal(current_time, step_size)
 
+    def take_step(self, current_time: float, step_size: float) -> bool:
         from pythonfmu.enums import Fmi2Status
 
-        refusal = self.problem or self.step_refusal(current_time, step_size)
-        if refusal:
-            self.log(refusal, Fmi2Status.discard)
-            return False
-        gap = self.gap_warning(current_time, step_size)
-        if gap:
-            self.log(gap, Fmi2Status.warning)
-        try:
-            for text in self.model.step(step_size):
-                self.log(text, Fmi2Status.warning)
-        except Exception:  # a non-finite input or a bug: logged, the step refused
-            self.log(f"doStep at t = {moment(current_time)} s: {traceback.format_exc()}",
-                     Fmi2Status.discard)
-            return False
-        self.clock = current_time + step_size
+        for text in self.model.step(step_size):
+            self.log(text, Fmi2Status.warning)
         return True
 
     def _get_fmu_state(self):
@@ -523,22 +591,3 @@ class PlantSlave(GuardedSlave):
         self.model.restore(model)
         self.problem = problem
         self.clock = clock
-
-
-def clamped_inputs(variables: Iterable[Variable],
-                   values: MutableMapping) -> tuple[dict[str, float], list[str]]:
-    """The inputs clamped to their declared range, and a warning per clamped input; a
-    non-finite input raises ValueError (the step is refused)."""
-    out, warnings = {}, []
-    for v in variables:
-        if v.causality != "input":
-            continue
-        value = float(values[v.name])
-        if not math.isfinite(value):
-            raise ValueError(f"input {v.name} = {v.shown(value)} is not finite")
-        out[v.name] = min(max(value, v.minimum), v.maximum)
-        if out[v.name] != value:
-            given, bound = v.shown_beside(value, out[v.name])
-            warnings.append(f"input {v.name} = {given} is outside its range "
-                            f"{v.range_text()}; clamped to {bound}")
-    return out, warnings

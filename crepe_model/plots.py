@@ -431,12 +431,29 @@ def plot_energy(data: RunData | Run, out_dir: Path) -> list[Path]:
     return [_save(fig, Path(out_dir) / "energy.png")]
 
 
+ANIMATION = "crepe.gif"
+ANIMATION_FRAMES = 80
+"""Frames of ``crepe.gif`` at most: a run with more snapshots shows that many of them, evenly
+spaced (:func:`animation_note` says so)."""
+
+
+def animation_note(snapshots: int, max_frames: int = ANIMATION_FRAMES) -> str | None:
+    """The line saying that ``crepe.gif`` shows only some of a run's ``snapshots``; None when
+    it shows them all."""
+    frames = snapshot_indices(snapshots, max(int(max_frames), 1)).size
+    if frames >= snapshots:
+        return None
+    return (f"{ANIMATION} shows {frames} of the {snapshots} snapshots, evenly spaced (about one "
+            f"in {snapshots / frames:.3g}); run.h5 holds them all")
+
+
 @takes_run
-def animate(data: RunData | Run, out_dir: Path, max_frames: int = 80, fps: int = 10) -> list[Path]:
-    """GIF of the web near the blade over the snapshots (fixed axes) -> ``crepe.gif``. The
-    axes, the Yankee and the blade are drawn once; each frame redraws only the web and the
-    time over them (blitting)."""
-    path = Path(out_dir) / "crepe.gif"
+def animate(data: RunData | Run, out_dir: Path, max_frames: int = ANIMATION_FRAMES,
+            fps: int = 10) -> list[Path]:
+    """GIF of the web near the blade over the snapshots (fixed axes) -> ``crepe.gif``, at
+    most ``max_frames`` of them, evenly spaced. The axes, the Yankee and the blade are drawn
+    once; each frame redraws only the web and the time over them (blitting)."""
+    path = Path(out_dir) / ANIMATION
     path.parent.mkdir(parents=True, exist_ok=True)
     indices = snapshot_indices(len(data.snapshot_time), max(int(max_frames), 1))
     window = zoom_window(data)
@@ -587,7 +604,7 @@ def plot_all(data: RunData | Run, out_dir: Path) -> list[Path]:
 
 
 RUN_FIGURES = ("snapshots.png", "traces.png", "spectrum.png", "energy.png", "tensile.png",
-               "inhomogeneity.png", "crepe.gif")
+               "inhomogeneity.png", ANIMATION)
 """The files :func:`plot_all` may draw in a run's folder."""
 
 

@@ -8,6 +8,7 @@ the blade tip (x = 0) and moving at V_in. Property arrays are per particle and p
 bonds of eq. 3.7 (Sec. 3.7).
 """
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,7 +31,7 @@ from .inhomogeneity import (
     turning_angles,
 )
 from .integrator import Particles
-from .scene import Scene, sheet_from_basis_weight
+from .scene import FormingFabricSpec, Scene, sheet_from_basis_weight
 from .units import rounded_up
 
 IMPERFECTION = 1e-4  # largest initial lift of a particle off the Yankee, in thicknesses
@@ -164,8 +165,20 @@ def initial_shape(scene: Scene, props: ChainProperties) -> tuple[np.ndarray, np.
         pos = np.zeros((n, 2))
         pos[:, 0] = -scene.blade.initial_gap - a0 * np.arange(n - 1, -1, -1)
         return pos, np.zeros(n - 2)
-    pos = fabric_positions(n, a0, scene.forming_fabric, -scene.blade.initial_gap)
-    return pos, turning_angles(pos)
+    pos, angles = wire_mark_shape(n, a0, scene.forming_fabric, -scene.blade.initial_gap)
+    return pos.copy(), angles.copy()
+
+
+@functools.lru_cache(maxsize=2)
+def wire_mark_shape(particles: int, spacing: float, fabric: FormingFabricSpec,
+                    leading_x: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`fabric_positions` and their :func:`turning_angles` (read-only), kept for the
+    last two shapes: a run builds its system, then saves the :func:`particle_properties` of
+    the same scene, and the chord walk of a long web is not free (about 0.1 ms a particle)."""
+    pos = fabric_positions(particles, spacing, fabric, leading_x)
+    angles = turning_angles(pos)
+    pos.flags.writeable = angles.flags.writeable = False
+    return pos, angles
 
 
 def adhesion_energies(scene: Scene, n: int) -> tuple[np.ndarray, np.ndarray]:

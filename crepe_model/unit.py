@@ -26,7 +26,16 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
 
-from .fmi import ForeignStateError, Variable, moment, start_values, time_slack
+from .fmi import (
+    ForeignStateError,
+    Variable,
+    clamp_inputs,
+    moment,
+    range_problems,
+    start_values,
+    time_slack,
+    within,
+)
 
 MIN_PER_S = 60.0
 DEG = math.pi / 180.0
@@ -127,8 +136,8 @@ from display units may land a rounding step outside its range."""
 
 
 def in_range(value: float, low: float, high: float) -> bool:
-    """low <= value <= high within RANGE_TOLERANCE (the inputs' ranges are positive)."""
-    return low * (1 - RANGE_TOLERANCE) <= value <= high * (1 + RANGE_TOLERANCE)
+    """low <= value <= high within RANGE_TOLERANCE."""
+    return within(value, low, high, RANGE_TOLERANCE)
 
 
 def covers_valid_range(name: str, low: float, high: float) -> bool:
@@ -227,16 +236,15 @@ def scene_overrides(inputs: dict[str, float], material: dict[str, float],
     }
 
 
-def thickness(basis_weight: float) -> float:
-    """h[um] = BW[g/m2] + 20 (Secs. 3.6.3, 4.3.1), in m."""
-    return (basis_weight * 1e3 + 20.0) * 1e-6
-
-
 def response_of(summary: dict, basis_weight: float) -> tuple[dict[str, float], bool]:
-    """The unit's outputs from a run summary, and whether a crepe formed."""
+    """The unit's outputs from a run summary, and whether a crepe formed (an amplitude of
+    at least NO_CREPE_AMPLITUDE of the web thickness, h[um] = BW[g/m2] + 20)."""
+    from .scene import sheet_from_basis_weight
+
     amplitude = summary.get("amplitude") or 0.0
     wavelength = summary.get("wavelength") or 0.0
-    formed = bool(wavelength > 0.0 and amplitude >= NO_CREPE_AMPLITUDE * thickness(basis_weight))
+    thickness, _ = sheet_from_basis_weight(basis_weight)
+    formed = bool(wavelength > 0.0 and amplitude >= NO_CREPE_AMPLITUDE * thickness)
     response = {
         "creping_force": float(summary["creping_force_mean"]),
         "creping_force_peak": float(summary["creping_force_max"]),
@@ -262,15 +270,12 @@ def default_material() -> dict[str, float]:
 
 
 def check_parameters(values: dict[str, float | int]) -> None:
-    """Refuse parameters outside their declared range (UnitInputError names the first)."""
-    for name in PARAMETERS:
-        v = BY_NAME[name]
-        value = values[name]
-        if not (isinstance(value, int | float) and math.isfinite(value)
-                and v.minimum <= value <= v.maximum):
-            given = v.shown(value) if isinstance(value, int | float) else repr(value)
-            raise UnitInputError(f"parameter {name} = {given} is outside its allowed range "
-                                 f"{v.range_text()}")
+    """Refuse parameters outside their declared range (UnitInputError names the first,
+    :func:`crepe_model.fmi.range_problem`) and material parameters that do not fit
+    together."""
+    problems = range_problems(VARIABLES, values)
+    if problems:
+        raise UnitInputError(problems[0])
     shown = {name: BY_NAME[name].shown(values[name])
              for name in ("plastic_modulus", "yield_stress", "youngs_modulus")}
     if values["plastic_modulus"] > values["youngs_modulus"]:
@@ -289,10 +294,10 @@ def check_inputs(values: dict[str, float], window: dict[str, tuple[float, float]
     (``window``: (lowest, highest) of each input), and a warning per clamped input (by
     name). Raises UnitInputError for a non-finite or physically impossible value (outside
     the input's accepted range, :func:`physical`)."""
-    clamped, warnings = {}, {}
+    ranges = {}
     for name in INPUTS:
-        value = float(values[name])
         v = BY_NAME[name]
+        value = float(values[name])
         if not physical(v, value):
             given = v.shown(value)
             if v.display_unit:  # a value set in the display unit shows as a huge one
@@ -301,17 +306,13 @@ def check_inputs(values: dict[str, float], window: dict[str, tuple[float, float]
                                  f"value {PHYSICAL[name]}")
         low, high = window[name] if window else (v.minimum, v.maximum)
         low, high = max(low, v.minimum), min(high, v.maximum)
-        inside = min(max(value, low), high)
-        if not in_range(value, low, high):  # a rounding step beyond an end is that end
-            where = "the valid range"
-            if not covers_valid_range(name, low, high):
-                where = ("the response table's window (fidelity 0; fidelity >= 1 runs the "
-                         "particle model over the valid range)")
-            given, bound = v.shown_beside(value, inside)
-            warnings[name] = (f"input {name} = {given} is outside {where} "
-                              f"[{v.shown(low)}, {v.shown(high)}]; clamped to {bound}")
-        clamped[name] = inside
-    return clamped, warnings
+        where = "the valid range"
+        if not covers_valid_range(name, low, high):
+            where = ("the response table's window (fidelity 0; fidelity >= 1 runs the "
+                     "particle model over the valid range)")
+        ranges[name] = (low, high, where)
+    # a value a rounding step (RANGE_TOLERANCE) beyond an end is that end, not warned of
+    return clamp_inputs(VARIABLES, values, ranges, RANGE_TOLERANCE)
 
 
 def bare_number_warning(name: str, raw: object, value: float) -> str | None:

@@ -81,8 +81,8 @@ class CrepingUnit(GuardedSlave, Fmi2Slave):
         for level, text in messages:
             self.log(text, LEVELS[level])
 
-    def failed(self, where: str, status: Fmi2Status = Fmi2Status.error) -> None:
-        self.log(f"{where}: {traceback.format_exc()}", status)
+    def failed(self, where: str) -> None:
+        self.log(f"{where}: {traceback.format_exc()}", Fmi2Status.error)
 
     def changed(self, name: str) -> None:
         self.outputs_stale = True
@@ -123,14 +123,10 @@ class CrepingUnit(GuardedSlave, Fmi2Slave):
         self.report(self.initialise_unit("exitInitializationMode"))
         self.enter_step_mode()
 
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        refusal = self.step_refusal(current_time, step_size)
-        if refusal:
-            self.log(refusal, Fmi2Status.discard)
-            return False
-        gap = self.gap_warning(current_time, step_size)
-        if gap:
-            self.log(gap, Fmi2Status.warning)
+    def take_step(self, current_time: float, step_size: float) -> bool:
+        """The unit's step (:meth:`crepe_model.fmi.GuardedSlave.do_step` refuses, warns and
+        catches around it): discarded while the unit is refused or for impossible inputs;
+        a failed live run discards the step with its messages."""
         if self.unit.problem:
             self.log(f"{self.unit.problem}; reset the instance", Fmi2Status.discard)
             return False
@@ -139,15 +135,10 @@ class CrepingUnit(GuardedSlave, Fmi2Slave):
         except UnitInputError as exc:
             self.log(f"{exc}; step at t = {moment(current_time)} s refused", Fmi2Status.discard)
             return False
-        except Exception:
-            self.failed(f"doStep at t = {moment(current_time)} s", Fmi2Status.discard)
-            return False
         if not ok:  # a failed live run: the step is discarded, so are its messages
             messages = [("discard" if level == "error" else level, text)
                         for level, text in messages]
         self.report(messages)
-        if ok:
-            self.clock = current_time + step_size
         return ok
 
     def _get_fmu_state(self):

@@ -338,3 +338,42 @@ def test_the_collapse_message_shows_a_link_far_below_one_percent():
     message = collapse_message(system, clock, 1e-9)
     assert message.startswith("web collapsed at step 1234 (t = 1.234e-06 s): link 7 between "
                               f"particles {i} and {j} is 0.400% of its rest length")
+
+
+def test_a_folder_holding_another_scene_s_run_is_refused_unless_overwritten(tmp_path):
+    """A typo in -o (output_dir) overwrote the run.h5 of a long run of another scene without
+    a word. The same scene runs again into its folder; another is refused, naming both scenes
+    and what differs, unless overwrite; a stopped run's checkpoint counts as a run."""
+    out = tmp_path / "out"
+    first = crepe_model.run(creping_dict(**SHORT), output_dir=out, progress=False)
+    before = (out / "run.h5").read_bytes()
+    crepe_model.run(creping_dict(**SHORT), output_dir=out, progress=False)  # the same scene
+    other = creping_dict(**SHORT)
+    other["web"]["length"] = "3 mm"
+    mine = scene_hash(scene_from_dict(other))
+    with pytest.raises(CrepeError) as caught:
+        crepe_model.run(other, output_dir=out, progress=False)
+    message = str(caught.value)
+    assert message.startswith(f"{out}: holds the run of another scene ({out / 'summary.json'} "
+                              f"is of scene {first.summary['scene_hash']}; this scene "), message
+    assert f"is {mine}: web.length = \"2 mm\" there, \"3 mm\" here)" in message, message
+    assert "give another -o DIR (output_dir), or --overwrite (overwrite=True)" in message
+    assert "\n" not in message
+    assert json.loads((out / "summary.json").read_text())["steps"] == first.summary["steps"]
+    replaced = crepe_model.run(other, output_dir=out, progress=False, overwrite=True)
+    assert (out / "run.h5").read_bytes() != before
+    assert json.loads((out / "summary.json").read_text())["scene_hash"] == mine
+    assert replaced.summary["scene_hash"] == mine
+    # a run stopped with its checkpoint alone (no summary, no run.h5) is of its scene too
+    from crepe_model.checkpoint import save_checkpoint
+    from crepe_model.simulate import creping_stage
+
+    stopped = tmp_path / "stopped"
+    save_checkpoint(creping_stage(scene_from_dict(other)), stopped / "interrupted" /
+                    "checkpoint.pkl")
+    with pytest.raises(CrepeError, match=rf"^{re.escape(str(stopped))}: holds the run of "
+                       rf"another scene \({re.escape(str(stopped / 'interrupted'))}/checkpoint"
+                       rf".pkl is of scene {mine}; "):
+        crepe_model.run(creping_dict(**SHORT), output_dir=stopped, progress=False)
+    with pytest.raises(CrepeError, match="^overwrite needs an output_dir"):
+        crepe_model.run(creping_dict(**SHORT), overwrite=True)

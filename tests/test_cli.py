@@ -2,6 +2,7 @@
 
 import json
 import re
+import signal
 import subprocess
 import sys
 
@@ -506,3 +507,55 @@ def test_plot_of_a_failed_run_points_to_its_records(tmp_path, capsys):
     assert (f"error: {out}: no run.h5 here, but the records of a failed run: 'crepe plot "
             f"{out / 'failed'}' draws them") in err, err
     assert main(["plot", str(out / "failed")]) == 0
+
+
+def test_a_complete_run_removes_the_checkpoints_of_an_unfinished_one(tmp_path, capsys):
+    # a stale interrupted/ (and a --checkpoint-every checkpoint) survived a later complete run
+    # of the folder, without --resume: a later --resume went on from that old stop
+    from crepe_model.api import save_partial_run
+    from crepe_model.checkpoint import save_checkpoint
+
+    out = tmp_path / "out"
+    scene, stop = unfinished_run(out)
+    save_partial_run(stop, out)
+    save_checkpoint(stop.state, out / "checkpoint.pkl")
+    assert main(["run", str(scene), "-o", str(out)]) == 0
+    assert sorted(path.name for path in out.iterdir()) == ["run.h5", "summary.json"]
+    capsys.readouterr()
+    assert main(["run", str(scene), "-o", str(out), "--resume"]) == 2
+    assert "no checkpoint here" in capsys.readouterr().err
+
+
+def test_crepe_run_into_another_scene_s_folder_needs_overwrite(tmp_path, capsys):
+    # a typo in -o replaced a long run's run.h5 without a word
+    scene = tmp_path / "scene.toml"
+    scene.write_text(small_scene_toml())
+    out = tmp_path / "out"
+    assert main(["run", str(scene), "-o", str(out)]) == 0
+    assert main(["run", str(scene), "-o", str(out)]) == 0  # the same scene, again: allowed
+    kept = (out / "run.h5").read_bytes()
+    capsys.readouterr()
+    longer = ["--set", "numerics.duration=6 us"]
+    assert main(["run", str(scene), "-o", str(out), *longer]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {out}: holds the run of another scene ") and err.count(
+        "\n") == 1, err
+    assert 'numerics.duration = "5 us" there, "6 us" here' in err
+    assert "give another -o DIR (output_dir), or --overwrite" in err
+    assert (out / "run.h5").read_bytes() == kept
+    assert main(["run", str(scene), "-o", str(out), *longer, "--overwrite"]) == 0
+    assert json.loads((out / "summary.json").read_text())["duration"] == pytest.approx(6e-6)
+
+
+def test_ctrl_c_exits_130_after_an_earlier_command_stopped_by_sigterm():
+    # run_command (a study script's main too) kept the first stop's signal: 143 for Ctrl-C
+    from crepe_model.cli import run_command, stop_like_ctrl_c
+
+    def terminated() -> None:
+        stop_like_ctrl_c(signal.SIGTERM, None)
+
+    def ctrl_c() -> None:
+        raise KeyboardInterrupt
+
+    assert run_command(terminated) == 143
+    assert run_command(ctrl_c) == 130

@@ -864,3 +864,55 @@ def test_a_second_terminate_is_refused_with_an_error(fmu):
     assert len(host.messages) == 1
     host.fmu.freeInstance()
     host.remove_extraction()
+
+
+def test_do_step_is_one_template_around_each_slaves_take_step():
+    """doStep was written twice (the CrepingUnit slave and fmi.PlantSlave): refusal, gap
+    warning, traceback to Discard and the clock are GuardedSlave.do_step's, the step itself
+    the slave's take_step."""
+    from pythonfmu import Fmi2Slave
+    from pythonfmu.enums import Fmi2Status
+
+    from crepe_model.fmi import GuardedSlave, PlantSlave
+
+    class Toy(GuardedSlave, Fmi2Slave):
+        outcome: object = True  # take_step's answer, or "raise"
+
+        def exit_initialization_mode(self):
+            self.enter_step_mode()
+
+        def take_step(self, current_time: float, step_size: float) -> bool:
+            self.calls.append(current_time)
+            if self.outcome == "raise":
+                raise RuntimeError("boom")
+            return self.outcome
+
+    def step(t: float) -> tuple[bool, list]:
+        taken = toy.do_step(t, 0.1)
+        logged = [(m.status, m.msg) for m in toy.log_queue]
+        toy.log_queue.clear()
+        return taken, logged
+
+    toy = Toy(instance_name="toy")
+    toy.calls = []
+    taken, logged = step(0.0)
+    assert not taken and logged[0][0] == Fmi2Status.discard and "instantiated mode" in logged[0][1]
+    toy.setup_experiment(0.0)
+    toy.enter_initialization_mode()
+    toy.exit_initialization_mode()
+    assert step(0.0) == (True, []) and toy.clock == 0.1
+    toy.outcome = False  # discarded by the slave: the clock stays
+    assert step(0.1) == (False, []) and toy.clock == 0.1
+    toy.outcome = "raise"
+    taken, [(status, text)] = step(0.1)
+    assert not taken and status == Fmi2Status.discard and toy.clock == 0.1
+    assert text.startswith("doStep at t = 0.1 s: Traceback") and "RuntimeError: boom" in text
+    toy.outcome = True
+    taken, [(status, text)] = step(0.5)
+    assert taken and status == Fmi2Status.warning and "starts after the end" in text
+    assert toy.clock == 0.6 and toy.calls == [0.0, 0.1, 0.1, 0.5]
+    sys.path.insert(0, str(ROOT / "fmu_src"))
+    import crepingunit_slave
+
+    for slave in (PlantSlave, crepingunit_slave.CrepingUnit):  # neither writes its own
+        assert "take_step" in vars(slave) and "do_step" not in vars(slave)

@@ -8,14 +8,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from crepe_model import inhomogeneity
+from crepe_model import system as system_module
 from crepe_model.analysis import first_stage_maximum
 from crepe_model.check import check_scene
 from crepe_model.errors import SceneError
-from crepe_model.inhomogeneity import fabric_positions, newton_on_fabric
+from crepe_model.inhomogeneity import fabric_height, fabric_positions, newton_on_fabric
 from crepe_model.results import energy_balance_error
 from crepe_model.scene import load_scene, resolved_dict, scene_from_dict, scene_hash
 from crepe_model.simulate import internal_forces, run_scene
-from crepe_model.system import build_creping_system, initial_shape, web_chain
+from crepe_model.system import (
+    build_creping_system,
+    initial_shape,
+    particle_properties,
+    web_chain,
+)
 
 # the Chapter 4 web (BW 15 g/m2: h 35 um, rho 428 kg/m3; E1 500 MPa, E2 50 MPa, sigma_y
 # 10 MPa; G 50 N/m; 1200 m/min) on a short 4 mm web with a free leading end
@@ -183,6 +190,63 @@ def test_an_ordinary_wire_mark_keeps_its_positions_to_the_bit():
     pos = fabric_positions(20001, s.rest_spacing, s.forming_fabric, -s.blade.initial_gap)
     expected = plain_newton_positions(20001, s.rest_spacing, s.forming_fabric)
     np.testing.assert_array_equal(pos[::-1, 0], -s.blade.initial_gap - expected)
+
+
+def fifty_step_newton(x0: float, spacing: float, fabric) -> float:
+    """Newton as the chord walk first had it: every one of its 50 steps, on 1-element arrays."""
+    def height(x):
+        return fabric_height(np.array([x]), fabric)[0]
+    y0, x = height(x0), x0 + spacing
+    for _ in range(50):
+        y = height(x)
+        slope = (fabric.amplitude * 2.0 * np.pi / fabric.wavelength
+                 * np.sin(2.0 * np.pi * x / fabric.wavelength + fabric.phase))
+        length = np.hypot(x - x0, y - y0)
+        step = (length - spacing) / (((x - x0) + (y - y0) * slope) / length)
+        x -= step
+        if abs(step) < 1e-15 * spacing:
+            break
+    return x
+
+
+@pytest.mark.parametrize(("overrides", "most_calls"), [
+    ({"numerics.particles": 2001}, 15),
+    ({"numerics.particles": 301, "forming_fabric.amplitude": "1 mm",  # bisects 113 steps
+      "forming_fabric.wavelength": "1 mm", "forming_fabric.phase": "10 deg",
+      "web.length": "30 mm"}, 35),
+])
+def test_the_chord_walk_is_quick_and_keeps_every_newton_step_to_the_bit(
+        overrides, most_calls, monkeypatch):
+    """Newton stops once its iterates cycle (rounding) and returns the one that its 50 steps
+    end on: a particle of Fig. 4.4 took 52 fabric_height calls (16 s for 20001), one of the
+    steep mark 49; now 7 and 25."""
+    s = load_scene(FABRIC_SCENE, overrides)
+    n, fabric = s.numerics.particles, s.forming_fabric
+    calls = []
+    monkeypatch.setattr(inhomogeneity, "fabric_height",
+                        lambda x, f: calls.append(1) or fabric_height(x, f))
+    upstream = -fabric_positions(n, s.rest_spacing, fabric, 0.0)[:0:-1, 0]  # x0 of each step
+    monkeypatch.undo()
+    assert len(calls) / (n - 1) < most_calls
+    newton = [newton_on_fabric(x0, s.rest_spacing, fabric) for x0 in upstream]
+    np.testing.assert_array_equal(
+        newton, [fifty_step_newton(x0, s.rest_spacing, fabric) for x0 in upstream])
+
+
+def test_particle_properties_reuse_the_wire_mark_the_system_was_built_with(monkeypatch):
+    s = load_scene(FABRIC_SCENE, {"numerics.particles": 201})
+    walks = []
+    monkeypatch.setattr(system_module, "fabric_positions",
+                        lambda *args: walks.append(args) or fabric_positions(*args))
+    system_module.wire_mark_shape.cache_clear()
+    built = build_creping_system(s)
+    rest = built.cohesive.node_start.copy()
+    built.particles.pos[:] = 0.0  # the run moves the particles, and may change these arrays
+    built.cohesive.node_start[:] = 0.0
+    properties = particle_properties(s)
+    assert len(walks) == 1
+    np.testing.assert_array_equal(properties["rest_position"], rest)
+    assert rest[:, 1].max() == pytest.approx(20e-6, rel=1e-3)  # the wire mark, not flat
 
 
 def test_zero_amplitude_fabric_is_the_flat_web():

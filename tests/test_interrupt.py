@@ -378,3 +378,69 @@ def test_an_interrupted_table_error_resumes_from_its_finished_runs(tmp_path):
     assert again.returncode == 0, again.stderr
     assert f"3 model runs ({3 - kept} computed, {kept} stored in {work / 'points'})" in again.stdout
     assert re.search(r"^\| creping_force \| .+ \| 3 \|$", again.stdout, re.M)
+
+
+@pytest.mark.parametrize("stage, stop, status", [("analysis", signal.SIGINT, 130),
+                                                 ("save", signal.SIGTERM, 143),
+                                                 ("plots", signal.SIGINT, 130)])
+def test_a_stop_after_creping_keeps_the_finished_creping_for_resume(tmp_path, monkeypatch,
+                                                                     capsys, stage, stop,
+                                                                     status):
+    """Ctrl-C or SIGTERM once creping had finished, while the run was analysed or saved,
+    printed only "interrupted" and kept nothing (for a big web that lasts many seconds, where
+    a batch time limit may land). Now the finished creping is kept, and --resume only
+    analyses and saves it; a stop while the plots are drawn keeps the saved run."""
+    from conftest import to_toml
+
+    from crepe_model import api, plots, results, simulate
+    from crepe_model.cli import main
+
+    scene = tmp_path / "scene.toml"
+    scene.write_text(to_toml(creping_dict(duration="20 us")))
+    assert main(["run", str(scene), "-o", str(tmp_path / "whole")]) == 0
+    out = tmp_path / "out"
+    module, name = {"analysis": (api, "analysed"), "save": (results, "save_run"),
+                    "plots": (plots, "plot_all")}[stage]
+    carry_on = getattr(module, name)
+
+    def signalled_then(*args, **kwargs):  # the signal as the scheduler or the terminal sends it
+        os.kill(os.getpid(), stop)
+        time.sleep(10)  # the handler raises in here
+        return carry_on(*args, **kwargs)
+
+    monkeypatch.setattr(module, name, signalled_then)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal
+    try:
+        capsys.readouterr()
+        assert main(["run", str(scene), "-o", str(out), "--plots"]) == status
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    monkeypatch.undo()
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "\ninterrupted\n" not in f"\n{err}"
+    if stage == "plots":  # the run was saved: it is kept, and nothing is to resume
+        assert f"interrupted after the run was saved in {out}: its plots are not all drawn; " \
+               f"'crepe plot {out}' draws them" in err, err
+        assert_same_summary(out, tmp_path / "whole")
+        assert not (out / "interrupted").exists()
+        return
+    checkpoint = out / "interrupted" / "checkpoint.pkl"
+    assert re.search(r"^interrupted after creping had finished \(t = 2(\.0+\d)?e-05 s\), before "
+                     r"the run was analysed and saved: the finished creping is in "
+                     f"{re.escape(str(checkpoint))}; the same command with --resume analyses "
+                     "and saves it without creping again", err), err
+    assert sorted(path.name for path in out.rglob("*")) == ["checkpoint.pkl", "interrupted"]
+    assert main(["plot", str(out)]) == 2
+    assert f"the checkpoint of an unfinished run ({checkpoint})" in capsys.readouterr().err
+    steps = []
+    advance = simulate.advance
+
+    def counted(todo, *args):
+        steps.append(todo)
+        return advance(todo, *args)
+
+    monkeypatch.setattr(simulate, "advance", counted)
+    assert main(["run", str(scene), "-o", str(out), "--resume"]) == 0
+    assert steps == []  # not creped again
+    assert not (out / "interrupted").exists()
+    assert_same_summary(out, tmp_path / "whole")

@@ -119,3 +119,74 @@ def test_a_checkpoint_on_a_full_disk_says_how_much_it_needed(tmp_path, monkeypat
                        r"\(it needs about [0-9.e+]+ MiB, [0-9.e+]+ MiB are free in "):
         save_checkpoint(state, tmp_path / "checkpoint.pkl")
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("failing", ["records", "checkpoint"])
+def test_a_stop_on_a_full_disk_says_it_was_stopped_and_what_is_kept(tmp_path, monkeypatch,
+                                                                     failing):
+    # the stop's message was only the disk error: not that the run was stopped, nor that the
+    # run.h5 saved before was kept (and the command exited 2, not 130)
+    from contextlib import contextmanager
+
+    import crepe_model
+    from crepe_model import api, results
+    from crepe_model.errors import UserInterruptError
+
+    data = creping_dict(duration="20 us")
+    out = tmp_path / "out"
+    crepe_model.run(data, output_dir=out, progress=False)
+    earlier = (out / RUN_FILE).read_bytes()
+
+    @contextmanager
+    def stop_at_the_third_chunk(scene, label):
+        calls = []
+
+        def update(done, total):
+            calls.append(done)
+            if len(calls) == 3:
+                raise KeyboardInterrupt
+
+        yield update
+
+    monkeypatch.setattr(api, "progress_bar", stop_at_the_third_chunk)
+    if failing == "records":
+        monkeypatch.setattr(results.h5py, "File", full_disk)
+    else:
+        monkeypatch.setattr(Path, "write_bytes", full_disk)  # how the checkpoint is written
+    with pytest.raises(UserInterruptError) as caught:
+        crepe_model.run(data, output_dir=out)
+    message = str(caught.value)
+    assert message.startswith("interrupted at t = "), message
+    assert "the disk is full" in message and "Traceback" not in message
+    if failing == "records":
+        assert message.endswith(f"; so what was computed up to the stop is not kept; "
+                                f"{out / RUN_FILE}, of the run before, is left as it was"), message
+        assert not (out / "interrupted").exists()
+    else:
+        assert f"is in {out / 'interrupted' / RUN_FILE}" in message
+        assert "; but its checkpoint is not: " in message and message.endswith(
+            "--resume cannot go on from this stop"), message
+    assert (out / RUN_FILE).read_bytes() == earlier
+
+
+def test_a_stop_after_creping_on_a_full_disk_says_what_is_kept(tmp_path, monkeypatch):
+    import crepe_model
+    from crepe_model import api
+    from crepe_model.errors import UserInterruptError
+
+    data = creping_dict(duration="20 us")
+    out = tmp_path / "out"
+    crepe_model.run(data, output_dir=out, progress=False)
+
+    def stopped(result):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(api, "analysed", stopped)
+    monkeypatch.setattr(Path, "write_bytes", full_disk)
+    with pytest.raises(UserInterruptError) as caught:
+        crepe_model.run(data, output_dir=out, progress=False)
+    message = str(caught.value)
+    assert message.startswith("interrupted after creping had finished (t = "), message
+    assert "the disk is full" in message and message.endswith(
+        f"; so the finished creping is not kept; {out / RUN_FILE}, of the run before, is left "
+        "as it was"), message

@@ -6,10 +6,12 @@ import numpy as np
 import pytest
 from conftest import creping_dict
 
+import crepe_model
 from crepe_model.check import check_scene, format_check
 from crepe_model.integrator import RECORDED_SERIES, make_recorder, recorder_sizes
 from crepe_model.memory import record_bytes, system_bytes
-from crepe_model.scene import load_scene, scene_from_dict
+from crepe_model.results import RUN_FILE
+from crepe_model.scene import load_scene, read_toml, scene_from_dict
 from crepe_model.system import build_creping_system
 
 SCENES = Path(__file__).parents[1] / "examples" / "scenes"
@@ -188,3 +190,43 @@ def test_check_warns_that_an_automatic_step_restarts_after_an_unstable_calibrati
     assert "cost: not measured" in shown.out
     assert ("numerical blow-up at step 7; the run restarts at half the automatic step, up to 3 "
             "times") in shown.err
+
+
+@pytest.mark.parametrize(("name", "data"), [
+    ("elastic, snapshots", creping_dict(snapshot_interval="0.2 us")),
+    ("plastic wire mark", {**{k: v for k, v in read_toml(
+        SCENES / "fig4_4_forming_fabric.toml", "scene file").items() if k != "tensile_test"},
+        "numerics": {"particles": 201, "duration": "5 us", "record_interval": "0.05 us",
+                     "snapshot_interval": "1 us", "time_step": "1 ns"}}),
+])
+def test_check_tells_the_size_of_the_run_file_and_the_free_disk(tmp_path, name, data):
+    """crepe check said nothing of the disk: a long run of a big web can fill it at the end."""
+    scene = scene_from_dict(data)
+    out = tmp_path / "runs" / "this"
+    check = check_scene(scene, calibration_steps=10, output=out)
+    assert check.free_disk_folder == tmp_path  # runs/this is made by the run
+    written = (tmp_path / "written")
+    crepe_model.run(scene, output_dir=written, progress=False)
+    assert check.run_file_bytes == pytest.approx((written / RUN_FILE).stat().st_size, rel=0.1)
+    line = format_check(scene, check).splitlines()[5]
+    assert line.startswith("disk: about ") and " MiB for run.h5, of " in line
+    assert line.endswith(f" free in {tmp_path}, the nearest existing folder to {out} (fits)")
+
+
+def test_a_failed_calibration_is_told_on_a_line_of_its_own(tmp_path, monkeypatch, capsys):
+    """The report said "went wrong (below)" and left the reason to stderr, where it could run
+    on behind that line."""
+    from crepe_model import check
+    from crepe_model.cli import main
+    from crepe_model.errors import InstabilityError
+
+    def unstable(*args, **kwargs):
+        raise InstabilityError("numerical blow-up at step 7")
+
+    monkeypatch.setattr(check, "run_system", unstable)
+    assert main(["check", str(unstable_plastic_scene(tmp_path, step_given=False))]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    cost = next(i for i, line in enumerate(lines) if line.startswith("cost: "))
+    assert lines[cost].endswith("steps went wrong:")
+    assert lines[cost + 1] == ("  numerical blow-up at step 7; the run restarts at half the "
+                               "automatic step, up to 3 times")

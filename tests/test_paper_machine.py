@@ -385,6 +385,60 @@ def test_plant_fmu_refuses_a_bad_parameter(fmu_dir, tmp_path):
         fmu.freeInstance()
 
 
+def test_a_bad_plant_parameter_is_worded_as_the_creping_unit_words_one():
+    """The plant FMUs said "outside its range", the CrepingUnit "outside its allowed
+    range": one check written twice (now crepe_model.fmi.range_problem for both)."""
+    from pythonfmu.enums import Fmi2Status
+
+    from crepe_model import unit
+
+    controller = unit_module("pm_controller").StretchController(instance_name="controller")
+    controller.setup_experiment(0.0)
+    controller.enter_initialization_mode()
+    gain = next(vr for vr, var in controller.vars.items() if var.name == "proportional_gain")
+    controller.set_real([gain], [1001.0])
+    controller.exit_initialization_mode()
+    assert [(m.status, m.msg) for m in controller.log_queue] == [(
+        Fmi2Status.error, "parameter proportional_gain = 1001 is outside its allowed range "
+                          "[0, 100]; every doStep is refused")]
+    with pytest.raises(unit.UnitInputError) as refused:
+        unit.check_parameters(unit.start_values(unit.VARIABLES) | {"youngs_modulus": 1e12})
+    assert str(refused.value) == ("parameter youngs_modulus = 1e+06 MPa is outside its "
+                                  "allowed range [100 MPa, 10000 MPa]")
+
+
+def test_crossed_controller_limits_are_told_in_their_display_unit():
+    """ratio_min above ratio_max was told in SI (0.15, -5.0) beside the range check's
+    display units (-500 %) in the same message."""
+    from pythonfmu.enums import Fmi2Status
+
+    controller = unit_module("pm_controller").StretchController(instance_name="controller")
+    controller.setup_experiment(0.0)
+    controller.enter_initialization_mode()
+    low, high = (next(vr for vr, var in controller.vars.items() if var.name == name)
+                 for name in ("ratio_min", "ratio_max"))
+    controller.set_real([low, high], [0.25, 0.2])
+    controller.exit_initialization_mode()
+    # the FMI logger's message is a printf format: a host prints each %% as %
+    assert [(m.status, m.msg) for m in controller.log_queue] == [(
+        Fmi2Status.error, "parameter ratio_min = 25 %% exceeds ratio_max = 20 %%; every doStep "
+                          "is refused")]
+
+
+def test_a_plant_input_a_rounding_step_outside_its_range_is_clamped_with_a_warning():
+    """The plant units share the CrepingUnit's clamping (crepe_model.fmi.clamp_inputs)
+    without its rounding slack (unit.RANGE_TOLERANCE): the next double beyond the range is
+    clamped and warned of, a value on the end is taken as it is."""
+    spray = unit_module("pm_spray")
+    high = next(v.maximum for v in spray.VARIABLES if v.name == "spray_rate")
+    model = spray.SprayModel()
+    model.values["spray_rate"] = high
+    assert model.step(0.1) == []
+    model.values["spray_rate"] = math.nextafter(high, math.inf)
+    assert model.step(0.1) == ["input spray_rate = 500.0000000000001 mg/m2 is outside its "
+                               "range [0 mg/m2, 500 mg/m2]; clamped to 500 mg/m2"]
+
+
 def test_osp_file_is_current(fmu_dir):
     """The committed OspSystemStructure.xml is what --write-osp generates (FMUs in
     dist/, 0.1 s)."""

@@ -570,3 +570,20 @@ def test_trends_say_how_many_points_had_no_value(monkeypatch) -> None:
         series, Path("trends.png"), {"wavelength": 3, "stretch": 0}, 4))
     assert [t.get_text() for t in fig.texts] == [
         "of 4 points, without a value (not drawn): wavelength 3"]
+
+
+def test_crepe_plot_says_when_the_gif_shows_only_some_of_the_snapshots(tmp_path: Path,
+                                                                          capsys) -> None:
+    # 80 frames of 1002 snapshots, without a word
+    from crepe_model.cli import main
+
+    for count, note in ((200, "crepe.gif shows 80 of the 200 snapshots, evenly spaced (about "
+                               "one in 2.5); run.h5 holds them all"), (5, None)):
+        folder = tmp_path / str(count)
+        save_run(make_result(n_snapshots=count), make_analysis(), folder)
+        assert main(["plot", str(folder)]) == 0
+        lines = capsys.readouterr().out.splitlines()
+        after = lines[lines.index(str(folder / "crepe.gif")) + 1:]
+        assert (after[:1] == [note]) if note else not any("snapshots" in line for line in after)
+        with Image.open(folder / "crepe.gif") as gif:
+            assert gif.n_frames == min(count, 80)

@@ -1051,3 +1051,17 @@ def test_a_worker_interrupted_during_an_evaluation_is_dropped(monkeypatch, tmp_p
     with pytest.raises(KeyboardInterrupt):
         worker.evaluate({}, {}, 1, package_root=root)
     assert process.killed and root not in worker.processes
+
+
+def test_no_crepe_threshold_is_a_quarter_of_the_scenes_thickness_to_the_bit():
+    """unit.thickness repeated scene.sheet_from_basis_weight (h[um] = BW[g/m2] + 20): a
+    crepe forms at an amplitude of NO_CREPE_AMPLITUDE of that thickness, not one ulp below."""
+    from crepe_model.scene import sheet_from_basis_weight
+
+    summary = {"wavelength": 1e-3, "creping_force_mean": 1.0, "creping_force_max": 2.0}
+    for basis_weight in (0.012, 0.015, 0.0123456789, 0.02, 0.025):
+        thickness, _ = sheet_from_basis_weight(basis_weight)
+        at = unit.NO_CREPE_AMPLITUDE * thickness
+        assert unit.response_of(summary | {"amplitude": at}, basis_weight)[1]
+        below = summary | {"amplitude": math.nextafter(at, 0.0)}
+        assert not unit.response_of(below, basis_weight)[1]

@@ -46,6 +46,7 @@ VARIABLES: tuple[Variable, ...] = (
              "%", nominal=0.01),
     Variable("integral", "output", "integral part of the trim", "1", "%", nominal=0.01),
 )
+BY_NAME = {variable.name: variable for variable in VARIABLES}
 
 
 def pi_step(integral: float, error: float, base: float, dt: float, kp: float, ki: float,
@@ -102,7 +103,7 @@ class StretchController(PlantSlave, Fmi2Slave):
 
     def parameter_problems(self) -> list[str]:
         values = self.model.values
-        crossed = ([f"parameter ratio_min = {values['ratio_min']!r} exceeds ratio_max = "
-                    f"{values['ratio_max']!r}"] if values["ratio_min"] > values["ratio_max"]
-                   else [])
+        low, high = (BY_NAME[name].shown(values[name]) for name in ("ratio_min", "ratio_max"))
+        crossed = ([f"parameter ratio_min = {low} exceeds ratio_max = {high}"]
+                   if values["ratio_min"] > values["ratio_max"] else [])
         return crossed + super().parameter_problems()

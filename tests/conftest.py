@@ -88,6 +88,25 @@ def dask_cluster(tmp_path):
                 os.killpg(proc.pid, signal.SIGKILL)
 
 
+def kernel_interrupt_at_chunk(count: int):
+    """A stand-in for ``api.progress_bar`` whose bar raises KeyboardInterrupt at its
+    ``count``-th update (what Ctrl-C, or Jupyter's stop button, does between chunks)."""
+    from contextlib import contextmanager
+
+    @contextmanager
+    def bar(scene, label):
+        calls = []
+
+        def update(done, total):
+            calls.append(done)
+            if len(calls) == count:
+                raise KeyboardInterrupt
+
+        yield update
+
+    return bar
+
+
 def creping_dict(**numerics) -> dict:
     """A small Fig. 2.10-like scene: 101 particles over 2 mm, 20 us."""
     return {

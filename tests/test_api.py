@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import crepe, creping_dict, small_scene_toml, to_toml
+from conftest import crepe, creping_dict, kernel_interrupt_at_chunk, small_scene_toml, to_toml
 
 import crepe_model
 from crepe_model.errors import CrepeError, SceneError, SimulationError
@@ -213,26 +213,14 @@ def test_numpy_numbers_are_taken_as_the_same_numbers(tmp_path):
 
 def test_a_run_stopped_in_a_notebook_resumes_to_the_uninterrupted_records(tmp_path,
                                                                          monkeypatch):
-    from contextlib import contextmanager
-
     from crepe_model import api
     from crepe_model.errors import UserInterruptError
 
     data = creping_dict(duration="20 us")
     whole = crepe_model.run(data, progress=False)
 
-    @contextmanager
-    def kernel_interrupt_at_chunk_40(scene, label):  # what Jupyter's stop button does
-        calls = []
-
-        def update(done, total):
-            calls.append(done)
-            if len(calls) == 40:
-                raise KeyboardInterrupt
-
-        yield update
-
-    monkeypatch.setattr(api, "progress_bar", kernel_interrupt_at_chunk_40)
+    # what Jupyter's stop button does
+    monkeypatch.setattr(api, "progress_bar", kernel_interrupt_at_chunk(40))
     with pytest.raises(UserInterruptError, match="goes on from there"):
         crepe_model.run(data, output_dir=tmp_path / "out")
     assert (tmp_path / "out" / "interrupted" / "checkpoint.pkl").is_file()

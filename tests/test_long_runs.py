@@ -7,7 +7,7 @@ from pathlib import Path
 
 import h5py
 import pytest
-from conftest import creping_dict
+from conftest import creping_dict, kernel_interrupt_at_chunk
 
 from crepe_model.errors import CrepeError
 from crepe_model.integrator import RECORDED_SERIES, recorder_sizes, steps_per
@@ -126,8 +126,6 @@ def test_a_stop_on_a_full_disk_says_it_was_stopped_and_what_is_kept(tmp_path, mo
                                                                      failing):
     # the stop's message was only the disk error: not that the run was stopped, nor that the
     # run.h5 saved before was kept (and the command exited 2, not 130)
-    from contextlib import contextmanager
-
     import crepe_model
     from crepe_model import api, results
     from crepe_model.errors import UserInterruptError
@@ -137,18 +135,7 @@ def test_a_stop_on_a_full_disk_says_it_was_stopped_and_what_is_kept(tmp_path, mo
     crepe_model.run(data, output_dir=out, progress=False)
     earlier = (out / RUN_FILE).read_bytes()
 
-    @contextmanager
-    def stop_at_the_third_chunk(scene, label):
-        calls = []
-
-        def update(done, total):
-            calls.append(done)
-            if len(calls) == 3:
-                raise KeyboardInterrupt
-
-        yield update
-
-    monkeypatch.setattr(api, "progress_bar", stop_at_the_third_chunk)
+    monkeypatch.setattr(api, "progress_bar", kernel_interrupt_at_chunk(3))
     if failing == "records":
         monkeypatch.setattr(results.h5py, "File", full_disk)
     else:

@@ -4,12 +4,11 @@ with overrides, Ctrl-C in a loop, plots of a fresh run, errors by their names.""
 import json
 import re
 import warnings
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import creping_dict
+from conftest import creping_dict, kernel_interrupt_at_chunk
 
 import crepe_model
 from crepe_model import api
@@ -47,24 +46,6 @@ def test_the_given_scene_leaves_scene_equality_and_hash_alone():
     assert a.given != b.given and a == b and hash(a) == hash(b)
     assert a.given["web"]["viscosity"] == 20
     assert scene_from_dict(resolved_dict(a)).given is None  # a resolved dict gives none
-
-
-def kernel_interrupt_at_chunk(count: int):
-    """A progress bar that raises KeyboardInterrupt at its ``count``-th update (what Jupyter's
-    stop button does)."""
-
-    @contextmanager
-    def bar(scene, label):
-        calls = []
-
-        def update(done, total):
-            calls.append(done)
-            if len(calls) == count:
-                raise KeyboardInterrupt
-
-        yield update
-
-    return bar
 
 
 def test_ctrl_c_is_not_swallowed_by_a_notebook_s_except_exception(tmp_path, monkeypatch):

@@ -88,6 +88,19 @@ def dask_cluster(tmp_path):
                 os.killpg(proc.pid, signal.SIGKILL)
 
 
+def interrupt_at_chunk(chunk: int):
+    """A progress callback that acts as Ctrl-C once ``chunk`` chunks have run, and the list of
+    the steps done it was called with."""
+    calls = []
+
+    def progress(done: int, total: int) -> None:
+        calls.append(done)
+        if len(calls) == chunk:
+            raise KeyboardInterrupt
+
+    return progress, calls
+
+
 def kernel_interrupt_at_chunk(count: int):
     """A stand-in for ``api.progress_bar`` whose bar raises KeyboardInterrupt at its
     ``count``-th update (what Ctrl-C, or Jupyter's stop button, does between chunks)."""
@@ -95,17 +108,9 @@ def kernel_interrupt_at_chunk(count: int):
 
     @contextmanager
     def bar(scene, label):
-        calls = []
-
-        def update(done, total):
-            calls.append(done)
-            if len(calls) == count:
-                raise KeyboardInterrupt
-
-        yield update
+        yield interrupt_at_chunk(count)[0]
 
     return bar
-
 
 def creping_dict(**numerics) -> dict:
     """A small Fig. 2.10-like scene: 101 particles over 2 mm, 20 us."""

@@ -7,7 +7,7 @@ import subprocess
 import sys
 
 import pytest
-from conftest import crepe, small_scene_toml, to_toml
+from conftest import crepe, interrupt_at_chunk, small_scene_toml, to_toml
 
 from crepe_model.cli import main
 
@@ -458,15 +458,8 @@ def unfinished_run(out):
 
     scene = out.parent / "scene.toml"
     scene.write_text(small_scene_toml())
-    chunks = []
-
-    def stop_at_the_second_chunk(done: int, total: int) -> None:
-        chunks.append(done)
-        if len(chunks) == 2:
-            raise KeyboardInterrupt
-
     with pytest.raises(UserInterruptError) as stopped:
-        run_scene(load_scene(scene), progress=stop_at_the_second_chunk)
+        run_scene(load_scene(scene), progress=interrupt_at_chunk(2)[0])
     return scene, stopped.value
 
 

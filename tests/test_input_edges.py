@@ -4,7 +4,7 @@ refused with one line naming the key, the value and what is allowed."""
 from pathlib import Path
 
 import pytest
-from conftest import crepe, creping_dict
+from conftest import crepe, creping_dict, interrupt_at_chunk
 
 from crepe_model.api import save_partial_run
 from crepe_model.check import check_scene, resolved_lines
@@ -140,15 +140,8 @@ def test_scene_from_dict_refuses_overrides_that_are_not_a_mapping():
 
 
 def test_a_new_partial_run_removes_the_figures_of_the_one_before(tmp_path):
-    calls = []
-
-    def stop_at_third_chunk(done: int, total: int) -> None:
-        calls.append(done)
-        if len(calls) == 3:
-            raise KeyboardInterrupt
-
     with pytest.raises(UserInterruptError) as caught:
-        run_scene(scene_from_dict(creping_dict(duration="5 us")), progress=stop_at_third_chunk)
+        run_scene(scene_from_dict(creping_dict(duration="5 us")), progress=interrupt_at_chunk(3)[0])
     stale = tmp_path / "interrupted"
     stale.mkdir()
     for name in ("snapshots.png", "crepe.gif", "notes.txt"):

@@ -13,7 +13,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import constant_fast_table, crepe, creping_dict, small_scene_toml, start_crepe
+from conftest import (
+    constant_fast_table,
+    crepe,
+    creping_dict,
+    interrupt_at_chunk,
+    small_scene_toml,
+    start_crepe,
+)
 
 from crepe_model.errors import UserInterruptError
 from crepe_model.scene import load_scene, scene_from_dict
@@ -22,18 +29,6 @@ from crepe_model.simulate import run_scene
 TABLE3_1_BASE = Path(__file__).parents[1] / "examples" / "scenes" / "table3_1_base.toml"
 TIMINGS = {"wall_time", "compile_time", "particle_steps_per_second", "tensile_wall_time",
            "relaxation_wall_time"}  # summary keys that differ between two runs of one scene
-
-
-def interrupt_at_chunk(chunk: int):
-    """A progress callback that acts as Ctrl-C once ``chunk`` chunks have run."""
-    calls = []
-
-    def progress(done: int, total: int) -> None:
-        calls.append(done)
-        if len(calls) == chunk:
-            raise KeyboardInterrupt
-
-    return progress, calls
 
 
 def test_an_interrupted_run_keeps_its_records_up_to_the_stop():

@@ -30,7 +30,9 @@ from matplotlib.ticker import MaxNLocator
 from .compare import STRESS, TENSION, fit_rise, stop_load
 from .integrator import ENERGY_ROLES
 from .results import (
+    ANIMATION,
     FOLDS_WITHOUT_PERIOD,
+    RUN_FIGURES,
     RunData,
     as_run_data,
     energy_balance,
@@ -431,7 +433,6 @@ def plot_energy(data: RunData | Run, out_dir: Path) -> list[Path]:
     return [_save(fig, Path(out_dir) / "energy.png")]
 
 
-ANIMATION = "crepe.gif"
 ANIMATION_FRAMES = 80
 """Frames of ``crepe.gif`` at most: a run with more snapshots shows that many of them, evenly
 spaced (:func:`animation_note` says so)."""
@@ -601,11 +602,6 @@ def plot_all(data: RunData | Run, out_dir: Path) -> list[Path]:
         if out_dir / name not in paths:
             (out_dir / name).unlink(missing_ok=True)
     return paths
-
-
-RUN_FIGURES = ("snapshots.png", "traces.png", "spectrum.png", "energy.png", "tensile.png",
-               "inhomogeneity.png", ANIMATION)
-"""The files :func:`plot_all` may draw in a run's folder."""
 
 
 @takes_run

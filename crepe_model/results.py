@@ -422,6 +422,13 @@ def save_run(result: RunResult, analysis: object | None, directory: Path) -> Pat
     return write_run_data(run_data(result, analysis), scene_hash(result.scene), directory)
 
 
+ANIMATION = "crepe.gif"
+RUN_FIGURES = ("snapshots.png", "traces.png", "spectrum.png", "energy.png", "tensile.png",
+               "inhomogeneity.png", ANIMATION)
+"""The files :func:`crepe_model.plots.plot_all` may draw in a run's folder (here, so that
+saving a run, which removes those of the run it replaces, does not import matplotlib)."""
+
+
 def run_data_bytes(data: RunData) -> float:
     """The bytes of a run's arrays, about the size of its run.h5 (stored uncompressed)."""
     arrays = [data.snapshot_time, data.snapshot_position, data.snapshot_bonded, data.time,
@@ -439,8 +446,6 @@ def write_run_data(data: RunData, digest: str, directory: Path) -> Path:
     """Write a run's :class:`RunData` (its scene's hash ``digest``) as ``directory/run.h5``.
     The figures ``crepe plot`` drew there of the run.h5 it replaces are removed: they are not
     of these records (``crepe run -o DIR`` again, with another scene, without --plots)."""
-    from .plots import RUN_FIGURES
-
     path = Path(directory) / RUN_FILE
     dt = float(data.run["time_step"])
     with atomic_path(path, run_data_bytes(data)) as tmp, h5py.File(tmp, "w") as f:

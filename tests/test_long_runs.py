@@ -2,6 +2,8 @@
 refusal estimate, and saving them where the disk is full or another run was saved before."""
 
 import errno
+import subprocess
+import sys
 import tracemalloc
 from pathlib import Path
 
@@ -12,8 +14,7 @@ from conftest import creping_dict, kernel_interrupt_at_chunk
 from crepe_model.errors import CrepeError
 from crepe_model.integrator import RECORDED_SERIES, recorder_sizes, steps_per
 from crepe_model.memory import record_bytes, system_bytes
-from crepe_model.plots import RUN_FIGURES
-from crepe_model.results import RUN_FILE, load_run, save_run, write_summary
+from crepe_model.results import RUN_FIGURES, RUN_FILE, load_run, save_run, write_summary
 from crepe_model.scene import scene_from_dict
 from crepe_model.simulate import run_scene
 
@@ -177,3 +178,20 @@ def test_a_stop_after_creping_on_a_full_disk_says_what_is_kept(tmp_path, monkeyp
     assert "the disk is full" in message and message.endswith(
         f"; so the finished creping is not kept; {out / RUN_FILE}, of the run before, is left "
         "as it was"), message
+
+
+def test_saving_a_run_without_plots_does_not_import_matplotlib(tmp_path):
+    # write_run_data imported crepe_model.plots (and matplotlib, 0.5-2 s) only for the names
+    # of the figures it removes
+    script = (
+        "import sys\n"
+        "from conftest import creping_dict\n"
+        "import crepe_model\n"
+        f"crepe_model.run(creping_dict(duration='2 us'), output_dir={str(tmp_path / 'out')!r},"
+        " progress=False)\n"
+        "print('matplotlib' in sys.modules)\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          cwd=Path(__file__).parent, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "out" / RUN_FILE).is_file()
+    assert done.stdout.split()[-1] == "False"
